@@ -1,0 +1,275 @@
+//! The bi-robot cooperative object transport task (paper sections III and V): two unicycles P
+//! and I carry an object of length `σ`; P observes both robots, I only itself.
+
+use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
+use super::config::TransportConfig;
+use super::dynamics::{Noise, RobotState, distance};
+use super::reward::{self, RewardTerms};
+use crate::error::ConfigError;
+use crate::rng::{self, Rng64, Stream};
+
+/// Index of the prosocial agent in joint actions, rewards and observations.
+pub const PROSOCIAL: usize = 0;
+/// Index of the introspective agent.
+pub const INTROSPECTIVE: usize = 1;
+
+/// How an episode ended, against the paper's three success conditions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeOutcome {
+    /// (1) the distance error stayed within `success_distance` at every step.
+    pub kept_formation: bool,
+    /// (2) at the last step both robots were within tolerance of `(v*, θ*)`.
+    pub reached_target: bool,
+    /// (3) the episode lasted at least `success_min_steps`.
+    pub long_enough: bool,
+    /// The object was dropped (a terminal state), as opposed to the time limit.
+    pub terminated: bool,
+    /// Steps taken.
+    pub length: usize,
+}
+
+impl EpisodeOutcome {
+    /// All three conditions hold.
+    pub fn success(&self) -> bool {
+        self.kept_formation && self.reached_target && self.long_enough
+    }
+}
+
+/// Diagnostics of the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// Steps taken in this episode.
+    pub t: usize,
+    /// The reward constituents.
+    pub terms: RewardTerms,
+    /// `(r^P, r^I)` under the configured prototype.
+    pub rewards: [f64; 2],
+    /// `| ||p^P - p^I|| - σ |`.
+    pub distance_error: f64,
+    /// Set on the step that ends the episode.
+    pub outcome: Option<EpisodeOutcome>,
+}
+
+/// The kinematic transport environment of eqs. 1-4.
+#[derive(Debug, Clone)]
+pub struct TransportEnv {
+    config: TransportConfig,
+    agents: [AgentSpec; 2],
+    robots: [RobotState; 2],
+    previous_linear: [f64; 2],
+    formation_kept: bool,
+    done: bool,
+    info: StepInfo,
+    init_rng: Rng64,
+    noise_rng: Rng64,
+}
+
+impl TransportEnv {
+    /// A new environment; its randomness streams come from `seed`. Call [`MultiAgentEnv::reset`]
+    /// before the first step.
+    pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let n = config.actions.count();
+        let mut env = Self {
+            agents: [
+                AgentSpec {
+                    name: "P",
+                    observation_size: 8,
+                    action_count: n,
+                },
+                AgentSpec {
+                    name: "I",
+                    observation_size: 4,
+                    action_count: n,
+                },
+            ],
+            config,
+            robots: [RobotState::default(); 2],
+            previous_linear: [0.0; 2],
+            formation_kept: true,
+            done: true,
+            info: StepInfo::default(),
+            init_rng: rng::stream(seed, Stream::EnvInit),
+            noise_rng: rng::stream(seed, Stream::EnvNoise),
+        };
+        env.reseed(seed);
+        Ok(env)
+    }
+
+    fn reseed(&mut self, seed: u64) {
+        self.init_rng = rng::stream(seed, Stream::EnvInit);
+        self.noise_rng = rng::stream(seed, Stream::EnvNoise);
+    }
+
+    /// The task's configuration.
+    pub fn config(&self) -> &TransportConfig {
+        &self.config
+    }
+
+    /// The two robots' states, `[P, I]`.
+    pub fn robots(&self) -> &[RobotState; 2] {
+        &self.robots
+    }
+
+    /// Places the robots (for tests, inspection and replaying recorded states) and starts a
+    /// fresh episode from there.
+    pub fn set_robots(&mut self, robots: [RobotState; 2]) {
+        self.robots = robots;
+        self.start_episode();
+    }
+
+    fn start_episode(&mut self) {
+        self.previous_linear = [0.0; 2];
+        self.formation_kept = true;
+        self.done = false;
+        self.info = StepInfo {
+            distance_error: self.distance_error(),
+            ..StepInfo::default()
+        };
+    }
+
+    fn distance_error(&self) -> f64 {
+        (distance(&self.robots[0], &self.robots[1]) - self.config.sigma).abs()
+    }
+
+    fn sample_noise(&mut self) -> Noise {
+        let n = self.config.noise;
+        Noise {
+            x: rng::gaussian(&mut self.noise_rng, n.x),
+            y: rng::gaussian(&mut self.noise_rng, n.y),
+            theta: rng::gaussian(&mut self.noise_rng, n.theta),
+            v: rng::gaussian(&mut self.noise_rng, n.v),
+        }
+    }
+
+    fn reached_target(&self, s: &RobotState) -> bool {
+        let ep = &self.config.episode;
+        let t = &self.config.target;
+        (s.v - t.v).abs() <= ep.success_speed
+            && super::dynamics::wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
+    }
+}
+
+impl MultiAgentEnv for TransportEnv {
+    type Info = StepInfo;
+
+    fn agents(&self) -> &[AgentSpec] {
+        &self.agents
+    }
+
+    fn reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            self.reseed(seed);
+        }
+        let half = self.config.sigma / 2.0;
+        let pj = self.config.start.position_jitter;
+        let hj = self.config.start.heading_jitter;
+        for (k, side) in [(PROSOCIAL, 1.0), (INTROSPECTIVE, -1.0)] {
+            let r = &mut self.init_rng;
+            self.robots[k] = RobotState {
+                x: rng::uniform(r, -pj, pj),
+                y: side * half + rng::uniform(r, -pj, pj),
+                theta: rng::uniform(r, -hj, hj),
+                v: 0.0,
+            };
+        }
+        self.start_episode();
+    }
+
+    fn observe(&self, agent: usize, out: &mut [f32]) {
+        match agent {
+            // o^P = (s^P, s^I)
+            PROSOCIAL => {
+                for (o, v) in out[..4].iter_mut().zip(self.robots[0].to_array()) {
+                    *o = v as f32;
+                }
+                for (o, v) in out[4..8].iter_mut().zip(self.robots[1].to_array()) {
+                    *o = v as f32;
+                }
+            }
+            // o^I = s^I
+            _ => {
+                for (o, v) in out[..4].iter_mut().zip(self.robots[1].to_array()) {
+                    *o = v as f32;
+                }
+            }
+        }
+    }
+
+    fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        if self.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        if actions.len() != 2 {
+            return Err(EnvError::WrongArity {
+                expected: 2,
+                got: actions.len(),
+            });
+        }
+        let set = self.config.actions;
+        let mut increments = [Default::default(); 2];
+        for (k, &a) in actions.iter().enumerate() {
+            increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
+                agent: k,
+                action: a,
+                count: set.count(),
+            })?;
+        }
+        let (dt, v_max) = (self.config.dt, self.config.v_max);
+        for (k, increment) in increments.iter().enumerate() {
+            let noise = self.sample_noise();
+            self.robots[k] = self.robots[k].step(*increment, noise, dt, v_max); // eqs. 1-4
+        }
+
+        let c = &self.config;
+        let [p, i] = &self.robots;
+        let terms = RewardTerms {
+            interaction: reward::interaction(p, i, c.sigma),
+            goal_p: reward::goal(p, &c.target),
+            goal_i: reward::goal(i, &c.target),
+            preference_p: reward::preference(
+                increments[0].linear,
+                self.previous_linear[0],
+                &c.preference,
+            ),
+            preference_i: reward::preference(
+                increments[1].linear,
+                self.previous_linear[1],
+                &c.preference,
+            ),
+        };
+        self.previous_linear = [increments[0].linear, increments[1].linear];
+        let agent_rewards = c.reward.agent_rewards(&terms);
+        rewards[..2].copy_from_slice(&agent_rewards);
+
+        let t = self.info.t + 1;
+        let distance_error = self.distance_error();
+        let ep = self.config.episode;
+        self.formation_kept &= distance_error <= ep.success_distance;
+        let status = StepStatus {
+            terminated: distance_error > ep.break_distance,
+            truncated: distance_error <= ep.break_distance && t >= ep.max_steps,
+        };
+        let outcome = status.done().then(|| EpisodeOutcome {
+            kept_formation: self.formation_kept,
+            reached_target: self.reached_target(&self.robots[0])
+                && self.reached_target(&self.robots[1]),
+            long_enough: t >= ep.success_min_steps,
+            terminated: status.terminated,
+            length: t,
+        });
+        self.done = status.done();
+        self.info = StepInfo {
+            t,
+            terms,
+            rewards: agent_rewards,
+            distance_error,
+            outcome,
+        };
+        Ok(status)
+    }
+
+    fn info(&self) -> &StepInfo {
+        &self.info
+    }
+}

@@ -1,0 +1,123 @@
+//! Errors shared across the crate. Each names what was wrong and what is allowed, so the CLI can
+//! add the file it came from and print it unchanged.
+
+use thiserror::Error;
+
+/// A configuration value that cannot be used.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// A number outside its allowed range (NaN and infinities are always outside).
+    #[error("`{field}` = {value} is out of range: allowed is {allowed}")]
+    OutOfRange {
+        /// Dotted path of the field, e.g. `env.dt`.
+        field: String,
+        /// The offending value as written.
+        value: String,
+        /// The allowed range in words, e.g. `> 0`.
+        allowed: String,
+    },
+    /// Values that are each fine but do not fit together.
+    #[error("`{field}`: {reason}")]
+    Inconsistent {
+        /// Dotted path of the field the fix belongs to.
+        field: String,
+        /// What does not fit and what to do.
+        reason: String,
+    },
+}
+
+impl ConfigError {
+    /// Shorthand for [`ConfigError::OutOfRange`].
+    pub fn out_of_range(field: &str, value: impl std::fmt::Display, allowed: &str) -> Self {
+        Self::OutOfRange {
+            field: field.to_owned(),
+            value: value.to_string(),
+            allowed: allowed.to_owned(),
+        }
+    }
+
+    /// Prefixes the field path, so a nested struct's validator can stay unaware of its parent.
+    pub fn within(self, parent: &str) -> Self {
+        match self {
+            Self::OutOfRange {
+                field,
+                value,
+                allowed,
+            } => Self::OutOfRange {
+                field: format!("{parent}.{field}"),
+                value,
+                allowed,
+            },
+            Self::Inconsistent { field, reason } => Self::Inconsistent {
+                field: format!("{parent}.{field}"),
+                reason,
+            },
+        }
+    }
+}
+
+/// Checks for config validators: each returns an error naming the field and the range.
+pub mod check {
+    use super::ConfigError;
+
+    /// `value > 0` and finite.
+    pub fn positive(field: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(
+                field,
+                value,
+                "a finite number > 0",
+            ))
+        }
+    }
+
+    /// `value >= 0` and finite.
+    pub fn non_negative(field: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(
+                field,
+                value,
+                "a finite number >= 0",
+            ))
+        }
+    }
+
+    /// Finite (any sign).
+    pub fn finite(field: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(field, value, "a finite number"))
+        }
+    }
+
+    /// `lo <= value <= hi`.
+    pub fn within(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(
+                field,
+                value,
+                &format!("a number in [{lo}, {hi}]"),
+            ))
+        }
+    }
+
+    /// An integer `>= min`.
+    pub fn at_least(field: &str, value: usize, min: usize) -> Result<(), ConfigError> {
+        if value >= min {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(
+                field,
+                value,
+                &format!("an integer >= {min}"),
+            ))
+        }
+    }
+}

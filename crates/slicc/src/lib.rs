@@ -1,0 +1,21 @@
+//! # slicc
+//!
+//! Stackelberg Learning in Cooperative Control (Koh, Ding, Heckman, Chen, Roncone): two robots
+//! carry an object together; the prosocial robot P sees both robots, the introspective robot I
+//! sees only itself, and every decision step is a Stackelberg bimatrix game between their
+//! learned Q-functions.
+//!
+//! The module tree mirrors the paper:
+//!
+//! | module | paper |
+//! |---|---|
+//! | [`env`] | section III, eqs. 1-4 (dynamics) and section V-A (rewards, success) |
+//! | [`game`] | section IV-C, eqs. 5-7 (the stage game) |
+//! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
+
+pub mod env;
+pub mod error;
+pub mod game;
+pub mod rng;
+
+pub use error::ConfigError;
