@@ -11,11 +11,14 @@
 //! |---|---|
 //! | [`env`] | section III, eqs. 1-4 (dynamics) and section V-A (rewards, success) |
 //! | [`game`] | section IV-C, eqs. 5-7 (the stage game) |
+//! | [`nn`] | Fig. 4: the Q-networks (one tanh hidden layer), Adam, the TD losses |
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
 
 pub mod env;
 pub mod error;
+pub mod fsio;
 pub mod game;
+pub mod nn;
 pub mod rng;
 
 pub use error::ConfigError;

@@ -1,0 +1,421 @@
+//! The Q-network of paper Fig. 4: input -> one dense hidden layer with tanh -> linear output.
+//!
+//! ```text
+//! h = tanh(W1 x + b1)        W1: hidden x input
+//! y = W2 h + b2              W2: output x hidden
+//! ```
+//! Weights are stored as PyTorch's `nn.Linear` stores them (`out x in`, row-major), all four
+//! tensors in one contiguous parameter vector `[W1 | b1 | W2 | b2]` so that Adam, gradient
+//! clipping, the divergence check and target-network copies are single passes.
+//!
+//! The DQN loss touches one output per minibatch row (the Q-value of the action taken), so the
+//! backward pass takes one output gradient per row ([`Mlp::backward_one_hot`]) instead of a
+//! dense `batch x output` matrix, and a forward pass can compute only the outputs it needs
+//! ([`Mlp::output_at`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::matmul::{Strided, axpy, dot, matmul};
+use super::tanh::tanh_in_place;
+use crate::rng::{self, Rng64};
+
+/// How weights start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Init {
+    /// Glorot/Xavier uniform weights, zero biases (Keras' `Dense` default).
+    #[default]
+    Glorot,
+    /// PyTorch's `nn.Linear` default: weights and biases `U(-1/sqrt(fan_in), 1/sqrt(fan_in))`.
+    Pytorch,
+}
+
+/// Layer sizes of a one-hidden-layer network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MlpShape {
+    /// Input size (the observation length).
+    pub input: usize,
+    /// Hidden units (1024 in the paper).
+    pub hidden: usize,
+    /// Outputs (81 for P and centralized, 9 for I).
+    pub output: usize,
+}
+
+impl MlpShape {
+    /// Total number of parameters.
+    pub fn parameter_count(&self) -> usize {
+        self.hidden * self.input + self.hidden + self.output * self.hidden + self.output
+    }
+
+    fn w1(&self) -> std::ops::Range<usize> {
+        0..self.hidden * self.input
+    }
+    fn b1(&self) -> std::ops::Range<usize> {
+        let s = self.hidden * self.input;
+        s..s + self.hidden
+    }
+    fn w2(&self) -> std::ops::Range<usize> {
+        let s = self.b1().end;
+        s..s + self.output * self.hidden
+    }
+    fn b2(&self) -> std::ops::Range<usize> {
+        let s = self.w2().end;
+        s..s + self.output
+    }
+}
+
+/// A one-hidden-layer tanh network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    shape: MlpShape,
+    params: Vec<f32>,
+}
+
+/// The four parameter tensors of an [`Mlp`] (or of its gradient), borrowed from one vector.
+pub struct Layers<'a> {
+    /// `W1`, `hidden x input`.
+    pub w1: &'a [f32],
+    /// `b1`, `hidden`.
+    pub b1: &'a [f32],
+    /// `W2`, `output x hidden`.
+    pub w2: &'a [f32],
+    /// `b2`, `output`.
+    pub b2: &'a [f32],
+}
+
+impl Mlp {
+    /// A freshly initialised network.
+    pub fn new(shape: MlpShape, init: Init, rng: &mut Rng64) -> Self {
+        let mut params = vec![0.0f32; shape.parameter_count()];
+        let mut fill = |range: std::ops::Range<usize>, bound: f64| {
+            for p in &mut params[range] {
+                *p = rng::uniform(rng, -bound, bound) as f32;
+            }
+        };
+        let (i, h, o) = (shape.input as f64, shape.hidden as f64, shape.output as f64);
+        match init {
+            Init::Glorot => {
+                fill(shape.w1(), (6.0 / (i + h)).sqrt());
+                fill(shape.w2(), (6.0 / (h + o)).sqrt());
+            }
+            Init::Pytorch => {
+                fill(shape.w1(), 1.0 / i.sqrt());
+                fill(shape.b1(), 1.0 / i.sqrt());
+                fill(shape.w2(), 1.0 / h.sqrt());
+                fill(shape.b2(), 1.0 / h.sqrt());
+            }
+        }
+        Self { shape, params }
+    }
+
+    /// A network with the given parameters (`[W1 | b1 | W2 | b2]`).
+    pub fn from_params(shape: MlpShape, params: Vec<f32>) -> Option<Self> {
+        (params.len() == shape.parameter_count()).then_some(Self { shape, params })
+    }
+
+    /// Layer sizes.
+    pub fn shape(&self) -> MlpShape {
+        self.shape
+    }
+
+    /// All parameters, `[W1 | b1 | W2 | b2]`.
+    pub fn params(&self) -> &[f32] {
+        &self.params
+    }
+
+    /// All parameters, mutable (for the optimiser).
+    pub fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.params
+    }
+
+    /// Copies another network's parameters (a target-network sync). Shapes must match.
+    pub fn copy_from(&mut self, other: &Mlp) {
+        assert_eq!(self.shape, other.shape, "copy_from: shape mismatch");
+        self.params.copy_from_slice(&other.params);
+    }
+
+    /// The four tensors of a parameter-shaped vector (the parameters or a gradient).
+    pub fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
+        let s = self.shape;
+        Layers {
+            w1: &flat[s.w1()],
+            b1: &flat[s.b1()],
+            w2: &flat[s.w2()],
+            b2: &flat[s.b2()],
+        }
+    }
+
+    /// `hidden (batch x H) = tanh(x W1^T + b1)` for `x` of `batch x input`.
+    pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
+        let s = self.shape;
+        let l = self.layers(&self.params);
+        let hidden = &mut hidden[..batch * s.hidden];
+        for row in hidden.chunks_exact_mut(s.hidden) {
+            row.copy_from_slice(l.b1);
+        }
+        matmul(
+            hidden,
+            true,
+            Strided::rows(&x[..batch * s.input], s.input),
+            Strided::transposed(l.w1, s.input),
+            batch,
+            s.hidden,
+            s.input,
+        );
+        tanh_in_place(hidden);
+    }
+
+    /// `out (batch x O) = hidden W2^T + b2`: every output.
+    pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
+        let s = self.shape;
+        let l = self.layers(&self.params);
+        let out = &mut out[..batch * s.output];
+        for row in out.chunks_exact_mut(s.output) {
+            row.copy_from_slice(l.b2);
+        }
+        matmul(
+            out,
+            true,
+            Strided::rows(&hidden[..batch * s.hidden], s.hidden),
+            Strided::transposed(l.w2, s.hidden),
+            batch,
+            s.output,
+            s.hidden,
+        );
+    }
+
+    /// Both layers: `out = W2 tanh(W1 x + b1) + b2`. `hidden` is scratch of `batch x H`.
+    pub fn forward(&self, x: &[f32], batch: usize, hidden: &mut [f32], out: &mut [f32]) {
+        self.forward_hidden(x, batch, hidden);
+        self.forward_output(hidden, batch, out);
+    }
+
+    /// One output `j` from one row of hidden activations: `b2[j] + W2[j] · h`.
+    #[inline]
+    pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
+        let s = self.shape;
+        let l = self.layers(&self.params);
+        l.b2[j] + dot(&l.w2[j * s.hidden..(j + 1) * s.hidden], hidden_row)
+    }
+
+    /// Backward pass for a loss that depends on one output per row: row `i` has gradient
+    /// `grad_out[i]` at output `cols[i]` and zero elsewhere. Writes the parameter gradient into
+    /// `grads` (overwriting it). `x` and `hidden` are the inputs and activations of the forward
+    /// pass; `dz` is scratch of `batch x H`.
+    #[allow(clippy::too_many_arguments)] // the forward pass's buffers, named, beat a bundle
+    pub fn backward_one_hot(
+        &self,
+        x: &[f32],
+        hidden: &[f32],
+        batch: usize,
+        cols: &[usize],
+        grad_out: &[f32],
+        dz: &mut [f32],
+        grads: &mut [f32],
+    ) {
+        let s = self.shape;
+        let h = s.hidden;
+        let l = self.layers(&self.params);
+        grads.fill(0.0);
+        let (gw1_b1, gw2_b2) = grads.split_at_mut(s.w2().start);
+        let (gw2, gb2) = gw2_b2.split_at_mut(s.output * h);
+        for i in 0..batch {
+            let (j, g) = (cols[i], grad_out[i]);
+            let h_i = &hidden[i * h..(i + 1) * h];
+            // dL/dW2[j] += g h_i ; dL/db2[j] += g
+            axpy(g, h_i, &mut gw2[j * h..(j + 1) * h]);
+            gb2[j] += g;
+            // dL/dz_i = g W2[j] ⊙ (1 - h_i²)   (tanh' = 1 - tanh²)
+            let w2_j = &l.w2[j * h..(j + 1) * h];
+            for ((d, &w), &a) in dz[i * h..(i + 1) * h].iter_mut().zip(w2_j).zip(h_i) {
+                *d = g * w * (1.0 - a * a);
+            }
+        }
+        self.backward_first_layer(x, batch, dz, gw1_b1);
+    }
+
+    /// Backward pass for a dense output gradient `grad_out` (`batch x O`). Same contract as
+    /// [`Mlp::backward_one_hot`]; used to check it and for losses over every output.
+    pub fn backward_dense(
+        &self,
+        x: &[f32],
+        hidden: &[f32],
+        batch: usize,
+        grad_out: &[f32],
+        dz: &mut [f32],
+        grads: &mut [f32],
+    ) {
+        let s = self.shape;
+        let (h, o) = (s.hidden, s.output);
+        let l = self.layers(&self.params);
+        let (gw1_b1, gw2_b2) = grads.split_at_mut(s.w2().start);
+        let (gw2, gb2) = gw2_b2.split_at_mut(o * h);
+        let grad_out = &grad_out[..batch * o];
+        // dW2 = dY^T H
+        matmul(
+            gw2,
+            false,
+            Strided::transposed(grad_out, o),
+            Strided::rows(&hidden[..batch * h], h),
+            o,
+            h,
+            batch,
+        );
+        gb2.fill(0.0);
+        for row in grad_out.chunks_exact(o) {
+            axpy(1.0, row, gb2);
+        }
+        // dH = dY W2, then dz = dH ⊙ (1 - h²)
+        let dz = &mut dz[..batch * h];
+        matmul(
+            dz,
+            false,
+            Strided::rows(grad_out, o),
+            Strided::rows(l.w2, h),
+            batch,
+            h,
+            o,
+        );
+        for (d, &a) in dz.iter_mut().zip(&hidden[..batch * h]) {
+            *d *= 1.0 - a * a;
+        }
+        self.backward_first_layer(x, batch, dz, gw1_b1);
+    }
+
+    /// `dW1 = dz^T x`, `db1 = Σ_i dz_i`, into `g` = `[dW1 | db1]`.
+    fn backward_first_layer(&self, x: &[f32], batch: usize, dz: &[f32], g: &mut [f32]) {
+        let s = self.shape;
+        let (gw1, gb1) = g.split_at_mut(s.hidden * s.input);
+        let dz = &dz[..batch * s.hidden];
+        matmul(
+            gw1,
+            false,
+            Strided::transposed(dz, s.hidden),
+            Strided::rows(&x[..batch * s.input], s.input),
+            s.hidden,
+            s.input,
+            batch,
+        );
+        gb1.fill(0.0);
+        for row in dz.chunks_exact(s.hidden) {
+            axpy(1.0, row, gb1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Stream, stream};
+
+    fn tiny() -> (Mlp, Vec<f32>, usize) {
+        let shape = MlpShape {
+            input: 3,
+            hidden: 5,
+            output: 4,
+        };
+        let mut r = stream(3, Stream::NetworkInit);
+        let net = Mlp::new(shape, Init::Pytorch, &mut r);
+        let batch = 6;
+        let x: Vec<f32> = (0..batch * 3)
+            .map(|i| (i as f32 * 0.7).sin() * 2.0)
+            .collect();
+        (net, x, batch)
+    }
+
+    /// `L = Σ_i c_i · y_i[cols_i]` in f64, the loss whose gradient is one-hot with `c_i`.
+    fn loss(net: &Mlp, x: &[f32], batch: usize, cols: &[usize], c: &[f32]) -> f64 {
+        let s = net.shape();
+        let mut h = vec![0.0; batch * s.hidden];
+        let mut y = vec![0.0; batch * s.output];
+        net.forward(x, batch, &mut h, &mut y);
+        (0..batch)
+            .map(|i| c[i] as f64 * y[i * s.output + cols[i]] as f64)
+            .sum()
+    }
+
+    #[test]
+    fn output_at_matches_the_full_forward() {
+        let (net, x, batch) = tiny();
+        let s = net.shape();
+        let mut h = vec![0.0; batch * s.hidden];
+        let mut y = vec![0.0; batch * s.output];
+        net.forward(&x, batch, &mut h, &mut y);
+        for i in 0..batch {
+            for j in 0..s.output {
+                let a = net.output_at(&h[i * s.hidden..(i + 1) * s.hidden], j);
+                assert!((a - y[i * s.output + j]).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn backward_matches_central_finite_differences() {
+        let (net, x, batch) = tiny();
+        let s = net.shape();
+        let cols = [0, 3, 1, 1, 2, 0];
+        let c = [0.5, -1.0, 2.0, 0.3, -0.7, 1.1];
+        let mut h = vec![0.0; batch * s.hidden];
+        let mut y = vec![0.0; batch * s.output];
+        net.forward(&x, batch, &mut h, &mut y);
+        let mut dz = vec![0.0; batch * s.hidden];
+        let mut g = vec![0.0; s.parameter_count()];
+        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut dz, &mut g);
+        let eps = 1e-2f32;
+        let mut checked = 0;
+        for (k, &analytic) in g.iter().enumerate() {
+            let mut plus = net.clone();
+            plus.params_mut()[k] += eps;
+            let mut minus = net.clone();
+            minus.params_mut()[k] -= eps;
+            let fd = (loss(&plus, &x, batch, &cols, &c) - loss(&minus, &x, batch, &cols, &c))
+                / (2.0 * eps as f64);
+            let tol = 2e-3 * (1.0 + fd.abs());
+            assert!(
+                (analytic as f64 - fd).abs() < tol,
+                "param {k}: analytic {analytic} vs numeric {fd}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, s.parameter_count()); // both layers, weights and biases
+    }
+
+    #[test]
+    fn one_hot_backward_equals_dense_backward() {
+        let (net, x, batch) = tiny();
+        let s = net.shape();
+        let cols = [2, 2, 0, 3, 1, 2];
+        let c = [0.1, -0.4, 0.9, 1.5, -2.0, 0.25];
+        let mut h = vec![0.0; batch * s.hidden];
+        let mut y = vec![0.0; batch * s.output];
+        net.forward(&x, batch, &mut h, &mut y);
+        let mut dense = vec![0.0f32; batch * s.output];
+        for i in 0..batch {
+            dense[i * s.output + cols[i]] = c[i];
+        }
+        let mut dz = vec![0.0; batch * s.hidden];
+        let mut g1 = vec![0.0; s.parameter_count()];
+        let mut g2 = vec![7.0; s.parameter_count()];
+        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut dz, &mut g1);
+        net.backward_dense(&x, &h, batch, &dense, &mut dz, &mut g2);
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn glorot_init_has_zero_biases_and_bounded_weights() {
+        let shape = MlpShape {
+            input: 8,
+            hidden: 64,
+            output: 81,
+        };
+        let mut r = stream(1, Stream::NetworkInit);
+        let net = Mlp::new(shape, Init::Glorot, &mut r);
+        let l = net.layers(net.params());
+        assert!(l.b1.iter().chain(l.b2).all(|&b| b == 0.0));
+        let bound = (6.0f32 / 72.0).sqrt();
+        assert!(l.w1.iter().all(|w| w.abs() <= bound));
+        assert!(l.w1.iter().any(|w| w.abs() > bound * 0.9));
+    }
+}

@@ -1,0 +1,211 @@
+//! Weights as safetensors, named so a PyTorch user can load them into
+//! `nn.Sequential(OrderedDict(fc1=nn.Linear(i, h), act=nn.Tanh(), fc2=nn.Linear(h, o)))`
+//! with the prefix stripped: `{net}.fc1.weight` (`h x i`), `{net}.fc1.bias`, `{net}.fc2.weight`
+//! (`o x h`), `{net}.fc2.bias`, all `F32`.
+//!
+//! ```python
+//! from safetensors.torch import load_file
+//! w = load_file("weights.safetensors")   # keys such as "P.fc1.weight"
+//! ```
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use thiserror::Error;
+
+use super::mlp::{Mlp, MlpShape};
+
+/// Why weights could not be saved or loaded.
+#[derive(Debug, Error)]
+pub enum WeightsError {
+    /// Reading or writing the file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Not a safetensors file, or a damaged one.
+    #[error("{path}: not a readable safetensors file ({reason})")]
+    Format {
+        /// The file.
+        path: String,
+        /// What the parser said.
+        reason: String,
+    },
+    /// A tensor the network needs is not in the file.
+    #[error("{path}: tensor `{name}` is missing (the file holds: {present})")]
+    Missing {
+        /// The file.
+        path: String,
+        /// The tensor name.
+        name: String,
+        /// The names that are there.
+        present: String,
+    },
+    /// A tensor has the wrong shape or dtype.
+    #[error("{path}: tensor `{name}` is {found}, expected F32 {expected:?}")]
+    Mismatch {
+        /// The file.
+        path: String,
+        /// The tensor name.
+        name: String,
+        /// Dtype and shape found.
+        found: String,
+        /// The shape expected.
+        expected: Vec<usize>,
+    },
+}
+
+fn tensor_specs(prefix: &str, s: MlpShape) -> [(String, Vec<usize>); 4] {
+    [
+        (format!("{prefix}.fc1.weight"), vec![s.hidden, s.input]),
+        (format!("{prefix}.fc1.bias"), vec![s.hidden]),
+        (format!("{prefix}.fc2.weight"), vec![s.output, s.hidden]),
+        (format!("{prefix}.fc2.bias"), vec![s.output]),
+    ]
+}
+
+fn to_le_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// Serialises named networks (and string metadata) to safetensors bytes.
+pub fn to_bytes(
+    nets: &[(&str, &Mlp)],
+    metadata: HashMap<String, String>,
+) -> Result<Vec<u8>, safetensors::SafeTensorError> {
+    let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (prefix, net) in nets {
+        let l = net.layers(net.params());
+        let parts = [l.w1, l.b1, l.w2, l.b2];
+        for ((name, shape), data) in tensor_specs(prefix, net.shape()).into_iter().zip(parts) {
+            buffers.push((name, shape, to_le_bytes(data)));
+        }
+    }
+    let views = buffers
+        .iter()
+        .map(|(name, shape, bytes)| {
+            TensorView::new(Dtype::F32, shape.clone(), bytes).map(|v| (name.clone(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    safetensors::serialize(views, Some(metadata))
+}
+
+/// Writes named networks to `path` atomically.
+pub fn save(
+    path: &Path,
+    nets: &[(&str, &Mlp)],
+    metadata: HashMap<String, String>,
+) -> Result<(), WeightsError> {
+    let shown = path.display().to_string();
+    let bytes = to_bytes(nets, metadata).map_err(|e| WeightsError::Format {
+        path: shown.clone(),
+        reason: e.to_string(),
+    })?;
+    crate::fsio::write_atomic(path, &bytes).map_err(|source| WeightsError::Io {
+        path: shown,
+        source,
+    })
+}
+
+/// Fills named networks from safetensors `bytes`; `path` is only for messages. Every tensor
+/// is checked for dtype and shape before any network is changed.
+pub fn from_bytes(
+    bytes: &[u8],
+    path: &str,
+    nets: &mut [(&str, &mut Mlp)],
+) -> Result<(), WeightsError> {
+    let st = SafeTensors::deserialize(bytes).map_err(|e| WeightsError::Format {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
+    let mut loaded: Vec<Vec<f32>> = Vec::new();
+    for (prefix, net) in nets.iter() {
+        let mut params = Vec::with_capacity(net.shape().parameter_count());
+        for (name, shape) in tensor_specs(prefix, net.shape()) {
+            let view = st.tensor(&name).map_err(|_| {
+                let mut names = st.names();
+                names.sort();
+                WeightsError::Missing {
+                    path: path.to_owned(),
+                    name: name.clone(),
+                    present: names.join(", "),
+                }
+            })?;
+            if view.dtype() != Dtype::F32 || view.shape() != shape.as_slice() {
+                return Err(WeightsError::Mismatch {
+                    path: path.to_owned(),
+                    name,
+                    found: format!("{:?} {:?}", view.dtype(), view.shape()),
+                    expected: shape,
+                });
+            }
+            params.extend(
+                view.data()
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+            );
+        }
+        loaded.push(params);
+    }
+    for ((_, net), params) in nets.iter_mut().zip(loaded) {
+        net.params_mut().copy_from_slice(&params);
+    }
+    Ok(())
+}
+
+/// Loads named networks from the safetensors file at `path`.
+pub fn load(path: &Path, nets: &mut [(&str, &mut Mlp)]) -> Result<(), WeightsError> {
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| WeightsError::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    from_bytes(&bytes, &shown, nets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::Init;
+    use crate::rng::{Stream, stream};
+
+    fn net(input: usize, output: usize, seed: u64) -> Mlp {
+        let shape = MlpShape {
+            input,
+            hidden: 6,
+            output,
+        };
+        Mlp::new(shape, Init::Pytorch, &mut stream(seed, Stream::NetworkInit))
+    }
+
+    #[test]
+    fn round_trips_and_checks_shapes() {
+        let p = net(8, 81, 1);
+        let i = net(4, 9, 2);
+        let bytes = to_bytes(&[("P", &p), ("I", &i)], HashMap::new()).unwrap();
+        let mut p2 = net(8, 81, 3);
+        let mut i2 = net(4, 9, 4);
+        from_bytes(&bytes, "w", &mut [("P", &mut p2), ("I", &mut i2)]).unwrap();
+        assert_eq!(p, p2);
+        assert_eq!(i, i2);
+
+        let mut wrong = net(8, 9, 5);
+        let before = wrong.clone();
+        let e = from_bytes(&bytes, "w.safetensors", &mut [("P", &mut wrong)]).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("w.safetensors") && msg.contains("P.fc2.weight"),
+            "{msg}"
+        );
+        assert_eq!(wrong, before, "a failed load must not change the network");
+
+        let e = from_bytes(&bytes, "w", &mut [("C", &mut wrong)]).unwrap_err();
+        assert!(e.to_string().contains("missing"), "{e}");
+        let e = from_bytes(&bytes[..bytes.len() / 2], "w", &mut [("P", &mut p2)]).unwrap_err();
+        assert!(matches!(e, WeightsError::Format { .. }), "{e}");
+    }
+}

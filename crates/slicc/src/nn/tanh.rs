@@ -1,0 +1,84 @@
+//! A fast, vectorisable `tanh` for the hidden layer.
+//!
+//! `f32::tanh` calls into libm one element at a time (about 1 ms per 64x1024 hidden layer,
+//! more than the matrix products around it). This is the rational minimax approximation used by
+//! Eigen and XLA: an odd degree-13 numerator over an even degree-6 denominator on `[-c, c]`,
+//! saturating to ±1 beyond. Branch-free, so the compiler vectorises the loop.
+//!
+//! Error bound (checked by a test over `[-10, 10]` against `f64::tanh`): at most
+//! [`MAX_ABS_ERROR`] absolute.
+
+// The coefficients are written as published (Eigen's `generic_fast_tanh_float`).
+#![allow(clippy::excessive_precision)]
+
+/// The largest absolute difference from the exact `tanh` over all finite inputs.
+pub const MAX_ABS_ERROR: f32 = 5e-7;
+
+/// Beyond this, `tanh` rounds to ±1 in `f32`.
+const CLAMP: f32 = 7.905_311;
+
+const ALPHA_1: f32 = 4.893_524_6e-3;
+const ALPHA_3: f32 = 6.372_619_3e-4;
+const ALPHA_5: f32 = 1.485_722_4e-5;
+const ALPHA_7: f32 = 5.122_297e-8;
+const ALPHA_9: f32 = -8.604_671_5e-11;
+const ALPHA_11: f32 = 2.000_188e-13;
+const ALPHA_13: f32 = -2.760_768_5e-16;
+const BETA_0: f32 = 4.893_525e-3;
+const BETA_2: f32 = 2.268_434_6e-3;
+const BETA_4: f32 = 1.185_347e-4;
+const BETA_6: f32 = 1.198_258_4e-6;
+
+/// `tanh(x)` within [`MAX_ABS_ERROR`]. NaN in, NaN out.
+#[inline(always)]
+pub fn tanh(x: f32) -> f32 {
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = x2 * ALPHA_13 + ALPHA_11;
+    p = p * x2 + ALPHA_9;
+    p = p * x2 + ALPHA_7;
+    p = p * x2 + ALPHA_5;
+    p = p * x2 + ALPHA_3;
+    p = p * x2 + ALPHA_1;
+    p *= x;
+    let mut q = x2 * BETA_6 + BETA_4;
+    q = q * x2 + BETA_2;
+    q = q * x2 + BETA_0;
+    p / q
+}
+
+/// `values[i] = tanh(values[i])` for every element.
+pub fn tanh_in_place(values: &mut [f32]) {
+    for v in values.iter_mut() {
+        *v = tanh(*v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stays_within_its_error_bound() {
+        let mut worst = 0.0f64;
+        let n = 2_000_000;
+        for k in 0..=n {
+            let x = -10.0 + 20.0 * k as f64 / n as f64;
+            let err = (tanh(x as f32) as f64 - (x as f32 as f64).tanh()).abs();
+            worst = worst.max(err);
+        }
+        assert!(worst <= MAX_ABS_ERROR as f64, "worst error {worst:e}");
+        assert_eq!(tanh(0.0), 0.0);
+        assert_eq!(tanh(50.0), 1.0);
+        assert_eq!(tanh(-50.0), -1.0);
+        assert!(tanh(f32::NAN).is_nan());
+        // Odd, and monotone on a fine grid up to rounding wobble near saturation.
+        let mut last = -1.0f32;
+        for k in -4000..=4000 {
+            let x = k as f32 / 400.0;
+            assert_eq!(tanh(-x), -tanh(x));
+            assert!(tanh(x) >= last - MAX_ABS_ERROR, "not monotone at {x}");
+            last = tanh(x);
+        }
+    }
+}
