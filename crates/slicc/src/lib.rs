@@ -11,14 +11,18 @@
 //! |---|---|
 //! | [`env`] | section III, eqs. 1-4 (dynamics) and section V-A (rewards, success) |
 //! | [`game`] | section IV-C, eqs. 5-7 (the stage game) |
+//! | [`learn`] | section IV-D, Algorithm 1, eqs. 10-12: SLiCC; section V: centralized and independent DQN |
 //! | [`nn`] | Fig. 4: the Q-networks (one tanh hidden layer), Adam, the TD losses |
+//! | [`train`] | Algorithm 1's episode loop |
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
 
 pub mod env;
 pub mod error;
 pub mod fsio;
 pub mod game;
+pub mod learn;
 pub mod nn;
 pub mod rng;
+pub mod train;
 
 pub use error::ConfigError;

@@ -1,0 +1,143 @@
+//! Centralized DQN, the paper's baseline (section V-B, Fig. 4b): one network over `o^P` whose
+//! 9x9 output is a Q-table over joint actions; both robots play its joint argmax, and it learns
+//! from the shared reward `r^g` (`env.reward = "global"`).
+
+use super::config::LearnConfig;
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::qnet::{QNetwork, td_targets};
+use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::env::AgentSpec;
+use crate::game::{PayoffMatrix, joint_argmax};
+use crate::nn::Mlp;
+use crate::rng::{self, Rng64, Stream};
+
+/// The centralized learner.
+#[derive(Debug, Clone)]
+pub struct Centralized {
+    config: LearnConfig,
+    n_p: usize,
+    n_i: usize,
+    c: QNetwork,
+    replay: ReplayBuffer,
+    batch: Batch,
+    explore_rng: Rng64,
+    replay_rng: Rng64,
+    next_max: Vec<f32>,
+    targets: Vec<f32>,
+    joint_cols: Vec<usize>,
+}
+
+impl Centralized {
+    /// A new learner; it observes agent 0's observation (`o^P`, the full state).
+    pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
+        let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
+        let obs = [agents[0].observation_size, agents[1].observation_size];
+        let mut init = rng::stream(seed, Stream::NetworkInit);
+        let c = QNetwork::new("C", obs[0], n_p * n_i, config, &mut init);
+        let b = config.batch_size;
+        Self {
+            config: config.clone(),
+            n_p,
+            n_i,
+            c,
+            replay: ReplayBuffer::new(config.replay_capacity, obs),
+            batch: Batch::new(b, obs),
+            explore_rng: rng::stream(seed, Stream::Exploration),
+            replay_rng: rng::stream(seed, Stream::Replay),
+            next_max: vec![0.0; b],
+            targets: vec![0.0; b],
+            joint_cols: vec![0; b],
+        }
+    }
+
+    /// The joint Q-table at `o^P` and its argmax.
+    pub fn decide(&mut self, obs_p: &[f32]) -> Result<((usize, usize), Vec<f32>), LearnError> {
+        let q = self.c.q_values(obs_p).to_vec();
+        let m =
+            PayoffMatrix::new(&q, self.n_p, self.n_i).map_err(|e| LearnError::from_game("C", e))?;
+        let a = joint_argmax(&m).map_err(|e| LearnError::from_game("C", e))?;
+        Ok((a, q))
+    }
+
+    /// `ℓ = r^g + γ max_{u^P, u^I} Q(o^P', u^P, u^I)`, the reward alone on a terminal
+    /// transition; `r^g` is agent 0's reward (both agents get `r^g` under `reward = "global"`).
+    pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
+        self.c
+            .bootstrap_max(&batch.next_obs[0], batch.len, &mut self.next_max, None)?;
+        td_targets(
+            &batch.rewards[0],
+            &batch.terminated,
+            &self.next_max,
+            self.config.gamma as f32,
+            &mut self.targets,
+        );
+        Ok(())
+    }
+
+    /// The targets of the last [`Centralized::compute_targets`].
+    pub fn targets(&self) -> &[f32] {
+        &self.targets
+    }
+
+    /// The network.
+    pub fn q_network(&self) -> &QNetwork {
+        &self.c
+    }
+}
+
+impl Learner for Centralized {
+    fn kind(&self) -> LearnerKind {
+        LearnerKind::Centralized
+    }
+
+    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+        let q = self.c.q_values(obs[0]);
+        let m =
+            PayoffMatrix::new(q, self.n_p, self.n_i).map_err(|e| LearnError::from_game("C", e))?;
+        let (a_p, a_i) = joint_argmax(&m).map_err(|e| LearnError::from_game("C", e))?;
+        // Exploration is per robot, as for the other learners.
+        Ok([
+            explore(&mut self.explore_rng, epsilon, self.n_p, a_p),
+            explore(&mut self.explore_rng, epsilon, self.n_i, a_i),
+        ])
+    }
+
+    fn remember(&mut self, transition: &Transition) {
+        self.replay.push(transition);
+    }
+
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
+        if self.replay.len() < self.config.batch_size {
+            return Ok(None);
+        }
+        let mut batch = std::mem::take(&mut self.batch);
+        self.replay.sample(&mut self.replay_rng, &mut batch);
+        let result = self.compute_targets(&batch).and_then(|()| {
+            for (c, (&a_p, &a_i)) in self
+                .joint_cols
+                .iter_mut()
+                .zip(batch.actions[0].iter().zip(&batch.actions[1]))
+            {
+                *c = self.n_i * a_p + a_i;
+            }
+            self.c
+                .fit(&batch.obs[0], batch.len, &self.joint_cols, &self.targets)
+        });
+        self.batch = batch;
+        Ok(Some(LearnStats {
+            losses: [Some(result?), None],
+        }))
+    }
+
+    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
+        vec![("C", self.c.online())]
+    }
+
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
+        vec![("C", self.c.online_mut())]
+    }
+
+    fn sync_targets(&mut self) {
+        self.c.sync_target();
+    }
+}

@@ -1,0 +1,158 @@
+//! Learning hyperparameters shared by every learner, with the defaults of `SPEC.md`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ConfigError, check};
+use crate::nn::{AdamConfig, Init, LossKind};
+
+/// Which of I's networks supplies `F^I(o^I') = argmax Q^I(o^I', ·)` inside P's target (eq. 12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FollowerSource {
+    /// I's online network: the one I acts with, so `F^I` predicts I's actual next action, as
+    /// eq. 12's `Q^I_t` (the current estimate) reads. The default.
+    #[default]
+    Online,
+    /// I's target network (the same network that supplies I's own bootstrap values).
+    Target,
+}
+
+/// Hyperparameters of the deep Q-learning updates (Algorithm 1, lines 8-12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnConfig {
+    /// Discount `γ`.
+    pub gamma: f64,
+    /// Minibatch size `|D_min|`; learning starts once the buffer holds this many transitions.
+    pub batch_size: usize,
+    /// Replay buffer capacity (transitions).
+    pub replay_capacity: usize,
+    /// Hidden units `ℓ_den` of every network.
+    pub hidden: usize,
+    /// Weight initialisation.
+    pub init: Init,
+    /// Adam's learning rate.
+    pub learning_rate: f64,
+    /// Adam's `β1`.
+    pub adam_beta1: f64,
+    /// Adam's `β2`.
+    pub adam_beta2: f64,
+    /// Adam's `ε`.
+    pub adam_eps: f64,
+    /// `mse` (the paper) or `huber`.
+    pub loss: LossKind,
+    /// Huber's `δ` (used only with `loss = "huber"`).
+    pub huber_delta: f64,
+    /// Maximum global gradient L2 norm per update; 0 disables clipping.
+    pub grad_clip: f64,
+    /// Copy online weights to the target network every this many updates; 0 means no target
+    /// network (the paper's literal Algorithm 1, bootstrapping from the online network).
+    pub target_sync: usize,
+    /// Which of I's networks gives `F^I` in P's target.
+    pub follower_source: FollowerSource,
+}
+
+impl Default for LearnConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.95,
+            batch_size: 64,
+            replay_capacity: 100_000,
+            hidden: 1024,
+            init: Init::default(),
+            learning_rate: 2.5e-4,
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_eps: 1e-8,
+            loss: LossKind::Mse,
+            huber_delta: 1.0,
+            grad_clip: 0.0,
+            target_sync: 2000,
+            follower_source: FollowerSource::Online,
+        }
+    }
+}
+
+impl LearnConfig {
+    /// Adam's settings.
+    pub fn adam(&self) -> AdamConfig {
+        AdamConfig {
+            learning_rate: self.learning_rate,
+            beta1: self.adam_beta1,
+            beta2: self.adam_beta2,
+            eps: self.adam_eps,
+        }
+    }
+
+    /// Checks every field; errors name the field and its range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check::within("gamma", self.gamma, 0.0, 1.0)?;
+        check::at_least("batch_size", self.batch_size, 1)?;
+        check::at_least("hidden", self.hidden, 1)?;
+        if self.replay_capacity < self.batch_size {
+            return Err(ConfigError::out_of_range(
+                "replay_capacity",
+                self.replay_capacity,
+                &format!("an integer >= batch_size ({})", self.batch_size),
+            ));
+        }
+        check::positive("learning_rate", self.learning_rate)?;
+        if !(0.0..1.0).contains(&self.adam_beta1) {
+            return Err(ConfigError::out_of_range(
+                "adam_beta1",
+                self.adam_beta1,
+                "a number in [0, 1)",
+            ));
+        }
+        if !(0.0..1.0).contains(&self.adam_beta2) {
+            return Err(ConfigError::out_of_range(
+                "adam_beta2",
+                self.adam_beta2,
+                "a number in [0, 1)",
+            ));
+        }
+        check::positive("adam_eps", self.adam_eps)?;
+        check::positive("huber_delta", self.huber_delta)?;
+        check::non_negative("grad_clip", self.grad_clip)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_values_are_named() {
+        LearnConfig::default().validate().unwrap();
+        let bad = LearnConfig {
+            gamma: 1.5,
+            ..LearnConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("`gamma` = 1.5")
+        );
+        let bad = LearnConfig {
+            replay_capacity: 10,
+            ..LearnConfig::default()
+        };
+        let msg = bad.validate().unwrap_err().to_string();
+        assert!(
+            msg.contains("replay_capacity") && msg.contains(">= batch_size (64)"),
+            "{msg}"
+        );
+        let bad = LearnConfig {
+            learning_rate: f64::NAN,
+            ..LearnConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("learning_rate")
+        );
+    }
+}

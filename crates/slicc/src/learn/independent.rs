@@ -1,0 +1,125 @@
+//! Independent DQN (paper section V-B-1): P and I each learn `Q^k(o^k, a^k)` over their own
+//! actions from their own reward, each treating the other robot as part of the environment.
+
+use super::config::LearnConfig;
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::qnet::{QNetwork, td_targets};
+use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::env::AgentSpec;
+use crate::game::argmax;
+use crate::nn::Mlp;
+use crate::rng::{self, Rng64, Stream};
+
+/// Two independent learners sharing nothing but the replay of joint transitions.
+#[derive(Debug, Clone)]
+pub struct Independent {
+    config: LearnConfig,
+    nets: [QNetwork; 2],
+    actions: [usize; 2],
+    replay: ReplayBuffer,
+    batch: Batch,
+    explore_rng: Rng64,
+    replay_rng: Rng64,
+    next_max: Vec<f32>,
+    targets: Vec<f32>,
+}
+
+impl Independent {
+    /// A new pair of learners.
+    pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
+        let obs = [agents[0].observation_size, agents[1].observation_size];
+        let actions = [agents[0].action_count, agents[1].action_count];
+        let mut init = rng::stream(seed, Stream::NetworkInit);
+        let p = QNetwork::new("P", obs[0], actions[0], config, &mut init);
+        let i = QNetwork::new("I", obs[1], actions[1], config, &mut init);
+        let b = config.batch_size;
+        Self {
+            config: config.clone(),
+            nets: [p, i],
+            actions,
+            replay: ReplayBuffer::new(config.replay_capacity, obs),
+            batch: Batch::new(b, obs),
+            explore_rng: rng::stream(seed, Stream::Exploration),
+            replay_rng: rng::stream(seed, Stream::Replay),
+            next_max: vec![0.0; b],
+            targets: vec![0.0; b],
+        }
+    }
+
+    /// Each agent's Q-values and greedy action.
+    pub fn decide(&mut self, obs: [&[f32]; 2]) -> Result<[(usize, Vec<f32>); 2], LearnError> {
+        let mut out: [(usize, Vec<f32>); 2] = Default::default();
+        for k in 0..2 {
+            let name = self.nets[k].name();
+            let q = self.nets[k].q_values(obs[k]).to_vec();
+            let a = argmax(&q, name).map_err(|e| LearnError::from_game(name, e))?;
+            out[k] = (a, q);
+        }
+        Ok(out)
+    }
+
+    /// P's and I's networks.
+    pub fn q_networks(&self) -> [&QNetwork; 2] {
+        [&self.nets[0], &self.nets[1]]
+    }
+}
+
+impl Learner for Independent {
+    fn kind(&self) -> LearnerKind {
+        LearnerKind::Independent
+    }
+
+    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+        let mut joint = [0; 2];
+        for k in 0..2 {
+            let name = self.nets[k].name();
+            let q = self.nets[k].q_values(obs[k]);
+            let greedy = argmax(q, name).map_err(|e| LearnError::from_game(name, e))?;
+            joint[k] = explore(&mut self.explore_rng, epsilon, self.actions[k], greedy);
+        }
+        Ok(joint)
+    }
+
+    fn remember(&mut self, transition: &Transition) {
+        self.replay.push(transition);
+    }
+
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
+        let bsz = self.config.batch_size;
+        if self.replay.len() < bsz {
+            return Ok(None);
+        }
+        self.replay.sample(&mut self.replay_rng, &mut self.batch);
+        let batch = &self.batch;
+        let mut stats = LearnStats::default();
+        for k in 0..2 {
+            // ℓ^k = r^k + γ max_u Q^k(o^k', u)
+            self.nets[k].bootstrap_max(&batch.next_obs[k], bsz, &mut self.next_max, None)?;
+            td_targets(
+                &batch.rewards[k],
+                &batch.terminated,
+                &self.next_max,
+                self.config.gamma as f32,
+                &mut self.targets,
+            );
+            let loss = self.nets[k].fit(&batch.obs[k], bsz, &batch.actions[k], &self.targets)?;
+            stats.losses[k] = Some(loss);
+        }
+        Ok(Some(stats))
+    }
+
+    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
+        vec![("P", self.nets[0].online()), ("I", self.nets[1].online())]
+    }
+
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
+        let [p, i] = &mut self.nets;
+        vec![("P", p.online_mut()), ("I", i.online_mut())]
+    }
+
+    fn sync_targets(&mut self) {
+        for n in &mut self.nets {
+            n.sync_target();
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! The interface every learner implements, so the training driver treats SLiCC, centralized
+//! and independent DQN alike, and a new learner is a new file.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::replay::Transition;
+use crate::game::GameError;
+use crate::nn::Mlp;
+use crate::rng::{self, Rng64};
+
+/// Which algorithm a learner runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LearnerKind {
+    /// SLiCC: Stackelberg stage game between P's 9x9 and I's 9-vector Q-networks.
+    Slicc,
+    /// Centralized DQN over the joint action (the paper's baseline).
+    Centralized,
+    /// Independent DQN: each robot learns its own Q over its own actions.
+    Independent,
+}
+
+impl LearnerKind {
+    /// Name as written in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Slicc => "slicc",
+            Self::Centralized => "centralized",
+            Self::Independent => "independent",
+        }
+    }
+}
+
+/// A learner could not act or learn.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LearnError {
+    /// A loss, a weight or a Q-value stopped being finite.
+    #[error(
+        "network {network} diverged: {what} is not finite (try a lower learning_rate, loss = \"huber\" or grad_clip > 0)"
+    )]
+    Diverged {
+        /// Which network (`"P"`, `"I"`, `"C"`).
+        network: &'static str,
+        /// What was found.
+        what: String,
+    },
+}
+
+impl LearnError {
+    pub(crate) fn from_game(network: &'static str, e: GameError) -> Self {
+        Self::Diverged {
+            network,
+            what: e.to_string(),
+        }
+    }
+}
+
+/// Mean TD loss of one update, per network in the order of [`Learner::networks`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LearnStats {
+    /// Loss per network (unused slots are `None`).
+    pub losses: [Option<f32>; 2],
+}
+
+/// A multi-agent Q-learner for the two-robot task.
+pub trait Learner: Send {
+    /// Which algorithm this is.
+    fn kind(&self) -> LearnerKind;
+
+    /// The joint action `(a^P, a^I)` for observations `(o^P, o^I)`, each agent exploring with
+    /// probability `epsilon` (a uniformly random action instead of its own choice).
+    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError>;
+
+    /// Adds a transition to the replay buffer.
+    fn remember(&mut self, transition: &Transition);
+
+    /// One gradient step per network from a sampled minibatch, once the buffer holds one;
+    /// `None` before that.
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError>;
+
+    /// The online networks, named (`"P"`, `"I"`, `"C"`), for saving and inspection.
+    fn networks(&self) -> Vec<(&'static str, &Mlp)>;
+
+    /// The online networks, mutable, for loading. Loading also resets target networks to them.
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)>;
+
+    /// Makes every target network equal to its online network (after loading weights).
+    fn sync_targets(&mut self);
+}
+
+/// Epsilon-greedy for one agent: a uniform action with probability `epsilon`, else `greedy`.
+pub fn explore(rng: &mut Rng64, epsilon: f64, action_count: usize, greedy: usize) -> usize {
+    if rng::chance(rng, epsilon) {
+        rng::index(rng, action_count)
+    } else {
+        greedy
+    }
+}

@@ -1,0 +1,34 @@
+//! The learners of paper section IV-D (SLiCC, Algorithm 1) and section V (the centralized
+//! baseline, and independent learners), behind one [`Learner`] trait.
+
+pub mod centralized;
+pub mod config;
+pub mod independent;
+pub mod learner;
+pub mod qnet;
+pub mod replay;
+pub mod slicc;
+
+pub use centralized::Centralized;
+pub use config::{FollowerSource, LearnConfig};
+pub use independent::Independent;
+pub use learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+pub use qnet::QNetwork;
+pub use replay::{Batch, ReplayBuffer, Transition};
+pub use slicc::Slicc;
+
+use crate::env::AgentSpec;
+
+/// A boxed learner of the given kind.
+pub fn build(
+    kind: LearnerKind,
+    config: &LearnConfig,
+    agents: &[AgentSpec],
+    seed: u64,
+) -> Box<dyn Learner> {
+    match kind {
+        LearnerKind::Slicc => Box::new(Slicc::new(config, agents, seed)),
+        LearnerKind::Centralized => Box::new(Centralized::new(config, agents, seed)),
+        LearnerKind::Independent => Box::new(Independent::new(config, agents, seed)),
+    }
+}

@@ -1,0 +1,253 @@
+//! One agent's deep Q-network as the learners use it: online network, optional target
+//! network, Adam, and preallocated buffers for acting, bootstrapping and fitting.
+
+use super::config::LearnConfig;
+use super::learner::LearnError;
+use crate::game::argmax;
+use crate::nn::{Adam, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
+use crate::rng::Rng64;
+
+/// Online and target networks of one agent with their optimiser and scratch space.
+#[derive(Debug, Clone)]
+pub struct QNetwork {
+    name: &'static str,
+    online: Mlp,
+    target: Option<Mlp>,
+    adam: Adam,
+    loss: LossKind,
+    huber_delta: f32,
+    grad_clip: f64,
+    sync_every: u64,
+    updates: u64,
+    // Scratch, sized once for the minibatch.
+    act_hidden: Vec<f32>,
+    act_out: Vec<f32>,
+    hidden: Vec<f32>,
+    dz: Vec<f32>,
+    grads: Vec<f32>,
+    q: Vec<f32>,
+    grad_out: Vec<f32>,
+    next_hidden: Vec<f32>,
+    next_out: Vec<f32>,
+}
+
+impl QNetwork {
+    /// A new agent network `input -> hidden tanh -> output`.
+    pub fn new(
+        name: &'static str,
+        input: usize,
+        output: usize,
+        config: &LearnConfig,
+        init_rng: &mut Rng64,
+    ) -> Self {
+        let shape = MlpShape {
+            input,
+            hidden: config.hidden,
+            output,
+        };
+        let online = Mlp::new(shape, config.init, init_rng);
+        let target = (config.target_sync > 0).then(|| online.clone());
+        let b = config.batch_size;
+        let h = config.hidden;
+        Self {
+            name,
+            adam: Adam::new(config.adam(), shape.parameter_count()),
+            online,
+            target,
+            loss: config.loss,
+            huber_delta: config.huber_delta as f32,
+            grad_clip: config.grad_clip,
+            sync_every: config.target_sync as u64,
+            updates: 0,
+            act_hidden: vec![0.0; h],
+            act_out: vec![0.0; output],
+            hidden: vec![0.0; b * h],
+            dz: vec![0.0; b * h],
+            grads: vec![0.0; shape.parameter_count()],
+            q: vec![0.0; b],
+            grad_out: vec![0.0; b],
+            next_hidden: vec![0.0; b * h],
+            next_out: vec![0.0; b * output],
+        }
+    }
+
+    /// The network's name in logs and files.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// The online network.
+    pub fn online(&self) -> &Mlp {
+        &self.online
+    }
+
+    /// The online network, mutable (for loading weights).
+    pub fn online_mut(&mut self) -> &mut Mlp {
+        &mut self.online
+    }
+
+    /// The target network, if there is one.
+    pub fn target(&self) -> Option<&Mlp> {
+        self.target.as_ref()
+    }
+
+    /// Adam's state.
+    pub fn optimizer(&self) -> &Adam {
+        &self.adam
+    }
+
+    /// Updates applied so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Copies the online weights into the target network.
+    pub fn sync_target(&mut self) {
+        if let Some(t) = &mut self.target {
+            t.copy_from(&self.online);
+        }
+    }
+
+    /// The network bootstrap values come from: the target network, or the online one when
+    /// there is no target network (`target_sync = 0`, the paper's literal algorithm).
+    fn bootstrap(&self) -> &Mlp {
+        self.target.as_ref().unwrap_or(&self.online)
+    }
+
+    /// All outputs of the online network for one observation.
+    pub fn q_values(&mut self, obs: &[f32]) -> &[f32] {
+        self.online
+            .forward(obs, 1, &mut self.act_hidden, &mut self.act_out);
+        &self.act_out
+    }
+
+    /// For each row of `next_obs`, `max_j Q_boot(o', j)` into `max` and, when given, the
+    /// argmax into `arg`. Every output is evaluated.
+    pub fn bootstrap_max(
+        &mut self,
+        next_obs: &[f32],
+        batch: usize,
+        max: &mut [f32],
+        mut arg: Option<&mut [usize]>,
+    ) -> Result<(), LearnError> {
+        let o = self.online.shape().output;
+        let net = self.target.as_ref().unwrap_or(&self.online);
+        net.forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+        for i in 0..batch {
+            let row = &self.next_out[i * o..(i + 1) * o];
+            let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
+            max[i] = row[j];
+            if let Some(arg) = arg.as_deref_mut() {
+                arg[i] = j;
+            }
+        }
+        Ok(())
+    }
+
+    /// For each row, the online network's greedy action at `next_obs` (`F^I` of eq. 12).
+    pub fn online_argmax(
+        &mut self,
+        next_obs: &[f32],
+        batch: usize,
+        arg: &mut [usize],
+    ) -> Result<(), LearnError> {
+        let o = self.online.shape().output;
+        self.online
+            .forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+        for (i, a) in arg.iter_mut().enumerate().take(batch) {
+            let row = &self.next_out[i * o..(i + 1) * o];
+            *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
+        }
+        Ok(())
+    }
+
+    /// For each row `i`, `max_u Q_boot(o'_i, column(i, u))` over `u in 0..count`: only the
+    /// `count` outputs named are computed (P's target needs 9 of its 81).
+    pub fn bootstrap_max_over(
+        &mut self,
+        next_obs: &[f32],
+        batch: usize,
+        count: usize,
+        column: impl Fn(usize, usize) -> usize,
+        max: &mut [f32],
+    ) -> Result<(), LearnError> {
+        let h = self.online.shape().hidden;
+        let net = self.target.as_ref().unwrap_or(&self.online);
+        net.forward_hidden(next_obs, batch, &mut self.next_hidden);
+        for (i, m) in max.iter_mut().enumerate().take(batch) {
+            let hidden_row = &self.next_hidden[i * h..(i + 1) * h];
+            let mut best = f32::NEG_INFINITY;
+            for u in 0..count {
+                let v = net.output_at(hidden_row, column(i, u));
+                if v.is_nan() {
+                    return Err(LearnError::Diverged {
+                        network: self.name,
+                        what: format!("Q(o', {}) in a target", column(i, u)),
+                    });
+                }
+                best = best.max(v);
+            }
+            *m = best;
+        }
+        Ok(())
+    }
+
+    /// One gradient step on `mean loss(ℓ_i - Q(o_i, a_i))` (Algorithm 1, line 12), where
+    /// `cols[i]` is the output index of the action taken in row `i`. Returns the loss.
+    pub fn fit(
+        &mut self,
+        obs: &[f32],
+        batch: usize,
+        cols: &[usize],
+        targets: &[f32],
+    ) -> Result<f32, LearnError> {
+        let h = self.online.shape().hidden;
+        self.online.forward_hidden(obs, batch, &mut self.hidden);
+        for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
+            *q = self.online.output_at(&self.hidden[i * h..(i + 1) * h], col);
+        }
+        let loss = loss_and_grad(
+            self.loss,
+            self.huber_delta,
+            &self.q[..batch],
+            &targets[..batch],
+            &mut self.grad_out[..batch],
+        );
+        if !loss.is_finite() {
+            return Err(LearnError::Diverged {
+                network: self.name,
+                what: format!("the TD loss ({loss})"),
+            });
+        }
+        self.online.backward_one_hot(
+            obs,
+            &self.hidden,
+            batch,
+            cols,
+            &self.grad_out,
+            &mut self.dz,
+            &mut self.grads,
+        );
+        if self.grad_clip > 0.0 {
+            clip_grad_norm(&mut self.grads, self.grad_clip);
+        }
+        self.adam.step(self.online.params_mut(), &self.grads);
+        self.updates += 1;
+        if self.sync_every > 0 && self.updates % self.sync_every == 0 {
+            self.sync_target();
+        }
+        Ok(loss)
+    }
+
+    /// The bootstrap network's weights (the target network, or the online one without).
+    pub fn bootstrap_network(&self) -> &Mlp {
+        self.bootstrap()
+    }
+}
+
+/// `ℓ_i = r_i` on a terminal transition, else `r_i + γ · next_i` (Algorithm 1, lines 9-10).
+pub fn td_targets(rewards: &[f32], terminated: &[bool], next: &[f32], gamma: f32, out: &mut [f32]) {
+    for (((o, &r), &t), &n) in out.iter_mut().zip(rewards).zip(terminated).zip(next) {
+        *o = if t { r } else { r + gamma * n };
+    }
+}

@@ -1,0 +1,182 @@
+//! The replay buffer `D` of Algorithm 1: a preallocated ring of fixed-size transitions holding
+//! both agents' observations, actions, rewards and next observations, and the terminated flag.
+//! Uniform minibatch sampling from a seeded stream; nothing allocates after construction.
+
+use crate::rng::{self, Rng64};
+
+/// One joint transition `(τ^P, τ^I)`, borrowed from the caller.
+#[derive(Debug, Clone, Copy)]
+pub struct Transition<'a> {
+    /// `(o^P_t, o^I_t)`.
+    pub obs: [&'a [f32]; 2],
+    /// `(a^P_t, a^I_t)`.
+    pub actions: [usize; 2],
+    /// `(r^P_t, r^I_t)`.
+    pub rewards: [f64; 2],
+    /// `(o^P_{t+1}, o^I_{t+1})`.
+    pub next_obs: [&'a [f32]; 2],
+    /// `o_{t+1}` is terminal (the object dropped): its target is the reward alone. A time-limit
+    /// truncation is *not* terminal.
+    pub terminated: bool,
+}
+
+/// A sampled minibatch, laid out row-major per agent for the networks.
+#[derive(Debug, Clone, Default)]
+pub struct Batch {
+    /// Rows in the batch.
+    pub len: usize,
+    /// Per agent, `len x observation_size`.
+    pub obs: [Vec<f32>; 2],
+    /// Per agent, `len x observation_size`.
+    pub next_obs: [Vec<f32>; 2],
+    /// Per agent, `len` actions.
+    pub actions: [Vec<usize>; 2],
+    /// Per agent, `len` rewards.
+    pub rewards: [Vec<f32>; 2],
+    /// `len` flags.
+    pub terminated: Vec<bool>,
+}
+
+impl Batch {
+    /// An empty batch with room for `len` rows.
+    pub fn new(len: usize, obs_sizes: [usize; 2]) -> Self {
+        Self {
+            len,
+            obs: obs_sizes.map(|d| vec![0.0; len * d]),
+            next_obs: obs_sizes.map(|d| vec![0.0; len * d]),
+            actions: [vec![0; len], vec![0; len]],
+            rewards: [vec![0.0; len], vec![0.0; len]],
+            terminated: vec![false; len],
+        }
+    }
+}
+
+/// The ring buffer.
+#[derive(Debug, Clone)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_sizes: [usize; 2],
+    len: usize,
+    cursor: usize,
+    obs: [Vec<f32>; 2],
+    next_obs: [Vec<f32>; 2],
+    actions: [Vec<u16>; 2],
+    rewards: [Vec<f32>; 2],
+    terminated: Vec<bool>,
+}
+
+impl ReplayBuffer {
+    /// A buffer for `capacity` transitions of agents with these observation sizes.
+    pub fn new(capacity: usize, obs_sizes: [usize; 2]) -> Self {
+        Self {
+            capacity,
+            obs_sizes,
+            len: 0,
+            cursor: 0,
+            obs: obs_sizes.map(|d| vec![0.0; capacity * d]),
+            next_obs: obs_sizes.map(|d| vec![0.0; capacity * d]),
+            actions: [vec![0; capacity], vec![0; capacity]],
+            rewards: [vec![0.0; capacity], vec![0.0; capacity]],
+            terminated: vec![false; capacity],
+        }
+    }
+
+    /// Transitions held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Nothing stored yet.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Maximum transitions held.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Where the next transition goes.
+    pub fn cursor(&self) -> usize {
+        self.cursor
+    }
+
+    /// Stores a transition, overwriting the oldest once full.
+    pub fn push(&mut self, t: &Transition) {
+        let c = self.cursor;
+        for k in 0..2 {
+            let d = self.obs_sizes[k];
+            self.obs[k][c * d..(c + 1) * d].copy_from_slice(&t.obs[k][..d]);
+            self.next_obs[k][c * d..(c + 1) * d].copy_from_slice(&t.next_obs[k][..d]);
+            self.actions[k][c] = t.actions[k] as u16;
+            self.rewards[k][c] = t.rewards[k] as f32;
+        }
+        self.terminated[c] = t.terminated;
+        self.cursor = (c + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// Fills `batch` with `batch.len` transitions drawn uniformly with replacement.
+    pub fn sample(&self, rng: &mut Rng64, batch: &mut Batch) {
+        assert!(!self.is_empty(), "sample from an empty replay buffer");
+        for row in 0..batch.len {
+            let j = rng::index(rng, self.len);
+            for k in 0..2 {
+                let d = self.obs_sizes[k];
+                batch.obs[k][row * d..(row + 1) * d]
+                    .copy_from_slice(&self.obs[k][j * d..(j + 1) * d]);
+                batch.next_obs[k][row * d..(row + 1) * d]
+                    .copy_from_slice(&self.next_obs[k][j * d..(j + 1) * d]);
+                batch.actions[k][row] = self.actions[k][j] as usize;
+                batch.rewards[k][row] = self.rewards[k][j];
+            }
+            batch.terminated[row] = self.terminated[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Stream, stream};
+
+    fn push(buf: &mut ReplayBuffer, v: f32) {
+        let op = [v; 2];
+        let oi = [v + 0.5];
+        let np = [v + 1.0; 2];
+        let ni = [v + 1.5];
+        buf.push(&Transition {
+            obs: [&op, &oi],
+            actions: [v as usize % 3, 1],
+            rewards: [v as f64, -(v as f64)],
+            next_obs: [&np, &ni],
+            terminated: v as usize % 2 == 0,
+        });
+    }
+
+    #[test]
+    fn ring_overwrites_the_oldest_and_rows_stay_consistent() {
+        let mut buf = ReplayBuffer::new(4, [2, 1]);
+        for v in 0..6 {
+            push(&mut buf, v as f32);
+        }
+        assert_eq!(buf.len(), 4);
+        assert_eq!(buf.cursor(), 2);
+        let mut batch = Batch::new(64, [2, 1]);
+        buf.sample(&mut stream(0, Stream::Replay), &mut batch);
+        let mut seen = std::collections::BTreeSet::new();
+        for r in 0..64 {
+            let v = batch.obs[0][2 * r];
+            assert!(v >= 2.0, "value {v} should have been overwritten");
+            seen.insert(v as i32);
+            assert_eq!(batch.obs[1][r], v + 0.5);
+            assert_eq!(batch.next_obs[0][2 * r + 1], v + 1.0);
+            assert_eq!(batch.next_obs[1][r], v + 1.5);
+            assert_eq!(batch.rewards[0][r], v);
+            assert_eq!(batch.rewards[1][r], -v);
+            assert_eq!(batch.actions[0][r], v as usize % 3);
+            assert_eq!(batch.terminated[r], v as usize % 2 == 0);
+        }
+        assert_eq!(seen.len(), 4, "uniform sampling reaches every slot");
+    }
+}

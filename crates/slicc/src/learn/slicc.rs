@@ -1,0 +1,216 @@
+//! SLiCC, paper Algorithm 1. P learns a payoff matrix `Q^P(o^P, u^P, u^I)` (output
+//! `n_I * u^P + u^I`), I a payoff vector `Q^I(o^I, u^I)`; every step is the Stackelberg stage
+//! game of eqs. 5-7, and each network is fitted to its own target (eqs. 10-12).
+
+use super::config::{FollowerSource, LearnConfig};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::qnet::{QNetwork, td_targets};
+use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::env::AgentSpec;
+use crate::game::{PayoffMatrix, StackelbergDecision, solve};
+use crate::nn::Mlp;
+use crate::rng::{self, Rng64, Stream};
+
+/// The SLiCC learner: prosocial P and introspective I.
+#[derive(Debug, Clone)]
+pub struct Slicc {
+    config: LearnConfig,
+    n_p: usize,
+    n_i: usize,
+    p: QNetwork,
+    i: QNetwork,
+    replay: ReplayBuffer,
+    batch: Batch,
+    explore_rng: Rng64,
+    replay_rng: Rng64,
+    next_max_p: Vec<f32>,
+    next_max_i: Vec<f32>,
+    follower_next: Vec<usize>,
+    targets_p: Vec<f32>,
+    targets_i: Vec<f32>,
+    joint_cols: Vec<usize>,
+}
+
+impl Slicc {
+    /// A new learner for agents `[P, I]`, all randomness from `seed`.
+    pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
+        let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
+        let obs = [agents[0].observation_size, agents[1].observation_size];
+        let mut init = rng::stream(seed, Stream::NetworkInit);
+        // Algorithm 1, line 1: P outputs |A^P| x |A^I|, I outputs |A^I|.
+        let p = QNetwork::new("P", obs[0], n_p * n_i, config, &mut init);
+        let i = QNetwork::new("I", obs[1], n_i, config, &mut init);
+        let b = config.batch_size;
+        Self {
+            config: config.clone(),
+            n_p,
+            n_i,
+            p,
+            i,
+            replay: ReplayBuffer::new(config.replay_capacity, obs),
+            batch: Batch::new(b, obs),
+            explore_rng: rng::stream(seed, Stream::Exploration),
+            replay_rng: rng::stream(seed, Stream::Replay),
+            next_max_p: vec![0.0; b],
+            next_max_i: vec![0.0; b],
+            follower_next: vec![0; b],
+            targets_p: vec![0.0; b],
+            targets_i: vec![0.0; b],
+            joint_cols: vec![0; b],
+        }
+    }
+
+    /// The stage game at one observation, without exploration (eqs. 5-7), plus the payoffs it
+    /// was solved on: `(decision, Q^P (n_P x n_I, row-major), Q^I)`.
+    pub fn decide(
+        &mut self,
+        obs: [&[f32]; 2],
+    ) -> Result<(StackelbergDecision, Vec<f32>, Vec<f32>), LearnError> {
+        let q_p = self.p.q_values(obs[0]).to_vec();
+        let q_i = self.i.q_values(obs[1]).to_vec();
+        let m = PayoffMatrix::new(&q_p, self.n_p, self.n_i)
+            .map_err(|e| LearnError::from_game("P", e))?;
+        let d = solve(&m, &q_i).map_err(|e| LearnError::from_game("P", e))?;
+        Ok((d, q_p, q_i))
+    }
+
+    /// Algorithm 1, lines 9-10, for every row of `batch`; read them with [`Slicc::targets`].
+    ///
+    /// ```text
+    /// ℓ^P = r^P + γ max_u Q^P(o^P', u, F^I(o^I'))     (eq. 10, with F^I of eq. 12)
+    /// ℓ^I = r^I + γ max_u Q^I(o^I', u)                (eq. 11)
+    /// ```
+    /// and the reward alone on a terminal transition.
+    pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
+        let bsz = batch.len;
+        let gamma = self.config.gamma as f32;
+        // I's bootstrap value max_u Q^I(o^I', u) (and F^I too, when it comes from the target).
+        let follower_from_target = self.config.follower_source == FollowerSource::Target;
+        self.i.bootstrap_max(
+            &batch.next_obs[1],
+            bsz,
+            &mut self.next_max_i,
+            follower_from_target.then_some(&mut self.follower_next[..]),
+        )?;
+        // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
+        if !follower_from_target {
+            self.i
+                .online_argmax(&batch.next_obs[1], bsz, &mut self.follower_next)?;
+        }
+        // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated.
+        let n_i = self.n_i;
+        let follower = &self.follower_next;
+        self.p.bootstrap_max_over(
+            &batch.next_obs[0],
+            bsz,
+            self.n_p,
+            |row, u| n_i * u + follower[row],
+            &mut self.next_max_p,
+        )?;
+        td_targets(
+            &batch.rewards[0],
+            &batch.terminated,
+            &self.next_max_p,
+            gamma,
+            &mut self.targets_p,
+        );
+        td_targets(
+            &batch.rewards[1],
+            &batch.terminated,
+            &self.next_max_i,
+            gamma,
+            &mut self.targets_i,
+        );
+        Ok(())
+    }
+
+    /// The targets `(ℓ^P, ℓ^I)` of the last [`Slicc::compute_targets`].
+    pub fn targets(&self) -> (&[f32], &[f32]) {
+        (&self.targets_p, &self.targets_i)
+    }
+
+    /// Line 12: one gradient step of `(ℓ^k - Q^k)²` for each network, `Q^P` at the joint
+    /// action taken (`n_I a^P + a^I`), `Q^I` at I's action.
+    fn fit_targets(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+        let bsz = batch.len;
+        for (c, (&a_p, &a_i)) in self
+            .joint_cols
+            .iter_mut()
+            .zip(batch.actions[0].iter().zip(&batch.actions[1]))
+        {
+            *c = self.n_i * a_p + a_i;
+        }
+        let loss_p = self
+            .p
+            .fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
+        let loss_i = self
+            .i
+            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i)?;
+        Ok(LearnStats {
+            losses: [Some(loss_p), Some(loss_i)],
+        })
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &ReplayBuffer {
+        &self.replay
+    }
+
+    /// P's and I's networks.
+    pub fn q_networks(&self) -> [&QNetwork; 2] {
+        [&self.p, &self.i]
+    }
+}
+
+impl Learner for Slicc {
+    fn kind(&self) -> LearnerKind {
+        LearnerKind::Slicc
+    }
+
+    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+        // Algorithm 1, lines 5-6: the stage game, then each agent epsilon-greedily.
+        let q_i = self.i.q_values(obs[1]);
+        let b = crate::game::best_response(q_i).map_err(|e| LearnError::from_game("I", e))?; // eq. 7
+        let q_p = self.p.q_values(obs[0]);
+        let m = PayoffMatrix::new(q_p, self.n_p, self.n_i)
+            .map_err(|e| LearnError::from_game("P", e))?;
+        let (e_p, e_i) =
+            crate::game::expected_pair(&m).map_err(|e| LearnError::from_game("P", e))?; // eq. 5
+        let (leader, _) = crate::game::leader_action(&m, b, m.get(e_p, e_i))
+            .map_err(|e| LearnError::from_game("P", e))?; // eq. 6
+        let a_p = explore(&mut self.explore_rng, epsilon, self.n_p, leader);
+        let a_i = explore(&mut self.explore_rng, epsilon, self.n_i, b);
+        Ok([a_p, a_i])
+    }
+
+    fn remember(&mut self, transition: &Transition) {
+        self.replay.push(transition); // Algorithm 1, line 7
+    }
+
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
+        if self.replay.len() < self.config.batch_size {
+            return Ok(None);
+        }
+        // Line 8: a minibatch from D. Taken out of `self` for the duration (no allocation).
+        let mut batch = std::mem::take(&mut self.batch);
+        self.replay.sample(&mut self.replay_rng, &mut batch);
+        let result = self
+            .compute_targets(&batch)
+            .and_then(|()| self.fit_targets(&batch));
+        self.batch = batch;
+        result.map(Some)
+    }
+
+    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
+        vec![("P", self.p.online()), ("I", self.i.online())]
+    }
+
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
+        vec![("P", self.p.online_mut()), ("I", self.i.online_mut())]
+    }
+
+    fn sync_targets(&mut self) {
+        self.p.sync_target();
+        self.i.sync_target();
+    }
+}

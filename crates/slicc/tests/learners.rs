@@ -1,0 +1,279 @@
+//! The learners: targets against hand computation, learning on one-state games whose outcome is
+//! known, and bit-for-bit determinism.
+
+use slicc::env::{MatrixGame, MultiAgentEnv, TransportConfig, TransportEnv};
+use slicc::learn::{
+    Batch, Centralized, FollowerSource, Independent, LearnConfig, Learner, LearnerKind, Slicc,
+    build,
+};
+use slicc::nn::Mlp;
+use slicc::train::EpisodeRunner;
+
+fn small(batch: usize, target_sync: usize) -> LearnConfig {
+    LearnConfig {
+        hidden: 4,
+        batch_size: batch,
+        replay_capacity: 100,
+        gamma: 0.9,
+        target_sync,
+        ..LearnConfig::default()
+    }
+}
+
+/// `[W1 | b1 | W2 | b2]` for a 4-unit hidden layer.
+fn set(net: &mut Mlp, w1: &[f32], b1: &[f32], w2: &[f32], b2: &[f32]) {
+    let p: Vec<f32> = [w1, b1, w2, b2].concat();
+    net.params_mut().copy_from_slice(&p);
+}
+
+/// P: `Q^P(o, u, j) = 0.05 j - 0.1 |u - j|` whatever `o` (so column j's maximum is 0.05 j).
+fn p_table() -> Vec<f32> {
+    (0..81)
+        .map(|k| {
+            let (u, j) = ((k / 9) as f32, (k % 9) as f32);
+            0.05 * j - 0.1 * (u - j).abs()
+        })
+        .collect()
+}
+
+/// I: `Q^I(o, u) = c_u + w_u tanh(o_0)` with `c = (0, 0.1, 0, ...)`, `w = (0, 0, 1, -1, 0, ...)`.
+fn set_i(net: &mut Mlp, flip: bool) {
+    let mut w1 = vec![0.0; 16];
+    w1[0] = 1.0; // h_0 = tanh(o_0)
+    let mut w2 = vec![0.0; 36];
+    let s = if flip { -1.0 } else { 1.0 };
+    w2[2 * 4] = s;
+    w2[3 * 4] = -s;
+    let mut b2 = vec![0.0; 9];
+    b2[1] = 0.1;
+    set(net, &w1, &[0.0; 4], &w2, &b2);
+}
+
+fn set_p(net: &mut Mlp) {
+    set(
+        net,
+        &[0.0; 32],
+        &[0.5, 0.0, 0.0, 0.0],
+        &vec![0.0; 81 * 4],
+        &p_table(),
+    );
+}
+
+/// Four transitions whose next observations put I's greedy action at 2, 3, 1 and 2.
+fn hand_batch() -> Batch {
+    let mut b = Batch::new(4, [8, 4]);
+    let next_x = [2.0, -2.0, 0.0, 2.0];
+    for (row, &x) in next_x.iter().enumerate() {
+        b.next_obs[1][row * 4] = x;
+        b.next_obs[0][row * 8 + 4] = x;
+    }
+    b.rewards[0] = vec![1.0, 0.5, -0.2, 3.0];
+    b.rewards[1] = vec![-1.0, 0.2, 0.3, 4.0];
+    b.terminated = vec![false, false, false, true];
+    b
+}
+
+#[test]
+fn slicc_targets_match_hand_computation() {
+    let agents = TransportEnv::new(TransportConfig::default(), 0)
+        .unwrap()
+        .agents()
+        .to_vec();
+    let mut l = Slicc::new(&small(4, 0), &agents, 0);
+    {
+        let mut nets = l.networks_mut();
+        set_p(nets[0].1);
+        set_i(nets[1].1, false);
+    }
+    l.compute_targets(&hand_batch()).unwrap();
+    let (tp, ti) = l.targets();
+    let t2 = 2.0f64.tanh() as f32;
+    // Row 0: F^I = 2, max_u Q^P(·, u, 2) = 0.10, max Q^I = tanh 2.
+    // Row 1: F^I = 3 → 0.15.  Row 2: o_0 = 0 → Q^I = (0, 0.1, 0, ...), F^I = 1 → 0.05.
+    // Row 3: terminal: the rewards alone.
+    let want_p = [1.0 + 0.9 * 0.10, 0.5 + 0.9 * 0.15, -0.2 + 0.9 * 0.05, 3.0];
+    let want_i = [-1.0 + 0.9 * t2, 0.2 + 0.9 * t2, 0.3 + 0.9 * 0.1, 4.0];
+    for r in 0..4 {
+        assert!(
+            (tp[r] - want_p[r]).abs() < 1e-5,
+            "P row {r}: {} vs {}",
+            tp[r],
+            want_p[r]
+        );
+        assert!(
+            (ti[r] - want_i[r]).abs() < 1e-5,
+            "I row {r}: {} vs {}",
+            ti[r],
+            want_i[r]
+        );
+    }
+}
+
+#[test]
+fn follower_source_selects_which_network_predicts_i() {
+    let agents = TransportEnv::new(TransportConfig::default(), 0)
+        .unwrap()
+        .agents()
+        .to_vec();
+    let run = |source: FollowerSource| {
+        let config = LearnConfig {
+            follower_source: source,
+            ..small(4, 1000)
+        };
+        let mut l = Slicc::new(&config, &agents, 0);
+        {
+            let mut nets = l.networks_mut();
+            set_p(nets[0].1);
+            set_i(nets[1].1, false);
+        }
+        l.sync_targets();
+        // Now change only I's online network: its greedy action at o_0 = 2 becomes 3.
+        set_i(l.networks_mut()[1].1, true);
+        l.compute_targets(&hand_batch()).unwrap();
+        l.targets().0.to_vec()
+    };
+    let online = run(FollowerSource::Online);
+    let target = run(FollowerSource::Target);
+    // Row 0 (o_0 = 2): online I now prefers 3 → 0.15; target I still prefers 2 → 0.10.
+    assert!((online[0] - (1.0 + 0.9 * 0.15)).abs() < 1e-5, "{online:?}");
+    assert!((target[0] - (1.0 + 0.9 * 0.10)).abs() < 1e-5, "{target:?}");
+}
+
+#[test]
+fn centralized_target_maximises_over_all_joint_actions() {
+    let agents = TransportEnv::new(TransportConfig::default(), 0)
+        .unwrap()
+        .agents()
+        .to_vec();
+    let mut l = Centralized::new(&small(4, 0), &agents, 0);
+    set_p(l.networks_mut()[0].1);
+    l.compute_targets(&hand_batch()).unwrap();
+    // max over the whole table: column 8, row 8: 0.4. Rewards are agent 0's (r^g).
+    let want = [1.0 + 0.9 * 0.4, 0.5 + 0.9 * 0.4, -0.2 + 0.9 * 0.4, 3.0];
+    for (g, w) in l.targets().iter().zip(want) {
+        assert!((g - w).abs() < 1e-5, "{g} vs {w}");
+    }
+}
+
+fn matrix_config() -> LearnConfig {
+    LearnConfig {
+        hidden: 16,
+        batch_size: 16,
+        replay_capacity: 2000,
+        learning_rate: 1e-2,
+        target_sync: 0,
+        ..LearnConfig::default()
+    }
+}
+
+/// Trains with uniform exploration (every joint action is tried) and returns the learner.
+fn train_on(game: &mut MatrixGame, learner: &mut dyn Learner, episodes: usize) {
+    let mut runner = EpisodeRunner::new(game);
+    for _ in 0..episodes {
+        runner.run(game, learner, 1.0, true, |_, _, _| {}).unwrap();
+    }
+}
+
+#[rustfmt::skip]
+const A: [f64; 9] = [
+    1.0, 0.0, 0.2,
+    0.3, 0.6, 0.1,
+    0.0, 0.5, 0.9,
+];
+
+#[test]
+fn slicc_reaches_the_stackelberg_outcome_of_a_matrix_game() {
+    // P's favourite cell is (0, 0), but I's payoff depends only on its own action and is
+    // highest at 2. The stage game predicts: I plays 2, P plays its best reply to 2, row 2.
+    let b = [0.1, 0.2, 1.0];
+    let reward_i: Vec<f64> = (0..9).map(|k| b[k % 3]).collect();
+    let mut game = MatrixGame::new(3, 3, A.to_vec(), reward_i);
+    let mut l = Slicc::new(&matrix_config(), game.agents(), 7);
+    let obs = ([1.0f32; 2], [1.0f32; 1]);
+    let before = l.decide([&obs.0, &obs.1]).unwrap().0;
+    train_on(&mut game, &mut l, 1500);
+    let (d, q_p, q_i) = l.decide([&obs.0, &obs.1]).unwrap();
+    assert_eq!(d.expected, (0, 0), "Q^P {q_p:?}");
+    assert_eq!(d.best_response, 2, "Q^I {q_i:?}");
+    assert_eq!(d.joint(), (2, 2));
+    // It learned the payoffs themselves, not just their order.
+    for (q, a) in q_p.iter().zip(A) {
+        assert!((*q as f64 - a).abs() < 0.1, "Q^P {q_p:?}");
+    }
+    assert_ne!(
+        before.joint(),
+        (2, 2),
+        "the untrained decision should differ (seed 7)"
+    );
+    // Greedy play now earns the Stackelberg payoffs.
+    let mut r = [0.0; 2];
+    game.reset(None);
+    let a = l.act([&obs.0, &obs.1], 0.0).unwrap();
+    game.step(&a, &mut r).unwrap();
+    assert_eq!(r, [0.9, 1.0]);
+}
+
+#[test]
+fn centralized_reaches_the_joint_optimum_of_a_team_game() {
+    let mut game = MatrixGame::new(3, 3, A.to_vec(), A.to_vec());
+    let mut l = Centralized::new(&matrix_config(), game.agents(), 3);
+    train_on(&mut game, &mut l, 1500);
+    let ((a_p, a_i), _) = l.decide(&[1.0, 1.0]).unwrap();
+    assert_eq!((a_p, a_i), (0, 0));
+}
+
+#[test]
+fn independent_learners_each_find_their_own_best_action() {
+    let c = [0.2, 0.9, 0.1];
+    let b = [0.5, 0.0, 0.3];
+    let reward_p: Vec<f64> = (0..9).map(|k| c[k / 3]).collect();
+    let reward_i: Vec<f64> = (0..9).map(|k| b[k % 3]).collect();
+    let mut game = MatrixGame::new(3, 3, reward_p, reward_i);
+    let mut l = Independent::new(&matrix_config(), game.agents(), 5);
+    train_on(&mut game, &mut l, 1000);
+    let [(ap, _), (ai, _)] = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
+    assert_eq!((ap, ai), (1, 0));
+}
+
+fn transport_run(kind: LearnerKind, seed: u64) -> Vec<Vec<f32>> {
+    let mut env_config = TransportConfig::default();
+    env_config.episode.max_steps = 20;
+    if kind == LearnerKind::Centralized {
+        env_config.reward = slicc::env::RewardPrototype::Global;
+    }
+    let mut env = TransportEnv::new(env_config, seed).unwrap();
+    let config = LearnConfig {
+        hidden: 32,
+        batch_size: 16,
+        replay_capacity: 500,
+        target_sync: 50,
+        ..LearnConfig::default()
+    };
+    let mut l = build(kind, &config, env.agents(), seed);
+    let mut runner = EpisodeRunner::new(&env);
+    for e in 0..15 {
+        runner
+            .run(&mut env, l.as_mut(), 0.99f64.powi(e), true, |_, _, _| {})
+            .unwrap();
+    }
+    l.networks()
+        .iter()
+        .map(|(_, n)| n.params().to_vec())
+        .collect()
+}
+
+#[test]
+fn seeded_runs_give_bit_identical_weights() {
+    for kind in [
+        LearnerKind::Slicc,
+        LearnerKind::Centralized,
+        LearnerKind::Independent,
+    ] {
+        let a = transport_run(kind, 11);
+        let b = transport_run(kind, 11);
+        let bits =
+            |w: &Vec<Vec<f32>>| -> Vec<u32> { w.concat().iter().map(|x| x.to_bits()).collect() };
+        assert_eq!(bits(&a), bits(&b), "{kind:?}");
+        assert_ne!(bits(&a), bits(&transport_run(kind, 12)), "{kind:?}");
+    }
+}
