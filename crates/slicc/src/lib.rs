@@ -23,6 +23,7 @@ pub mod game;
 pub mod learn;
 pub mod nn;
 pub mod rng;
+pub mod state;
 pub mod train;
 
 pub use error::ConfigError;

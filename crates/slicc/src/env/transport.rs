@@ -7,6 +7,7 @@ use super::dynamics::{Noise, RobotState, distance};
 use super::reward::{self, RewardTerms};
 use crate::error::ConfigError;
 use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// Index of the prosocial agent in joint actions, rewards and observations.
 pub const PROSOCIAL: usize = 0;
@@ -99,6 +100,19 @@ impl TransportEnv {
     fn reseed(&mut self, seed: u64) {
         self.init_rng = rng::stream(seed, Stream::EnvInit);
         self.noise_rng = rng::stream(seed, Stream::EnvNoise);
+    }
+
+    /// Saves the generator states (between episodes, that is all the environment's state).
+    pub fn save_state(&self, w: &mut StateWriter) {
+        w.value("rng.env_init", &self.init_rng);
+        w.value("rng.env_noise", &self.noise_rng);
+    }
+
+    /// Restores what [`TransportEnv::save_state`] saved.
+    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.init_rng = r.value("rng.env_init")?;
+        self.noise_rng = r.value("rng.env_noise")?;
+        Ok(())
     }
 
     /// The task's configuration.

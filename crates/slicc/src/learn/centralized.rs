@@ -3,13 +3,14 @@
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
 use super::config::LearnConfig;
-use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, ReplayBuffer, Transition};
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, joint_argmax};
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// The centralized learner.
 #[derive(Debug, Clone)]
@@ -102,6 +103,11 @@ impl Learner for Centralized {
         ])
     }
 
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+        let (joint, q) = self.decide(obs[0])?;
+        Ok(Decision::Centralized { q, joint })
+    }
+
     fn remember(&mut self, transition: &Transition) {
         self.replay.push(transition);
     }
@@ -139,5 +145,20 @@ impl Learner for Centralized {
 
     fn sync_targets(&mut self) {
         self.c.sync_target();
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        self.c.save_state(w);
+        self.replay.save_state(w);
+        w.value("rng.explore", &self.explore_rng);
+        w.value("rng.replay", &self.replay_rng);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.c.load_state(r)?;
+        self.replay.load_state(r)?;
+        self.explore_rng = r.value("rng.explore")?;
+        self.replay_rng = r.value("rng.replay")?;
+        Ok(())
     }
 }

@@ -2,13 +2,14 @@
 //! actions from their own reward, each treating the other robot as part of the environment.
 
 use super::config::LearnConfig;
-use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, ReplayBuffer, Transition};
 use crate::env::AgentSpec;
 use crate::game::argmax;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// Two independent learners sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]
@@ -80,6 +81,15 @@ impl Learner for Independent {
         Ok(joint)
     }
 
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+        let [(a_p, q_p), (a_i, q_i)] = self.decide(obs)?;
+        Ok(Decision::Independent {
+            q_p,
+            q_i,
+            joint: (a_p, a_i),
+        })
+    }
+
     fn remember(&mut self, transition: &Transition) {
         self.replay.push(transition);
     }
@@ -121,5 +131,24 @@ impl Learner for Independent {
         for n in &mut self.nets {
             n.sync_target();
         }
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        for n in &self.nets {
+            n.save_state(w);
+        }
+        self.replay.save_state(w);
+        w.value("rng.explore", &self.explore_rng);
+        w.value("rng.replay", &self.replay_rng);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        for n in &mut self.nets {
+            n.load_state(r)?;
+        }
+        self.replay.load_state(r)?;
+        self.explore_rng = r.value("rng.explore")?;
+        self.replay_rng = r.value("rng.replay")?;
+        Ok(())
     }
 }

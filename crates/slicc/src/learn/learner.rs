@@ -8,6 +8,7 @@ use super::replay::Transition;
 use crate::game::GameError;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// Which algorithm a learner runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,6 +57,46 @@ impl LearnError {
     }
 }
 
+/// One greedy decision with everything that led to it, for `slicc inspect`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    /// SLiCC's stage game (eqs. 5-7).
+    Slicc {
+        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        q_p: Vec<f32>,
+        /// `Q^I(o^I, u^I)`.
+        q_i: Vec<f32>,
+        /// Expected pair, best response, P's action and the gap of eq. 6.
+        decision: crate::game::StackelbergDecision,
+    },
+    /// The centralized joint argmax.
+    Centralized {
+        /// `Q(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        q: Vec<f32>,
+        /// `(a^P, a^I)`.
+        joint: (usize, usize),
+    },
+    /// Each independent learner's greedy action.
+    Independent {
+        /// `Q^P(o^P, u^P)`.
+        q_p: Vec<f32>,
+        /// `Q^I(o^I, u^I)`.
+        q_i: Vec<f32>,
+        /// `(a^P, a^I)`.
+        joint: (usize, usize),
+    },
+}
+
+impl Decision {
+    /// The joint action played greedily.
+    pub fn joint(&self) -> (usize, usize) {
+        match self {
+            Self::Slicc { decision, .. } => decision.joint(),
+            Self::Centralized { joint, .. } | Self::Independent { joint, .. } => *joint,
+        }
+    }
+}
+
 /// Mean TD loss of one update, per network in the order of [`Learner::networks`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LearnStats {
@@ -72,6 +113,9 @@ pub trait Learner: Send {
     /// probability `epsilon` (a uniformly random action instead of its own choice).
     fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError>;
 
+    /// The greedy decision at `(o^P, o^I)` with the Q-values behind it.
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError>;
+
     /// Adds a transition to the replay buffer.
     fn remember(&mut self, transition: &Transition);
 
@@ -87,11 +131,19 @@ pub trait Learner: Send {
 
     /// Makes every target network equal to its online network (after loading weights).
     fn sync_targets(&mut self);
+
+    /// Saves everything needed to continue exactly: networks, optimiser states, replay
+    /// buffer, generator states.
+    fn save_state(&self, w: &mut StateWriter);
+
+    /// Restores what [`Learner::save_state`] saved.
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError>;
 }
 
 /// Epsilon-greedy for one agent: a uniform action with probability `epsilon`, else `greedy`.
+/// With `epsilon <= 0` nothing is drawn, so greedy evaluation leaves the stream untouched.
 pub fn explore(rng: &mut Rng64, epsilon: f64, action_count: usize, greedy: usize) -> usize {
-    if rng::chance(rng, epsilon) {
+    if epsilon > 0.0 && rng::chance(rng, epsilon) {
         rng::index(rng, action_count)
     } else {
         greedy

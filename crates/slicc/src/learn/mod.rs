@@ -12,7 +12,7 @@ pub mod slicc;
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LearnConfig};
 pub use independent::Independent;
-pub use learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 pub use qnet::QNetwork;
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use slicc::Slicc;

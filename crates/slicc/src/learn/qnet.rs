@@ -6,6 +6,7 @@ use super::learner::LearnError;
 use crate::game::argmax;
 use crate::nn::{Adam, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
 use crate::rng::Rng64;
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// Online and target networks of one agent with their optimiser and scratch space.
 #[derive(Debug, Clone)]
@@ -237,6 +238,38 @@ impl QNetwork {
             self.sync_target();
         }
         Ok(loss)
+    }
+
+    /// Saves online and target weights, Adam's moments and step count, and the update count.
+    pub fn save_state(&self, w: &mut StateWriter) {
+        let n = self.name;
+        w.f32s(&format!("{n}.online"), self.online.params());
+        if let Some(t) = &self.target {
+            w.f32s(&format!("{n}.target"), t.params());
+        }
+        let (m, v) = self.adam.moments();
+        w.f32s(&format!("{n}.adam.m"), m);
+        w.f32s(&format!("{n}.adam.v"), v);
+        w.value(&format!("{n}.adam.t"), &self.adam.steps());
+        w.value(&format!("{n}.updates"), &self.updates);
+    }
+
+    /// Restores what [`QNetwork::save_state`] saved; sizes must match this network's.
+    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        let n = self.name;
+        r.f32s_into(&format!("{n}.online"), self.online.params_mut())?;
+        if let Some(t) = &mut self.target {
+            r.f32s_into(&format!("{n}.target"), t.params_mut())?;
+        }
+        let len = self.online.params().len();
+        let mut m = vec![0.0; len];
+        let mut v = vec![0.0; len];
+        r.f32s_into(&format!("{n}.adam.m"), &mut m)?;
+        r.f32s_into(&format!("{n}.adam.v"), &mut v)?;
+        let t: u64 = r.value(&format!("{n}.adam.t"))?;
+        self.adam.restore(&m, &v, t);
+        self.updates = r.value(&format!("{n}.updates"))?;
+        Ok(())
     }
 
     /// The bootstrap network's weights (the target network, or the online one without).

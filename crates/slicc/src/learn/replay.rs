@@ -3,6 +3,7 @@
 //! Uniform minibatch sampling from a seeded stream; nothing allocates after construction.
 
 use crate::rng::{self, Rng64};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// One joint transition `(τ^P, τ^I)`, borrowed from the caller.
 #[derive(Debug, Clone, Copy)]
@@ -114,6 +115,66 @@ impl ReplayBuffer {
         self.terminated[c] = t.terminated;
         self.cursor = (c + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// Saves contents, length and cursor (only the filled part of the ring).
+    pub fn save_state(&self, w: &mut StateWriter) {
+        let n = self.len;
+        for k in 0..2 {
+            let d = self.obs_sizes[k];
+            w.f32s(&format!("replay.obs.{k}"), &self.obs[k][..n * d]);
+            w.f32s(&format!("replay.next_obs.{k}"), &self.next_obs[k][..n * d]);
+            w.u64s(
+                &format!("replay.actions.{k}"),
+                self.actions[k][..n].iter().map(|&a| a as u64),
+            );
+            w.f32s(&format!("replay.rewards.{k}"), &self.rewards[k][..n]);
+        }
+        w.u8s(
+            "replay.terminated",
+            self.terminated[..n].iter().map(|&t| t as u8),
+        );
+        w.value("replay.len", &self.len);
+        w.value("replay.cursor", &self.cursor);
+    }
+
+    /// Restores what [`ReplayBuffer::save_state`] saved.
+    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        let n: usize = r.value("replay.len")?;
+        let cursor: usize = r.value("replay.cursor")?;
+        if n > self.capacity || cursor >= self.capacity.max(1) {
+            return Err(StateError::Entry {
+                source_name: "checkpoint".into(),
+                name: "replay.len".into(),
+                problem: format!(
+                    "{n} (cursor {cursor}) does not fit a buffer of capacity {}",
+                    self.capacity
+                ),
+            });
+        }
+        for k in 0..2 {
+            let d = self.obs_sizes[k];
+            r.f32s_into(&format!("replay.obs.{k}"), &mut self.obs[k][..n * d])?;
+            r.f32s_into(
+                &format!("replay.next_obs.{k}"),
+                &mut self.next_obs[k][..n * d],
+            )?;
+            let actions = r.u64s(&format!("replay.actions.{k}"), n)?;
+            for (a, v) in self.actions[k].iter_mut().zip(actions) {
+                *a = v as u16;
+            }
+            r.f32s_into(&format!("replay.rewards.{k}"), &mut self.rewards[k][..n])?;
+        }
+        for (t, &v) in self
+            .terminated
+            .iter_mut()
+            .zip(r.u8s("replay.terminated", n)?)
+        {
+            *t = v != 0;
+        }
+        self.len = n;
+        self.cursor = cursor;
+        Ok(())
     }
 
     /// Fills `batch` with `batch.len` transitions drawn uniformly with replacement.

@@ -3,13 +3,14 @@
 //! game of eqs. 5-7, and each network is fitted to its own target (eqs. 10-12).
 
 use super::config::{FollowerSource, LearnConfig};
-use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, ReplayBuffer, Transition};
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, StackelbergDecision, solve};
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// The SLiCC learner: prosocial P and introspective I.
 #[derive(Debug, Clone)]
@@ -183,6 +184,11 @@ impl Learner for Slicc {
         Ok([a_p, a_i])
     }
 
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+        let (decision, q_p, q_i) = self.decide(obs)?;
+        Ok(Decision::Slicc { q_p, q_i, decision })
+    }
+
     fn remember(&mut self, transition: &Transition) {
         self.replay.push(transition); // Algorithm 1, line 7
     }
@@ -212,5 +218,22 @@ impl Learner for Slicc {
     fn sync_targets(&mut self) {
         self.p.sync_target();
         self.i.sync_target();
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        self.p.save_state(w);
+        self.i.save_state(w);
+        self.replay.save_state(w);
+        w.value("rng.explore", &self.explore_rng);
+        w.value("rng.replay", &self.replay_rng);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.p.load_state(r)?;
+        self.i.load_state(r)?;
+        self.replay.load_state(r)?;
+        self.explore_rng = r.value("rng.explore")?;
+        self.replay_rng = r.value("rng.replay")?;
+        Ok(())
     }
 }

@@ -1,0 +1,339 @@
+//! A run's complete configuration: which learner, the task, the learning hyperparameters, the
+//! exploration schedule and the output settings. Read from TOML with unknown keys rejected,
+//! overridden by `--set key=value`, and validated before anything runs.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::env::{RewardPrototype, TransportConfig};
+use crate::error::{ConfigError, check};
+use crate::learn::{LearnConfig, LearnerKind};
+
+/// Epsilon-greedy schedule: `ε_e = max(min, start · decay^e)` for episode `e` (from 0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExploreConfig {
+    /// `ε` of the first episode.
+    pub epsilon_start: f64,
+    /// Multiplied into `ε` after every episode.
+    pub epsilon_decay: f64,
+    /// The floor `ε` never goes below.
+    pub epsilon_min: f64,
+}
+
+impl Default for ExploreConfig {
+    fn default() -> Self {
+        Self {
+            epsilon_start: 1.0,
+            epsilon_decay: 0.99,
+            epsilon_min: 0.05,
+        }
+    }
+}
+
+impl ExploreConfig {
+    /// `ε` for episode `episode` (0-based).
+    pub fn epsilon(&self, episode: usize) -> f64 {
+        (self.epsilon_start * self.epsilon_decay.powi(episode as i32)).max(self.epsilon_min)
+    }
+}
+
+/// What a run writes, and how often.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Write a checkpoint every this many episodes (and always at the end); 0 = only at the end.
+    pub checkpoint_every: usize,
+    /// Keep this many most recent checkpoints (at least 1).
+    pub keep_checkpoints: usize,
+    /// Write TensorBoard event files.
+    pub tensorboard: bool,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            checkpoint_every: 100,
+            keep_checkpoints: 3,
+            tensorboard: true,
+        }
+    }
+}
+
+/// Everything a run depends on. A run is a pure function of this value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// `slicc`, `centralized` or `independent`.
+    pub learner: LearnerKind,
+    /// The seed every randomness stream derives from.
+    pub seed: u64,
+    /// Training episodes `M` of Algorithm 1.
+    pub episodes: usize,
+    /// The task.
+    pub env: TransportConfig,
+    /// The Q-learning updates.
+    pub learn: LearnConfig,
+    /// The exploration schedule.
+    pub explore: ExploreConfig,
+    /// Output files.
+    pub output: OutputConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            learner: LearnerKind::Slicc,
+            seed: 0,
+            episodes: 3000,
+            env: TransportConfig::default(),
+            learn: LearnConfig::default(),
+            explore: ExploreConfig::default(),
+            output: OutputConfig::default(),
+        }
+    }
+}
+
+/// Why a configuration could not be read.
+#[derive(Debug, Error)]
+pub enum ConfigFileError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, an unknown key or a wrong type (the parser's message names line and key).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What the parser said.
+        message: String,
+    },
+    /// A `--set` expression that cannot be applied.
+    #[error("--set {expr}: {message}")]
+    Override {
+        /// The expression as given.
+        expr: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A value outside its range.
+    #[error("{source_name}: {error}")]
+    Invalid {
+        /// The file (and overrides) the value came from.
+        source_name: String,
+        /// The field and its allowed range.
+        error: ConfigError,
+    },
+}
+
+impl RunConfig {
+    /// Parses TOML text; `path` names the source in messages. Does not validate.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, ConfigFileError> {
+        toml::from_str(text).map_err(|e| ConfigFileError::Parse {
+            path: path.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })
+    }
+
+    /// Reads, overrides and validates a config file.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ConfigFileError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let mut config = Self::from_toml(&text, &shown)?;
+        for expr in overrides {
+            config = config.with_override(expr)?;
+        }
+        config
+            .validate()
+            .map_err(|error| ConfigFileError::Invalid {
+                source_name: if overrides.is_empty() {
+                    shown
+                } else {
+                    format!("{shown} with --set {}", overrides.join(" --set "))
+                },
+                error,
+            })?;
+        Ok(config)
+    }
+
+    /// Applies one `key.path=value` override. The value is read as a TOML value (`0.5`,
+    /// `true`, `"huber"`); a bare word that is not valid TOML is taken as a string, so
+    /// `learn.loss=huber` works. Unknown keys are rejected with the known ones listed.
+    pub fn with_override(&self, expr: &str) -> Result<Self, ConfigFileError> {
+        let fail = |message: String| ConfigFileError::Override {
+            expr: expr.to_owned(),
+            message,
+        };
+        let (key, raw) = expr
+            .split_once('=')
+            .ok_or_else(|| fail("expected key=value, e.g. learn.learning_rate=1e-3".into()))?;
+        let (key, raw) = (key.trim(), raw.trim());
+        if key.is_empty() {
+            return Err(fail("the key is empty".into()));
+        }
+        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(raw.to_owned()));
+        let mut root = toml::Value::try_from(self).map_err(|e| fail(e.to_string()))?;
+        let mut node = &mut root;
+        let parts: Vec<&str> = key.split('.').collect();
+        for (depth, part) in parts.iter().enumerate() {
+            let table = node.as_table_mut().ok_or_else(|| {
+                fail(format!(
+                    "`{}` is a value, not a table",
+                    parts[..depth].join(".")
+                ))
+            })?;
+            if !table.contains_key(*part) {
+                let mut known: Vec<&String> = table.keys().collect();
+                known.sort();
+                let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
+                let parent = parts[..depth].join(".");
+                return Err(fail(format!(
+                    "unknown key `{key}`{}; known keys: {}",
+                    if parent.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" (in `{parent}`)")
+                    },
+                    known.join(", ")
+                )));
+            }
+            node = table.get_mut(*part).expect("checked above");
+        }
+        if node.is_table() {
+            return Err(fail(format!(
+                "`{key}` is a table; set one of its fields, e.g. {key}.<field>=..."
+            )));
+        }
+        // Integers may be given where floats are expected (`env.dt=1`).
+        *node = match (&*node, value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (_, v) => v,
+        };
+        root.try_into::<Self>()
+            .map_err(|e| fail(e.to_string().trim_end().to_owned()))
+    }
+
+    /// Checks every field and their combination.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.env.validate().map_err(|e| e.within("env"))?;
+        self.learn.validate().map_err(|e| e.within("learn"))?;
+        check::at_least("episodes", self.episodes, 1)?;
+        let x = &self.explore;
+        check::within("epsilon_start", x.epsilon_start, 0.0, 1.0)
+            .map_err(|e| e.within("explore"))?;
+        check::within("epsilon_decay", x.epsilon_decay, 0.0, 1.0)
+            .map_err(|e| e.within("explore"))?;
+        check::within("epsilon_min", x.epsilon_min, 0.0, 1.0).map_err(|e| e.within("explore"))?;
+        check::at_least("keep_checkpoints", self.output.keep_checkpoints, 1)
+            .map_err(|e| e.within("output"))?;
+        if self.learner == LearnerKind::Centralized && self.env.reward != RewardPrototype::Global {
+            return Err(ConfigError::Inconsistent {
+                field: "env.reward".into(),
+                reason: format!(
+                    "the centralized learner learns the global reward r^g, but env.reward = \"{}\"; \
+                     set env.reward = \"global\"",
+                    self.env.reward.name()
+                ),
+            });
+        }
+        if self.learner != LearnerKind::Centralized && self.env.reward == RewardPrototype::Global {
+            return Err(ConfigError::Inconsistent {
+                field: "env.reward".into(),
+                reason: format!(
+                    "env.reward = \"global\" gives both agents r^g, meant for the centralized \
+                     learner; {} learns per-agent rewards: use \"rp_alpha\" or \"rp_beta\"",
+                    self.learner.name()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The config as TOML (what `config.toml` in a run directory holds).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("every config field serialises to TOML")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml() {
+        let c = RunConfig::default();
+        c.validate().unwrap();
+        assert_eq!(RunConfig::from_toml(&c.to_toml(), "x").unwrap(), c);
+    }
+
+    #[test]
+    fn overrides_set_nested_fields_and_reject_unknown_keys() {
+        let c = RunConfig::default();
+        let d = c.with_override("learn.learning_rate=1e-3").unwrap();
+        assert_eq!(d.learn.learning_rate, 1e-3);
+        let d = c.with_override("learn.loss=huber").unwrap();
+        assert_eq!(d.learn.loss, crate::nn::LossKind::Huber);
+        let d = c.with_override("env.dt=1").unwrap();
+        assert_eq!(d.env.dt, 1.0);
+        let d = c.with_override("env.episode.max_steps = 50").unwrap();
+        assert_eq!(d.env.episode.max_steps, 50);
+        let e = c.with_override("learn.lr=1").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown key `learn.lr`") && e.contains("learning_rate"),
+            "{e}"
+        );
+        let e = c
+            .with_override("learn.hidden=many")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--set learn.hidden=many"), "{e}");
+        let e = c.with_override("learn").unwrap_err().to_string();
+        assert!(e.contains("key=value"), "{e}");
+        let e = c.with_override("env=3").unwrap_err().to_string();
+        assert!(e.contains("is a table"), "{e}");
+        let e = c.with_override("learner=qmix").unwrap_err().to_string();
+        assert!(e.contains("qmix"), "{e}");
+    }
+
+    #[test]
+    fn parse_errors_name_the_file_and_key() {
+        let e = RunConfig::from_toml("[learn]\nlearning_rat = 0.1\n", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("learning_rat"), "{e}");
+        let e = RunConfig::from_toml("episodes = \"many\"\n", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("episodes"), "{e}");
+    }
+
+    #[test]
+    fn learner_and_reward_must_agree() {
+        let c = RunConfig {
+            learner: LearnerKind::Centralized,
+            ..RunConfig::default()
+        };
+        assert!(c.validate().unwrap_err().to_string().contains("global"));
+    }
+
+    #[test]
+    fn epsilon_schedule_decays_to_its_floor() {
+        let x = ExploreConfig::default();
+        assert_eq!(x.epsilon(0), 1.0);
+        assert!((x.epsilon(1) - 0.99).abs() < 1e-12);
+        assert_eq!(x.epsilon(1000), 0.05);
+    }
+}

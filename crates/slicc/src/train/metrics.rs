@@ -1,0 +1,153 @@
+//! `metrics.csv`: one row per training episode, deterministic (a pure function of config and
+//! seed, so two runs can be compared byte for byte). Wall-clock figures go to `timing.csv`.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+/// One training episode's record.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EpisodeRecord {
+    /// 1-based episode number.
+    pub episode: usize,
+    /// Environment steps in this episode.
+    pub length: usize,
+    /// Environment steps since the start of the run.
+    pub total_steps: u64,
+    /// Gradient steps taken during the episode.
+    pub updates: usize,
+    /// Summed `r^P`.
+    pub reward_p: f64,
+    /// Summed `r^I`.
+    pub reward_i: f64,
+    /// The paper's reported episode reward: `Σ (r^P + r^I)`, or `Σ r^g` for centralized.
+    pub reward: f64,
+    /// All three success conditions held.
+    pub success: bool,
+    /// Success condition (1).
+    pub kept_formation: bool,
+    /// Success condition (2).
+    pub reached_target: bool,
+    /// Success condition (3).
+    pub long_enough: bool,
+    /// The object was dropped.
+    pub terminated: bool,
+    /// Exploration rate used.
+    pub epsilon: f64,
+    /// Mean TD loss of P's network (SLiCC, independent).
+    pub td_loss_p: f64,
+    /// Mean TD loss of I's network (SLiCC, independent).
+    pub td_loss_i: f64,
+    /// Mean TD loss of the centralized network.
+    pub td_loss_c: f64,
+}
+
+/// The header of `metrics.csv`.
+pub const HEADER: &str = "episode,length,total_steps,updates,reward_p,reward_i,reward,success,\
+kept_formation,reached_target,long_enough,terminated,epsilon,td_loss_p,td_loss_i,td_loss_c";
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+impl EpisodeRecord {
+    /// The CSV line (no newline). Floats print in Rust's shortest round-trip form.
+    pub fn csv(&self) -> String {
+        let b = |x: bool| if x { "1" } else { "0" };
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.episode,
+            self.length,
+            self.total_steps,
+            self.updates,
+            num(self.reward_p),
+            num(self.reward_i),
+            num(self.reward),
+            b(self.success),
+            b(self.kept_formation),
+            b(self.reached_target),
+            b(self.long_enough),
+            b(self.terminated),
+            num(self.epsilon),
+            num(self.td_loss_p),
+            num(self.td_loss_i),
+            num(self.td_loss_c),
+        )
+    }
+}
+
+/// Appends rows to a CSV file with a fixed header.
+pub struct CsvAppender {
+    out: BufWriter<File>,
+}
+
+impl CsvAppender {
+    /// Creates `path` with `header`, or, when `keep_rows` is given, keeps the header and the
+    /// first `keep_rows` data rows of an existing file (rewritten atomically) and appends after
+    /// them: rows past a checkpoint belong to episodes that will be run again.
+    pub fn open(path: &Path, header: &str, keep_rows: Option<usize>) -> io::Result<Self> {
+        match keep_rows {
+            None => crate::fsio::write_atomic(path, format!("{header}\n").as_bytes())?,
+            Some(n) => {
+                let text = std::fs::read_to_string(path).unwrap_or_default();
+                let mut lines = text.lines();
+                match lines.next() {
+                    Some(h) if h == header => {}
+                    Some(h) => {
+                        return Err(io::Error::new(
+                            io::ErrorKind::InvalidData,
+                            format!("{}: header `{h}` is not `{header}`", path.display()),
+                        ));
+                    }
+                    None if n == 0 => {}
+                    None => {
+                        return Err(io::Error::new(
+                            io::ErrorKind::InvalidData,
+                            format!(
+                                "{}: missing, but the checkpoint has {n} rows",
+                                path.display()
+                            ),
+                        ));
+                    }
+                }
+                let rows: Vec<&str> = lines.take(n).collect();
+                if rows.len() < n {
+                    return Err(io::Error::new(
+                        io::ErrorKind::InvalidData,
+                        format!(
+                            "{}: has {} rows, the checkpoint needs {n}",
+                            path.display(),
+                            rows.len()
+                        ),
+                    ));
+                }
+                let mut kept = format!("{header}\n");
+                for r in rows {
+                    kept.push_str(r);
+                    kept.push('\n');
+                }
+                crate::fsio::write_atomic(path, kept.as_bytes())?;
+            }
+        }
+        let file = OpenOptions::new().append(true).open(path)?;
+        Ok(Self {
+            out: BufWriter::new(file),
+        })
+    }
+
+    /// Appends one line.
+    pub fn row(&mut self, line: &str) -> io::Result<()> {
+        self.out.write_all(line.as_bytes())?;
+        self.out.write_all(b"\n")
+    }
+
+    /// Flushes and syncs to disk (before a checkpoint refers to these rows).
+    pub fn sync(&mut self) -> io::Result<()> {
+        self.out.flush()?;
+        self.out.get_ref().sync_data()
+    }
+}

@@ -1,0 +1,376 @@
+//! A training run on disk. Layout of a run directory:
+//!
+//! ```text
+//! config.toml                  the fully resolved config (seed included)
+//! metrics.csv                  one row per episode (deterministic)
+//! timing.csv                   wall-clock seconds and steps/s per episode
+//! tb/events.out.tfevents.*     TensorBoard scalars
+//! checkpoints/ckpt-NNNNNN.safetensors   full state after episode NNNNNN (last K kept)
+//! weights.safetensors          the online networks at the last checkpoint (PyTorch names)
+//! ```
+//! Every file a later step depends on is written atomically; `metrics.csv` is synced before a
+//! checkpoint that counts its rows, so a run killed at any point resumes from its last
+//! checkpoint as if it had never stopped.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use thiserror::Error;
+
+use super::config::{ConfigFileError, RunConfig};
+use super::episode::EpisodeError;
+use super::metrics::{CsvAppender, EpisodeRecord, HEADER};
+use super::tensorboard::EventWriter;
+use super::trainer::Trainer;
+use crate::error::ConfigError;
+use crate::learn::{Learner, LearnerKind};
+use crate::nn::safetensors_io::{self, WeightsError};
+use crate::state::{StateError, StateReader};
+
+/// The files of a run directory.
+pub mod files {
+    /// The resolved config.
+    pub const CONFIG: &str = "config.toml";
+    /// Per-episode metrics.
+    pub const METRICS: &str = "metrics.csv";
+    /// Per-episode wall-clock figures.
+    pub const TIMING: &str = "timing.csv";
+    /// TensorBoard directory.
+    pub const TENSORBOARD: &str = "tb";
+    /// Checkpoint directory.
+    pub const CHECKPOINTS: &str = "checkpoints";
+    /// Latest online weights.
+    pub const WEIGHTS: &str = "weights.safetensors";
+}
+
+const TIMING_HEADER: &str = "episode,wall_seconds,steps_per_second";
+
+/// A run could not be started, continued or written.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The config file is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigFileError),
+    /// The config's values are unusable.
+    #[error("{0}")]
+    Invalid(#[from] ConfigError),
+    /// The output directory already holds a run.
+    #[error(
+        "{dir} already holds a run ({found}): pass --resume to continue it, or --force to \
+         start over (this deletes its metrics, checkpoints and weights)"
+    )]
+    NotEmpty {
+        /// The directory.
+        dir: String,
+        /// What was found there.
+        found: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Training failed (divergence, environment error).
+    #[error("episode {episode}: {source}")]
+    Episode {
+        /// The 1-based episode that failed.
+        episode: usize,
+        /// Why.
+        source: EpisodeError,
+    },
+    /// A checkpoint could not be used.
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// Weights could not be saved or loaded.
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// What resuming found.
+#[derive(Debug, Clone, Default)]
+pub struct ResumeInfo {
+    /// The checkpoint resumed from (`None`: none was usable; the run starts over).
+    pub checkpoint: Option<PathBuf>,
+    /// Checkpoints that were skipped, with why.
+    pub skipped: Vec<(PathBuf, String)>,
+}
+
+/// A run in progress, writing into its directory.
+pub struct Run {
+    dir: PathBuf,
+    trainer: Trainer,
+    metrics: CsvAppender,
+    timing: CsvAppender,
+    tensorboard: Option<EventWriter>,
+    started: Instant,
+    steps_at_start: u64,
+}
+
+impl Run {
+    /// Starts a new run in `dir` (created if needed). Refuses a directory that holds a run,
+    /// unless `force`, which removes that run's files (and nothing else).
+    pub fn create(dir: &Path, config: RunConfig, force: bool) -> Result<Self, RunError> {
+        config.validate()?;
+        let existing: Vec<&str> = [
+            files::CONFIG,
+            files::METRICS,
+            files::TIMING,
+            files::TENSORBOARD,
+            files::CHECKPOINTS,
+            files::WEIGHTS,
+        ]
+        .into_iter()
+        .filter(|f| dir.join(f).exists())
+        .collect();
+        if !existing.is_empty() {
+            if !force {
+                return Err(RunError::NotEmpty {
+                    dir: dir.display().to_string(),
+                    found: existing.join(", "),
+                });
+            }
+            for f in existing {
+                let p = dir.join(f);
+                let r = if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                } else {
+                    std::fs::remove_file(&p)
+                };
+                r.map_err(io_error(&p))?;
+            }
+        }
+        std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+        let cfg_path = dir.join(files::CONFIG);
+        crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
+            .map_err(io_error(&cfg_path))?;
+        let trainer = Trainer::new(config)?;
+        Self::open(dir, trainer, None)
+    }
+
+    /// Continues the run in `dir` from its newest valid checkpoint, falling back to older ones
+    /// if the newest is damaged. `episodes` raises the episode budget.
+    pub fn resume(dir: &Path, episodes: Option<usize>) -> Result<(Self, ResumeInfo), RunError> {
+        let cfg_path = dir.join(files::CONFIG);
+        if !cfg_path.exists() {
+            return Err(RunError::Io {
+                path: cfg_path.display().to_string(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "no run to resume here (start one with `slicc train --config FILE --out DIR`)",
+                ),
+            });
+        }
+        let mut config = RunConfig::load(&cfg_path, &[])?;
+        if let Some(n) = episodes {
+            config.episodes = n;
+            crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
+                .map_err(io_error(&cfg_path))?;
+        }
+        let mut info = ResumeInfo::default();
+        let mut trainer = Trainer::new(config.clone())?;
+        for path in checkpoints(dir) {
+            let attempt = std::fs::read(&path)
+                .map_err(|e| e.to_string())
+                .and_then(|bytes| {
+                    let r = StateReader::from_bytes(&bytes, &path.display().to_string())
+                        .map_err(|e| e.to_string())?;
+                    let mut t = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
+                    t.load_state(&r).map_err(|e| e.to_string())?;
+                    Ok(t)
+                });
+            match attempt {
+                Ok(t) => {
+                    trainer = t;
+                    info.checkpoint = Some(path);
+                    break;
+                }
+                Err(why) => info.skipped.push((path, why)),
+            }
+        }
+        let keep = trainer.episode();
+        let run = Self::open(dir, trainer, Some(keep))?;
+        Ok((run, info))
+    }
+
+    fn open(dir: &Path, trainer: Trainer, keep_rows: Option<usize>) -> Result<Self, RunError> {
+        let m = dir.join(files::METRICS);
+        let metrics = CsvAppender::open(&m, HEADER, keep_rows).map_err(io_error(&m))?;
+        let t = dir.join(files::TIMING);
+        let timing_rows = keep_rows.map(|n| {
+            // Timing rows are informational; keep what exists up to the checkpoint.
+            let text = std::fs::read_to_string(&t).unwrap_or_default();
+            text.lines().skip(1).count().min(n)
+        });
+        let timing = CsvAppender::open(&t, TIMING_HEADER, timing_rows)
+            .or_else(|_| CsvAppender::open(&t, TIMING_HEADER, None))
+            .map_err(io_error(&t))?;
+        let tensorboard = if trainer.config().output.tensorboard {
+            let tb = dir.join(files::TENSORBOARD);
+            Some(EventWriter::create(&tb).map_err(io_error(&tb))?)
+        } else {
+            None
+        };
+        let steps_at_start = trainer.total_steps();
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            trainer,
+            metrics,
+            timing,
+            tensorboard,
+            started: Instant::now(),
+            steps_at_start,
+        })
+    }
+
+    /// The run directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The trainer.
+    pub fn trainer(&self) -> &Trainer {
+        &self.trainer
+    }
+
+    /// All episodes done.
+    pub fn is_done(&self) -> bool {
+        self.trainer.is_done()
+    }
+
+    /// Environment steps per second since this process started the run.
+    pub fn steps_per_second(&self) -> f64 {
+        let secs = self.started.elapsed().as_secs_f64();
+        (self.trainer.total_steps() - self.steps_at_start) as f64 / secs.max(1e-9)
+    }
+
+    /// Trains one episode, logs it, and checkpoints when one is due. A diverged network stops
+    /// the run before any checkpoint sees it.
+    pub fn train_episode(&mut self) -> Result<EpisodeRecord, RunError> {
+        let episode = self.trainer.episode() + 1;
+        let rec = self
+            .trainer
+            .train_episode()
+            .map_err(|source| RunError::Episode { episode, source })?;
+        let m = self.dir.join(files::METRICS);
+        self.metrics.row(&rec.csv()).map_err(io_error(&m))?;
+        let wall = self.started.elapsed().as_secs_f64();
+        let sps = self.steps_per_second();
+        let t = self.dir.join(files::TIMING);
+        self.timing
+            .row(&format!("{},{wall:.3},{sps:.1}", rec.episode))
+            .map_err(io_error(&t))?;
+        if let Some(tb) = &mut self.tensorboard {
+            let step = rec.episode as i64;
+            let scalars = [
+                ("charts/episodic_return", rec.reward),
+                ("charts/episodic_return_p", rec.reward_p),
+                ("charts/episodic_return_i", rec.reward_i),
+                ("charts/episodic_length", rec.length as f64),
+                ("charts/success", rec.success as u8 as f64),
+                ("charts/epsilon", rec.epsilon),
+                ("charts/SPS", sps),
+                ("losses/td_loss_p", rec.td_loss_p),
+                ("losses/td_loss_i", rec.td_loss_i),
+                ("losses/td_loss_c", rec.td_loss_c),
+            ];
+            let p = self.dir.join(files::TENSORBOARD);
+            tb.scalars(step, &scalars).map_err(io_error(&p))?;
+        }
+        let every = self.trainer.config().output.checkpoint_every;
+        if self.is_done() || (every > 0 && rec.episode % every == 0) {
+            self.checkpoint()?;
+        }
+        Ok(rec)
+    }
+
+    /// Writes a checkpoint now (and `weights.safetensors`), then prunes old checkpoints.
+    pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
+        let m = self.dir.join(files::METRICS);
+        self.metrics.sync().map_err(io_error(&m))?;
+        let t = self.dir.join(files::TIMING);
+        self.timing.sync().map_err(io_error(&t))?;
+        if let Some(tb) = &mut self.tensorboard {
+            let _ = tb.flush();
+        }
+        let dir = self.dir.join(files::CHECKPOINTS);
+        std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
+        let path = dir.join(format!("ckpt-{:06}.safetensors", self.trainer.episode()));
+        let bytes = self.trainer.save_state().to_bytes();
+        crate::fsio::write_atomic(&path, &bytes).map_err(io_error(&path))?;
+        save_weights(&self.dir.join(files::WEIGHTS), self.trainer.learner())?;
+        let keep = self.trainer.config().output.keep_checkpoints;
+        for old in checkpoints(&self.dir).into_iter().skip(keep) {
+            let _ = std::fs::remove_file(old);
+        }
+        Ok(path)
+    }
+}
+
+/// Checkpoint files of a run, newest first.
+pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir.join(files::CHECKPOINTS))
+        .map(|it| {
+            it.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".safetensors"))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    found.sort();
+    found.reverse();
+    found
+}
+
+/// Writes a learner's online networks as `weights.safetensors`.
+pub fn save_weights(path: &Path, learner: &dyn Learner) -> Result<(), WeightsError> {
+    let nets = learner.networks();
+    let meta = HashMap::from([(
+        "slicc".to_owned(),
+        format!(
+            "{{\"learner\":\"{}\",\"version\":\"{}\"}}",
+            learner.kind().name(),
+            env!("CARGO_PKG_VERSION")
+        ),
+    )]);
+    safetensors_io::save(path, &nets, meta)
+}
+
+/// A trained run loaded for evaluation: its config and its learner with the saved weights.
+pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunError> {
+    let config = RunConfig::load(&dir.join(files::CONFIG), &[])?;
+    let env = crate::env::TransportEnv::new(config.env.clone(), config.seed)?;
+    let mut learner = crate::learn::build(
+        config.learner,
+        &config.learn,
+        crate::env::MultiAgentEnv::agents(&env),
+        config.seed,
+    );
+    let weights = dir.join(files::WEIGHTS);
+    {
+        let mut nets = learner.networks_mut();
+        safetensors_io::load(&weights, &mut nets)?;
+    }
+    learner.sync_targets();
+    Ok((config, learner))
+}
+
+/// The learner kind recorded in a run's config, for messages.
+pub fn learner_of(dir: &Path) -> Option<LearnerKind> {
+    RunConfig::load(&dir.join(files::CONFIG), &[])
+        .ok()
+        .map(|c| c.learner)
+}

@@ -1,0 +1,146 @@
+//! Algorithm 1's outer loop (lines 2-13) for the transport task: one call, one episode, with
+//! the exploration schedule and episode bookkeeping. Owns the environment and the learner.
+
+use super::config::RunConfig;
+use super::episode::{EpisodeError, EpisodeRunner};
+use super::metrics::EpisodeRecord;
+use crate::env::{MultiAgentEnv, TransportEnv};
+use crate::error::ConfigError;
+use crate::learn::{self, Learner, LearnerKind};
+use crate::state::{StateError, StateReader, StateWriter};
+
+/// A training run in memory: a pure function of its [`RunConfig`].
+pub struct Trainer {
+    config: RunConfig,
+    env: TransportEnv,
+    learner: Box<dyn Learner>,
+    runner: EpisodeRunner,
+    episode: usize,
+    total_steps: u64,
+}
+
+impl Trainer {
+    /// A fresh run (validates the config).
+    pub fn new(config: RunConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let env = TransportEnv::new(config.env.clone(), config.seed)?;
+        let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
+        let runner = EpisodeRunner::new(&env);
+        Ok(Self {
+            config,
+            env,
+            learner,
+            runner,
+            episode: 0,
+            total_steps: 0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RunConfig {
+        &self.config
+    }
+
+    /// Raises the episode budget (resuming a run for longer). Nothing else changes.
+    pub fn set_episodes(&mut self, episodes: usize) {
+        self.config.episodes = episodes;
+    }
+
+    /// Episodes completed.
+    pub fn episode(&self) -> usize {
+        self.episode
+    }
+
+    /// Environment steps so far.
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+
+    /// All episodes done.
+    pub fn is_done(&self) -> bool {
+        self.episode >= self.config.episodes
+    }
+
+    /// The learner.
+    pub fn learner(&self) -> &dyn Learner {
+        self.learner.as_ref()
+    }
+
+    /// The learner, mutable.
+    pub fn learner_mut(&mut self) -> &mut dyn Learner {
+        self.learner.as_mut()
+    }
+
+    /// Runs the next training episode.
+    pub fn train_episode(&mut self) -> Result<EpisodeRecord, EpisodeError> {
+        let epsilon = self.config.explore.epsilon(self.episode);
+        let s = self.runner.run(
+            &mut self.env,
+            self.learner.as_mut(),
+            epsilon,
+            true,
+            |_, _, _| {},
+        )?;
+        self.episode += 1;
+        self.total_steps += s.length as u64;
+        let outcome = self
+            .env
+            .info()
+            .outcome
+            .expect("a finished episode has an outcome");
+        let (td_loss_p, td_loss_i, td_loss_c) = match self.config.learner {
+            LearnerKind::Centralized => (f64::NAN, f64::NAN, s.mean_losses[0]),
+            _ => (s.mean_losses[0], s.mean_losses[1], f64::NAN),
+        };
+        Ok(EpisodeRecord {
+            episode: self.episode,
+            length: s.length,
+            total_steps: self.total_steps,
+            updates: s.updates,
+            reward_p: s.rewards[0],
+            reward_i: s.rewards[1],
+            reward: self.config.env.reward.reported(s.rewards),
+            success: outcome.success(),
+            kept_formation: outcome.kept_formation,
+            reached_target: outcome.reached_target,
+            long_enough: outcome.long_enough,
+            terminated: outcome.terminated,
+            epsilon,
+            td_loss_p,
+            td_loss_i,
+            td_loss_c,
+        })
+    }
+
+    /// Everything needed to continue exactly from here.
+    pub fn save_state(&self) -> StateWriter {
+        let mut w = StateWriter::new();
+        w.value("run.episode", &self.episode);
+        w.value("run.total_steps", &self.total_steps);
+        w.value("run.config", &self.config);
+        self.env.save_state(&mut w);
+        self.learner.save_state(&mut w);
+        w
+    }
+
+    /// Restores a state saved by [`Trainer::save_state`] from a run of the same config
+    /// (the episode budget may differ).
+    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        let saved: RunConfig = r.value("run.config")?;
+        let mut mine = self.config.clone();
+        mine.episodes = saved.episodes;
+        if saved != mine {
+            return Err(StateError::Entry {
+                source_name: "checkpoint".into(),
+                name: "run.config".into(),
+                problem:
+                    "differs from the run's config.toml: the checkpoint belongs to another run"
+                        .into(),
+            });
+        }
+        self.episode = r.value("run.episode")?;
+        self.total_steps = r.value("run.total_steps")?;
+        self.env.load_state(r)?;
+        self.learner.load_state(r)
+    }
+}
