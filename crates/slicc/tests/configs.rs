@@ -83,8 +83,10 @@ fn paper_configs_are_the_defaults_with_their_learner_and_reward() {
     ];
     for (file, learner, reward) in cases {
         let c = RunConfig::load(&root().join(file), &[]).unwrap();
-        let mut want = RunConfig::default();
-        want.learner = learner;
+        let mut want = RunConfig {
+            learner,
+            ..RunConfig::default()
+        };
         want.env.reward = reward;
         assert_eq!(c, want, "{file}");
     }
