@@ -1,15 +1,56 @@
-//! The `slicc` command-line program. All logic lives in the `slicc` library; this crate parses
-//! arguments, prints and draws progress.
+//! The `slicc` command-line program. All computation lives in the `slicc` library; this crate
+//! parses arguments, draws progress and prints.
 
-use clap::Parser;
+mod bench;
+mod config_cmd;
+mod eval_cmd;
+mod inspect_cmd;
+mod train_cmd;
 
-/// Stackelberg Learning in Cooperative Control (SLiCC): two robots carry an object together;
-/// the prosocial robot P sees both, the introspective robot I sees only itself, and each step
-/// is a Stackelberg game between their learned Q-networks.
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Stackelberg Learning in Cooperative Control (SLiCC).
+///
+/// Two robots carry an object together. The prosocial robot P sees both robots, the
+/// introspective robot I only itself; every step is a Stackelberg game between their learned
+/// Q-networks (Koh et al., "Cooperative Control of Mobile Robots with Stackelberg Learning").
+///
+/// Start with: slicc train --config configs/paper/slicc-rp-alpha.toml --out runs/alpha
 #[derive(Debug, Parser)]
-#[command(name = "slicc", version, about, long_about = None)]
-struct Cli {}
-
-fn main() {
-    let _cli = Cli::parse();
+#[command(name = "slicc", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
 }
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Train(train_cmd::TrainArgs),
+    Eval(eval_cmd::EvalArgs),
+    Inspect(inspect_cmd::InspectArgs),
+    Config(config_cmd::ConfigArgs),
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Train(a) => train_cmd::run(a),
+        Command::Eval(a) => eval_cmd::run(a),
+        Command::Inspect(a) => inspect_cmd::run(a),
+        Command::Config(a) => config_cmd::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// A command's failure, already phrased for the user.
+type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;

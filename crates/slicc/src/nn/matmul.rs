@@ -4,9 +4,12 @@
 
 /// A strided read-only matrix: element `(r, c)` is `data[r * row_stride + c * col_stride]`.
 #[derive(Clone, Copy)]
-pub(crate) struct Strided<'a> {
+pub struct Strided<'a> {
+    /// The values.
     pub data: &'a [f32],
+    /// Distance between consecutive rows.
     pub row_stride: usize,
+    /// Distance between consecutive columns.
     pub col_stride: usize,
 }
 
@@ -42,7 +45,7 @@ impl<'a> Strided<'a> {
 }
 
 /// `dst (m x n, row-major) = [dst +] lhs (m x k) · rhs (k x n)`.
-pub(crate) fn matmul(
+pub fn matmul(
     dst: &mut [f32],
     accumulate: bool,
     lhs: Strided,
@@ -92,7 +95,7 @@ pub(crate) fn matmul(
 
 /// `a · b` over equal-length slices, with eight partial sums so the loop vectorises.
 #[inline]
-pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f32; 8];
@@ -112,7 +115,7 @@ pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
 
 /// `y += alpha * x`.
 #[inline]
-pub(crate) fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
+pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
     for (y, x) in y.iter_mut().zip(x) {
         *y += alpha * x;
     }

@@ -4,7 +4,7 @@
 
 pub mod adam;
 pub mod loss;
-mod matmul;
+pub mod matmul;
 pub mod mlp;
 pub mod safetensors_io;
 pub mod tanh;

@@ -1,0 +1,292 @@
+//! `slicc bench`: time each part of a training step at the paper's sizes and compare it with
+//! its floor, the multiply-adds it must do at this machine's measured GEMM rate plus Adam's pass
+//! over the parameters at the measured memory bandwidth. Both rates are measured in the same
+//! run, so the ratios are meaningful on any machine.
+
+use std::hint::black_box;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Args;
+use slicc::env::{MultiAgentEnv, RewardPrototype, TransportConfig, TransportEnv};
+use slicc::learn::{
+    Batch, LearnConfig, Learner, LearnerKind, QNetwork, ReplayBuffer, Slicc, Transition,
+};
+use slicc::nn::matmul::{Strided, matmul};
+use slicc::rng::{self, Stream};
+use slicc::train::{RunConfig, Trainer};
+
+use crate::CliResult;
+
+/// Benchmark the training step: per component, median time beside its compute floor, and
+/// whole-loop environment steps per second for each learner (one thread).
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Environment steps timed per learner for the whole-loop figure.
+    #[arg(long, default_value_t = 3000)]
+    steps: usize,
+    /// Timing samples per component (the median is reported).
+    #[arg(long, default_value_t = 21)]
+    samples: usize,
+}
+
+/// Median seconds per call of `f`, over `samples` samples of enough calls to last ~20 ms.
+fn time(samples: usize, mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut calls = 0u64;
+    while start.elapsed().as_secs_f64() < 0.02 {
+        f();
+        calls += 1;
+    }
+    let per = calls.max(1);
+    let mut out: Vec<f64> = (0..samples.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..per {
+                f();
+            }
+            t.elapsed().as_secs_f64() / per as f64
+        })
+        .collect();
+    out.sort_by(f64::total_cmp);
+    out[out.len() / 2]
+}
+
+struct Rates {
+    flops: f64,
+    bytes_per_s: f64,
+}
+
+fn measure_rates(samples: usize, params: usize) -> Rates {
+    let (m, n, k) = (64, 1024, 1024);
+    let a = vec![0.5f32; m * k];
+    let b = vec![0.25f32; k * n];
+    let mut c = vec![0.0f32; m * n];
+    let t = time(samples, || {
+        matmul(
+            &mut c,
+            false,
+            Strided::rows(&a, k),
+            Strided::rows(&b, n),
+            m,
+            n,
+            k,
+        );
+        black_box(&c);
+    });
+    let flops = 2.0 * (m * n * k) as f64 / t;
+    // Adam-like streaming over arrays of the parameter count: 4 reads, 3 writes per element.
+    let mut p = vec![1.0f32; params];
+    let g = vec![0.1f32; params];
+    let mut mm = vec![0.0f32; params];
+    let mut v = vec![0.0f32; params];
+    let t = time(samples, || {
+        for i in 0..params {
+            mm[i] = 0.9 * mm[i] + g[i];
+            v[i] = 0.9 * v[i] + g[i];
+            p[i] -= 1e-9 * mm[i] + 1e-9 * v[i];
+        }
+        black_box((&p, &mm, &v));
+    });
+    Rates {
+        flops,
+        bytes_per_s: (7 * 4 * params) as f64 / t,
+    }
+}
+
+fn row(name: &str, seconds: f64, floor: Option<f64>) {
+    match floor {
+        Some(f) => println!(
+            "{name:<34} {:>10.1} us {:>10.1} us {:>7.2}x",
+            seconds * 1e6,
+            f * 1e6,
+            seconds / f
+        ),
+        None => println!(
+            "{name:<34} {:>10.1} us {:>13} {:>8}",
+            seconds * 1e6,
+            "-",
+            "-"
+        ),
+    }
+}
+
+fn loop_rate(kind: LearnerKind, steps: usize) -> Result<f64, Box<dyn std::error::Error>> {
+    let mut config = RunConfig {
+        learner: kind,
+        episodes: usize::MAX / 2,
+        ..RunConfig::default()
+    };
+    if kind == LearnerKind::Centralized {
+        config.env.reward = RewardPrototype::Global;
+    }
+    let mut trainer = Trainer::new(config)?;
+    // Warm up until updates run every step.
+    while trainer.total_steps() < 500 {
+        trainer.train_episode()?;
+    }
+    let start = Instant::now();
+    let first = trainer.total_steps();
+    while trainer.total_steps() - first < steps as u64 {
+        trainer.train_episode()?;
+    }
+    Ok((trainer.total_steps() - first) as f64 / start.elapsed().as_secs_f64())
+}
+
+pub fn run(a: BenchArgs) -> CliResult {
+    let learn = LearnConfig::default();
+    let (b, h) = (learn.batch_size, learn.hidden);
+    let env_config = TransportConfig::default();
+    let mut env = TransportEnv::new(env_config.clone(), 0)?;
+    let agents = env.agents().to_vec();
+    let n = agents[0].action_count;
+    let p_params = slicc::nn::MlpShape {
+        input: 8,
+        hidden: h,
+        output: n * n,
+    }
+    .parameter_count();
+    let i_params = slicc::nn::MlpShape {
+        input: 4,
+        hidden: h,
+        output: n,
+    }
+    .parameter_count();
+    let rates = measure_rates(a.samples, p_params);
+    println!("slicc bench: batch {b}, hidden {h}, one thread");
+    println!(
+        "measured: GEMM 64x1024x1024 {:.1} GFLOP/s, streaming {:.1} GB/s",
+        rates.flops / 1e9,
+        rates.bytes_per_s / 1e9
+    );
+    let floor = |macs: usize, adam_params: usize| {
+        2.0 * macs as f64 / rates.flops + (7 * 4 * adam_params) as f64 / rates.bytes_per_s
+    };
+    println!(
+        "\n{:<34} {:>13} {:>13} {:>8}",
+        "component", "median", "floor", "ratio"
+    );
+
+    // Environment step.
+    env.reset(None);
+    let mut r = [0.0; 2];
+    let mut k = 0usize;
+    let t_env = time(a.samples, || {
+        if env
+            .step(&[k % 9, (k / 9) % 9], &mut r)
+            .map(|s| s.done())
+            .unwrap_or(true)
+        {
+            env.reset(None);
+        }
+        k += 1;
+    });
+    row("env step", t_env, None);
+
+    // A filled replay buffer and a sampled batch of real transitions.
+    let mut replay = ReplayBuffer::new(learn.replay_capacity, [8, 4]);
+    let mut op = [0.0f32; 8];
+    let mut oi = [0.0f32; 4];
+    let mut np = [0.0f32; 8];
+    let mut ni = [0.0f32; 4];
+    let mut explore = rng::stream(1, Stream::Exploration);
+    env.reset(None);
+    for _ in 0..5000 {
+        env.observe(0, &mut op);
+        env.observe(1, &mut oi);
+        let actions = [rng::index(&mut explore, n), rng::index(&mut explore, n)];
+        let s = env.step(&actions, &mut r)?;
+        env.observe(0, &mut np);
+        env.observe(1, &mut ni);
+        replay.push(&Transition {
+            obs: [&op, &oi],
+            actions,
+            rewards: r,
+            next_obs: [&np, &ni],
+            terminated: s.terminated,
+        });
+        if s.done() {
+            env.reset(None);
+        }
+    }
+    let mut batch = Batch::new(b, [8, 4]);
+    let mut sampler = rng::stream(2, Stream::Replay);
+    let t_sample = time(a.samples, || replay.sample(&mut sampler, &mut batch));
+    let t_push = time(a.samples, || {
+        replay.push(&Transition {
+            obs: [&op, &oi],
+            actions: [1, 2],
+            rewards: r,
+            next_obs: [&np, &ni],
+            terminated: false,
+        })
+    });
+    row("replay insert + sample 64", t_push + t_sample, None);
+
+    // Action selection: two batch-1 forwards and the stage game.
+    let mut learner = Slicc::new(&learn, &agents, 0);
+    let t_act = time(a.samples, || {
+        black_box(learner.act([&op, &oi], 0.0).ok());
+    });
+    row(
+        "SLiCC action (eqs. 5-7)",
+        t_act,
+        Some(floor(8 * h + h * n * n + 4 * h + h * n, 0)),
+    );
+
+    // Targets: P's hidden layer + 9 of 81 outputs; I's bootstrap and F^I forwards.
+    let t_targets = time(a.samples, || {
+        black_box(learner.compute_targets(&batch).ok());
+    });
+    let target_macs = b * 8 * h + b * n * h + 2 * (b * 4 * h + b * h * n);
+    row(
+        "SLiCC targets (eqs. 10-12)",
+        t_targets,
+        Some(floor(target_macs, 0)),
+    );
+
+    // Updates: forward, one-hot backward, Adam.
+    let mut init = rng::stream(0, Stream::NetworkInit);
+    let mut p = QNetwork::new("P", 8, n * n, &learn, &mut init);
+    let mut i = QNetwork::new("I", 4, n, &learn, &mut init);
+    let mut c = QNetwork::new("C", 8, n * n, &learn, &mut init);
+    let cols: Vec<usize> = (0..b).map(|r| (r * 7) % (n * n)).collect();
+    let targets = vec![0.1f32; b];
+    let update_macs = |input: usize| 2 * b * input * h + 3 * b * h;
+    let t_p = time(a.samples, || {
+        black_box(p.fit(&batch.obs[0], b, &cols, &targets).ok());
+    });
+    row(
+        "P update (8-1024-81)",
+        t_p,
+        Some(floor(update_macs(8), p_params)),
+    );
+    let cols_i: Vec<usize> = cols.iter().map(|c| c % n).collect();
+    let t_i = time(a.samples, || {
+        black_box(i.fit(&batch.obs[1], b, &cols_i, &targets).ok());
+    });
+    row(
+        "I update (4-1024-9)",
+        t_i,
+        Some(floor(update_macs(4), i_params)),
+    );
+    let t_c = time(a.samples, || {
+        black_box(c.fit(&batch.obs[0], b, &cols, &targets).ok());
+    });
+    row(
+        "centralized update (8-1024-81)",
+        t_c,
+        Some(floor(update_macs(8), p_params)),
+    );
+
+    println!("\n{:<34} {:>13}", "whole training loop", "env steps/s");
+    for kind in [
+        LearnerKind::Slicc,
+        LearnerKind::Centralized,
+        LearnerKind::Independent,
+    ] {
+        let rate = loop_rate(kind, a.steps)?;
+        println!("{:<34} {:>13.0}", kind.name(), rate);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,193 @@
+//! `slicc inspect`: one decision of a trained run, laid open.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use serde_json::json;
+use slicc::learn::Decision;
+use slicc::train::run::load_trained;
+
+use crate::CliResult;
+
+/// Show one greedy decision: the Q-values behind it and, for SLiCC, the stage game (eqs. 5-7):
+/// P's expected pair, I's best response, P's chosen action and the value gap of eq. 6.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The run directory.
+    #[arg(long, value_name = "DIR")]
+    run: PathBuf,
+    /// Both robots' states: x_P,y_P,theta_P,v_P,x_I,y_I,theta_I,v_I (m, rad, m/s).
+    #[arg(long, value_name = "8 NUMBERS", allow_hyphen_values = true)]
+    obs: String,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_obs(text: &str) -> Result<[f32; 8], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 8 {
+        return Err(format!(
+            "--obs needs 8 comma-separated numbers (x,y,theta,v of P then of I), got {}",
+            parts.len()
+        ));
+    }
+    let names = [
+        "x_P", "y_P", "theta_P", "v_P", "x_I", "y_I", "theta_I", "v_I",
+    ];
+    let mut out = [0.0f32; 8];
+    for (k, p) in parts.iter().enumerate() {
+        let v: f32 = p
+            .parse()
+            .map_err(|_| format!("--obs: {} = `{p}` is not a number", names[k]))?;
+        if !v.is_finite() {
+            return Err(format!("--obs: {} = {p} must be finite", names[k]));
+        }
+        out[k] = v;
+    }
+    Ok(out)
+}
+
+fn table(
+    q: &[f32],
+    rows: usize,
+    cols: usize,
+    name: &dyn Fn(usize) -> String,
+    mark: (usize, usize),
+) -> String {
+    let mut s = format!("{:>8}", "P \\ I");
+    for c in 0..cols {
+        s.push_str(&format!("{:>9}", name(c)));
+    }
+    s.push('\n');
+    for r in 0..rows {
+        s.push_str(&format!("{:>8}", name(r)));
+        for c in 0..cols {
+            let star = if (r, c) == mark { "*" } else { " " };
+            s.push_str(&format!("{:>8.3}{star}", q[r * cols + c]));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn vector(q: &[f32], name: &dyn Fn(usize) -> String, mark: usize) -> String {
+    q.iter()
+        .enumerate()
+        .map(|(k, v)| format!("{}{}={v:.3}", if k == mark { "*" } else { "" }, name(k)))
+        .collect::<Vec<_>>()
+        .join("  ")
+}
+
+pub fn run(a: InspectArgs) -> CliResult {
+    let obs = parse_obs(&a.obs)?;
+    let (config, mut learner) = load_trained(&a.run)?;
+    let actions = config.env.actions;
+    let n = actions.count();
+    let name = |k: usize| actions.name(k);
+    let mut wrapped = obs;
+    for k in [2, 6] {
+        wrapped[k] = slicc::env::dynamics::wrap_angle(obs[k] as f64) as f32;
+    }
+    let decision = learner.explain([&wrapped, &wrapped[4..]])?;
+    if a.json {
+        let v = match &decision {
+            Decision::Slicc { q_p, q_i, decision } => json!({
+                "learner": "slicc",
+                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
+                "q_i": q_i,
+                "expected_pair": [decision.expected.0, decision.expected.1],
+                "best_response": decision.best_response,
+                "leader_action": decision.leader,
+                "gap": decision.gap,
+                "joint_action": [decision.leader, decision.best_response],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
+            Decision::Centralized { q, joint } => json!({
+                "learner": "centralized",
+                "q": q.chunks(n).collect::<Vec<_>>(),
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
+            Decision::Independent { q_p, q_i, joint } => json!({
+                "learner": "independent",
+                "q_p": q_p,
+                "q_i": q_i,
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
+        };
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "o^P = ({})   o^I = ({})",
+        wrapped
+            .iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        wrapped[4..]
+            .iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    match &decision {
+        Decision::Slicc {
+            q_p,
+            q_i,
+            decision: d,
+        } => {
+            println!(
+                "\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = expected pair, eq. 5)"
+            );
+            print!("{}", table(q_p, n, n, &name, d.expected));
+            println!(
+                "\nQ^I(o^I, a^I)  (* = best response, eq. 7)\n  {}",
+                vector(q_i, &name, d.best_response)
+            );
+            println!(
+                "\neq. 5  P's expected pair   (a^P_e, a^I_e) = ({}, {}), Q^P = {:.4}",
+                name(d.expected.0),
+                name(d.expected.1),
+                q_p[d.expected.0 * n + d.expected.1]
+            );
+            println!(
+                "eq. 7  I's best response    a^I = {}",
+                name(d.best_response)
+            );
+            println!(
+                "eq. 6  P's action           a^P = {}  (Q^P(a^P, a^I) = {:.4}, gap {:.4})",
+                name(d.leader),
+                q_p[d.leader * n + d.best_response],
+                d.gap
+            );
+            println!(
+                "played: (a^P, a^I) = ({}, {})",
+                name(d.leader),
+                name(d.best_response)
+            );
+        }
+        Decision::Centralized { q, joint } => {
+            println!("\nQ(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = joint argmax)");
+            print!("{}", table(q, n, n, &name, *joint));
+            println!(
+                "played: (a^P, a^I) = ({}, {})",
+                name(joint.0),
+                name(joint.1)
+            );
+        }
+        Decision::Independent { q_p, q_i, joint } => {
+            println!("\nQ^P(o^P, a^P)  {}", vector(q_p, &name, joint.0));
+            println!("Q^I(o^I, a^I)  {}", vector(q_i, &name, joint.1));
+            println!(
+                "played: (a^P, a^I) = ({}, {})",
+                name(joint.0),
+                name(joint.1)
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,212 @@
+//! `slicc train`: run Algorithm 1 from a config, with progress, logs and checkpoints.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use slicc::train::{Run, RunConfig};
+
+use crate::CliResult;
+
+/// Train SLiCC or a baseline on the cooperative-transport task.
+///
+/// Writes into the output directory: config.toml (the resolved config), metrics.csv (one row
+/// per episode), timing.csv, tb/ (TensorBoard), checkpoints/ and weights.safetensors.
+/// Ctrl-C writes a checkpoint and exits; `--resume` continues exactly where it stopped.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The run config (TOML). Without one, the paper's SLiCC RP_alpha defaults are used.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Seed for every randomness stream (overrides the config's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Training episodes (overrides the config's `episodes`; with --resume, the new total).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Output directory [default: runs/<config name>-seed<seed>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Override a config field, e.g. `--set learn.loss=huber` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Continue the run in DIR (or in --out) from its newest valid checkpoint.
+    #[arg(long, value_name = "DIR", num_args = 0..=1, conflicts_with_all = ["config", "seed", "set", "force"])]
+    resume: Option<Option<PathBuf>>,
+    /// Start over in a directory that already holds a run, deleting that run's files.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar; print one line at the end.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Rolling means over the last episodes, for the progress line.
+struct Window {
+    rewards: VecDeque<f64>,
+    successes: VecDeque<bool>,
+    size: usize,
+}
+
+impl Window {
+    fn push(&mut self, reward: f64, success: bool) {
+        if self.rewards.len() == self.size {
+            self.rewards.pop_front();
+            self.successes.pop_front();
+        }
+        self.rewards.push_back(reward);
+        self.successes.push_back(success);
+    }
+    fn reward(&self) -> f64 {
+        self.rewards.iter().sum::<f64>() / self.rewards.len().max(1) as f64
+    }
+    fn success(&self) -> f64 {
+        self.successes.iter().filter(|&&s| s).count() as f64 / self.successes.len().max(1) as f64
+    }
+}
+
+pub fn run(a: TrainArgs) -> CliResult {
+    let (mut run, resumed_from) = match &a.resume {
+        Some(dir) => {
+            let dir = dir
+                .clone()
+                .or(a.out.clone())
+                .ok_or("--resume needs a run directory: --resume DIR")?;
+            let (run, info) = Run::resume(&dir, a.episodes)?;
+            for (path, why) in &info.skipped {
+                eprintln!("warning: skipping checkpoint {}: {why}", path.display());
+            }
+            match &info.checkpoint {
+                Some(p) => eprintln!(
+                    "resuming {} from {} (episode {})",
+                    dir.display(),
+                    p.display(),
+                    run.trainer().episode()
+                ),
+                None => eprintln!(
+                    "no usable checkpoint in {}: starting the run over",
+                    dir.display()
+                ),
+            }
+            (run, info.checkpoint)
+        }
+        None => {
+            let mut overrides = a.set.clone();
+            if let Some(s) = a.seed {
+                overrides.push(format!("seed={s}"));
+            }
+            if let Some(e) = a.episodes {
+                overrides.push(format!("episodes={e}"));
+            }
+            let config = match &a.config {
+                Some(path) => RunConfig::load(path, &overrides)?,
+                None => {
+                    let mut c = RunConfig::default();
+                    for s in &overrides {
+                        c = c.with_override(s)?;
+                    }
+                    c.validate()?;
+                    c
+                }
+            };
+            let dir = a.out.clone().unwrap_or_else(|| {
+                let stem = a
+                    .config
+                    .as_ref()
+                    .and_then(|p| p.file_stem())
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| config.learner.name().to_owned());
+                PathBuf::from("runs").join(format!("{stem}-seed{}", config.seed))
+            });
+            (Run::create(&dir, config, a.force)?, None)
+        }
+    };
+    let _ = resumed_from;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while checkpointing falls through to the default (kill).
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+
+    let total = run.trainer().config().episodes as u64;
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4))
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30.cyan/blue} ep {pos}/{len} {msg} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_position(run.trainer().episode() as u64);
+    bar.enable_steady_tick(Duration::from_millis(250));
+    let mut window = Window {
+        rewards: VecDeque::new(),
+        successes: VecDeque::new(),
+        size: 100,
+    };
+    let learner = run.trainer().config().learner.name();
+    bar.println(format!(
+        "training {learner} in {} ({} episodes)",
+        run.dir().display(),
+        total
+    ));
+    while !run.is_done() {
+        if stop.load(Ordering::SeqCst) {
+            let path = run.checkpoint()?;
+            bar.abandon();
+            eprintln!(
+                "interrupted after episode {}: checkpoint {}\ncontinue with: slicc train --resume {}",
+                run.trainer().episode(),
+                path.display(),
+                run.dir().display()
+            );
+            return Ok(ExitCode::from(130));
+        }
+        let rec = match run.train_episode() {
+            Ok(r) => r,
+            Err(e) => {
+                bar.abandon();
+                return Err(format!(
+                    "{e}\nthe run stopped; its last checkpoint in {} is intact",
+                    run.dir().display()
+                )
+                .into());
+            }
+        };
+        window.push(rec.reward, rec.success);
+        bar.set_position(rec.episode as u64);
+        bar.set_message(format!(
+            "| reward(100) {:8.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",
+            window.reward(),
+            window.success(),
+            rec.epsilon,
+            run.steps_per_second()
+        ));
+    }
+    bar.finish_and_clear();
+    println!(
+        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}, success ratio {:.2}, {:.0} steps/s\nrun directory: {}",
+        run.trainer().episode(),
+        run.trainer().total_steps(),
+        window.reward(),
+        window.success(),
+        run.steps_per_second(),
+        run.dir().display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,348 @@
+//! The `slicc` binary end to end, as a user runs it: train, resume, eval, inspect, config, and
+//! the errors a user meets.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn slicc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_slicc"))
+        .args(args)
+        .output()
+        .expect("the slicc binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = slicc(args);
+    assert!(
+        out.status.success(),
+        "slicc {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = slicc(args);
+    assert!(!out.status.success(), "slicc {args:?} should fail");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        !err.contains("panicked"),
+        "a panic is never an error message: {err}"
+    );
+    err
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("slicc-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn paper(file: &str) -> String {
+    root()
+        .join("configs/paper")
+        .join(file)
+        .display()
+        .to_string()
+}
+
+/// Small, fast settings for tests.
+const SMALL: [&str; 8] = [
+    "--set",
+    "learn.hidden=64",
+    "--set",
+    "env.episode.max_steps=40",
+    "--set",
+    "env.episode.success_min_steps=30",
+    "--set",
+    "output.checkpoint_every=3",
+];
+
+fn train(dir: &Path, config: &str, episodes: &str, seed: &str) {
+    let d = dir.display().to_string();
+    let mut args = vec![
+        "train",
+        "--config",
+        config,
+        "--episodes",
+        episodes,
+        "--seed",
+        seed,
+        "--out",
+        &d,
+        "-q",
+    ];
+    args.extend(SMALL);
+    ok(&args);
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn same_config_and_seed_give_byte_identical_outputs() {
+    for config in ["slicc-rp-alpha.toml", "centralized.toml"] {
+        let (a, b, c) = (scratch("det-a"), scratch("det-b"), scratch("det-c"));
+        train(&a, &paper(config), "6", "3");
+        train(&b, &paper(config), "6", "3");
+        train(&c, &paper(config), "6", "4");
+        for f in ["metrics.csv", "weights.safetensors", "config.toml"] {
+            assert_eq!(read(&a.join(f)), read(&b.join(f)), "{config}: {f} differs");
+        }
+        assert_ne!(read(&a.join("metrics.csv")), read(&c.join("metrics.csv")));
+        for d in [a, b, c] {
+            std::fs::remove_dir_all(d).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_resumed_run_equals_an_uninterrupted_one() {
+    let (full, split) = (scratch("full"), scratch("split"));
+    train(&full, &paper("slicc-rp-alpha.toml"), "7", "5");
+    train(&split, &paper("slicc-rp-alpha.toml"), "3", "5");
+    // The resumed run continues from its episode-3 checkpoint to the new total of 7.
+    let s = split.display().to_string();
+    ok(&["train", "--resume", &s, "--episodes", "7", "-q"]);
+    for f in ["metrics.csv", "weights.safetensors"] {
+        assert_eq!(read(&full.join(f)), read(&split.join(f)), "{f} differs");
+    }
+    // Only the config's episode budget differs.
+    let a = String::from_utf8(read(&full.join("config.toml"))).unwrap();
+    let b = String::from_utf8(read(&split.join("config.toml"))).unwrap();
+    assert_eq!(a, b);
+    std::fs::remove_dir_all(full).unwrap();
+    std::fs::remove_dir_all(split).unwrap();
+}
+
+#[test]
+fn slicc_learns_the_paper_task_within_a_short_budget() {
+    // SLiCC on the paper's task (full episodes, RP_alpha), a smaller hidden layer for CI speed.
+    let dir = scratch("learn");
+    let d = dir.display().to_string();
+    ok(&[
+        "train",
+        "--config",
+        &paper("slicc-rp-alpha.toml"),
+        "--episodes",
+        "150",
+        "--out",
+        &d,
+        "--set",
+        "learn.hidden=256",
+        "--set",
+        "output.checkpoint_every=0",
+        "-q",
+    ]);
+    let text = String::from_utf8(read(&dir.join("metrics.csv"))).unwrap();
+    let rewards: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(6).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rewards.len(), 150);
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let (first, last) = (mean(&rewards[..30]), mean(&rewards[120..]));
+    // Measured here: about -84 over the first 30 episodes and -60 over the last 30.
+    assert!(
+        last > first + 10.0,
+        "mean reward should improve by more than 10: first 30 {first:.2}, last 30 {last:.2}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn tensorboard_events_read_back_and_match_the_metrics() {
+    let dir = scratch("tb");
+    train(&dir, &paper("slicc-rp-alpha.toml"), "4", "1");
+    let tb: Vec<PathBuf> = std::fs::read_dir(dir.join("tb"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(tb.len(), 1);
+    let scalars = slicc::train::tensorboard::read_scalars(&tb[0]).unwrap();
+    let returns: Vec<(i64, f32)> = scalars
+        .iter()
+        .filter(|s| s.tag == "charts/episodic_return")
+        .map(|s| (s.step, s.value))
+        .collect();
+    let text = String::from_utf8(read(&dir.join("metrics.csv"))).unwrap();
+    let want: Vec<(i64, f32)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().unwrap(), f[6].parse::<f64>().unwrap() as f32)
+        })
+        .collect();
+    assert_eq!(returns, want);
+    assert!(scalars.iter().any(|s| s.tag == "losses/td_loss_p"));
+    assert!(scalars.iter().any(|s| s.tag == "charts/SPS"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn eval_and_inspect_give_well_formed_output() {
+    let dir = scratch("eval");
+    train(&dir, &paper("slicc-rp-alpha.toml"), "3", "2");
+    let d = dir.display().to_string();
+    let traj = dir.join("traj.csv");
+    let t = traj.display().to_string();
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--run",
+        &d,
+        "--episodes",
+        "5",
+        "--json",
+        "--trajectory",
+        &t,
+    ]))
+    .unwrap();
+    let ratio = json["success_ratio"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&ratio));
+    assert_eq!(json["episodes"], 5);
+    let lines: Vec<String> = String::from_utf8(read(&traj))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert!(lines[0].starts_with("t,time,x_p"));
+    let columns = lines[0].split(',').count();
+    assert!(lines.len() > 1 && lines.iter().all(|l| l.split(',').count() == columns));
+    // The same evaluation twice gives the same numbers.
+    let again: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--run", &d, "--episodes", "5", "--json"])).unwrap();
+    assert_eq!(json, again);
+    let text = ok(&["eval", "--run", &d, "--episodes", "5"]);
+    assert!(text.contains("success ratio") && text.contains("failures by condition"));
+
+    let obs = "0,0.25,0,0.1,0,-0.25,0,0.1";
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&["inspect", "--run", &d, "--obs", obs, "--json"])).unwrap();
+    assert_eq!(v["learner"], "slicc");
+    assert_eq!(v["q_p"].as_array().unwrap().len(), 9);
+    assert_eq!(v["q_p"][0].as_array().unwrap().len(), 9);
+    let b = v["best_response"].as_u64().unwrap() as usize;
+    let leader = v["leader_action"].as_u64().unwrap() as usize;
+    // Eq. 6 by hand from the printed table: P's action is closest to the expected value.
+    let q = |r: usize, c: usize| v["q_p"][r][c].as_f64().unwrap();
+    let (er, ec) = (
+        v["expected_pair"][0].as_u64().unwrap() as usize,
+        v["expected_pair"][1].as_u64().unwrap() as usize,
+    );
+    for u in 0..9 {
+        assert!((q(leader, b) - q(er, ec)).abs() <= (q(u, b) - q(er, ec)).abs() + 1e-6);
+    }
+    let table = ok(&["inspect", "--run", &d, "--obs", obs]);
+    assert!(table.contains("eq. 5") && table.contains("eq. 6") && table.contains("w+2"));
+    let err = fails(&["inspect", "--run", &d, "--obs", "1,2,3"]);
+    assert!(err.contains("8 comma-separated numbers"), "{err}");
+    let err = fails(&["inspect", "--run", &d, "--obs", "0,0,x,0,0,0,0,0"]);
+    assert!(err.contains("theta_P"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn config_errors_name_the_file_and_the_key() {
+    let dir = scratch("cfg");
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let out = dir.join("out").display().to_string();
+    let cases = [
+        (
+            "unknown.toml",
+            "[learn]\nlearnin_rate = 0.1\n",
+            vec!["unknown.toml", "learnin_rate"],
+        ),
+        (
+            "type.toml",
+            "episodes = \"lots\"\n",
+            vec!["type.toml", "episodes"],
+        ),
+        (
+            "range.toml",
+            "[env]\ndt = -0.1\n",
+            vec!["range.toml", "env.dt", "> 0"],
+        ),
+        ("syntax.toml", "[env\n", vec!["syntax.toml"]),
+        (
+            "mismatch.toml",
+            "learner = \"centralized\"\n",
+            vec!["mismatch.toml", "env.reward", "global"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let p = write(name, text);
+        let err = fails(&["train", "--config", &p, "--out", &out]);
+        for n in needles {
+            assert!(err.contains(n), "{name}: `{n}` missing from: {err}");
+        }
+    }
+    let err = fails(&["train", "--set", "learn.hiden=3", "--out", &out]);
+    assert!(
+        err.contains("learn.hiden") && err.contains("hidden"),
+        "{err}"
+    );
+    let err = fails(&["train", "--set", "env.sigma=0", "--out", &out]);
+    assert!(err.contains("env.sigma"), "{err}");
+    let err = fails(&["train", "--config", "/no/such/file.toml", "--out", &out]);
+    assert!(err.contains("/no/such/file.toml"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn unreadable_weights_and_occupied_directories_are_clear_errors() {
+    let dir = scratch("bad");
+    train(&dir, &paper("slicc-rp-alpha.toml"), "3", "0");
+    let d = dir.display().to_string();
+    let err = fails(&["train", "--out", &d]);
+    assert!(err.contains("--resume") && err.contains("--force"), "{err}");
+    let w = dir.join("weights.safetensors");
+    let bytes = read(&w);
+    std::fs::write(&w, &bytes[..bytes.len() / 3]).unwrap();
+    let err = fails(&["eval", "--run", &d]);
+    assert!(err.contains("weights.safetensors"), "{err}");
+    std::fs::write(&w, b"not a checkpoint").unwrap();
+    let err = fails(&["inspect", "--run", &d, "--obs", "0,0,0,0,0,0,0,0"]);
+    assert!(err.contains("weights.safetensors"), "{err}");
+    let err = fails(&["eval", "--run", "/no/such/run"]);
+    assert!(err.contains("/no/such/run"), "{err}");
+    // --force starts over.
+    let p = paper("slicc-rp-alpha.toml");
+    let mut args = vec!["train", "--config", &p];
+    args.extend(["--episodes", "2", "--out", &d, "--force", "-q"]);
+    args.extend(SMALL);
+    ok(&args);
+    let rows = String::from_utf8(read(&dir.join("metrics.csv")))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows, 3);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn config_defaults_print_every_field() {
+    let text = ok(&["config", "--defaults"]);
+    assert!(text.contains("follower_source") && text.contains("success_min_steps"));
+    let resolved = ok(&[
+        "config",
+        "--config",
+        &paper("centralized.toml"),
+        "--set",
+        "seed=9",
+    ]);
+    assert!(resolved.contains("seed = 9") && resolved.contains("learner = \"centralized\""));
+    let help = ok(&["train", "--help"]);
+    assert!(help.contains("--resume") && help.contains("--set"));
+}
