@@ -75,17 +75,13 @@ fn measure_rates(samples: usize, params: usize) -> Rates {
         black_box(&c);
     });
     let flops = 2.0 * (m * n * k) as f64 / t;
-    // Adam-like streaming over arrays of the parameter count: 4 reads, 3 writes per element.
+    // Adam's memory traffic over arrays of the parameter count: 4 reads, 3 writes per element.
     let mut p = vec![1.0f32; params];
     let g = vec![0.1f32; params];
     let mut mm = vec![0.0f32; params];
     let mut v = vec![0.0f32; params];
     let t = time(samples, || {
-        for i in 0..params {
-            mm[i] = 0.9 * mm[i] + g[i];
-            v[i] = 0.9 * v[i] + g[i];
-            p[i] -= 1e-9 * mm[i] + 1e-9 * v[i];
-        }
+        slicc::nn::kernels::stream_probe(&mut p, &g, &mut mm, &mut v);
         black_box((&p, &mm, &v));
     });
     Rates {

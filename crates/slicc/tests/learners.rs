@@ -20,7 +20,7 @@ fn small(batch: usize, target_sync: usize) -> LearnConfig {
     }
 }
 
-/// `[W1 | b1 | W2 | b2]` for a 4-unit hidden layer.
+/// `[W1ᵀ | b1 | W2 | b2]` for a 4-unit hidden layer (`W1ᵀ` is input x hidden).
 fn set(net: &mut Mlp, w1: &[f32], b1: &[f32], w2: &[f32], b2: &[f32]) {
     let p: Vec<f32> = [w1, b1, w2, b2].concat();
     net.params_mut().copy_from_slice(&p);

@@ -76,27 +76,23 @@ impl Adam {
         let t = self.t as i32;
         let step_size = (c.learning_rate / (1.0 - c.beta1.powi(t))) as f32;
         let bias2_sqrt = (1.0 - c.beta2.powi(t)).sqrt() as f32;
-        let (b1, b2, eps) = (c.beta1 as f32, c.beta2 as f32, c.eps as f32);
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
-        }
+        super::kernels::adam(
+            params,
+            grads,
+            &mut self.m,
+            &mut self.v,
+            c.beta1 as f32,
+            c.beta2 as f32,
+            step_size,
+            bias2_sqrt,
+            c.eps as f32,
+        );
     }
 }
 
 /// Scales `grads` so their global L2 norm is at most `max_norm`; returns the norm before.
 pub fn clip_grad_norm(grads: &mut [f32], max_norm: f64) -> f64 {
-    let norm = grads
-        .iter()
-        .map(|&g| (g as f64) * (g as f64))
-        .sum::<f64>()
-        .sqrt();
+    let norm = super::kernels::sum_of_squares(grads).sqrt();
     if norm > max_norm {
         let scale = (max_norm / (norm + 1e-6)) as f32;
         for g in grads.iter_mut() {

@@ -4,9 +4,11 @@
 //! h = tanh(W1 x + b1)        W1: hidden x input
 //! y = W2 h + b2              W2: output x hidden
 //! ```
-//! Weights are stored as PyTorch's `nn.Linear` stores them (`out x in`, row-major), all four
-//! tensors in one contiguous parameter vector `[W1 | b1 | W2 | b2]` so that Adam, gradient
-//! clipping, the divergence check and target-network copies are single passes.
+//! All four tensors live in one contiguous parameter vector `[W1ᵀ | b1 | W2 | b2]` so that
+//! Adam, gradient clipping, the divergence check and target-network copies are single passes.
+//! `W2` is stored as PyTorch's `nn.Linear` stores it (`output x hidden`, row-major); `W1` is
+//! stored transposed (`input x hidden`), so each input adds one contiguous row to the hidden
+//! layer. Saved weights use PyTorch's layout for both (see `safetensors_io`).
 //!
 //! The DQN loss touches one output per minibatch row (the Q-value of the action taken), so the
 //! backward pass takes one output gradient per row ([`Mlp::backward_one_hot`]) instead of a
@@ -15,8 +17,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::matmul::{Strided, axpy, dot, matmul};
-use super::tanh::tanh_in_place;
+use super::kernels;
+use super::matmul::{Strided, matmul};
 use crate::rng::{self, Rng64};
 
 /// How weights start.
@@ -73,7 +75,7 @@ pub struct Mlp {
 
 /// The four parameter tensors of an [`Mlp`] (or of its gradient), borrowed from one vector.
 pub struct Layers<'a> {
-    /// `W1`, `hidden x input`.
+    /// `W1ᵀ`, `input x hidden` (row `k` holds input `k`'s weights into every hidden unit).
     pub w1: &'a [f32],
     /// `b1`, `hidden`.
     pub b1: &'a [f32],
@@ -149,27 +151,29 @@ impl Mlp {
     pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
-        let hidden = &mut hidden[..batch * s.hidden];
-        for row in hidden.chunks_exact_mut(s.hidden) {
-            row.copy_from_slice(l.b1);
+        for (x_row, h_row) in x[..batch * s.input]
+            .chunks_exact(s.input)
+            .zip(hidden[..batch * s.hidden].chunks_exact_mut(s.hidden))
+        {
+            kernels::dense_tanh_row(x_row, l.w1, l.b1, h_row);
         }
-        matmul(
-            hidden,
-            true,
-            Strided::rows(&x[..batch * s.input], s.input),
-            Strided::transposed(l.w1, s.input),
-            batch,
-            s.hidden,
-            s.input,
-        );
-        tanh_in_place(hidden);
     }
 
-    /// `out (batch x O) = hidden W2^T + b2`: every output.
+    /// `out (batch x O) = hidden W2^T + b2`: every output. One row at a time by dot
+    /// products for small problems, one GEMM for large ones.
     pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         let out = &mut out[..batch * s.output];
+        if batch * s.output < 1024 {
+            for (h_row, y_row) in hidden[..batch * s.hidden]
+                .chunks_exact(s.hidden)
+                .zip(out.chunks_exact_mut(s.output))
+            {
+                kernels::dense_row(h_row, l.w2, l.b2, y_row);
+            }
+            return;
+        }
         for row in out.chunks_exact_mut(s.output) {
             row.copy_from_slice(l.b2);
         }
@@ -195,7 +199,7 @@ impl Mlp {
     pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
         let s = self.shape;
         let l = self.layers(&self.params);
-        l.b2[j] + dot(&l.w2[j * s.hidden..(j + 1) * s.hidden], hidden_row)
+        l.b2[j] + kernels::dot(&l.w2[j * s.hidden..(j + 1) * s.hidden], hidden_row)
     }
 
     /// Backward pass for a loss that depends on one output per row: row `i` has gradient
@@ -216,22 +220,26 @@ impl Mlp {
         let s = self.shape;
         let h = s.hidden;
         let l = self.layers(&self.params);
+        let _ = dz; // the fused kernel keeps each row's dz in registers
         grads.fill(0.0);
-        let (gw1_b1, gw2_b2) = grads.split_at_mut(s.w2().start);
-        let (gw2, gb2) = gw2_b2.split_at_mut(s.output * h);
+        let (gw1, rest) = grads.split_at_mut(s.hidden * s.input);
+        let (gb1, rest) = rest.split_at_mut(h);
+        let (gw2, gb2) = rest.split_at_mut(s.output * h);
         for i in 0..batch {
             let (j, g) = (cols[i], grad_out[i]);
-            let h_i = &hidden[i * h..(i + 1) * h];
-            // dL/dW2[j] += g h_i ; dL/db2[j] += g
-            axpy(g, h_i, &mut gw2[j * h..(j + 1) * h]);
+            // dW2[j] += g h_i, db2[j] += g, dz_i = g W2[j] ⊙ (1 - h_i²) (tanh' = 1 - tanh²),
+            // db1 += dz_i, dW1ᵀ[k] += x_ik dz_i.
+            kernels::backward_row(
+                g,
+                &x[i * s.input..(i + 1) * s.input],
+                &hidden[i * h..(i + 1) * h],
+                &l.w2[j * h..(j + 1) * h],
+                &mut gw2[j * h..(j + 1) * h],
+                gb1,
+                gw1,
+            );
             gb2[j] += g;
-            // dL/dz_i = g W2[j] ⊙ (1 - h_i²)   (tanh' = 1 - tanh²)
-            let w2_j = &l.w2[j * h..(j + 1) * h];
-            for ((d, &w), &a) in dz[i * h..(i + 1) * h].iter_mut().zip(w2_j).zip(h_i) {
-                *d = g * w * (1.0 - a * a);
-            }
         }
-        self.backward_first_layer(x, batch, dz, gw1_b1);
     }
 
     /// Backward pass for a dense output gradient `grad_out` (`batch x O`). Same contract as
@@ -263,7 +271,7 @@ impl Mlp {
         );
         gb2.fill(0.0);
         for row in grad_out.chunks_exact(o) {
-            axpy(1.0, row, gb2);
+            kernels::add_assign(gb2, row);
         }
         // dH = dY W2, then dz = dH ⊙ (1 - h²)
         let dz = &mut dz[..batch * h];
@@ -282,7 +290,7 @@ impl Mlp {
         self.backward_first_layer(x, batch, dz, gw1_b1);
     }
 
-    /// `dW1 = dz^T x`, `db1 = Σ_i dz_i`, into `g` = `[dW1 | db1]`.
+    /// `dW1ᵀ = xᵀ dz`, `db1 = Σ_i dz_i`, into `g` = `[dW1ᵀ | db1]`.
     fn backward_first_layer(&self, x: &[f32], batch: usize, dz: &[f32], g: &mut [f32]) {
         let s = self.shape;
         let (gw1, gb1) = g.split_at_mut(s.hidden * s.input);
@@ -290,15 +298,15 @@ impl Mlp {
         matmul(
             gw1,
             false,
-            Strided::transposed(dz, s.hidden),
-            Strided::rows(&x[..batch * s.input], s.input),
-            s.hidden,
+            Strided::transposed(&x[..batch * s.input], s.input),
+            Strided::rows(dz, s.hidden),
             s.input,
+            s.hidden,
             batch,
         );
         gb1.fill(0.0);
         for row in dz.chunks_exact(s.hidden) {
-            axpy(1.0, row, gb1);
+            kernels::add_assign(gb1, row);
         }
     }
 }

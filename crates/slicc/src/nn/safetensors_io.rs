@@ -68,6 +68,17 @@ fn tensor_specs(prefix: &str, s: MlpShape) -> [(String, Vec<usize>); 4] {
     ]
 }
 
+/// The transpose of a row-major `rows x cols` matrix.
+fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    let mut t = vec![0.0; m.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            t[c * rows + r] = m[r * cols + c];
+        }
+    }
+    t
+}
+
 fn to_le_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
@@ -80,7 +91,8 @@ pub fn to_bytes(
     let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (prefix, net) in nets {
         let l = net.layers(net.params());
-        let parts = [l.w1, l.b1, l.w2, l.b2];
+        let w1 = transpose(l.w1, net.shape().input, net.shape().hidden);
+        let parts = [&w1[..], l.b1, l.w2, l.b2];
         for ((name, shape), data) in tensor_specs(prefix, net.shape()).into_iter().zip(parts) {
             buffers.push((name, shape, to_le_bytes(data)));
         }
@@ -149,6 +161,10 @@ pub fn from_bytes(
                     .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
             );
         }
+        // fc1.weight is PyTorch's `hidden x input`; the network keeps `input x hidden`.
+        let s = net.shape();
+        let w1 = transpose(&params[..s.hidden * s.input], s.hidden, s.input);
+        params[..s.hidden * s.input].copy_from_slice(&w1);
         loaded.push(params);
     }
     for ((_, net), params) in nets.iter_mut().zip(loaded) {
@@ -180,6 +196,47 @@ mod tests {
             output,
         };
         Mlp::new(shape, Init::Pytorch, &mut stream(seed, Stream::NetworkInit))
+    }
+
+    #[test]
+    fn saved_tensors_compute_the_network_the_way_pytorch_would() {
+        let net = net(3, 5, 9);
+        let bytes = to_bytes(&[("Q", &net)], HashMap::new()).unwrap();
+        let st = SafeTensors::deserialize(&bytes).unwrap();
+        let get = |n: &str| -> Vec<f32> {
+            st.tensor(n)
+                .unwrap()
+                .data()
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()
+        };
+        let (w1, b1, w2, b2) = (
+            get("Q.fc1.weight"),
+            get("Q.fc1.bias"),
+            get("Q.fc2.weight"),
+            get("Q.fc2.bias"),
+        );
+        let x = [0.3f32, -1.2, 0.7];
+        // nn.Linear: y = x Wᵀ + b with W of shape (out, in).
+        let h: Vec<f64> = (0..6)
+            .map(|j| {
+                let z: f64 =
+                    b1[j] as f64 + (0..3).map(|k| (w1[j * 3 + k] * x[k]) as f64).sum::<f64>();
+                z.tanh()
+            })
+            .collect();
+        let mut hidden = vec![0.0; 6];
+        let mut out = vec![0.0; 5];
+        net.forward(&x, 1, &mut hidden, &mut out);
+        for o in 0..5 {
+            let y: f64 = b2[o] as f64 + (0..6).map(|j| w2[o * 6 + j] as f64 * h[j]).sum::<f64>();
+            assert!(
+                (out[o] as f64 - y).abs() < 1e-5,
+                "output {o}: {} vs {y}",
+                out[o]
+            );
+        }
     }
 
     #[test]
