@@ -4,7 +4,10 @@
 mod bench;
 mod config_cmd;
 mod eval_cmd;
+mod experiment_cmd;
 mod inspect_cmd;
+mod plots;
+mod report_cmd;
 mod train_cmd;
 
 use std::process::ExitCode;
@@ -30,6 +33,9 @@ enum Command {
     Train(train_cmd::TrainArgs),
     Eval(eval_cmd::EvalArgs),
     Inspect(inspect_cmd::InspectArgs),
+    Experiment(experiment_cmd::ExperimentArgs),
+    Sweep(experiment_cmd::SweepArgs),
+    Report(report_cmd::ReportArgs),
     Config(config_cmd::ConfigArgs),
     Bench(bench::BenchArgs),
 }
@@ -40,6 +46,9 @@ fn main() -> ExitCode {
         Command::Train(a) => train_cmd::run(a),
         Command::Eval(a) => eval_cmd::run(a),
         Command::Inspect(a) => inspect_cmd::run(a),
+        Command::Experiment(a) => experiment_cmd::run_experiment(a),
+        Command::Sweep(a) => experiment_cmd::run_sweep(a),
+        Command::Report(a) => report_cmd::run(a),
         Command::Config(a) => config_cmd::run(a),
         Command::Bench(a) => bench::run(a),
     };

@@ -13,11 +13,13 @@
 //! | [`game`] | section IV-C, eqs. 5-7 (the stage game) |
 //! | [`learn`] | section IV-D, Algorithm 1, eqs. 10-12: SLiCC; section V: centralized and independent DQN |
 //! | [`nn`] | Fig. 4: the Q-networks (one tanh hidden layer), Adam, the TD losses |
-//! | [`train`] | Algorithm 1's episode loop |
+//! | [`train`] | Algorithm 1's episode loop, run configs, run directories |
+//! | [`experiment`] | section V-C: sweeps over configs and seeds, reports and the paper's claims |
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
 
 pub mod env;
 pub mod error;
+pub mod experiment;
 pub mod fsio;
 pub mod game;
 pub mod learn;

@@ -62,6 +62,27 @@ impl Default for OutputConfig {
     }
 }
 
+/// Periodic greedy evaluation during training (as EPyMARL and BenchMARL do): every `every`
+/// training episodes, `episodes` episodes with ε = 0 on the evaluation stream's fixed set of
+/// initial states and noise, logged to `eval.csv` and the `eval/` TensorBoard tags.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    /// Training episodes between evaluations; 0 disables periodic evaluation.
+    pub every: usize,
+    /// Greedy episodes per evaluation.
+    pub episodes: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            every: 50,
+            episodes: 20,
+        }
+    }
+}
+
 /// Everything a run depends on. A run is a pure function of this value.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -78,6 +99,8 @@ pub struct RunConfig {
     pub learn: LearnConfig,
     /// The exploration schedule.
     pub explore: ExploreConfig,
+    /// Periodic greedy evaluation.
+    pub eval: EvalConfig,
     /// Output files.
     pub output: OutputConfig,
 }
@@ -91,6 +114,7 @@ impl Default for RunConfig {
             env: TransportConfig::default(),
             learn: LearnConfig::default(),
             explore: ExploreConfig::default(),
+            eval: EvalConfig::default(),
             output: OutputConfig::default(),
         }
     }
@@ -237,6 +261,9 @@ impl RunConfig {
         check::within("epsilon_decay", x.epsilon_decay, 0.0, 1.0)
             .map_err(|e| e.within("explore"))?;
         check::within("epsilon_min", x.epsilon_min, 0.0, 1.0).map_err(|e| e.within("explore"))?;
+        if self.eval.every > 0 {
+            check::at_least("episodes", self.eval.episodes, 1).map_err(|e| e.within("eval"))?;
+        }
         check::at_least("keep_checkpoints", self.output.keep_checkpoints, 1)
             .map_err(|e| e.within("output"))?;
         if self.learner == LearnerKind::Centralized && self.env.reward != RewardPrototype::Global {

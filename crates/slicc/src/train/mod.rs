@@ -9,7 +9,7 @@ pub mod run;
 pub mod tensorboard;
 pub mod trainer;
 
-pub use config::{ConfigFileError, ExploreConfig, OutputConfig, RunConfig};
+pub use config::{ConfigFileError, EvalConfig, ExploreConfig, OutputConfig, RunConfig};
 pub use episode::{EpisodeRunner, EpisodeSummary};
 pub use eval::{EvalReport, evaluate};
 pub use metrics::EpisodeRecord;

@@ -4,6 +4,7 @@
 //! config.toml                  the fully resolved config (seed included)
 //! metrics.csv                  one row per episode (deterministic)
 //! timing.csv                   wall-clock seconds and steps/s per episode
+//! eval.csv                     periodic greedy evaluation (deterministic)
 //! tb/events.out.tfevents.*     TensorBoard scalars
 //! checkpoints/ckpt-NNNNNN.safetensors   full state after episode NNNNNN (last K kept)
 //! weights.safetensors          the online networks at the last checkpoint (PyTorch names)
@@ -36,6 +37,8 @@ pub mod files {
     pub const METRICS: &str = "metrics.csv";
     /// Per-episode wall-clock figures.
     pub const TIMING: &str = "timing.csv";
+    /// Periodic greedy evaluations.
+    pub const EVAL: &str = "eval.csv";
     /// TensorBoard directory.
     pub const TENSORBOARD: &str = "tb";
     /// Checkpoint directory.
@@ -45,6 +48,9 @@ pub mod files {
 }
 
 const TIMING_HEADER: &str = "episode,wall_seconds,steps_per_second";
+/// The header of `eval.csv`.
+pub const EVAL_HEADER: &str =
+    "episode,episodes,success_ratio,reward_mean,reward_ci95,length_mean,dropped";
 
 /// A run could not be started, continued or written.
 #[derive(Debug, Error)]
@@ -82,6 +88,14 @@ pub enum RunError {
         /// Why.
         source: EpisodeError,
     },
+    /// A periodic evaluation failed (a diverged network).
+    #[error("evaluation after episode {episode}: {message}")]
+    Eval {
+        /// The episode after which it ran.
+        episode: usize,
+        /// Why.
+        message: String,
+    },
     /// A checkpoint could not be used.
     #[error(transparent)]
     State(#[from] StateError),
@@ -112,6 +126,7 @@ pub struct Run {
     trainer: Trainer,
     metrics: CsvAppender,
     timing: CsvAppender,
+    evals: CsvAppender,
     tensorboard: Option<EventWriter>,
     started: Instant,
     steps_at_start: u64,
@@ -126,6 +141,7 @@ impl Run {
             files::CONFIG,
             files::METRICS,
             files::TIMING,
+            files::EVAL,
             files::TENSORBOARD,
             files::CHECKPOINTS,
             files::WEIGHTS,
@@ -215,6 +231,10 @@ impl Run {
         let timing = CsvAppender::open(&t, TIMING_HEADER, timing_rows)
             .or_else(|_| CsvAppender::open(&t, TIMING_HEADER, None))
             .map_err(io_error(&t))?;
+        let e = dir.join(files::EVAL);
+        let every = trainer.config().eval.every;
+        let eval_rows = keep_rows.map(|n| n.checked_div(every).unwrap_or(0));
+        let evals = CsvAppender::open(&e, EVAL_HEADER, eval_rows).map_err(io_error(&e))?;
         let tensorboard = if trainer.config().output.tensorboard {
             let tb = dir.join(files::TENSORBOARD);
             Some(EventWriter::create(&tb).map_err(io_error(&tb))?)
@@ -227,6 +247,7 @@ impl Run {
             trainer,
             metrics,
             timing,
+            evals,
             tensorboard,
             started: Instant::now(),
             steps_at_start,
@@ -287,6 +308,40 @@ impl Run {
             let p = self.dir.join(files::TENSORBOARD);
             tb.scalars(step, &scalars).map_err(io_error(&p))?;
         }
+        let eval = self.trainer.config().eval.clone();
+        if eval.every > 0 && rec.episode % eval.every == 0 {
+            let report = self
+                .trainer
+                .evaluate(eval.episodes)
+                .map_err(|e| RunError::Eval {
+                    episode: rec.episode,
+                    message: e.to_string(),
+                })?;
+            let line = format!(
+                "{},{},{},{},{},{},{}",
+                rec.episode,
+                report.episodes,
+                report.success_ratio,
+                report.reward_mean,
+                report.reward_ci95,
+                report.length_mean,
+                report.dropped
+            );
+            let e = self.dir.join(files::EVAL);
+            self.evals.row(&line).map_err(io_error(&e))?;
+            if let Some(tb) = &mut self.tensorboard {
+                let p = self.dir.join(files::TENSORBOARD);
+                tb.scalars(
+                    rec.episode as i64,
+                    &[
+                        ("eval/success_ratio", report.success_ratio),
+                        ("eval/episodic_return", report.reward_mean),
+                        ("eval/episodic_length", report.length_mean),
+                    ],
+                )
+                .map_err(io_error(&p))?;
+            }
+        }
         let every = self.trainer.config().output.checkpoint_every;
         if self.is_done() || (every > 0 && rec.episode % every == 0) {
             self.checkpoint()?;
@@ -300,6 +355,8 @@ impl Run {
         self.metrics.sync().map_err(io_error(&m))?;
         let t = self.dir.join(files::TIMING);
         self.timing.sync().map_err(io_error(&t))?;
+        let e = self.dir.join(files::EVAL);
+        self.evals.sync().map_err(io_error(&e))?;
         if let Some(tb) = &mut self.tensorboard {
             let _ = tb.flush();
         }

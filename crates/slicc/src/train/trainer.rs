@@ -112,6 +112,22 @@ impl Trainer {
         })
     }
 
+    /// Greedy evaluation of the current learner on the run's fixed evaluation set (the
+    /// evaluation stream of the run's seed). Uses no training randomness: training continues
+    /// exactly as if it had not happened.
+    pub fn evaluate(
+        &mut self,
+        episodes: usize,
+    ) -> Result<super::eval::EvalReport, super::eval::EvalError> {
+        let (report, _) = super::eval::evaluate(
+            &self.config.env,
+            self.learner.as_mut(),
+            episodes,
+            self.config.seed,
+        )?;
+        Ok(report)
+    }
+
     /// Everything needed to continue exactly from here.
     pub fn save_state(&self) -> StateWriter {
         let mut w = StateWriter::new();

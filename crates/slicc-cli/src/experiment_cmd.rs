@@ -1,0 +1,239 @@
+//! `slicc experiment` and `slicc sweep`: grids of runs, locally in parallel or one index at a
+//! time for a cluster scheduler.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use slicc::experiment::report::ReportConfig;
+use slicc::experiment::sweep::Start;
+use slicc::experiment::{Sweep, execute, run_one};
+use slicc::train::RunConfig;
+
+use crate::CliResult;
+
+/// The paper's configs, built in so `slicc experiment paper` runs from any directory.
+const PAPER: [(&str, &str); 4] = [
+    (
+        "slicc-rp-alpha",
+        include_str!("../../../configs/paper/slicc-rp-alpha.toml"),
+    ),
+    (
+        "slicc-rp-beta",
+        include_str!("../../../configs/paper/slicc-rp-beta.toml"),
+    ),
+    (
+        "centralized",
+        include_str!("../../../configs/paper/centralized.toml"),
+    ),
+    (
+        "independent",
+        include_str!("../../../configs/independent.toml"),
+    ),
+];
+
+/// Run a built-in experiment.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    #[command(subcommand)]
+    which: Experiment,
+}
+
+#[derive(Debug, Subcommand)]
+enum Experiment {
+    /// The paper's comparison (section V-C, Figs. 5-6): SLiCC with RP_alpha and RP_beta,
+    /// centralized Q-learning and independent DQN, over several seeds; then the report.
+    /// Finished runs are skipped and partial ones resumed, so re-running continues.
+    Paper(PaperArgs),
+}
+
+#[derive(Debug, Args)]
+struct PaperArgs {
+    /// Seeds per algorithm (0, 1, ..., N-1).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Training episodes per run.
+    #[arg(long, default_value_t = 3000)]
+    episodes: usize,
+    /// Runs in parallel [default: the number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output root: <out>/<algorithm>/seed<k>/, report in <out>/report/.
+    #[arg(long, default_value = "runs/paper")]
+    out: PathBuf,
+    /// Override a field of every config, e.g. `--set learn.hidden=256` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Sweeps for cluster schedulers: list the runs of a sweep file, or run one by index.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    action: SweepAction,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepAction {
+    /// Print every run: index, config name, seed, output directory (tab-separated).
+    List {
+        /// The sweep file (TOML: out, configs, seeds, optional episodes and set).
+        sweep: PathBuf,
+    },
+    /// Run exactly one index (skip it if finished, resume it if partial).
+    Run {
+        /// The sweep file.
+        sweep: PathBuf,
+        /// The run's index, as printed by `sweep list` (e.g. $SLURM_ARRAY_TASK_ID).
+        #[arg(long)]
+        index: usize,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+fn bar(total: u64, quiet: bool) -> ProgressBar {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4))
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30.cyan/blue} {pos}/{len} episodes {msg} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(250));
+    bar
+}
+
+pub fn run_experiment(a: ExperimentArgs) -> CliResult {
+    let Experiment::Paper(p) = a.which;
+    let mut configs = Vec::new();
+    for (name, text) in PAPER {
+        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
+        for s in &p.set {
+            c = c.with_override(s)?;
+        }
+        configs.push((name.to_owned(), c));
+    }
+    let seeds: Vec<u64> = (0..p.seeds).collect();
+    let sweep = Sweep::grid(&p.out, configs, &seeds, Some(p.episodes))?;
+    let jobs = p.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let progress = bar(sweep.total_episodes(), p.quiet);
+    // Count episodes already done so the bar starts where the experiment stands.
+    for r in &sweep.runs {
+        let done = std::fs::read_to_string(r.out.join("metrics.csv"))
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0);
+        progress.inc(done.min(r.config.episodes) as u64);
+    }
+    let steps = AtomicU64::new(0);
+    let started = std::time::Instant::now();
+    progress.println(format!(
+        "{} runs ({} algorithms x {} seeds, {} episodes each) on {jobs} threads into {}",
+        sweep.runs.len(),
+        PAPER.len(),
+        p.seeds,
+        p.episodes,
+        p.out.display()
+    ));
+    let results = execute(&sweep, jobs, &|_, rec| {
+        progress.inc(1);
+        let s = steps.fetch_add(rec.length as u64, Ordering::Relaxed) + rec.length as u64;
+        progress.set_message(format!(
+            "| {:.0} env steps/s",
+            s as f64 / started.elapsed().as_secs_f64()
+        ));
+    });
+    progress.finish_and_clear();
+    let mut failed = 0;
+    for (run, r) in sweep.runs.iter().zip(&results) {
+        match r {
+            Ok(Start::Complete) => eprintln!("{}: already complete", run.out.display()),
+            Ok(Start::Resumed(e)) => {
+                eprintln!("{}: resumed from episode {e}, done", run.out.display())
+            }
+            Ok(Start::Fresh) => eprintln!("{}: done", run.out.display()),
+            Err(e) => {
+                failed += 1;
+                eprintln!("{}: FAILED: {e}", run.out.display());
+            }
+        }
+    }
+    if failed > 0 {
+        return Err(format!(
+            "{failed} of {} runs failed (see above); re-run to resume the rest",
+            sweep.runs.len()
+        )
+        .into());
+    }
+    let path = crate::report_cmd::write_report(
+        std::slice::from_ref(&p.out),
+        &p.out.join("report"),
+        ReportConfig::default(),
+    )?;
+    println!("report: {}", path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn run_sweep(a: SweepArgs) -> CliResult {
+    match a.action {
+        SweepAction::List { sweep } => {
+            let s = Sweep::load(&sweep)?;
+            println!("index\tconfig\tseed\tout");
+            for r in &s.runs {
+                println!(
+                    "{}\t{}\t{}\t{}",
+                    r.index,
+                    r.name,
+                    r.config.seed,
+                    r.out.display()
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        SweepAction::Run {
+            sweep,
+            index,
+            quiet,
+        } => {
+            let s = Sweep::load(&sweep)?;
+            let run = s.runs.get(index).ok_or_else(|| {
+                format!(
+                    "{}: index {index} is out of range: the sweep has runs 0..{}",
+                    sweep.display(),
+                    s.runs.len()
+                )
+            })?;
+            let progress = bar(run.config.episodes as u64, quiet);
+            let start = run_one(run, |rec| progress.set_position(rec.episode as u64))?;
+            progress.finish_and_clear();
+            let what = match start {
+                Start::Complete => "already complete".to_owned(),
+                Start::Resumed(e) => format!("resumed from episode {e}, done"),
+                Start::Fresh => "done".to_owned(),
+            };
+            println!(
+                "run {index} ({}, seed {}): {what}: {}",
+                run.name,
+                run.config.seed,
+                run.out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! `slicc report`: aggregate runs into curves, a table and verdicts on the paper's claims.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Args;
+use slicc::experiment::report::{self, ReportConfig};
+
+use crate::CliResult;
+
+/// Aggregate runs (any directories holding run directories) per algorithm: mean and 95%
+/// bootstrap band across seeds of reward, success ratio and episode length, plots (PNG, SVG),
+/// and report.md with a table and a verdict on each of the paper's claims.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Run directories, or directories containing them (searched recursively).
+    #[arg(required = true, value_name = "DIR")]
+    runs: Vec<PathBuf>,
+    /// Where to write report.md and the figures [default: <first DIR>/report].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Moving-average window (episodes) for curves and final values.
+    #[arg(long, default_value_t = 100)]
+    window: usize,
+    /// Bootstrap resamples for the confidence bands.
+    #[arg(long, default_value_t = 1000)]
+    resamples: usize,
+}
+
+/// Writes the report for `runs` into `out`; returns the report.md path.
+pub fn write_report(
+    runs: &[PathBuf],
+    out: &Path,
+    cfg: ReportConfig,
+) -> Result<PathBuf, Box<dyn std::error::Error>> {
+    let dirs = report::find_runs(runs);
+    if dirs.is_empty() {
+        return Err(format!(
+            "no runs found under {} (a run directory holds config.toml and metrics.csv)",
+            runs.iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+        .into());
+    }
+    let data = dirs
+        .iter()
+        .map(|d| report::load_run(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let groups = report::summarize(&data, cfg);
+    let verdicts = report::verdicts(&groups, cfg.window);
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let figures = crate::plots::report_figures(out, &groups, cfg.window)?;
+    let md = report::markdown(&groups, &verdicts, cfg, &figures);
+    let path = out.join("report.md");
+    slicc::fsio::write_atomic(&path, md.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
+
+pub fn run(a: ReportArgs) -> CliResult {
+    let out = a.out.clone().unwrap_or_else(|| a.runs[0].join("report"));
+    let cfg = ReportConfig {
+        window: a.window.max(1),
+        resamples: a.resamples.max(10),
+    };
+    let path = write_report(&a.runs, &out, cfg)?;
+    print!("{}", std::fs::read_to_string(&path)?);
+    eprintln!("report: {} (figures beside it)", path.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,8 @@
+//! Experiments: grids of runs (configs x seeds) that any scheduler can execute one index at a
+//! time, and the aggregation of finished runs into the paper's comparisons (section V-C).
+
+pub mod report;
+pub mod stats;
+pub mod sweep;
+
+pub use sweep::{Sweep, SweepRun, execute, run_one};

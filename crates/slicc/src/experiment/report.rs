@@ -1,0 +1,627 @@
+//! Aggregating finished runs into the paper's comparisons: per algorithm and episode, the mean
+//! and 95% bootstrap band across seeds of the (smoothed) episode reward (paper Fig. 5), success
+//! ratio (Fig. 6, training episodes and greedy evaluation) and episode length; a summary table;
+//! and a verdict on each of the paper's claims, computed from the numbers.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use super::stats::{Band, band, bootstrap_ci, mean, trailing_mean};
+use crate::env::RewardPrototype;
+use crate::learn::LearnerKind;
+use crate::rng::{self, Stream};
+use crate::train::RunConfig;
+use crate::train::run::files;
+
+/// A run directory could not be read.
+#[derive(Debug, Error)]
+#[error("{path}: {message}")]
+pub struct ReportError {
+    /// The file.
+    pub path: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// One finished (or partial) run's series.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// The group it belongs to (its sweep config name).
+    pub label: String,
+    /// The run's config.
+    pub config: RunConfig,
+    /// Per-episode reported reward.
+    pub reward: Vec<f64>,
+    /// Per-episode success (0/1).
+    pub success: Vec<f64>,
+    /// Per-episode length.
+    pub length: Vec<f64>,
+    /// Periodic evaluations: `(episode, success ratio, mean reward)`.
+    pub evals: Vec<(usize, f64, f64)>,
+    /// Environment steps.
+    pub total_steps: u64,
+    /// Wall-clock seconds of the last recorded episode.
+    pub wall_seconds: f64,
+}
+
+fn fail(path: &Path, message: impl Into<String>) -> ReportError {
+    ReportError {
+        path: path.display().to_string(),
+        message: message.into(),
+    }
+}
+
+fn columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), ReportError> {
+    let text = std::fs::read_to_string(path).map_err(|e| fail(path, e.to_string()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .ok_or_else(|| fail(path, "empty file"))?
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    Ok((header, rows))
+}
+
+fn column(
+    path: &Path,
+    header: &[String],
+    rows: &[Vec<String>],
+    name: &str,
+) -> Result<Vec<f64>, ReportError> {
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .ok_or_else(|| fail(path, format!("no column `{name}`")))?;
+    rows.iter()
+        .enumerate()
+        .map(|(r, row)| {
+            row.get(i)
+                .and_then(|v| v.parse::<f64>().ok())
+                .ok_or_else(|| fail(path, format!("row {}: `{name}` is not a number", r + 2)))
+        })
+        .collect()
+}
+
+/// Reads a run directory.
+pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
+    let config =
+        RunConfig::load(&dir.join(files::CONFIG), &[]).map_err(|e| fail(dir, e.to_string()))?;
+    let m = dir.join(files::METRICS);
+    let (h, rows) = columns(&m)?;
+    let reward = column(&m, &h, &rows, "reward")?;
+    let success = column(&m, &h, &rows, "success")?;
+    let length = column(&m, &h, &rows, "length")?;
+    let total_steps = column(&m, &h, &rows, "total_steps")?
+        .last()
+        .copied()
+        .unwrap_or(0.0) as u64;
+    let mut evals = Vec::new();
+    let e = dir.join(files::EVAL);
+    if e.exists() {
+        let (h, rows) = columns(&e)?;
+        let ep = column(&e, &h, &rows, "episode")?;
+        let sr = column(&e, &h, &rows, "success_ratio")?;
+        let rw = column(&e, &h, &rows, "reward_mean")?;
+        evals = ep
+            .iter()
+            .zip(sr)
+            .zip(rw)
+            .map(|((e, s), r)| (*e as usize, s, r))
+            .collect();
+    }
+    let t = dir.join(files::TIMING);
+    let wall_seconds = if t.exists() {
+        let (h, rows) = columns(&t)?;
+        column(&t, &h, &rows, "wall_seconds")?
+            .last()
+            .copied()
+            .unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let label = if name.starts_with("seed") {
+        dir.parent()
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or(name)
+    } else {
+        name
+    };
+    Ok(RunData {
+        dir: dir.to_path_buf(),
+        label,
+        config,
+        reward,
+        success,
+        length,
+        evals,
+        total_steps,
+        wall_seconds,
+    })
+}
+
+/// Every run directory (one holding `config.toml` and `metrics.csv`) under `roots`.
+pub fn find_runs(roots: &[PathBuf]) -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        if dir.join(files::CONFIG).is_file() && dir.join(files::METRICS).is_file() {
+            out.push(dir.to_path_buf());
+            return;
+        }
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            let mut subdirs: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_dir())
+                .collect();
+            subdirs.sort();
+            for d in subdirs {
+                walk(&d, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for r in roots {
+        walk(r, &mut out);
+    }
+    out
+}
+
+/// A value with its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Mean across seeds.
+    pub mean: f64,
+    /// Lower end of the 95% bootstrap interval.
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+}
+
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = f.precision().unwrap_or(2);
+        write!(f, "{:.p$} [{:.p$}, {:.p$}]", self.mean, self.lo, self.hi)
+    }
+}
+
+/// One algorithm's aggregate over seeds.
+#[derive(Debug, Clone)]
+pub struct GroupSummary {
+    /// The group's name.
+    pub label: String,
+    /// Its learner.
+    pub learner: LearnerKind,
+    /// Its reward prototype.
+    pub reward_prototype: RewardPrototype,
+    /// Seeds aggregated.
+    pub seeds: Vec<u64>,
+    /// Episodes aggregated (the shortest run's length).
+    pub episodes: usize,
+    /// Smoothed episode reward.
+    pub reward: Band,
+    /// Smoothed training success ratio.
+    pub success: Band,
+    /// Smoothed episode length.
+    pub length: Band,
+    /// Episodes at which greedy evaluations ran (common to all seeds).
+    pub eval_episodes: Vec<usize>,
+    /// Greedy evaluation success ratio.
+    pub eval_success: Band,
+    /// Mean reward over the final window.
+    pub final_reward: Estimate,
+    /// Training success ratio over the final window.
+    pub final_success: Estimate,
+    /// Greedy success ratio at the last common evaluation.
+    pub final_eval_success: Option<Estimate>,
+    /// Per seed, the first episode whose smoothed training success reaches 0.5.
+    pub reach_half: Vec<Option<usize>>,
+    /// Per seed, the first episode whose smoothed training success reaches 0.8.
+    pub reach_080: Vec<Option<usize>>,
+    /// Per run, environment steps per second.
+    pub steps_per_second: Vec<f64>,
+    /// Per run, wall-clock seconds.
+    pub wall_seconds: Vec<f64>,
+}
+
+/// Aggregation settings.
+#[derive(Debug, Clone, Copy)]
+pub struct ReportConfig {
+    /// Trailing moving-average window (episodes).
+    pub window: usize,
+    /// Bootstrap resamples.
+    pub resamples: usize,
+}
+
+impl Default for ReportConfig {
+    fn default() -> Self {
+        Self {
+            window: 100,
+            resamples: 1000,
+        }
+    }
+}
+
+fn estimate(samples: &[f64], resamples: usize, rng: &mut crate::rng::Rng64) -> Estimate {
+    let (lo, hi) = bootstrap_ci(samples, resamples, rng);
+    Estimate {
+        mean: mean(samples),
+        lo,
+        hi,
+    }
+}
+
+/// Groups runs by label and aggregates each group.
+pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
+    let mut groups: BTreeMap<String, Vec<&RunData>> = BTreeMap::new();
+    for r in runs {
+        groups.entry(r.label.clone()).or_default().push(r);
+    }
+    let mut rng = rng::stream(0, Stream::Evaluation);
+    let mut out = Vec::new();
+    for (label, rs) in groups {
+        let w = cfg.window;
+        let smooth = |f: fn(&RunData) -> &Vec<f64>| -> Vec<Vec<f64>> {
+            rs.iter().map(|r| trailing_mean(f(r), w)).collect()
+        };
+        let rewards = smooth(|r| &r.reward);
+        let successes = smooth(|r| &r.success);
+        let lengths = smooth(|r| &r.length);
+        let episodes = rs.iter().map(|r| r.reward.len()).min().unwrap_or(0);
+        let tail = |series: &Vec<f64>| {
+            let n = episodes.min(series.len());
+            mean(&series[n.saturating_sub(w)..n])
+        };
+        let final_reward = estimate(
+            &rs.iter().map(|r| tail(&r.reward)).collect::<Vec<_>>(),
+            cfg.resamples,
+            &mut rng,
+        );
+        let final_success = estimate(
+            &rs.iter().map(|r| tail(&r.success)).collect::<Vec<_>>(),
+            cfg.resamples,
+            &mut rng,
+        );
+        let n_evals = rs.iter().map(|r| r.evals.len()).min().unwrap_or(0);
+        let eval_episodes: Vec<usize> = rs
+            .first()
+            .map(|r| r.evals[..n_evals].iter().map(|e| e.0).collect())
+            .unwrap_or_default();
+        let eval_series: Vec<Vec<f64>> = rs
+            .iter()
+            .map(|r| r.evals[..n_evals].iter().map(|e| e.1).collect())
+            .collect();
+        let final_eval_success = (n_evals > 0).then(|| {
+            estimate(
+                &eval_series
+                    .iter()
+                    .map(|s| s[n_evals - 1])
+                    .collect::<Vec<_>>(),
+                cfg.resamples,
+                &mut rng,
+            )
+        });
+        let reach = |level: f64| -> Vec<Option<usize>> {
+            successes
+                .iter()
+                .map(|s| s.iter().position(|&v| v >= level).map(|i| i + 1))
+                .collect()
+        };
+        out.push(GroupSummary {
+            learner: rs[0].config.learner,
+            reward_prototype: rs[0].config.env.reward,
+            seeds: rs.iter().map(|r| r.config.seed).collect(),
+            episodes,
+            reward: band(&rewards, cfg.resamples, &mut rng),
+            success: band(&successes, cfg.resamples, &mut rng),
+            length: band(&lengths, cfg.resamples, &mut rng),
+            eval_success: band(&eval_series, cfg.resamples, &mut rng),
+            eval_episodes,
+            final_reward,
+            final_success,
+            final_eval_success,
+            reach_half: reach(0.5),
+            reach_080: reach(0.8),
+            steps_per_second: rs
+                .iter()
+                .map(|r| r.total_steps as f64 / r.wall_seconds.max(1e-9))
+                .collect(),
+            wall_seconds: rs.iter().map(|r| r.wall_seconds).collect(),
+            label,
+        });
+    }
+    out
+}
+
+/// A claim of the paper and what these runs say about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// The claim, as the paper makes it.
+    pub claim: String,
+    /// `Some(true)` holds, `Some(false)` does not, `None` cannot be tested with these runs.
+    pub holds: Option<bool>,
+    /// The numbers behind the verdict.
+    pub evidence: String,
+}
+
+fn reach_text(r: &[Option<usize>]) -> String {
+    let mut hit: Vec<usize> = r.iter().flatten().copied().collect();
+    if hit.is_empty() {
+        return format!("never (0/{})", r.len());
+    }
+    hit.sort();
+    format!("{} ({}/{})", hit[hit.len() / 2], hit.len(), r.len())
+}
+
+/// The paper's three claims of section V-C, tested on `groups`.
+pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    let slicc: Vec<&GroupSummary> = groups
+        .iter()
+        .filter(|g| g.learner == LearnerKind::Slicc)
+        .collect();
+    let central = groups
+        .iter()
+        .find(|g| g.learner == LearnerKind::Centralized);
+    // 1. Convergence: the last window's mean reward against the window before it.
+    for g in &slicc {
+        let n = g.episodes;
+        let claim = format!("SLiCC ({}) converges", g.label);
+        if n < 2 * window {
+            out.push(Verdict {
+                claim,
+                holds: None,
+                evidence: format!("runs of {n} episodes are shorter than two windows of {window}"),
+            });
+            continue;
+        }
+        let last = g.reward.mean[n - 1];
+        let before = g.reward.mean[n - 1 - window];
+        let change = last - before;
+        let holds = change.abs() <= 0.05 * last.abs().max(1e-9);
+        out.push(Verdict {
+            claim,
+            holds: Some(holds),
+            evidence: format!(
+                "smoothed mean reward {before:.2} at episode {} and {last:.2} at episode {n}: a change of {change:+.2} ({:+.1}%) over the last {window} episodes{}",
+                n - window,
+                100.0 * change / last.abs().max(1e-9),
+                if holds { ", within the 5% we call converged" } else { ", more than the 5% we call converged" }
+            ),
+        });
+    }
+    // 2. After ~1500 episodes SLiCC's summed reward is above centralized's and stays there.
+    if let Some(c) = central {
+        for g in &slicc {
+            let claim = format!(
+                "after about 1500 episodes SLiCC ({}) has a higher average reward than centralized Q-learning and keeps it",
+                g.label
+            );
+            let n = g.episodes.min(c.episodes);
+            if n <= 1500 {
+                out.push(Verdict {
+                    claim,
+                    holds: None,
+                    evidence: format!("runs of {n} episodes do not reach episode 1500"),
+                });
+                continue;
+            }
+            let above: Vec<bool> = (0..n)
+                .map(|i| g.reward.mean[i] > c.reward.mean[i])
+                .collect();
+            let from_1500 = above[1499..].iter().filter(|&&a| a).count() as f64 / (n - 1499) as f64;
+            let stays_from = (0..n).rev().take_while(|&i| above[i]).last().map(|i| i + 1);
+            let holds = above[1499..].iter().all(|&a| a);
+            let note = if g.reward_prototype == RewardPrototype::RpBeta {
+                " (under RP_beta, r^P + r^I omits r_goal^P, so it is not the same sum as r^g)"
+            } else {
+                " (under RP_alpha, r^P + r^I equals r^g term by term)"
+            };
+            out.push(Verdict {
+                claim,
+                holds: Some(holds),
+                evidence: format!(
+                    "SLiCC's smoothed mean reward is above centralized's in {:.0}% of episodes 1500-{n}; {}; final window {} vs {}{note}",
+                    100.0 * from_1500,
+                    match stays_from {
+                        Some(e) => format!("it stays above from episode {e} on"),
+                        None => "it is below at the last episode".into(),
+                    },
+                    g.final_reward,
+                    c.final_reward,
+                ),
+            });
+        }
+        // 3. Success ratio equivalent to centralized's.
+        for g in &slicc {
+            let claim = format!(
+                "SLiCC ({}) reaches a success ratio equivalent to centralized Q-learning's",
+                g.label
+            );
+            let (a, b) = (g.final_success, c.final_success);
+            let overlap = a.lo <= b.hi && b.lo <= a.hi;
+            let both_zero = a.hi == 0.0 && b.hi == 0.0;
+            out.push(Verdict {
+                claim,
+                holds: Some(overlap),
+                evidence: format!(
+                    "training success ratio over the last {window} episodes: SLiCC {a:.3}, centralized {b:.3}: the 95% intervals {}{}{}",
+                    if overlap { "overlap" } else { "do not overlap" },
+                    if both_zero { " (both are zero: equal, but the comparison says nothing)" } else { "" },
+                    match (g.final_eval_success, c.final_eval_success) {
+                        (Some(x), Some(y)) => format!("; greedy evaluation at the end: SLiCC {x:.3}, centralized {y:.3}"),
+                        _ => String::new(),
+                    }
+                ),
+            });
+        }
+    }
+    out
+}
+
+/// The report as Markdown: the table, the verdicts and the figures.
+pub fn markdown(
+    groups: &[GroupSummary],
+    verdicts: &[Verdict],
+    cfg: ReportConfig,
+    figures: &[(&str, &str)],
+) -> String {
+    let w = cfg.window;
+    let mut s = String::from("# slicc report\n\n");
+    s.push_str(&format!(
+        "Mean across seeds with 95% percentile-bootstrap intervals ({} resamples) in brackets. Curves \
+         and final values use a trailing {w}-episode moving average. \"Training\" success counts the \
+         training episodes themselves, exploration included (the paper's Fig. 6); \"greedy\" is the \
+         periodic evaluation with ε = 0.\n\n",
+        cfg.resamples
+    ));
+    s.push_str("| algorithm | seeds | episodes | final reward | final success (training) | final success (greedy) | episodes to success 0.5 | to 0.8 | steps/s | wall (min) |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    for g in groups {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} | {:.0} | {:.1} |\n",
+            g.label,
+            g.seeds.len(),
+            g.episodes,
+            g.final_reward,
+            g.final_success,
+            g.final_eval_success
+                .map(|e| format!("{e:.3}"))
+                .unwrap_or_else(|| "-".into()),
+            reach_text(&g.reach_half),
+            reach_text(&g.reach_080),
+            mean(&g.steps_per_second),
+            mean(&g.wall_seconds) / 60.0,
+        ));
+    }
+    s.push_str("\n\"Episodes to success\": the median over the seeds that got there (how many did).\n\n## The paper's claims\n\n");
+    for v in verdicts {
+        let mark = match v.holds {
+            Some(true) => "holds",
+            Some(false) => "does not hold",
+            None => "not testable here",
+        };
+        s.push_str(&format!("- **{}**: {mark}. {}.\n", v.claim, v.evidence));
+    }
+    if !figures.is_empty() {
+        s.push_str("\n## Figures\n\n");
+        for (title, file) in figures {
+            s.push_str(&format!("### {title}\n\n![{title}]({file})\n\n"));
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(
+        label: &str,
+        learner: LearnerKind,
+        seed: u64,
+        reward: Vec<f64>,
+        success: Vec<f64>,
+    ) -> RunData {
+        let mut config = RunConfig {
+            learner,
+            seed,
+            ..RunConfig::default()
+        };
+        if learner == LearnerKind::Centralized {
+            config.env.reward = RewardPrototype::Global;
+        }
+        RunData {
+            dir: PathBuf::from(label),
+            label: label.into(),
+            config,
+            length: vec![10.0; reward.len()],
+            reward,
+            success,
+            evals: vec![(2, 0.5, -1.0), (4, 1.0, -0.5)],
+            total_steps: 40,
+            wall_seconds: 2.0,
+        }
+    }
+
+    #[test]
+    fn aggregates_by_hand() {
+        let runs = vec![
+            run(
+                "a",
+                LearnerKind::Slicc,
+                0,
+                vec![1.0, 2.0, 3.0, 4.0],
+                vec![0.0, 0.0, 1.0, 1.0],
+            ),
+            run(
+                "a",
+                LearnerKind::Slicc,
+                1,
+                vec![3.0, 4.0, 5.0, 6.0],
+                vec![0.0, 1.0, 1.0, 1.0],
+            ),
+        ];
+        let cfg = ReportConfig {
+            window: 2,
+            resamples: 500,
+        };
+        let g = &summarize(&runs, cfg)[0];
+        assert_eq!(g.episodes, 4);
+        // Smoothed (window 2): seed 0 -> [1, 1.5, 2.5, 3.5], seed 1 -> [3, 3.5, 4.5, 5.5].
+        assert_eq!(g.reward.mean, vec![2.0, 2.5, 3.5, 4.5]);
+        // The bootstrap of two values can only resample {a, a}, {a, b}, {b, b}.
+        assert!(g.reward.lo[3] >= 3.5 && g.reward.hi[3] <= 5.5);
+        // Final window = the last 2 episodes' raw mean per seed: 3.5 and 5.5.
+        assert_eq!(g.final_reward.mean, 4.5);
+        assert_eq!(g.final_success.mean, 1.0);
+        // Smoothed success: seed 0 [0, 0, .5, 1] reaches 0.5 at episode 3, 0.8 at 4;
+        // seed 1 [0, .5, 1, 1] at 2 and 3.
+        assert_eq!(g.reach_half, vec![Some(3), Some(2)]);
+        assert_eq!(g.reach_080, vec![Some(4), Some(3)]);
+        assert_eq!(g.eval_episodes, vec![2, 4]);
+        assert_eq!(g.eval_success.mean, vec![0.5, 1.0]);
+        assert_eq!(g.steps_per_second, vec![20.0, 20.0]);
+    }
+
+    #[test]
+    fn verdicts_follow_the_numbers() {
+        let n = 1600;
+        let up: Vec<f64> = (0..n)
+            .map(|i| -100.0 + (i as f64).min(1000.0) * 0.05)
+            .collect();
+        let flat: Vec<f64> = vec![-70.0; n];
+        let ones = vec![1.0; n];
+        let runs = vec![
+            run("slicc", LearnerKind::Slicc, 0, up.clone(), ones.clone()),
+            run("central", LearnerKind::Centralized, 0, flat, ones),
+        ];
+        let cfg = ReportConfig {
+            window: 100,
+            resamples: 100,
+        };
+        let g = summarize(&runs, cfg);
+        let v = verdicts(&g, 100);
+        assert_eq!(v.len(), 3, "{v:?}");
+        assert_eq!(v[0].holds, Some(true), "{}", v[0].evidence); // flat at -50 at the end
+        assert_eq!(v[1].holds, Some(true), "{}", v[1].evidence); // -50 > -70 from episode ~600
+        assert_eq!(v[2].holds, Some(true));
+        let md = markdown(&g, &v, cfg, &[("Reward", "reward.svg")]);
+        assert!(
+            md.contains("| slicc | 1 | 1600 |")
+                && md.contains("holds")
+                && md.contains("reward.svg")
+        );
+    }
+}

@@ -1,0 +1,93 @@
+//! The statistics of a report: trailing moving averages, means and percentile-bootstrap
+//! confidence intervals across seeds (seeded, so a report is reproducible).
+
+use crate::rng::{self, Rng64};
+
+/// `out[i]` = mean of `xs[i + 1 - w ..= i]`, with the window shortened at the start.
+pub fn trailing_mean(xs: &[f64], window: usize) -> Vec<f64> {
+    let w = window.max(1);
+    let mut out = Vec::with_capacity(xs.len());
+    let mut sum = 0.0;
+    for i in 0..xs.len() {
+        sum += xs[i];
+        if i >= w {
+            sum -= xs[i - w];
+        }
+        out.push(sum / (i + 1).min(w) as f64);
+    }
+    out
+}
+
+/// The arithmetic mean (NaN for an empty slice).
+pub fn mean(xs: &[f64]) -> f64 {
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+/// The 95% percentile-bootstrap interval of the mean of `samples`.
+pub fn bootstrap_ci(samples: &[f64], resamples: usize, rng: &mut Rng64) -> (f64, f64) {
+    let n = samples.len();
+    if n < 2 {
+        let m = mean(samples);
+        return (m, m);
+    }
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| (0..n).map(|_| samples[rng::index(rng, n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
+    (at(0.025), at(0.975))
+}
+
+/// A per-episode mean across seeds with its 95% bootstrap band.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Band {
+    /// Mean across seeds.
+    pub mean: Vec<f64>,
+    /// Lower end of the 95% interval.
+    pub lo: Vec<f64>,
+    /// Upper end.
+    pub hi: Vec<f64>,
+}
+
+/// The band of `per_seed` series (truncated to the shortest one).
+pub fn band(per_seed: &[Vec<f64>], resamples: usize, rng: &mut Rng64) -> Band {
+    let len = per_seed.iter().map(Vec::len).min().unwrap_or(0);
+    let mut b = Band::default();
+    let mut column = vec![0.0; per_seed.len()];
+    for i in 0..len {
+        for (c, s) in column.iter_mut().zip(per_seed) {
+            *c = s[i];
+        }
+        b.mean.push(mean(&column));
+        let (lo, hi) = bootstrap_ci(&column, resamples, rng);
+        b.lo.push(lo);
+        b.hi.push(hi);
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Stream, stream};
+
+    #[test]
+    fn trailing_mean_by_hand() {
+        let m = trailing_mean(&[1.0, 2.0, 3.0, 4.0, 5.0], 2);
+        assert_eq!(m, vec![1.0, 1.5, 2.5, 3.5, 4.5]);
+    }
+
+    #[test]
+    fn bootstrap_interval_brackets_the_mean_and_shrinks_with_agreement() {
+        let mut r = stream(0, Stream::Evaluation);
+        let (lo, hi) = bootstrap_ci(&[1.0, 2.0, 3.0, 4.0, 5.0], 2000, &mut r);
+        assert!(
+            lo < 3.0 && hi > 3.0 && lo >= 1.0 && hi <= 5.0,
+            "({lo}, {hi})"
+        );
+        // For five samples the percentile interval of the mean is about ±1.2 here.
+        assert!(hi - lo > 1.5 && hi - lo < 3.5, "({lo}, {hi})");
+        let (lo, hi) = bootstrap_ci(&[2.0; 5], 100, &mut r);
+        assert_eq!((lo, hi), (2.0, 2.0));
+    }
+}

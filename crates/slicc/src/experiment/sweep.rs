@@ -1,0 +1,207 @@
+//! A sweep: a list of configs crossed with a list of seeds. Each run depends only on
+//! (config, seed, out dir), so `slicc sweep run SWEEP --index I` can execute run `I` anywhere
+//! (a Slurm array task, a Ray job, a local thread) and re-running a finished index is a no-op.
+//!
+//! ```toml
+//! out = "runs/paper"                       # run i goes to <out>/<config name>/seed<seed>
+//! configs = ["configs/paper/slicc-rp-alpha.toml", "configs/paper/centralized.toml"]
+//! seeds = [0, 1, 2, 3, 4]
+//! episodes = 3000                          # optional: overrides every config's episodes
+//! set = ["learn.hidden=512"]               # optional: overrides applied to every config
+//! ```
+//! Relative paths are resolved against the current directory.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::Deserialize;
+
+use crate::train::metrics::EpisodeRecord;
+use crate::train::{ConfigFileError, Run, RunConfig, RunError};
+
+/// A sweep file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Output root.
+    pub out: PathBuf,
+    /// Config files.
+    pub configs: Vec<PathBuf>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Episode budget for every run (else each config's own).
+    #[serde(default)]
+    pub episodes: Option<usize>,
+    /// `key=value` overrides for every run.
+    #[serde(default)]
+    pub set: Vec<String>,
+}
+
+/// One run of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepRun {
+    /// Position in the sweep (configs outer, seeds inner).
+    pub index: usize,
+    /// The config's name (its file stem), which names the group in reports.
+    pub name: String,
+    /// The fully resolved config, seed included.
+    pub config: RunConfig,
+    /// The run directory.
+    pub out: PathBuf,
+}
+
+/// A resolved sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// Its runs, in index order.
+    pub runs: Vec<SweepRun>,
+}
+
+impl Sweep {
+    /// Reads and resolves a sweep file.
+    pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let file: SweepFile = toml::from_str(&text).map_err(|e| ConfigFileError::Parse {
+            path: shown.clone(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        let mut named = Vec::new();
+        for c in &file.configs {
+            let name = c
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into());
+            named.push((name, RunConfig::load(c, &file.set)?));
+        }
+        Self::grid(&file.out, named, &file.seeds, file.episodes)
+    }
+
+    /// The grid `configs x seeds` under `out`, each config named.
+    pub fn grid(
+        out: &Path,
+        configs: Vec<(String, RunConfig)>,
+        seeds: &[u64],
+        episodes: Option<usize>,
+    ) -> Result<Self, ConfigFileError> {
+        let mut runs = Vec::new();
+        for (name, base) in configs {
+            for &seed in seeds {
+                let mut config = base.clone();
+                config.seed = seed;
+                if let Some(e) = episodes {
+                    config.episodes = e;
+                }
+                config
+                    .validate()
+                    .map_err(|error| ConfigFileError::Invalid {
+                        source_name: format!("sweep config `{name}`"),
+                        error,
+                    })?;
+                runs.push(SweepRun {
+                    index: runs.len(),
+                    out: out.join(&name).join(format!("seed{seed}")),
+                    name: name.clone(),
+                    config,
+                });
+            }
+        }
+        Ok(Self { runs })
+    }
+
+    /// Total training episodes over all runs.
+    pub fn total_episodes(&self) -> u64 {
+        self.runs.iter().map(|r| r.config.episodes as u64).sum()
+    }
+}
+
+/// How a run stood when `run_one` was called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// It had not started.
+    Fresh,
+    /// It had stopped part-way and was resumed from this episode.
+    Resumed(usize),
+    /// It was already complete; nothing was run.
+    Complete,
+}
+
+/// Runs (or resumes, or skips) one sweep run to completion. `on_episode` sees each new
+/// episode's record.
+pub fn run_one(
+    run: &SweepRun,
+    mut on_episode: impl FnMut(&EpisodeRecord),
+) -> Result<Start, RunError> {
+    let cfg_path = run.out.join(crate::train::run::files::CONFIG);
+    let (mut r, start) = if cfg_path.exists() {
+        let existing = RunConfig::load(&cfg_path, &[])?;
+        let mut want = run.config.clone();
+        want.episodes = existing.episodes;
+        if existing != want {
+            return Err(RunError::NotEmpty {
+                dir: run.out.display().to_string(),
+                found: "a run with a different config".into(),
+            });
+        }
+        let (r, _) = Run::resume(&run.out, Some(run.config.episodes))?;
+        let done = r.trainer().episode();
+        if r.is_done() {
+            return Ok(Start::Complete);
+        }
+        (
+            r,
+            if done == 0 {
+                Start::Fresh
+            } else {
+                Start::Resumed(done)
+            },
+        )
+    } else {
+        (
+            Run::create(&run.out, run.config.clone(), false)?,
+            Start::Fresh,
+        )
+    };
+    while !r.is_done() {
+        let rec = r.train_episode()?;
+        on_episode(&rec);
+    }
+    Ok(start)
+}
+
+/// Executes every run of `sweep` on `jobs` threads (one run per thread at a time; each run
+/// is single-threaded, so results do not depend on `jobs`). Returns each run's outcome in
+/// index order. `on_episode(run index, record)` is called from the worker threads.
+pub fn execute(
+    sweep: &Sweep,
+    jobs: usize,
+    on_episode: &(dyn Fn(usize, &EpisodeRecord) + Sync),
+) -> Vec<Result<Start, RunError>> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Start, RunError>>>> =
+        Mutex::new((0..sweep.runs.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1).min(sweep.runs.len().max(1)) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(run) = sweep.runs.get(i) else { break };
+                    let outcome = run_one(run, |rec| on_episode(i, rec));
+                    results
+                        .lock()
+                        .expect("no worker panics while holding the lock")[i] = Some(outcome);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .expect("workers finished")
+        .into_iter()
+        .map(|r| r.expect("every run was executed"))
+        .collect()
+}
