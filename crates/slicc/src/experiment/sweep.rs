@@ -147,6 +147,11 @@ pub fn run_one(
                 found: "a run with a different config".into(),
             });
         }
+        if existing.episodes == run.config.episodes
+            && crate::train::run::is_complete(&run.out, run.config.episodes)
+        {
+            return Ok(Start::Complete);
+        }
         let (r, _) = Run::resume(&run.out, Some(run.config.episodes))?;
         let done = r.trainer().episode();
         if r.is_done() {

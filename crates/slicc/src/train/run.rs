@@ -374,6 +374,18 @@ impl Run {
     }
 }
 
+/// Whether the run in `dir` has finished `episodes` episodes: its newest checkpoint is the
+/// one written after episode `episodes` and verifies. Reads, never writes.
+pub fn is_complete(dir: &Path, episodes: usize) -> bool {
+    let want = format!("ckpt-{episodes:06}.safetensors");
+    checkpoints(dir).first().is_some_and(|p| {
+        p.file_name().and_then(|n| n.to_str()) == Some(want.as_str())
+            && std::fs::read(p)
+                .ok()
+                .is_some_and(|b| StateReader::from_bytes(&b, "").is_ok())
+    })
+}
+
 /// Checkpoint files of a run, newest first.
 pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
     let mut found: Vec<PathBuf> = std::fs::read_dir(dir.join(files::CHECKPOINTS))

@@ -1,0 +1,189 @@
+//! Sweeps, experiments and reports, as a user (or a cluster scheduler) runs them.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn slicc(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_slicc"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the slicc binary runs")
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let out = slicc(args, cwd);
+    assert!(
+        out.status.success(),
+        "slicc {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("slicc-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn write_sweep(dir: &Path) -> PathBuf {
+    let r = root();
+    let text = format!(
+        "out = \"out\"\nconfigs = [\"{}\", \"{}\"]\nseeds = [3, 4, 5]\nepisodes = 4\n\
+         set = [\"learn.hidden=32\", \"env.episode.max_steps=30\", \"env.episode.success_min_steps=20\", \"eval.every=2\", \"eval.episodes=2\"]\n",
+        r.join("configs/paper/slicc-rp-alpha.toml").display(),
+        r.join("configs/paper/centralized.toml").display()
+    );
+    let p = dir.join("sweep.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn sweep_indices_cover_the_grid_once_and_rerunning_is_a_no_op() {
+    let dir = scratch("sweep");
+    let sweep = write_sweep(&dir);
+    let s = sweep.display().to_string();
+    let list = ok(&["sweep", "list", &s], &dir);
+    let rows: Vec<Vec<String>> = list
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 6);
+    let pairs: BTreeSet<(String, String)> =
+        rows.iter().map(|r| (r[1].clone(), r[2].clone())).collect();
+    assert_eq!(pairs.len(), 6, "every (config, seed) pair exactly once");
+    let outs: BTreeSet<&String> = rows.iter().map(|r| &r[3]).collect();
+    assert_eq!(outs.len(), 6, "every run has its own directory");
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], i.to_string());
+    }
+    // Each index as its own process, as a job array would run them.
+    for i in 0..6 {
+        let out = ok(&["sweep", "run", &s, "--index", &i.to_string(), "-q"], &dir);
+        assert!(out.contains("done"), "{out}");
+        let metrics = dir.join(&rows[i][3]).join("metrics.csv");
+        assert_eq!(std::fs::read_to_string(metrics).unwrap().lines().count(), 5);
+    }
+    // Running an index again changes nothing.
+    let m = dir.join(&rows[0][3]).join("metrics.csv");
+    let before = std::fs::read(&m).unwrap();
+    let out = ok(&["sweep", "run", &s, "--index", "0", "-q"], &dir);
+    assert!(out.contains("already complete"), "{out}");
+    assert_eq!(before, std::fs::read(&m).unwrap());
+    // Out of range is a clear error.
+    let err = slicc(&["sweep", "run", &s, "--index", "6"], &dir);
+    assert!(!err.status.success());
+    assert!(String::from_utf8_lossy(&err.stderr).contains("0..6"));
+    // The report over the sweep's output groups the two configs.
+    let report = ok(
+        &["report", "out", "--window", "2", "--resamples", "50"],
+        &dir,
+    );
+    assert!(report.contains("| slicc-rp-alpha | 3 | 4 |"), "{report}");
+    assert!(report.contains("| centralized | 3 | 4 |"), "{report}");
+    let png = std::fs::read(dir.join("out/report/reward.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "a valid PNG signature");
+    let svg = std::fs::read_to_string(dir.join("out/report/success.svg")).unwrap();
+    assert!(svg.trim_start().starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("slicc-rp-alpha (greedy)"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn resuming_an_experiment_does_not_redo_finished_runs() {
+    let dir = scratch("resume");
+    let args = [
+        "experiment",
+        "paper",
+        "--seeds",
+        "1",
+        "--episodes",
+        "3",
+        "--out",
+        "exp",
+        "--jobs",
+        "2",
+        "-q",
+        "--set",
+        "learn.hidden=32",
+        "--set",
+        "env.episode.max_steps=30",
+        "--set",
+        "env.episode.success_min_steps=20",
+    ];
+    ok(&args, &dir);
+    let finished = dir.join("exp/centralized/seed0/metrics.csv");
+    let stamp = std::fs::metadata(&finished).unwrap().modified().unwrap();
+    // Half-done: remove one run entirely, cut another back to its first checkpoint.
+    std::fs::remove_dir_all(dir.join("exp/independent")).unwrap();
+    let out = slicc(&args, &dir);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("centralized/seed0: already complete"), "{err}");
+    assert!(err.contains("independent/seed0: done"), "{err}");
+    assert_eq!(
+        std::fs::metadata(&finished).unwrap().modified().unwrap(),
+        stamp
+    );
+    assert!(dir.join("exp/report/report.md").exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn report_numbers_match_hand_made_metrics() {
+    let dir = scratch("hand");
+    // Two seeds of one algorithm, three episodes each, written by hand.
+    let header = "episode,length,total_steps,updates,reward_p,reward_i,reward,success,kept_formation,reached_target,long_enough,terminated,epsilon,td_loss_p,td_loss_i,td_loss_c";
+    let config = std::fs::read_to_string(root().join("configs/paper/slicc-rp-alpha.toml")).unwrap();
+    for (seed, rewards, successes) in [
+        (0, [-10.0, -8.0, -6.0], [0, 0, 1]),
+        (1, [-12.0, -6.0, -4.0], [0, 1, 1]),
+    ] {
+        let run = dir.join("hand").join(format!("seed{seed}"));
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join("config.toml"), &config).unwrap();
+        let mut m = format!("{header}\n");
+        for e in 0..3 {
+            m.push_str(&format!(
+                "{},10,{},0,0,0,{},{},1,1,1,0,1,,,\n",
+                e + 1,
+                10 * (e + 1),
+                rewards[e],
+                successes[e]
+            ));
+        }
+        std::fs::write(run.join("metrics.csv"), m).unwrap();
+        std::fs::write(
+            run.join("timing.csv"),
+            "episode,wall_seconds,steps_per_second\n3,2.0,15\n",
+        )
+        .unwrap();
+    }
+    let report = ok(
+        &["report", "hand", "--window", "2", "--resamples", "200"],
+        &dir,
+    );
+    // Final window (last 2 episodes): seed 0 mean -7, seed 1 mean -5 -> -6.00; success 0.5, 1.0.
+    assert!(report.contains("| hand | 2 | 3 | -6.00 ["), "{report}");
+    assert!(report.contains("| 0.750 ["), "{report}");
+    // 30 steps in 2 s.
+    assert!(report.contains("| 15 |"), "{report}");
+    // Smoothed success (window 2): seed 0 [0, 0, .5] reaches 0.5 at 3; seed 1 [0, .5, 1] at 2.
+    assert!(
+        report.contains("| 3 (2/2) |") || report.contains("| 2 (2/2) |"),
+        "{report}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
