@@ -70,10 +70,10 @@ fn sweep_indices_cover_the_grid_once_and_rerunning_is_a_no_op() {
         assert_eq!(r[0], i.to_string());
     }
     // Each index as its own process, as a job array would run them.
-    for i in 0..6 {
+    for (i, row) in rows.iter().enumerate() {
         let out = ok(&["sweep", "run", &s, "--index", &i.to_string(), "-q"], &dir);
         assert!(out.contains("done"), "{out}");
-        let metrics = dir.join(&rows[i][3]).join("metrics.csv");
+        let metrics = dir.join(&row[3]).join("metrics.csv");
         assert_eq!(std::fs::read_to_string(metrics).unwrap().lines().count(), 5);
     }
     // Running an index again changes nothing.
