@@ -349,8 +349,20 @@ impl Run {
         Ok(rec)
     }
 
-    /// Writes a checkpoint now (and `weights.safetensors`), then prunes old checkpoints.
+    /// Writes a checkpoint now (and `weights.safetensors`), then prunes old checkpoints. A
+    /// network with a non-finite weight is refused: a checkpoint is always a usable state.
     pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
+        for (name, net) in self.trainer.learner().networks() {
+            if let Some(i) = net.params().iter().position(|w| !w.is_finite()) {
+                return Err(RunError::Episode {
+                    episode: self.trainer.episode(),
+                    source: EpisodeError::Learn(crate::learn::LearnError::Diverged {
+                        network: name,
+                        what: format!("weight {i} ({})", net.params()[i]),
+                    }),
+                });
+            }
+        }
         let m = self.dir.join(files::METRICS);
         self.metrics.sync().map_err(io_error(&m))?;
         let t = self.dir.join(files::TIMING);

@@ -1,0 +1,274 @@
+//! Reliability, as a user meets it: a run killed with SIGKILL at any moment and resumed ends
+//! byte-identical to an uninterrupted run; Ctrl-C checkpoints and exits; damaged checkpoints
+//! are refused with a reason and an older one is used; a diverging run stops cleanly.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slicc"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the slicc binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("slicc-rel-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn config() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../configs/paper/slicc-rp-alpha.toml")
+        .display()
+        .to_string()
+}
+
+/// A run that checkpoints every 2 episodes and takes a few seconds.
+fn train_args(out: &Path, episodes: usize) -> Vec<String> {
+    let mut a: Vec<String> = [
+        "train",
+        "--config",
+        &config(),
+        "--out",
+        &out.display().to_string(),
+        "--episodes",
+        &episodes.to_string(),
+        "--seed",
+        "8",
+        "-q",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for s in [
+        "learn.hidden=128",
+        "env.episode.max_steps=60",
+        "env.episode.success_min_steps=40",
+        "output.checkpoint_every=2",
+        "eval.every=4",
+        "eval.episodes=3",
+    ] {
+        a.push("--set".into());
+        a.push(s.into());
+    }
+    a
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn assert_same_run(a: &Path, b: &Path) {
+    for f in ["metrics.csv", "eval.csv", "weights.safetensors"] {
+        assert!(
+            read(&a.join(f)) == read(&b.join(f)),
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
+    let episodes = 40;
+    let reference = scratch("kill-ref");
+    let out = run(&train_args(&reference, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let victim = scratch("kill-victim");
+    // Kill the first process early, then keep resuming and killing at staggered moments
+    // (some land during checkpoint writes), until a resume runs to the end.
+    let mut first = true;
+    let mut kills = 0;
+    for delay_ms in [150u64, 260, 90, 410, 330, 55, 600, 200, 475, 125, 700, 350] {
+        let args: Vec<String> = if first {
+            train_args(&victim, episodes)
+        } else {
+            vec![
+                "train".into(),
+                "--resume".into(),
+                victim.display().to_string(),
+                "-q".into(),
+            ]
+        };
+        first = false;
+        let mut child = bin()
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+        let done = std::fs::read_to_string(victim.join("metrics.csv"))
+            .map(|t| t.lines().count() > episodes)
+            .unwrap_or(false);
+        if done && crate_complete(&victim, episodes) {
+            break;
+        }
+    }
+    assert!(
+        kills >= 3,
+        "the test must actually interrupt the run ({kills} kills)"
+    );
+    let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_run(&reference, &victim);
+    std::fs::remove_dir_all(reference).unwrap();
+    std::fs::remove_dir_all(victim).unwrap();
+}
+
+fn crate_complete(dir: &Path, episodes: usize) -> bool {
+    dir.join("checkpoints")
+        .join(format!("ckpt-{episodes:06}.safetensors"))
+        .exists()
+}
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
+    let episodes = 40;
+    let reference = scratch("int-ref");
+    let out = run(&train_args(&reference, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let victim = scratch("int-victim");
+    let args = train_args(&victim, episodes);
+    let child = bin()
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(400));
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.code() == Some(0) {
+        // The run finished before the signal arrived: nothing to check but equality.
+        assert_same_run(&reference, &victim);
+    } else {
+        assert_eq!(out.status.code(), Some(130), "{err}");
+        assert!(
+            err.contains("interrupted after episode") && err.contains("--resume"),
+            "{err}"
+        );
+        let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
+        assert!(out.status.success());
+        assert_same_run(&reference, &victim);
+    }
+    std::fs::remove_dir_all(reference).unwrap();
+    std::fs::remove_dir_all(victim).unwrap();
+}
+
+#[test]
+fn damaged_checkpoints_are_refused_and_an_older_one_is_used() {
+    let reference = scratch("bad-ref");
+    let out = run(&train_args(&reference, 8)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    for damage in ["truncate", "flip", "garbage"] {
+        let dir = scratch(&format!("bad-{damage}"));
+        let out = run(&train_args(&dir, 6)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>());
+        assert!(out.status.success());
+        let newest = dir.join("checkpoints/ckpt-000006.safetensors");
+        let mut bytes = read(&newest);
+        match damage {
+            "truncate" => bytes.truncate(bytes.len() * 2 / 3),
+            "flip" => {
+                let i = bytes.len() - 1000;
+                bytes[i] ^= 0x04;
+            }
+            _ => bytes = b"definitely not a checkpoint".to_vec(),
+        }
+        std::fs::write(&newest, &bytes).unwrap();
+        let out = run(&[
+            "train",
+            "--resume",
+            &dir.display().to_string(),
+            "--episodes",
+            "8",
+            "-q",
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert!(
+            err.contains("skipping checkpoint") && err.contains("ckpt-000006"),
+            "{damage}: {err}"
+        );
+        let reason = if damage == "flip" {
+            "checksum mismatch"
+        } else {
+            "not a readable checkpoint"
+        };
+        assert!(err.contains(reason), "{damage}: {err}");
+        assert!(
+            err.contains("ckpt-000004") && err.contains("(episode 4)"),
+            "{damage}: {err}"
+        );
+        assert_same_run(&reference, &dir);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+    std::fs::remove_dir_all(reference).unwrap();
+}
+
+#[test]
+fn a_diverging_run_stops_with_the_network_and_episode_and_keeps_its_checkpoint() {
+    let dir = scratch("nan");
+    let mut args = train_args(&dir, 30);
+    args.extend(["--set".into(), "learn.learning_rate=1e30".into()]);
+    let out = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "an absurd learning rate must diverge"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("diverged") && err.contains("episode"), "{err}");
+    assert!(
+        err.contains("network P") || err.contains("network I"),
+        "{err}"
+    );
+    // Every checkpoint left behind loads, and holds only finite numbers.
+    let ckpts: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .map(|it| it.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    for c in &ckpts {
+        slicc::state::StateReader::from_bytes(&read(c), "ckpt")
+            .expect("a left-behind checkpoint verifies");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
