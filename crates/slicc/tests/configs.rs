@@ -91,3 +91,85 @@ fn paper_configs_are_the_defaults_with_their_learner_and_reward() {
         assert_eq!(c, want, "{file}");
     }
 }
+
+#[test]
+fn malformed_configs_and_overrides_each_give_their_error() {
+    // (TOML text, what the error must mention)
+    let files: &[(&str, &[&str])] = &[
+        ("[env\n", &["bad.toml", "line 1"]),
+        ("learner = slicc\n", &["bad.toml", "learner"]),
+        ("learner = \"qmix\"\n", &["bad.toml", "qmix", "slicc"]),
+        ("seed = -1\n", &["bad.toml", "seed"]),
+        ("episodes = 1.5\n", &["bad.toml", "episodes"]),
+        ("[learn]\nhidden = \"wide\"\n", &["bad.toml", "hidden"]),
+        ("[learn]\nloss = \"l1\"\n", &["bad.toml", "l1", "mse"]),
+        ("[env.noise]\nz = 0.1\n", &["bad.toml", "unknown field `z`"]),
+        ("[nope]\n", &["bad.toml", "nope"]),
+        ("episodes = 0\n", &["bad.toml", "`episodes` = 0", ">= 1"]),
+        ("[env]\nsigma = nan\n", &["bad.toml", "`env.sigma` = NaN"]),
+        ("[env]\ndt = inf\n", &["bad.toml", "`env.dt` = inf"]),
+        (
+            "[env.noise]\nv = -0.1\n",
+            &["bad.toml", "`env.noise.v`", ">= 0"],
+        ),
+        (
+            "[learn]\ngamma = 1.01\n",
+            &["bad.toml", "`learn.gamma`", "[0, 1]"],
+        ),
+        (
+            "[learn]\nbatch_size = 0\n",
+            &["bad.toml", "`learn.batch_size`"],
+        ),
+        (
+            "[learn]\nadam_beta2 = 1.0\n",
+            &["bad.toml", "`learn.adam_beta2`", "[0, 1)"],
+        ),
+        (
+            "[explore]\nepsilon_min = 2\n",
+            &["bad.toml", "`explore.epsilon_min`"],
+        ),
+        ("[eval]\nepisodes = 0\n", &["bad.toml", "`eval.episodes`"]),
+        (
+            "[output]\nkeep_checkpoints = 0\n",
+            &["bad.toml", "`output.keep_checkpoints`"],
+        ),
+        (
+            "[env.actions]\nlinear_levels = 0\nangular_levels = 0\n",
+            &["bad.toml", "at least 1"],
+        ),
+        ("[env]\nreward = \"global\"\n", &["bad.toml", "rp_alpha"]),
+    ];
+    let dir = std::env::temp_dir().join(format!("slicc-badcfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    for (text, needles) in files {
+        std::fs::write(&path, text).unwrap();
+        let err = RunConfig::load(&path, &[]).unwrap_err().to_string();
+        for n in *needles {
+            assert!(
+                err.contains(n),
+                "config {text:?}: `{n}` missing from: {err}"
+            );
+        }
+    }
+    let sets: &[(&str, &[&str])] = &[
+        ("learn.hidden", &["key=value"]),
+        ("=3", &["key is empty"]),
+        ("learn.nope=3", &["unknown key `learn.nope`", "hidden"]),
+        ("env.noise.x.y=1", &["`env.noise.x` is a value"]),
+        ("learn=1", &["is a table"]),
+        ("learn.hidden=-5", &["--set learn.hidden=-5"]),
+        ("learn.loss=7", &["--set learn.loss=7"]),
+        ("env.dt=-1", &["`env.dt` = -1"]),
+    ];
+    std::fs::write(&path, "").unwrap();
+    for (expr, needles) in sets {
+        let err = RunConfig::load(&path, &[expr.to_string()])
+            .unwrap_err()
+            .to_string();
+        for n in *needles {
+            assert!(err.contains(n), "--set {expr}: `{n}` missing from: {err}");
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
