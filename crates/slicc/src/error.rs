@@ -108,6 +108,20 @@ pub mod check {
         }
     }
 
+    /// An integer in `min..=max` (sizes that are allocated get an upper bound, so a typo
+    /// is an error rather than an out-of-memory abort).
+    pub fn count(field: &str, value: usize, min: usize, max: usize) -> Result<(), ConfigError> {
+        if (min..=max).contains(&value) {
+            Ok(())
+        } else {
+            Err(ConfigError::out_of_range(
+                field,
+                value,
+                &format!("an integer in [{min}, {max}]"),
+            ))
+        }
+    }
+
     /// An integer `>= min`.
     pub fn at_least(field: &str, value: usize, min: usize) -> Result<(), ConfigError> {
         if value >= min {

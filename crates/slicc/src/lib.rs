@@ -21,6 +21,7 @@ pub mod env;
 pub mod error;
 pub mod experiment;
 pub mod fsio;
+pub mod fuzzing;
 pub mod game;
 pub mod learn;
 pub mod nn;

@@ -201,6 +201,13 @@ impl TransportConfig {
         )
         .map_err(|e| e.within("start"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
+        check::count("actions.linear_levels", self.actions.linear_levels, 0, 1000)?;
+        check::count(
+            "actions.angular_levels",
+            self.actions.angular_levels,
+            0,
+            1000,
+        )?;
         check::within("v", self.target.v, -self.v_max, self.v_max)
             .map_err(|e| e.within("target"))?;
         check::finite("theta", self.target.theta).map_err(|e| e.within("target"))?;
@@ -210,7 +217,7 @@ impl TransportConfig {
         check::positive("mu_lower", p.mu_lower).map_err(|e| e.within("preference"))?;
         let e = &self.episode;
         let in_ep = |err: ConfigError| err.within("episode");
-        check::at_least("max_steps", e.max_steps, 1).map_err(in_ep)?;
+        check::count("max_steps", e.max_steps, 1, 10_000_000).map_err(in_ep)?;
         check::positive("break_distance", e.break_distance).map_err(in_ep)?;
         check::positive("success_distance", e.success_distance).map_err(in_ep)?;
         check::non_negative("success_speed", e.success_speed).map_err(in_ep)?;

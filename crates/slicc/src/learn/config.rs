@@ -87,8 +87,9 @@ impl LearnConfig {
     /// Checks every field; errors name the field and its range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check::within("gamma", self.gamma, 0.0, 1.0)?;
-        check::at_least("batch_size", self.batch_size, 1)?;
-        check::at_least("hidden", self.hidden, 1)?;
+        check::count("batch_size", self.batch_size, 1, 1 << 16)?;
+        check::count("hidden", self.hidden, 1, 1 << 16)?;
+        check::count("replay_capacity", self.replay_capacity, 1, 100_000_000)?;
         if self.replay_capacity < self.batch_size {
             return Err(ConfigError::out_of_range(
                 "replay_capacity",
