@@ -159,33 +159,17 @@ impl Mlp {
         }
     }
 
-    /// `out (batch x O) = hidden W2^T + b2`: every output. One row at a time by dot
-    /// products for small problems, one GEMM for large ones.
+    /// `out (batch x O) = hidden W2^T + b2`: every output, one row at a time by dot
+    /// products (no allocation, unlike a GEMM call, and as fast at these sizes).
     pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
-        let out = &mut out[..batch * s.output];
-        if batch * s.output < 1024 {
-            for (h_row, y_row) in hidden[..batch * s.hidden]
-                .chunks_exact(s.hidden)
-                .zip(out.chunks_exact_mut(s.output))
-            {
-                kernels::dense_row(h_row, l.w2, l.b2, y_row);
-            }
-            return;
+        for (h_row, y_row) in hidden[..batch * s.hidden]
+            .chunks_exact(s.hidden)
+            .zip(out[..batch * s.output].chunks_exact_mut(s.output))
+        {
+            kernels::dense_row(h_row, l.w2, l.b2, y_row);
         }
-        for row in out.chunks_exact_mut(s.output) {
-            row.copy_from_slice(l.b2);
-        }
-        matmul(
-            out,
-            true,
-            Strided::rows(&hidden[..batch * s.hidden], s.hidden),
-            Strided::transposed(l.w2, s.hidden),
-            batch,
-            s.output,
-            s.hidden,
-        );
     }
 
     /// Both layers: `out = W2 tanh(W1 x + b1) + b2`. `hidden` is scratch of `batch x H`.

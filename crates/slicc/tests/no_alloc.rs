@@ -1,0 +1,69 @@
+//! After warm-up, training allocates nothing: a counting global allocator watches whole
+//! training episodes (environment steps, action selection, replay insert and sampling, target
+//! computation, both networks' updates) of every learner. This file is its own test binary, so
+//! the allocator sees only this test's thread.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use slicc::env::RewardPrototype;
+use slicc::learn::LearnerKind;
+use slicc::train::{RunConfig, Trainer};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn training_episodes_allocate_nothing_after_warm_up() {
+    for learner in [
+        LearnerKind::Slicc,
+        LearnerKind::Centralized,
+        LearnerKind::Independent,
+    ] {
+        let mut config = RunConfig {
+            learner,
+            ..RunConfig::default()
+        };
+        config.learn.hidden = 256; // the paper's layout, smaller for test time
+        config.learn.replay_capacity = 5000;
+        if learner == LearnerKind::Centralized {
+            config.env.reward = RewardPrototype::Global;
+        }
+        let mut t = Trainer::new(config).unwrap();
+        while t.total_steps() < 200 {
+            t.train_episode().unwrap();
+        }
+        let before = ALLOCATIONS.with(Cell::get);
+        let steps_before = t.total_steps();
+        for _ in 0..5 {
+            t.train_episode().unwrap();
+        }
+        let allocations = ALLOCATIONS.with(Cell::get) - before;
+        let steps = t.total_steps() - steps_before;
+        assert!(steps > 100, "{learner:?}: {steps} steps is too few to tell");
+        assert_eq!(
+            allocations, 0,
+            "{learner:?}: {allocations} allocations in {steps} training steps"
+        );
+    }
+}
