@@ -28,6 +28,13 @@ pub struct BenchArgs {
     /// Timing samples per component (the median is reported).
     #[arg(long, default_value_t = 21)]
     samples: usize,
+    /// Also run the PyTorch peer (bench/peer_pytorch.py via bench/run_peer.sh, which installs
+    /// PyTorch into a venv on first use) for the same number of steps, and print the ratio.
+    #[arg(long)]
+    peer: bool,
+    /// The peer's launcher script.
+    #[arg(long, value_name = "FILE", default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/run_peer.sh"))]
+    peer_script: std::path::PathBuf,
 }
 
 /// Median seconds per call of `f`, over `samples` samples of enough calls to last ~20 ms.
