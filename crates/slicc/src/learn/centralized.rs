@@ -3,13 +3,14 @@
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
 use super::config::LearnConfig;
+use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
-use super::replay::{Batch, ReplayBuffer, Transition};
+use super::replay::{Batch, Transition};
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, joint_argmax};
 use crate::nn::Mlp;
-use crate::rng::{self, Rng64, Stream};
+use crate::rng::{self, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
 
 /// The centralized learner.
@@ -19,10 +20,7 @@ pub struct Centralized {
     n_p: usize,
     n_i: usize,
     c: QNetwork,
-    replay: ReplayBuffer,
-    batch: Batch,
-    explore_rng: Rng64,
-    replay_rng: Rng64,
+    experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
     joint_cols: Vec<usize>,
@@ -41,10 +39,7 @@ impl Centralized {
             n_p,
             n_i,
             c,
-            replay: ReplayBuffer::new(config.replay_capacity, obs),
-            batch: Batch::new(b, obs),
-            explore_rng: rng::stream(seed, Stream::Exploration),
-            replay_rng: rng::stream(seed, Stream::Replay),
+            experience: Experience::new(config.replay_capacity, b, obs, seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
             joint_cols: vec![0; b],
@@ -97,9 +92,10 @@ impl Learner for Centralized {
             PayoffMatrix::new(q, self.n_p, self.n_i).map_err(|e| LearnError::from_game("C", e))?;
         let (a_p, a_i) = joint_argmax(&m).map_err(|e| LearnError::from_game("C", e))?;
         // Exploration is per robot, as for the other learners.
+        let rng = &mut self.experience.explore_rng;
         Ok([
-            explore(&mut self.explore_rng, epsilon, self.n_p, a_p),
-            explore(&mut self.explore_rng, epsilon, self.n_i, a_i),
+            explore(rng, epsilon, self.n_p, a_p),
+            explore(rng, epsilon, self.n_i, a_i),
         ])
     }
 
@@ -109,30 +105,28 @@ impl Learner for Centralized {
     }
 
     fn remember(&mut self, transition: &Transition) {
-        self.replay.push(transition);
+        self.experience.remember(transition);
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        if self.replay.len() < self.config.batch_size {
-            return Ok(None);
-        }
-        let mut batch = std::mem::take(&mut self.batch);
-        self.replay.sample(&mut self.replay_rng, &mut batch);
-        let result = self.compute_targets(&batch).and_then(|()| {
-            for (c, (&a_p, &a_i)) in self
-                .joint_cols
-                .iter_mut()
-                .zip(batch.actions[0].iter().zip(&batch.actions[1]))
-            {
-                *c = self.n_i * a_p + a_i;
-            }
-            self.c
-                .fit(&batch.obs[0], batch.len, &self.joint_cols, &self.targets)
+        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
+        let result = experience.with_minibatch(|batch| {
+            self.compute_targets(batch)?;
+            joint_columns(
+                &batch.actions[0],
+                &batch.actions[1],
+                self.n_i,
+                &mut self.joint_cols,
+            );
+            let loss = self
+                .c
+                .fit(&batch.obs[0], batch.len, &self.joint_cols, &self.targets)?;
+            Ok(LearnStats {
+                losses: [Some(loss), None],
+            })
         });
-        self.batch = batch;
-        Ok(Some(LearnStats {
-            losses: [Some(result?), None],
-        }))
+        self.experience = experience;
+        result
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
@@ -149,16 +143,12 @@ impl Learner for Centralized {
 
     fn save_state(&self, w: &mut StateWriter) {
         self.c.save_state(w);
-        self.replay.save_state(w);
-        w.value("rng.explore", &self.explore_rng);
-        w.value("rng.replay", &self.replay_rng);
+        self.experience.save_state(w);
     }
 
     fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
         self.c.load_state(r)?;
-        self.replay.load_state(r)?;
-        self.explore_rng = r.value("rng.explore")?;
-        self.replay_rng = r.value("rng.replay")?;
+        self.experience.load_state(r)?;
         Ok(())
     }
 }

@@ -2,13 +2,14 @@
 //! actions from their own reward, each treating the other robot as part of the environment.
 
 use super::config::LearnConfig;
+use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
-use super::replay::{Batch, ReplayBuffer, Transition};
+use super::replay::Transition;
 use crate::env::AgentSpec;
 use crate::game::argmax;
 use crate::nn::Mlp;
-use crate::rng::{self, Rng64, Stream};
+use crate::rng::{self, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
 
 /// Two independent learners sharing nothing but the replay of joint transitions.
@@ -17,10 +18,7 @@ pub struct Independent {
     config: LearnConfig,
     nets: [QNetwork; 2],
     actions: [usize; 2],
-    replay: ReplayBuffer,
-    batch: Batch,
-    explore_rng: Rng64,
-    replay_rng: Rng64,
+    experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
 }
@@ -38,10 +36,7 @@ impl Independent {
             config: config.clone(),
             nets: [p, i],
             actions,
-            replay: ReplayBuffer::new(config.replay_capacity, obs),
-            batch: Batch::new(b, obs),
-            explore_rng: rng::stream(seed, Stream::Exploration),
-            replay_rng: rng::stream(seed, Stream::Replay),
+            experience: Experience::new(config.replay_capacity, b, obs, seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
         }
@@ -76,7 +71,12 @@ impl Learner for Independent {
             let name = self.nets[k].name();
             let q = self.nets[k].q_values(obs[k]);
             let greedy = argmax(q, name).map_err(|e| LearnError::from_game(name, e))?;
-            joint[k] = explore(&mut self.explore_rng, epsilon, self.actions[k], greedy);
+            joint[k] = explore(
+                &mut self.experience.explore_rng,
+                epsilon,
+                self.actions[k],
+                greedy,
+            );
         }
         Ok(joint)
     }
@@ -91,31 +91,36 @@ impl Learner for Independent {
     }
 
     fn remember(&mut self, transition: &Transition) {
-        self.replay.push(transition);
+        self.experience.remember(transition);
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        let bsz = self.config.batch_size;
-        if self.replay.len() < bsz {
-            return Ok(None);
-        }
-        self.replay.sample(&mut self.replay_rng, &mut self.batch);
-        let batch = &self.batch;
-        let mut stats = LearnStats::default();
-        for k in 0..2 {
-            // ℓ^k = r^k + γ max_u Q^k(o^k', u)
-            self.nets[k].bootstrap_max(&batch.next_obs[k], bsz, &mut self.next_max, None)?;
-            td_targets(
-                &batch.rewards[k],
-                &batch.terminated,
-                &self.next_max,
-                self.config.gamma as f32,
-                &mut self.targets,
-            );
-            let loss = self.nets[k].fit(&batch.obs[k], bsz, &batch.actions[k], &self.targets)?;
-            stats.losses[k] = Some(loss);
-        }
-        Ok(Some(stats))
+        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
+        let result = experience.with_minibatch(|batch| {
+            let mut stats = LearnStats::default();
+            for k in 0..2 {
+                // ℓ^k = r^k + γ max_u Q^k(o^k', u)
+                self.nets[k].bootstrap_max(
+                    &batch.next_obs[k],
+                    batch.len,
+                    &mut self.next_max,
+                    None,
+                )?;
+                td_targets(
+                    &batch.rewards[k],
+                    &batch.terminated,
+                    &self.next_max,
+                    self.config.gamma as f32,
+                    &mut self.targets,
+                );
+                let loss =
+                    self.nets[k].fit(&batch.obs[k], batch.len, &batch.actions[k], &self.targets)?;
+                stats.losses[k] = Some(loss);
+            }
+            Ok(stats)
+        });
+        self.experience = experience;
+        result
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
@@ -137,18 +142,14 @@ impl Learner for Independent {
         for n in &self.nets {
             n.save_state(w);
         }
-        self.replay.save_state(w);
-        w.value("rng.explore", &self.explore_rng);
-        w.value("rng.replay", &self.replay_rng);
+        self.experience.save_state(w);
     }
 
     fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
         for n in &mut self.nets {
             n.load_state(r)?;
         }
-        self.replay.load_state(r)?;
-        self.explore_rng = r.value("rng.explore")?;
-        self.replay_rng = r.value("rng.replay")?;
+        self.experience.load_state(r)?;
         Ok(())
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod centralized;
 pub mod config;
+pub mod experience;
 pub mod independent;
 pub mod learner;
 pub mod qnet;
@@ -11,6 +12,7 @@ pub mod slicc;
 
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LearnConfig};
+pub use experience::Experience;
 pub use independent::Independent;
 pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 pub use qnet::QNetwork;

@@ -3,13 +3,14 @@
 //! game of eqs. 5-7, and each network is fitted to its own target (eqs. 10-12).
 
 use super::config::{FollowerSource, LearnConfig};
+use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, ReplayBuffer, Transition};
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, StackelbergDecision, solve};
 use crate::nn::Mlp;
-use crate::rng::{self, Rng64, Stream};
+use crate::rng::{self, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
 
 /// The SLiCC learner: prosocial P and introspective I.
@@ -20,10 +21,7 @@ pub struct Slicc {
     n_i: usize,
     p: QNetwork,
     i: QNetwork,
-    replay: ReplayBuffer,
-    batch: Batch,
-    explore_rng: Rng64,
-    replay_rng: Rng64,
+    experience: Experience,
     next_max_p: Vec<f32>,
     next_max_i: Vec<f32>,
     follower_next: Vec<usize>,
@@ -48,10 +46,7 @@ impl Slicc {
             n_i,
             p,
             i,
-            replay: ReplayBuffer::new(config.replay_capacity, obs),
-            batch: Batch::new(b, obs),
-            explore_rng: rng::stream(seed, Stream::Exploration),
-            replay_rng: rng::stream(seed, Stream::Replay),
+            experience: Experience::new(config.replay_capacity, b, obs, seed),
             next_max_p: vec![0.0; b],
             next_max_i: vec![0.0; b],
             follower_next: vec![0; b],
@@ -134,13 +129,12 @@ impl Slicc {
     /// action taken (`n_I a^P + a^I`), `Q^I` at I's action.
     fn fit_targets(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         let bsz = batch.len;
-        for (c, (&a_p, &a_i)) in self
-            .joint_cols
-            .iter_mut()
-            .zip(batch.actions[0].iter().zip(&batch.actions[1]))
-        {
-            *c = self.n_i * a_p + a_i;
-        }
+        joint_columns(
+            &batch.actions[0],
+            &batch.actions[1],
+            self.n_i,
+            &mut self.joint_cols,
+        );
         let loss_p = self
             .p
             .fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
@@ -154,7 +148,7 @@ impl Slicc {
 
     /// The replay buffer.
     pub fn replay(&self) -> &ReplayBuffer {
-        &self.replay
+        self.experience.replay()
     }
 
     /// P's and I's networks.
@@ -179,8 +173,9 @@ impl Learner for Slicc {
             crate::game::expected_pair(&m).map_err(|e| LearnError::from_game("P", e))?; // eq. 5
         let (leader, _) = crate::game::leader_action(&m, b, m.get(e_p, e_i))
             .map_err(|e| LearnError::from_game("P", e))?; // eq. 6
-        let a_p = explore(&mut self.explore_rng, epsilon, self.n_p, leader);
-        let a_i = explore(&mut self.explore_rng, epsilon, self.n_i, b);
+        let rng = &mut self.experience.explore_rng;
+        let a_p = explore(rng, epsilon, self.n_p, leader);
+        let a_i = explore(rng, epsilon, self.n_i, b);
         Ok([a_p, a_i])
     }
 
@@ -190,21 +185,19 @@ impl Learner for Slicc {
     }
 
     fn remember(&mut self, transition: &Transition) {
-        self.replay.push(transition); // Algorithm 1, line 7
+        self.experience.remember(transition); // Algorithm 1, line 7
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        if self.replay.len() < self.config.batch_size {
-            return Ok(None);
-        }
-        // Line 8: a minibatch from D. Taken out of `self` for the duration (no allocation).
-        let mut batch = std::mem::take(&mut self.batch);
-        self.replay.sample(&mut self.replay_rng, &mut batch);
-        let result = self
-            .compute_targets(&batch)
-            .and_then(|()| self.fit_targets(&batch));
-        self.batch = batch;
-        result.map(Some)
+        // Line 8: a minibatch from D, then lines 9-12. The experience is taken out of `self`
+        // for the duration so the networks can be borrowed mutably (no allocation).
+        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
+        let result = experience.with_minibatch(|batch| {
+            self.compute_targets(batch)?;
+            self.fit_targets(batch)
+        });
+        self.experience = experience;
+        result
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
@@ -223,17 +216,13 @@ impl Learner for Slicc {
     fn save_state(&self, w: &mut StateWriter) {
         self.p.save_state(w);
         self.i.save_state(w);
-        self.replay.save_state(w);
-        w.value("rng.explore", &self.explore_rng);
-        w.value("rng.replay", &self.replay_rng);
+        self.experience.save_state(w);
     }
 
     fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
         self.p.load_state(r)?;
         self.i.load_state(r)?;
-        self.replay.load_state(r)?;
-        self.explore_rng = r.value("rng.explore")?;
-        self.replay_rng = r.value("rng.replay")?;
+        self.experience.load_state(r)?;
         Ok(())
     }
 }

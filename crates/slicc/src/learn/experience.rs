@@ -1,0 +1,81 @@
+//! What every learner shares: the replay buffer `D` with a reusable minibatch, the replay
+//! sampling stream and the exploration stream, and how they are checkpointed.
+
+use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
+
+/// Replay buffer, minibatch and the two learner-side randomness streams.
+#[derive(Debug, Clone)]
+pub struct Experience {
+    replay: ReplayBuffer,
+    batch: Batch,
+    batch_size: usize,
+    /// Epsilon-greedy draws.
+    pub explore_rng: Rng64,
+    replay_rng: Rng64,
+}
+
+impl Experience {
+    /// A buffer of `capacity` transitions for agents with these observation sizes.
+    pub fn new(capacity: usize, batch_size: usize, obs_sizes: [usize; 2], seed: u64) -> Self {
+        Self {
+            replay: ReplayBuffer::new(capacity, obs_sizes),
+            batch: Batch::new(batch_size, obs_sizes),
+            batch_size,
+            explore_rng: rng::stream(seed, Stream::Exploration),
+            replay_rng: rng::stream(seed, Stream::Replay),
+        }
+    }
+
+    /// A placeholder holding nothing (no allocation), to swap in while the real one is
+    /// lent out.
+    pub fn empty() -> Self {
+        Self::new(0, 0, [0, 0], 0)
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &ReplayBuffer {
+        &self.replay
+    }
+
+    /// Stores a transition (Algorithm 1, line 7).
+    pub fn remember(&mut self, t: &Transition) {
+        self.replay.push(t);
+    }
+
+    /// Samples a minibatch (line 8) and hands it to `learn`, once the buffer holds one;
+    /// `None` before that. The batch's memory is reused across calls.
+    pub fn with_minibatch<T, E>(
+        &mut self,
+        learn: impl FnOnce(&Batch) -> Result<T, E>,
+    ) -> Result<Option<T>, E> {
+        if self.replay.len() < self.batch_size {
+            return Ok(None);
+        }
+        self.replay.sample(&mut self.replay_rng, &mut self.batch);
+        learn(&self.batch).map(Some)
+    }
+
+    /// Saves the buffer and both streams.
+    pub fn save_state(&self, w: &mut StateWriter) {
+        self.replay.save_state(w);
+        w.value("rng.explore", &self.explore_rng);
+        w.value("rng.replay", &self.replay_rng);
+    }
+
+    /// Restores what [`Experience::save_state`] saved.
+    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.replay.load_state(r)?;
+        self.explore_rng = r.value("rng.explore")?;
+        self.replay_rng = r.value("rng.replay")?;
+        Ok(())
+    }
+}
+
+/// The output index of each row's joint action in a `n_P x n_I` table: `n_I a^P + a^I`.
+pub fn joint_columns(actions_p: &[usize], actions_i: &[usize], n_i: usize, out: &mut [usize]) {
+    for (c, (&a_p, &a_i)) in out.iter_mut().zip(actions_p.iter().zip(actions_i)) {
+        *c = n_i * a_p + a_i;
+    }
+}
