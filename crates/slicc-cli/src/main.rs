@@ -7,6 +7,7 @@ mod eval_cmd;
 mod experiment_cmd;
 mod inspect_cmd;
 mod plots;
+mod render_cmd;
 mod report_cmd;
 mod train_cmd;
 
@@ -36,6 +37,7 @@ enum Command {
     Experiment(experiment_cmd::ExperimentArgs),
     Sweep(experiment_cmd::SweepArgs),
     Report(report_cmd::ReportArgs),
+    Render(render_cmd::RenderArgs),
     Config(config_cmd::ConfigArgs),
     Bench(bench::BenchArgs),
 }
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Command::Experiment(a) => experiment_cmd::run_experiment(a),
         Command::Sweep(a) => experiment_cmd::run_sweep(a),
         Command::Report(a) => report_cmd::run(a),
+        Command::Render(a) => render_cmd::run(a),
         Command::Config(a) => config_cmd::run(a),
         Command::Bench(a) => bench::run(a),
     };

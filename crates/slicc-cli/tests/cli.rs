@@ -239,6 +239,21 @@ fn eval_and_inspect_give_well_formed_output() {
     for u in 0..9 {
         assert!((q(leader, b) - q(er, ec)).abs() <= (q(u, b) - q(er, ec)).abs() + 1e-6);
     }
+    // The recorded episode renders as a still and as an animation.
+    for (name, magic) in [
+        ("ep.svg", &b"<svg"[..]),
+        ("ep.png", &b"\x89PNG"[..]),
+        ("ep.gif", &b"GIF8"[..]),
+    ] {
+        let out = dir.join(name).display().to_string();
+        slicc(&["render", "--trajectory", &t, "--out", &out, "--every", "25"]);
+        let bytes = read(&dir.join(name));
+        assert!(bytes.starts_with(magic), "{name} is not a valid file");
+    }
+    let err = fails(&["render", "--trajectory", &d, "--out", "x.bmp"]);
+    assert!(err.contains("error"), "{err}");
+    let err = fails(&["render", "--trajectory", &t, "--out", "x.bmp"]);
+    assert!(err.contains(".svg or .png"), "{err}");
     let table = ok(&["inspect", "--run", &d, "--obs", obs]);
     assert!(table.contains("eq. 5") && table.contains("eq. 6") && table.contains("w+2"));
     let err = fails(&["inspect", "--run", &d, "--obs", "1,2,3"]);

@@ -1,0 +1,298 @@
+//! `slicc render`: draw an episode top-down from a trajectory CSV (`slicc eval --trajectory`),
+//! as an SVG still (trails, footprints every few steps, the object, the target heading) or an
+//! animated GIF.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Args;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::CliResult;
+
+/// Draw an episode top-down: both robots as oriented footprints, the carried object between
+/// them, their trails and the target heading. `.svg` and `.png` give a still with footprints
+/// along the way; `.gif` an animation.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// A trajectory CSV written by `slicc eval --trajectory`.
+    #[arg(long, value_name = "FILE")]
+    trajectory: PathBuf,
+    /// Output file: .svg or .png (still) or .gif (animation).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Target heading θ* (rad) to draw [default: π/4, the paper's].
+    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_4, allow_hyphen_values = true)]
+    target_heading: f64,
+    /// Draw every Nth step (footprints in the still, frames in the animation).
+    #[arg(long, default_value_t = 10)]
+    every: usize,
+}
+
+/// One recorded step: `[x, y, θ, v]` of P and I, time, distance error.
+struct Step {
+    t: f64,
+    p: [f64; 4],
+    i: [f64; 4],
+    distance_error: f64,
+}
+
+fn load(path: &Path) -> Result<Vec<Step>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty file", path.display()))?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            format!(
+                "{}: no column `{name}`: is this a trajectory from `slicc eval --trajectory`?",
+                path.display()
+            )
+        })
+    };
+    let names = [
+        "time",
+        "x_p",
+        "y_p",
+        "theta_p",
+        "v_p",
+        "x_i",
+        "y_i",
+        "theta_i",
+        "v_i",
+        "distance_error",
+    ];
+    let idx = names
+        .iter()
+        .map(|n| col(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut steps = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let v = |k: usize| -> Result<f64, String> {
+            f.get(idx[k]).and_then(|s| s.parse().ok()).ok_or_else(|| {
+                format!(
+                    "{}: line {}: `{}` is not a number",
+                    path.display(),
+                    n + 2,
+                    names[k]
+                )
+            })
+        };
+        steps.push(Step {
+            t: v(0)?,
+            p: [v(1)?, v(2)?, v(3)?, v(4)?],
+            i: [v(5)?, v(6)?, v(7)?, v(8)?],
+            distance_error: v(9)?,
+        });
+    }
+    if steps.is_empty() {
+        return Err(format!("{}: no steps", path.display()));
+    }
+    Ok(steps)
+}
+
+/// A point of the plane (m).
+type Point = (f64, f64);
+
+/// A robot footprint: a 0.14 x 0.10 m rectangle (a TurtleBot3 Burger is 0.138 x 0.178) with a
+/// nose marking its heading.
+fn footprint(s: &[f64; 4]) -> (Vec<Point>, [Point; 2]) {
+    let (x, y, th) = (s[0], s[1], s[2]);
+    let (c, sn) = (th.cos(), th.sin());
+    let corner = |dx: f64, dy: f64| (x + dx * c - dy * sn, y + dx * sn + dy * c);
+    let body = vec![
+        corner(0.07, 0.05),
+        corner(-0.07, 0.05),
+        corner(-0.07, -0.05),
+        corner(0.07, -0.05),
+    ];
+    (body, [(x, y), corner(0.11, 0.0)])
+}
+
+fn frame<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    steps: &[Step],
+    upto: usize,
+    bounds: (f64, f64, f64, f64),
+    target: f64,
+    footprints_every: Option<usize>,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let s = &steps[upto];
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            format!(
+                "t = {:.1} s   distance error {:.3} m",
+                s.t, s.distance_error
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(bounds.0..bounds.1, bounds.2..bounds.3)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(e)?;
+    let (p_col, i_col) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40));
+    // Target heading, from the start.
+    let (sx, sy) = (
+        (steps[0].p[0] + steps[0].i[0]) / 2.0,
+        (steps[0].p[1] + steps[0].i[1]) / 2.0,
+    );
+    let len = 0.5;
+    chart
+        .draw_series(DashedLineSeries::new(
+            vec![(sx, sy), (sx + len * target.cos(), sy + len * target.sin())],
+            5,
+            4,
+            ShapeStyle::from(RGBColor(44, 160, 44)).stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("target heading")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(44, 160, 44)));
+    for (which, col, label) in [(0, p_col, "P (prosocial)"), (1, i_col, "I (introspective)")] {
+        let trail: Vec<(f64, f64)> = steps[..=upto]
+            .iter()
+            .map(|s| {
+                if which == 0 {
+                    (s.p[0], s.p[1])
+                } else {
+                    (s.i[0], s.i[1])
+                }
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(trail, col.mix(0.6)))
+            .map_err(e)?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col));
+    }
+    let mut marks: Vec<usize> = match footprints_every {
+        Some(k) => (0..=upto).step_by(k.max(1)).collect(),
+        None => vec![],
+    };
+    marks.push(upto);
+    for &k in &marks {
+        let st = &steps[k];
+        let alpha = if k == upto { 1.0 } else { 0.35 };
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(st.p[0], st.p[1]), (st.i[0], st.i[1])],
+                ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
+            )))
+            .map_err(e)?;
+        for (s4, col) in [(&st.p, p_col), (&st.i, i_col)] {
+            let (body, nose) = footprint(s4);
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    body,
+                    col.mix(alpha * 0.8).filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    nose.to_vec(),
+                    ShapeStyle::from(BLACK.mix(alpha)).stroke_width(2),
+                )))
+                .map_err(e)?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)
+}
+
+pub fn run(a: RenderArgs) -> CliResult {
+    crate::plots::register_font();
+    let steps = load(&a.trajectory)?;
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for s in &steps {
+        for q in [&s.p, &s.i] {
+            x0 = x0.min(q[0]);
+            x1 = x1.max(q[0]);
+            y0 = y0.min(q[1]);
+            y1 = y1.max(q[1]);
+        }
+    }
+    // Equal scale on both axes, with room for footprints.
+    let pad = 0.3;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let half = ((x1 - x0).max((y1 - y0) * 1.6) / 2.0 + pad).max(0.6);
+    let bounds = (cx - half, cx + half, cy - half / 1.6, cy + half / 1.6);
+    let ext = a
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let size = (960, 600);
+    match ext.as_str() {
+        "svg" => {
+            let root = SVGBackend::new(&a.out, size).into_drawing_area();
+            frame(
+                &root,
+                &steps,
+                steps.len() - 1,
+                bounds,
+                a.target_heading,
+                Some(a.every),
+            )?;
+        }
+        "png" => {
+            let root = BitMapBackend::new(&a.out, size).into_drawing_area();
+            frame(
+                &root,
+                &steps,
+                steps.len() - 1,
+                bounds,
+                a.target_heading,
+                Some(a.every),
+            )?;
+        }
+        "gif" => {
+            let root = BitMapBackend::gif(&a.out, size, 100)
+                .map_err(|e| format!("{}: {e}", a.out.display()))?
+                .into_drawing_area();
+            let mut k = 0;
+            while k < steps.len() {
+                frame(&root, &steps, k, bounds, a.target_heading, None)?;
+                k += a.every.max(1);
+            }
+            frame(
+                &root,
+                &steps,
+                steps.len() - 1,
+                bounds,
+                a.target_heading,
+                None,
+            )?;
+        }
+        _ => {
+            return Err(format!(
+                "--out {}: use a .svg or .png (stills) or .gif (animation) file name",
+                a.out.display()
+            )
+            .into());
+        }
+    }
+    eprintln!("{} steps drawn: {}", steps.len(), a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
