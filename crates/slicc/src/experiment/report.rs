@@ -394,10 +394,12 @@ pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
             claim,
             holds: Some(holds),
             evidence: format!(
-                "smoothed mean reward {before:.2} at episode {} and {last:.2} at episode {n}: a change of {change:+.2} ({:+.1}%) over the last {window} episodes{}",
+                "smoothed mean reward {before:.2} at episode {} and {last:.2} at episode {n}: a change of {change:+.2} ({:+.1}%) over the last {window} episodes{}; episodes then last {:.0} steps on average and {:.1}% of training episodes succeed",
                 n - window,
                 100.0 * change / last.abs().max(1e-9),
-                if holds { ", within the 5% we call converged" } else { ", more than the 5% we call converged" }
+                if holds { ", within the 5% we call converged" } else { ", more than the 5% we call converged" },
+                g.length.mean[n - 1],
+                100.0 * g.success.mean[n - 1],
             ),
         });
     }
@@ -451,14 +453,21 @@ pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
             );
             let (a, b) = (g.final_success, c.final_success);
             let overlap = a.lo <= b.hi && b.lo <= a.hi;
-            let both_zero = a.hi == 0.0 && b.hi == 0.0;
+            let both_zero = a.hi < 0.02 && b.hi < 0.02;
+            let direction = if overlap {
+                ""
+            } else if a.mean > b.mean {
+                ": SLiCC's is higher"
+            } else {
+                ": SLiCC's is lower"
+            };
             out.push(Verdict {
                 claim,
                 holds: Some(overlap),
                 evidence: format!(
-                    "training success ratio over the last {window} episodes: SLiCC {a:.3}, centralized {b:.3}: the 95% intervals {}{}{}",
+                    "training success ratio over the last {window} episodes: SLiCC {a:.3}, centralized {b:.3}: the 95% intervals {}{direction}{}{}",
                     if overlap { "overlap" } else { "do not overlap" },
-                    if both_zero { " (both are zero: equal, but the comparison says nothing)" } else { "" },
+                    if both_zero { " (both are near zero: equal, but the comparison says nothing)" } else { "" },
                     match (g.final_eval_success, c.final_eval_success) {
                         (Some(x), Some(y)) => format!("; greedy evaluation at the end: SLiCC {x:.3}, centralized {y:.3}"),
                         _ => String::new(),

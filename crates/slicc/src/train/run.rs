@@ -3,7 +3,7 @@
 //! ```text
 //! config.toml                  the fully resolved config (seed included)
 //! metrics.csv                  one row per episode (deterministic)
-//! timing.csv                   wall-clock seconds and steps/s per episode
+//! timing.csv                   wall-clock seconds since the start (summed over resumes), steps/s
 //! eval.csv                     periodic greedy evaluation (deterministic)
 //! tb/events.out.tfevents.*     TensorBoard scalars
 //! checkpoints/ckpt-NNNNNN.safetensors   full state after episode NNNNNN (last K kept)
@@ -130,6 +130,8 @@ pub struct Run {
     tensorboard: Option<EventWriter>,
     started: Instant,
     steps_at_start: u64,
+    /// Wall-clock seconds spent in earlier processes of this run (from `timing.csv`).
+    wall_before: f64,
 }
 
 impl Run {
@@ -231,6 +233,16 @@ impl Run {
         let timing = CsvAppender::open(&t, TIMING_HEADER, timing_rows)
             .or_else(|_| CsvAppender::open(&t, TIMING_HEADER, None))
             .map_err(io_error(&t))?;
+        // Wall time accumulates across resumed processes: start from the last kept row.
+        let wall_before = std::fs::read_to_string(&t)
+            .ok()
+            .and_then(|text| {
+                text.lines()
+                    .skip(1)
+                    .last()
+                    .and_then(|l| l.split(',').nth(1).and_then(|v| v.parse::<f64>().ok()))
+            })
+            .unwrap_or(0.0);
         let e = dir.join(files::EVAL);
         let every = trainer.config().eval.every;
         let eval_rows = keep_rows.map(|n| n.checked_div(every).unwrap_or(0));
@@ -251,6 +263,7 @@ impl Run {
             tensorboard,
             started: Instant::now(),
             steps_at_start,
+            wall_before,
         })
     }
 
@@ -285,7 +298,7 @@ impl Run {
             .map_err(|source| RunError::Episode { episode, source })?;
         let m = self.dir.join(files::METRICS);
         self.metrics.row(&rec.csv()).map_err(io_error(&m))?;
-        let wall = self.started.elapsed().as_secs_f64();
+        let wall = self.wall_before + self.started.elapsed().as_secs_f64();
         let sps = self.steps_per_second();
         let t = self.dir.join(files::TIMING);
         self.timing
