@@ -282,14 +282,77 @@ pub fn run(a: BenchArgs) -> CliResult {
         Some(floor(update_macs(8), p_params)),
     );
 
-    println!("\n{:<34} {:>13}", "whole training loop", "env steps/s");
+    println!(
+        "\n{:<34} {:>13}",
+        "whole training loop (one thread)", "env steps/s"
+    );
+    let mut slicc_rate = 0.0;
     for kind in [
         LearnerKind::Slicc,
         LearnerKind::Centralized,
         LearnerKind::Independent,
     ] {
         let rate = loop_rate(kind, a.steps)?;
+        if kind == LearnerKind::Slicc {
+            slicc_rate = rate;
+        }
         println!("{:<34} {:>13.0}", kind.name(), rate);
+    }
+    // Two seeds at once, one per core: the second core is for a second run.
+    let rates: Vec<f64> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..2)
+            .map(|_| s.spawn(|| loop_rate(LearnerKind::Slicc, a.steps).map_err(|e| e.to_string())))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("bench thread").unwrap_or(0.0))
+            .collect()
+    });
+    let together: f64 = rates.iter().sum();
+    println!(
+        "{:<34} {:>13.0}   ({:.2}x one run)",
+        "slicc, two runs in parallel (sum)",
+        together,
+        together / slicc_rate
+    );
+    if let Some(kb) = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
+        })
+    {
+        println!(
+            "peak RSS of this benchmark process (everything above): {:.1} MB",
+            kb / 1024.0
+        );
+    }
+    if a.peer {
+        println!("\nPyTorch peer ({}):", a.peer_script.display());
+        let out = std::process::Command::new(&a.peer_script)
+            .args(["--steps", &a.steps.to_string()])
+            .output()
+            .map_err(|e| format!("{}: {e}", a.peer_script.display()))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let peer = text
+            .lines()
+            .find_map(|l| l.strip_prefix("steps_per_second: "))
+            .and_then(|v| v.trim().parse::<f64>().ok());
+        let Some(p) = peer else {
+            return Err(format!(
+                "the peer printed no steps_per_second line:\n{text}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+            .into());
+        };
+        for l in text.lines().filter(|l| l.starts_with("torch")) {
+            println!("  {l}");
+        }
+        println!("{:<34} {:>13.0}", "pytorch slicc (one thread)", p);
+        println!("{:<34} {:>12.2}x", "slicc / pytorch", slicc_rate / p);
     }
     Ok(ExitCode::SUCCESS)
 }
