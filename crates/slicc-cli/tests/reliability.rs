@@ -215,6 +215,9 @@ fn damaged_checkpoints_are_refused_and_an_older_one_is_used() {
             _ => bytes = b"definitely not a checkpoint".to_vec(),
         }
         std::fs::write(&newest, &bytes).unwrap();
+        // A crash during a checkpoint write leaves only a temporary file beside the real ones.
+        let tmp = dir.join("checkpoints/.ckpt-000008.safetensors.tmp");
+        std::fs::write(tmp, &bytes[..bytes.len().min(100)]).unwrap();
         let out = run(&[
             "train",
             "--resume",
