@@ -139,8 +139,13 @@ impl StateWriter {
 
     /// The snapshot as safetensors bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
+        self.to_bytes_as_version(FORMAT_VERSION)
+    }
+
+    /// The snapshot stamped with another format version (to test that readers refuse it).
+    fn to_bytes_as_version(&self, version: u64) -> Vec<u8> {
         let mut values = self.values.clone();
-        values.insert("format_version".into(), FORMAT_VERSION.into());
+        values.insert("format_version".into(), version.into());
         let json = serde_json::Value::Object(values).to_string();
         let bytes: BTreeMap<String, Vec<u8>> = self
             .tensors
@@ -320,6 +325,21 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("missing")
+        );
+    }
+
+    #[test]
+    fn another_format_version_is_refused_by_name() {
+        let mut w = StateWriter::new();
+        w.value("episode", &1u64);
+        let e = StateReader::from_bytes(&w.to_bytes_as_version(2), "old.safetensors").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, StateError::Version { found: 2, .. }), "{msg}");
+        assert!(
+            msg.contains("old.safetensors")
+                && msg.contains("version 2")
+                && msg.contains("version 1"),
+            "{msg}"
         );
     }
 
