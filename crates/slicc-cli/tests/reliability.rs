@@ -243,9 +243,49 @@ fn damaged_checkpoints_are_refused_and_an_older_one_is_used() {
             "{damage}: {err}"
         );
         assert_same_run(&reference, &dir);
+        assert!(
+            dir.join("checkpoints/ckpt-000006.safetensors.damaged")
+                .exists()
+                || dir.join("checkpoints/ckpt-000006.safetensors").exists(),
+            "the damaged checkpoint is set aside, not silently deleted"
+        );
         std::fs::remove_dir_all(dir).unwrap();
     }
     std::fs::remove_dir_all(reference).unwrap();
+}
+
+#[test]
+fn resume_refuses_to_erase_a_run_whose_checkpoints_are_all_damaged() {
+    let dir = scratch("all-bad");
+    let out = run(&train_args(&dir, 4)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    for entry in std::fs::read_dir(dir.join("checkpoints")).unwrap() {
+        std::fs::write(entry.unwrap().path(), b"damaged").unwrap();
+    }
+    let metrics = read(&dir.join("metrics.csv"));
+    let out = run(&[
+        "train",
+        "--resume",
+        &dir.display().to_string(),
+        "--episodes",
+        "6",
+        "-q",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("no checkpoint could be used") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(
+        read(&dir.join("metrics.csv")),
+        metrics,
+        "the metrics must be untouched"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]

@@ -451,6 +451,20 @@ pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
                 "SLiCC ({}) reaches a success ratio equivalent to centralized Q-learning's",
                 g.label
             );
+            if g.seeds.len() < 2 || c.seeds.len() < 2 {
+                out.push(Verdict {
+                    claim,
+                    holds: None,
+                    evidence: format!(
+                        "comparing success ratios needs at least 2 seeds per algorithm (here {} and {}); final-window training success: SLiCC {:.3}, centralized {:.3}",
+                        g.seeds.len(),
+                        c.seeds.len(),
+                        g.final_success.mean,
+                        c.final_success.mean
+                    ),
+                });
+                continue;
+            }
             let (a, b) = (g.final_success, c.final_success);
             let overlap = a.lo <= b.hi && b.lo <= a.hi;
             let both_zero = a.hi < 0.02 && b.hi < 0.02;

@@ -99,6 +99,17 @@ pub enum RunError {
     /// A checkpoint could not be used.
     #[error(transparent)]
     State(#[from] StateError),
+    /// The run has checkpoints but none of them loads: resuming would start over and erase
+    /// its metrics, so it is refused.
+    #[error(
+        "{dir}: no checkpoint could be used, so resuming would start the run over and erase its          metrics:\n{reasons}\nto start over deliberately: slicc train --config {dir}/config.toml --out {dir} --force"
+    )]
+    NoUsableCheckpoint {
+        /// The run directory.
+        dir: String,
+        /// Each checkpoint and why it was refused.
+        reasons: String,
+    },
     /// Weights could not be saved or loaded.
     #[error(transparent)]
     Weights(#[from] WeightsError),
@@ -215,6 +226,23 @@ impl Run {
                 }
                 Err(why) => info.skipped.push((path, why)),
             }
+        }
+        if info.checkpoint.is_none() && !info.skipped.is_empty() {
+            let reasons: Vec<String> = info
+                .skipped
+                .iter()
+                .map(|(p, why)| format!("  {}: {why}", p.display()))
+                .collect();
+            return Err(RunError::NoUsableCheckpoint {
+                dir: dir.display().to_string(),
+                reasons: reasons.join("\n"),
+            });
+        }
+        // Damaged checkpoints are set aside (kept for inspection, no longer counted or used).
+        for (path, _) in &info.skipped {
+            let mut aside = path.clone().into_os_string();
+            aside.push(".damaged");
+            let _ = std::fs::rename(path, aside);
         }
         let keep = trainer.episode();
         let run = Self::open(dir, trainer, Some(keep))?;
