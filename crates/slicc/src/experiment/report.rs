@@ -626,14 +626,31 @@ mod tests {
             .collect();
         let flat: Vec<f64> = vec![-70.0; n];
         let ones = vec![1.0; n];
-        let runs = vec![
+        let mut runs = vec![
             run("slicc", LearnerKind::Slicc, 0, up.clone(), ones.clone()),
-            run("central", LearnerKind::Centralized, 0, flat, ones),
+            run(
+                "central",
+                LearnerKind::Centralized,
+                0,
+                flat.clone(),
+                ones.clone(),
+            ),
         ];
         let cfg = ReportConfig {
             window: 100,
             resamples: 100,
         };
+        // One seed per algorithm: success ratios cannot be compared.
+        let v = verdicts(&summarize(&runs, cfg), 100);
+        assert_eq!(v[2].holds, None, "{}", v[2].evidence);
+        runs.push(run(
+            "slicc",
+            LearnerKind::Slicc,
+            1,
+            up.clone(),
+            ones.clone(),
+        ));
+        runs.push(run("central", LearnerKind::Centralized, 1, flat, ones));
         let g = summarize(&runs, cfg);
         let v = verdicts(&g, 100);
         assert_eq!(v.len(), 3, "{v:?}");
@@ -642,7 +659,7 @@ mod tests {
         assert_eq!(v[2].holds, Some(true));
         let md = markdown(&g, &v, cfg, &[("Reward", "reward.svg")]);
         assert!(
-            md.contains("| slicc | 1 | 1600 |")
+            md.contains("| slicc | 2 | 1600 |")
                 && md.contains("holds")
                 && md.contains("reward.svg")
         );
