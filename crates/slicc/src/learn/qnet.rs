@@ -109,12 +109,6 @@ impl QNetwork {
         }
     }
 
-    /// The network bootstrap values come from: the target network, or the online one when
-    /// there is no target network (`target_sync = 0`, the paper's literal algorithm).
-    fn bootstrap(&self) -> &Mlp {
-        self.target.as_ref().unwrap_or(&self.online)
-    }
-
     /// All outputs of the online network for one observation.
     pub fn q_values(&mut self, obs: &[f32]) -> &[f32] {
         self.online
@@ -132,6 +126,8 @@ impl QNetwork {
         mut arg: Option<&mut [usize]>,
     ) -> Result<(), LearnError> {
         let o = self.online.shape().output;
+        // Bootstrap values come from the target network, or from the online one when there is
+        // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         net.forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
         for i in 0..batch {
@@ -173,6 +169,8 @@ impl QNetwork {
         max: &mut [f32],
     ) -> Result<(), LearnError> {
         let h = self.online.shape().hidden;
+        // Bootstrap values come from the target network, or from the online one when there is
+        // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         net.forward_hidden(next_obs, batch, &mut self.next_hidden);
         for (i, m) in max.iter_mut().enumerate().take(batch) {
@@ -270,11 +268,6 @@ impl QNetwork {
         self.adam.restore(&m, &v, t);
         self.updates = r.value(&format!("{n}.updates"))?;
         Ok(())
-    }
-
-    /// The bootstrap network's weights (the target network, or the online one without).
-    pub fn bootstrap_network(&self) -> &Mlp {
-        self.bootstrap()
     }
 }
 

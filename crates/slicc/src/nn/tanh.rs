@@ -47,13 +47,6 @@ pub fn tanh(x: f32) -> f32 {
     p / q
 }
 
-/// `values[i] = tanh(values[i])` for every element.
-pub fn tanh_in_place(values: &mut [f32]) {
-    for v in values.iter_mut() {
-        *v = tanh(*v);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

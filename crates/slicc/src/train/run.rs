@@ -25,7 +25,7 @@ use super::metrics::{CsvAppender, EpisodeRecord, HEADER};
 use super::tensorboard::EventWriter;
 use super::trainer::Trainer;
 use crate::error::ConfigError;
-use crate::learn::{Learner, LearnerKind};
+use crate::learn::Learner;
 use crate::nn::safetensors_io::{self, WeightsError};
 use crate::state::{StateError, StateReader};
 
@@ -488,11 +488,4 @@ pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunErro
     }
     learner.sync_targets();
     Ok((config, learner))
-}
-
-/// The learner kind recorded in a run's config, for messages.
-pub fn learner_of(dir: &Path) -> Option<LearnerKind> {
-    RunConfig::load(&dir.join(files::CONFIG), &[])
-        .ok()
-        .map(|c| c.learner)
 }

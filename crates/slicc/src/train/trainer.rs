@@ -41,11 +41,6 @@ impl Trainer {
         &self.config
     }
 
-    /// Raises the episode budget (resuming a run for longer). Nothing else changes.
-    pub fn set_episodes(&mut self, episodes: usize) {
-        self.config.episodes = episodes;
-    }
-
     /// Episodes completed.
     pub fn episode(&self) -> usize {
         self.episode
@@ -64,11 +59,6 @@ impl Trainer {
     /// The learner.
     pub fn learner(&self) -> &dyn Learner {
         self.learner.as_ref()
-    }
-
-    /// The learner, mutable.
-    pub fn learner_mut(&mut self) -> &mut dyn Learner {
-        self.learner.as_mut()
     }
 
     /// Runs the next training episode.
