@@ -220,6 +220,23 @@ fn frame<DB: DrawingBackend>(
     root.present().map_err(e)
 }
 
+/// The whole episode in one picture, with footprints every `a.every` steps.
+fn still<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    steps: &[Step],
+    bounds: (f64, f64, f64, f64),
+    a: &RenderArgs,
+) -> Result<(), String> {
+    frame(
+        &root,
+        steps,
+        steps.len() - 1,
+        bounds,
+        a.target_heading,
+        Some(a.every),
+    )
+}
+
 pub fn run(a: RenderArgs) -> CliResult {
     crate::plots::register_font();
     let steps = load(&a.trajectory)?;
@@ -245,28 +262,18 @@ pub fn run(a: RenderArgs) -> CliResult {
         .to_ascii_lowercase();
     let size = (960, 600);
     match ext.as_str() {
-        "svg" => {
-            let root = SVGBackend::new(&a.out, size).into_drawing_area();
-            frame(
-                &root,
-                &steps,
-                steps.len() - 1,
-                bounds,
-                a.target_heading,
-                Some(a.every),
-            )?;
-        }
-        "png" => {
-            let root = BitMapBackend::new(&a.out, size).into_drawing_area();
-            frame(
-                &root,
-                &steps,
-                steps.len() - 1,
-                bounds,
-                a.target_heading,
-                Some(a.every),
-            )?;
-        }
+        "svg" => still(
+            SVGBackend::new(&a.out, size).into_drawing_area(),
+            &steps,
+            bounds,
+            &a,
+        )?,
+        "png" => still(
+            BitMapBackend::new(&a.out, size).into_drawing_area(),
+            &steps,
+            bounds,
+            &a,
+        )?,
         "gif" => {
             let root = BitMapBackend::gif(&a.out, size, 100)
                 .map_err(|e| format!("{}: {e}", a.out.display()))?
