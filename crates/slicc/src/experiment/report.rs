@@ -233,6 +233,8 @@ pub struct GroupSummary {
     pub steps_per_second: Vec<f64>,
     /// Per run, wall-clock seconds.
     pub wall_seconds: Vec<f64>,
+    /// Per run, environment steps.
+    pub total_steps: Vec<u64>,
 }
 
 /// Aggregation settings.
@@ -338,6 +340,7 @@ pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
                 .map(|r| r.total_steps as f64 / r.wall_seconds.max(1e-9))
                 .collect(),
             wall_seconds: rs.iter().map(|r| r.wall_seconds).collect(),
+            total_steps: rs.iter().map(|r| r.total_steps).collect(),
             label,
         });
     }
@@ -528,7 +531,23 @@ pub fn markdown(
             mean(&g.wall_seconds) / 60.0,
         ));
     }
-    s.push_str("\n\"Episodes to success\": the median over the seeds that got there (how many did).\n\n## The paper's claims\n\n");
+    s.push_str(
+        "\n\"Episodes to success\": the median over the seeds that got there (how many did).\n\n",
+    );
+    s.push_str("### Per run\n\n| algorithm | seed | env steps | wall (min) | steps/s |\n|---|---|---|---|---|\n");
+    for g in groups {
+        for k in 0..g.seeds.len() {
+            s.push_str(&format!(
+                "| {} | {} | {} | {:.1} | {:.0} |\n",
+                g.label,
+                g.seeds[k],
+                g.total_steps[k],
+                g.wall_seconds[k] / 60.0,
+                g.steps_per_second[k]
+            ));
+        }
+    }
+    s.push_str("\n## The paper's claims\n\n");
     for v in verdicts {
         let mark = match v.holds {
             Some(true) => "holds",
