@@ -16,7 +16,8 @@ use crate::CliResult;
 /// Train SLiCC or a baseline on the cooperative-transport task.
 ///
 /// Writes into the output directory: config.toml (the resolved config), metrics.csv (one row
-/// per episode), timing.csv, tb/ (TensorBoard), checkpoints/ and weights.safetensors.
+/// per episode), eval.csv (periodic greedy evaluation), timing.csv, tb/ (TensorBoard),
+/// checkpoints/ and weights.safetensors.
 /// Ctrl-C writes a checkpoint and exits; `--resume` continues exactly where it stopped.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
