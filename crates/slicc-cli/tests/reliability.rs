@@ -138,6 +138,44 @@ fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
     std::fs::remove_dir_all(victim).unwrap();
 }
 
+#[test]
+fn a_crash_in_the_middle_of_a_checkpoint_write_then_resume_equals_an_uninterrupted_run() {
+    let episodes = 12;
+    let reference = scratch("midwrite-ref");
+    let out = run(&train_args(&reference, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let victim = scratch("midwrite");
+    // Abort half-way through writing the third checkpoint (after episode 6).
+    let args = train_args(&victim, episodes);
+    let out = bin()
+        .args(&args)
+        .env("SLICC_CRASH_DURING_WRITE", "ckpt-:3")
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "the injected crash must kill the process"
+    );
+    let ckpts = victim.join("checkpoints");
+    assert!(
+        ckpts.join(".ckpt-000006.safetensors.tmp").exists(),
+        "a half-written temporary file is left"
+    );
+    assert!(
+        !ckpts.join("ckpt-000006.safetensors").exists(),
+        "the checkpoint never appeared"
+    );
+    let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_same_run(&reference, &victim);
+    std::fs::remove_dir_all(reference).unwrap();
+    std::fs::remove_dir_all(victim).unwrap();
+}
+
 fn crate_complete(dir: &Path, episodes: usize) -> bool {
     dir.join("checkpoints")
         .join(format!("ckpt-{episodes:06}.safetensors"))
