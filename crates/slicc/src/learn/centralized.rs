@@ -39,7 +39,7 @@ impl Centralized {
             n_p,
             n_i,
             c,
-            experience: Experience::new(config.replay_capacity, b, obs, seed),
+            experience: Experience::new(config.replay_capacity, b, obs, [n_p, n_i], seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
             joint_cols: vec![0; b],

@@ -11,18 +11,27 @@ pub struct Experience {
     replay: ReplayBuffer,
     batch: Batch,
     batch_size: usize,
+    action_counts: [usize; 2],
     /// Epsilon-greedy draws.
     pub explore_rng: Rng64,
     replay_rng: Rng64,
 }
 
 impl Experience {
-    /// A buffer of `capacity` transitions for agents with these observation sizes.
-    pub fn new(capacity: usize, batch_size: usize, obs_sizes: [usize; 2], seed: u64) -> Self {
+    /// A buffer of `capacity` transitions for agents with these observation sizes and action
+    /// counts.
+    pub fn new(
+        capacity: usize,
+        batch_size: usize,
+        obs_sizes: [usize; 2],
+        action_counts: [usize; 2],
+        seed: u64,
+    ) -> Self {
         Self {
             replay: ReplayBuffer::new(capacity, obs_sizes),
             batch: Batch::new(batch_size, obs_sizes),
             batch_size,
+            action_counts,
             explore_rng: rng::stream(seed, Stream::Exploration),
             replay_rng: rng::stream(seed, Stream::Replay),
         }
@@ -31,7 +40,7 @@ impl Experience {
     /// A placeholder holding nothing (no allocation), to swap in while the real one is
     /// lent out.
     pub fn empty() -> Self {
-        Self::new(0, 0, [0, 0], 0)
+        Self::new(0, 0, [0, 0], [0, 0], 0)
     }
 
     /// The replay buffer.
@@ -66,7 +75,7 @@ impl Experience {
 
     /// Restores what [`Experience::save_state`] saved.
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.replay.load_state(r)?;
+        self.replay.load_state(r, self.action_counts)?;
         self.explore_rng = r.value("rng.explore")?;
         self.replay_rng = r.value("rng.replay")?;
         Ok(())

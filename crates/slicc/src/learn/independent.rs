@@ -36,7 +36,7 @@ impl Independent {
             config: config.clone(),
             nets: [p, i],
             actions,
-            experience: Experience::new(config.replay_capacity, b, obs, seed),
+            experience: Experience::new(config.replay_capacity, b, obs, actions, seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
         }

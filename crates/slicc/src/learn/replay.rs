@@ -138,8 +138,13 @@ impl ReplayBuffer {
         w.value("replay.cursor", &self.cursor);
     }
 
-    /// Restores what [`ReplayBuffer::save_state`] saved.
-    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+    /// Restores what [`ReplayBuffer::save_state`] saved; every stored action must be below its
+    /// agent's action count (a checkpoint of another action set is refused, not replayed).
+    pub fn load_state(
+        &mut self,
+        r: &StateReader,
+        action_counts: [usize; 2],
+    ) -> Result<(), StateError> {
         let n: usize = r.value("replay.len")?;
         let cursor: usize = r.value("replay.cursor")?;
         if n > self.capacity || cursor >= self.capacity.max(1) {
@@ -152,7 +157,7 @@ impl ReplayBuffer {
                 ),
             });
         }
-        for k in 0..2 {
+        for (k, &count) in action_counts.iter().enumerate() {
             let d = self.obs_sizes[k];
             r.f32s_into(&format!("replay.obs.{k}"), &mut self.obs[k][..n * d])?;
             r.f32s_into(
@@ -160,6 +165,13 @@ impl ReplayBuffer {
                 &mut self.next_obs[k][..n * d],
             )?;
             let actions = r.u64s(&format!("replay.actions.{k}"), n)?;
+            if let Some(bad) = actions.iter().find(|&&a| a as usize >= count) {
+                return Err(StateError::Entry {
+                    source_name: "checkpoint".into(),
+                    name: format!("replay.actions.{k}"),
+                    problem: format!("holds action {bad}, but agent {k} has {count} actions"),
+                });
+            }
             for (a, v) in self.actions[k].iter_mut().zip(actions) {
                 *a = v as u16;
             }
@@ -213,6 +225,25 @@ mod tests {
             next_obs: [&np, &ni],
             terminated: v as usize % 2 == 0,
         });
+    }
+
+    #[test]
+    fn a_checkpointed_action_outside_the_action_set_is_refused() {
+        let mut buf = ReplayBuffer::new(4, [2, 1]);
+        push(&mut buf, 1.0);
+        push(&mut buf, 2.0);
+        let mut w = StateWriter::new();
+        buf.save_state(&mut w);
+        let good = StateReader::from_bytes(&w.to_bytes(), "ok").unwrap();
+        let mut copy = ReplayBuffer::new(4, [2, 1]);
+        copy.load_state(&good, [3, 3]).unwrap();
+        w.u64s("replay.actions.1", [1, 200]);
+        let bad = StateReader::from_bytes(&w.to_bytes(), "bad").unwrap();
+        let e = copy.load_state(&bad, [3, 3]).unwrap_err().to_string();
+        assert!(
+            e.contains("replay.actions.1") && e.contains("holds action 200"),
+            "{e}"
+        );
     }
 
     #[test]

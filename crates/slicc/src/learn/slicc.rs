@@ -46,7 +46,7 @@ impl Slicc {
             n_i,
             p,
             i,
-            experience: Experience::new(config.replay_capacity, b, obs, seed),
+            experience: Experience::new(config.replay_capacity, b, obs, [n_p, n_i], seed),
             next_max_p: vec![0.0; b],
             next_max_i: vec![0.0; b],
             follower_next: vec![0; b],
