@@ -31,17 +31,7 @@ pub fn run(a: ConfigArgs) -> CliResult {
         print!("{DEFAULTS}");
         return Ok(ExitCode::SUCCESS);
     }
-    let config = match &a.config {
-        Some(path) => RunConfig::load(path, &a.set)?,
-        None => {
-            let mut c = RunConfig::default();
-            for s in &a.set {
-                c = c.with_override(s)?;
-            }
-            c.validate()?;
-            c
-        }
-    };
+    let config = RunConfig::resolve(a.config.as_deref(), &a.set)?;
     print!("{}", config.to_toml());
     Ok(ExitCode::SUCCESS)
 }

@@ -104,17 +104,7 @@ pub fn run(a: TrainArgs) -> CliResult {
             if let Some(e) = a.episodes {
                 overrides.push(format!("episodes={e}"));
             }
-            let config = match &a.config {
-                Some(path) => RunConfig::load(path, &overrides)?,
-                None => {
-                    let mut c = RunConfig::default();
-                    for s in &overrides {
-                        c = c.with_override(s)?;
-                    }
-                    c.validate()?;
-                    c
-                }
-            };
+            let config = RunConfig::resolve(a.config.as_deref(), &overrides)?;
             let dir = a.out.clone().unwrap_or_else(|| {
                 let stem = a
                     .config

@@ -71,7 +71,7 @@ impl TransportEnv {
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
         let n = config.actions.count();
-        let mut env = Self {
+        Ok(Self {
             agents: [
                 AgentSpec {
                     name: "P",
@@ -92,9 +92,7 @@ impl TransportEnv {
             info: StepInfo::default(),
             init_rng: rng::stream(seed, Stream::EnvInit),
             noise_rng: rng::stream(seed, Stream::EnvNoise),
-        };
-        env.reseed(seed);
-        Ok(env)
+        })
     }
 
     fn reseed(&mut self, seed: u64) {

@@ -190,6 +190,25 @@ impl RunConfig {
         Ok(config)
     }
 
+    /// The config a command runs: the file at `path` (or the defaults when there is none) with
+    /// `overrides` applied, validated.
+    pub fn resolve(path: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigFileError> {
+        if let Some(path) = path {
+            return Self::load(path, overrides);
+        }
+        let mut config = Self::default();
+        for expr in overrides {
+            config = config.with_override(expr)?;
+        }
+        config
+            .validate()
+            .map_err(|error| ConfigFileError::Invalid {
+                source_name: format!("the defaults with --set {}", overrides.join(" --set ")),
+                error,
+            })?;
+        Ok(config)
+    }
+
     /// Applies one `key.path=value` override. The value is read as a TOML value (`0.5`,
     /// `true`, `"huber"`); a bare word that is not valid TOML is taken as a string, so
     /// `learn.loss=huber` works. Unknown keys are rejected with the known ones listed.

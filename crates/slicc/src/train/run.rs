@@ -207,7 +207,7 @@ impl Run {
                 .map_err(io_error(&cfg_path))?;
         }
         let mut info = ResumeInfo::default();
-        let mut trainer = Trainer::new(config.clone())?;
+        let mut resumed = None;
         for path in checkpoints(dir) {
             let attempt = std::fs::read(&path)
                 .map_err(|e| e.to_string())
@@ -220,7 +220,7 @@ impl Run {
                 });
             match attempt {
                 Ok(t) => {
-                    trainer = t;
+                    resumed = Some(t);
                     info.checkpoint = Some(path);
                     break;
                 }
@@ -244,6 +244,11 @@ impl Run {
             aside.push(".damaged");
             let _ = std::fs::rename(path, aside);
         }
+        // No checkpoint at all (killed before the first one): the run starts from episode 0.
+        let trainer = match resumed {
+            Some(t) => t,
+            None => Trainer::new(config)?,
+        };
         let keep = trainer.episode();
         let run = Self::open(dir, trainer, Some(keep))?;
         Ok((run, info))
@@ -253,24 +258,28 @@ impl Run {
         let m = dir.join(files::METRICS);
         let metrics = CsvAppender::open(&m, HEADER, keep_rows).map_err(io_error(&m))?;
         let t = dir.join(files::TIMING);
-        let timing_rows = keep_rows.map(|n| {
-            // Timing rows are informational; keep what exists up to the checkpoint.
-            let text = std::fs::read_to_string(&t).unwrap_or_default();
-            text.lines().skip(1).count().min(n)
-        });
-        let timing = CsvAppender::open(&t, TIMING_HEADER, timing_rows)
-            .or_else(|_| CsvAppender::open(&t, TIMING_HEADER, None))
-            .map_err(io_error(&t))?;
-        // Wall time accumulates across resumed processes: start from the last kept row.
-        let wall_before = std::fs::read_to_string(&t)
-            .ok()
-            .and_then(|text| {
-                text.lines()
-                    .skip(1)
+        // Timing rows are informational: keep what exists up to the checkpoint, and continue the
+        // wall clock from the last kept row, so it accumulates across resumed processes.
+        let (timing_rows, wall_before) = match keep_rows {
+            None => (None, 0.0),
+            Some(n) => {
+                let text = std::fs::read_to_string(&t).unwrap_or_default();
+                let kept: Vec<&str> = text.lines().skip(1).take(n).collect();
+                let wall = kept
                     .last()
                     .and_then(|l| l.split(',').nth(1).and_then(|v| v.parse::<f64>().ok()))
-            })
-            .unwrap_or(0.0);
+                    .unwrap_or(0.0);
+                (Some(kept.len()), wall)
+            }
+        };
+        let (timing, wall_before) = match CsvAppender::open(&t, TIMING_HEADER, timing_rows) {
+            Ok(appender) => (appender, wall_before),
+            // An unreadable timing file is started afresh, and so is its clock.
+            Err(_) => (
+                CsvAppender::open(&t, TIMING_HEADER, None).map_err(io_error(&t))?,
+                0.0,
+            ),
+        };
         let e = dir.join(files::EVAL);
         let every = trainer.config().eval.every;
         let eval_rows = keep_rows.map(|n| n.checked_div(every).unwrap_or(0));
