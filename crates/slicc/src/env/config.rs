@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::actions::ActionSet;
+use super::physics_config::{PhysicsConfig, Simulator};
 use super::reward::RewardPrototype;
 use crate::error::{ConfigError, check};
 
@@ -11,6 +12,9 @@ use crate::error::{ConfigError, check};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransportConfig {
+    /// What moves the robots: the kinematic model of eqs. 1-4 (default) or the physics
+    /// simulator configured in `physics`.
+    pub simulator: Simulator,
     /// `Δt`, the decision step (s), eqs. 1-3.
     pub dt: f64,
     /// Linear velocity clamp `|v| <= v_max` (m/s); 0.22 is the TurtleBot3 Burger's top speed.
@@ -31,6 +35,8 @@ pub struct TransportConfig {
     pub episode: EpisodeConfig,
     /// Which reward each agent receives (RP_alpha, RP_beta, or the centralized `r^g`).
     pub reward: RewardPrototype,
+    /// The physics simulator (used when `simulator = "physics"`).
+    pub physics: PhysicsConfig,
 }
 
 /// Noise standard deviations (0 disables a term).
@@ -101,6 +107,7 @@ pub struct EpisodeConfig {
 impl Default for TransportConfig {
     fn default() -> Self {
         Self {
+            simulator: Simulator::Kinematic,
             dt: 0.1,
             v_max: 0.22,
             sigma: 0.5,
@@ -111,6 +118,7 @@ impl Default for TransportConfig {
             preference: PreferenceConfig::default(),
             episode: EpisodeConfig::default(),
             reward: RewardPrototype::RpAlpha,
+            physics: PhysicsConfig::default(),
         }
     }
 }
@@ -222,6 +230,9 @@ impl TransportConfig {
         check::positive("success_distance", e.success_distance).map_err(in_ep)?;
         check::non_negative("success_speed", e.success_speed).map_err(in_ep)?;
         check::non_negative("success_heading", e.success_heading).map_err(in_ep)?;
+        self.physics
+            .validate(self.dt)
+            .map_err(|e| e.within("physics"))?;
         if e.success_distance > e.break_distance {
             return Err(ConfigError::Inconsistent {
                 field: "episode.success_distance".into(),

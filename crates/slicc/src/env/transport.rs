@@ -3,8 +3,9 @@
 
 use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
 use super::config::TransportConfig;
-use super::dynamics::{Noise, RobotState, distance};
-use super::reward::{self, RewardTerms};
+use super::dynamics::{Noise, RobotState};
+use super::reward::RewardTerms;
+use super::task::TaskScorer;
 use crate::error::ConfigError;
 use crate::rng::{self, Rng64, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
@@ -57,10 +58,8 @@ pub struct TransportEnv {
     config: TransportConfig,
     agents: [AgentSpec; 2],
     robots: [RobotState; 2],
-    previous_linear: [f64; 2],
-    formation_kept: bool,
+    scorer: TaskScorer,
     done: bool,
-    info: StepInfo,
     init_rng: Rng64,
     noise_rng: Rng64,
 }
@@ -86,10 +85,8 @@ impl TransportEnv {
             ],
             config,
             robots: [RobotState::default(); 2],
-            previous_linear: [0.0; 2],
-            formation_kept: true,
+            scorer: TaskScorer::default(),
             done: true,
-            info: StepInfo::default(),
             init_rng: rng::stream(seed, Stream::EnvInit),
             noise_rng: rng::stream(seed, Stream::EnvNoise),
         })
@@ -131,17 +128,8 @@ impl TransportEnv {
     }
 
     fn start_episode(&mut self) {
-        self.previous_linear = [0.0; 2];
-        self.formation_kept = true;
         self.done = false;
-        self.info = StepInfo {
-            distance_error: self.distance_error(),
-            ..StepInfo::default()
-        };
-    }
-
-    fn distance_error(&self) -> f64 {
-        (distance(&self.robots[0], &self.robots[1]) - self.config.sigma).abs()
+        self.scorer.start(&self.config, &self.robots);
     }
 
     fn sample_noise(&mut self) -> Noise {
@@ -152,13 +140,6 @@ impl TransportEnv {
             theta: rng::gaussian(&mut self.noise_rng, n.theta),
             v: rng::gaussian(&mut self.noise_rng, n.v),
         }
-    }
-
-    fn reached_target(&self, s: &RobotState) -> bool {
-        let ep = &self.config.episode;
-        let t = &self.config.target;
-        (s.v - t.v).abs() <= ep.success_speed
-            && super::dynamics::wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
     }
 }
 
@@ -233,55 +214,14 @@ impl MultiAgentEnv for TransportEnv {
             self.robots[k] = self.robots[k].step(*increment, noise, dt, v_max); // eqs. 1-4
         }
 
-        let c = &self.config;
-        let [p, i] = &self.robots;
-        let terms = RewardTerms {
-            interaction: reward::interaction(p, i, c.sigma),
-            goal_p: reward::goal(p, &c.target),
-            goal_i: reward::goal(i, &c.target),
-            preference_p: reward::preference(
-                increments[0].linear,
-                self.previous_linear[0],
-                &c.preference,
-            ),
-            preference_i: reward::preference(
-                increments[1].linear,
-                self.previous_linear[1],
-                &c.preference,
-            ),
-        };
-        self.previous_linear = [increments[0].linear, increments[1].linear];
-        let agent_rewards = c.reward.agent_rewards(&terms);
-        rewards[..2].copy_from_slice(&agent_rewards);
-
-        let t = self.info.t + 1;
-        let distance_error = self.distance_error();
-        let ep = self.config.episode;
-        self.formation_kept &= distance_error <= ep.success_distance;
-        let status = StepStatus {
-            terminated: distance_error > ep.break_distance,
-            truncated: distance_error <= ep.break_distance && t >= ep.max_steps,
-        };
-        let outcome = status.done().then(|| EpisodeOutcome {
-            kept_formation: self.formation_kept,
-            reached_target: self.reached_target(&self.robots[0])
-                && self.reached_target(&self.robots[1]),
-            long_enough: t >= ep.success_min_steps,
-            terminated: status.terminated,
-            length: t,
-        });
+        let status = self
+            .scorer
+            .score(&self.config, &self.robots, increments, rewards);
         self.done = status.done();
-        self.info = StepInfo {
-            t,
-            terms,
-            rewards: agent_rewards,
-            distance_error,
-            outcome,
-        };
         Ok(status)
     }
 
     fn info(&self) -> &StepInfo {
-        &self.info
+        self.scorer.info()
     }
 }

@@ -41,7 +41,7 @@ pub struct EpisodeRunner {
 
 impl EpisodeRunner {
     /// Buffers sized for `env`'s agents.
-    pub fn new<E: MultiAgentEnv>(env: &E) -> Self {
+    pub fn new<E: MultiAgentEnv + ?Sized>(env: &E) -> Self {
         let a = env.agents();
         Self {
             obs: [
@@ -59,7 +59,7 @@ impl EpisodeRunner {
     /// Runs one episode from `env.reset(None)`. With `learn`, every transition is stored and
     /// followed by one gradient step; without, the learner is only asked for actions.
     /// `on_step` sees the environment after every step (for trajectories).
-    pub fn run<E: MultiAgentEnv>(
+    pub fn run<E: MultiAgentEnv + ?Sized>(
         &mut self,
         env: &mut E,
         learner: &mut dyn Learner,

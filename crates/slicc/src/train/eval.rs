@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::episode::{EpisodeError, EpisodeRunner};
-use crate::env::{MultiAgentEnv, RewardPrototype, TransportConfig, TransportEnv};
+use crate::env::{RewardPrototype, TransportConfig};
 use crate::error::ConfigError;
 use crate::learn::Learner;
 use crate::rng::{self, Stream};
@@ -66,8 +66,8 @@ pub fn evaluate(
     seed: u64,
 ) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
     let eval_seed = rand::Rng::next_u64(&mut rng::stream(seed, Stream::Evaluation));
-    let mut env = TransportEnv::new(env_config.clone(), eval_seed)?;
-    let mut runner = EpisodeRunner::new(&env);
+    let mut env = crate::env::build_task(env_config, eval_seed)?;
+    let mut runner = EpisodeRunner::new(env.as_ref());
     let prototype: RewardPrototype = env_config.reward;
     let dt = env_config.dt;
     let mut rewards = Vec::with_capacity(episodes);
@@ -88,7 +88,7 @@ pub fn evaluate(
     let mut lengths = 0usize;
     for e in 0..episodes {
         let record = e == 0;
-        let s = runner.run(&mut env, learner, 0.0, false, |env, actions, r| {
+        let s = runner.run(env.as_mut(), learner, 0.0, false, |env, actions, r| {
             if record {
                 let info = env.info();
                 let [p, i] = env.robots();

@@ -4,7 +4,7 @@
 use super::config::RunConfig;
 use super::episode::{EpisodeError, EpisodeRunner};
 use super::metrics::EpisodeRecord;
-use crate::env::{MultiAgentEnv, TransportEnv};
+use crate::env::{self, TransportTask};
 use crate::error::ConfigError;
 use crate::learn::{self, Learner, LearnerKind};
 use crate::state::{StateError, StateReader, StateWriter};
@@ -12,7 +12,7 @@ use crate::state::{StateError, StateReader, StateWriter};
 /// A training run in memory: a pure function of its [`RunConfig`].
 pub struct Trainer {
     config: RunConfig,
-    env: TransportEnv,
+    env: Box<dyn TransportTask>,
     learner: Box<dyn Learner>,
     runner: EpisodeRunner,
     episode: usize,
@@ -23,9 +23,9 @@ impl Trainer {
     /// A fresh run (validates the config).
     pub fn new(config: RunConfig) -> Result<Self, ConfigError> {
         config.validate()?;
-        let env = TransportEnv::new(config.env.clone(), config.seed)?;
+        let env = env::build_task(&config.env, config.seed)?;
         let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
-        let runner = EpisodeRunner::new(&env);
+        let runner = EpisodeRunner::new(env.as_ref());
         Ok(Self {
             config,
             env,
@@ -65,7 +65,7 @@ impl Trainer {
     pub fn train_episode(&mut self) -> Result<EpisodeRecord, EpisodeError> {
         let epsilon = self.config.explore.epsilon(self.episode);
         let s = self.runner.run(
-            &mut self.env,
+            self.env.as_mut(),
             self.learner.as_mut(),
             epsilon,
             true,

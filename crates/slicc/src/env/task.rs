@@ -1,0 +1,106 @@
+//! The task's bookkeeping shared by every simulator of the transport task: from the robots'
+//! states after a step and the actions taken, the reward terms (section V-A), the agents'
+//! rewards under the prototype, termination (the object dropped), truncation (the time limit)
+//! and, on the last step, the three success conditions. The kinematic model and the physics
+//! simulator differ only in how they move the robots; they score a step the same way.
+
+use super::actions::Increment;
+use super::api::StepStatus;
+use super::config::TransportConfig;
+use super::dynamics::{RobotState, distance, wrap_angle};
+use super::reward::{self, RewardTerms};
+use super::transport::{EpisodeOutcome, StepInfo};
+
+/// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
+/// formation has held so far (success condition 1), and the last step's diagnostics.
+#[derive(Debug, Clone, Default)]
+pub struct TaskScorer {
+    previous_linear: [f64; 2],
+    formation_kept: bool,
+    info: StepInfo,
+}
+
+impl TaskScorer {
+    /// Starts an episode from the robots' initial states.
+    pub fn start(&mut self, config: &TransportConfig, robots: &[RobotState; 2]) {
+        self.previous_linear = [0.0; 2];
+        self.formation_kept = true;
+        self.info = StepInfo {
+            distance_error: distance_error(config, robots),
+            ..StepInfo::default()
+        };
+    }
+
+    /// Scores the step that took the robots to `robots` with the (policy-space) increments
+    /// `increments`, writing `(r^P, r^I)` into `rewards`.
+    pub fn score(
+        &mut self,
+        config: &TransportConfig,
+        robots: &[RobotState; 2],
+        increments: [Increment; 2],
+        rewards: &mut [f64],
+    ) -> StepStatus {
+        let c = config;
+        let [p, i] = robots;
+        let terms = RewardTerms {
+            interaction: reward::interaction(p, i, c.sigma),
+            goal_p: reward::goal(p, &c.target),
+            goal_i: reward::goal(i, &c.target),
+            preference_p: reward::preference(
+                increments[0].linear,
+                self.previous_linear[0],
+                &c.preference,
+            ),
+            preference_i: reward::preference(
+                increments[1].linear,
+                self.previous_linear[1],
+                &c.preference,
+            ),
+        };
+        self.previous_linear = [increments[0].linear, increments[1].linear];
+        let agent_rewards = c.reward.agent_rewards(&terms);
+        rewards[..2].copy_from_slice(&agent_rewards);
+
+        let t = self.info.t + 1;
+        let distance_error = distance_error(c, robots);
+        let ep = c.episode;
+        self.formation_kept &= distance_error <= ep.success_distance;
+        let status = StepStatus {
+            terminated: distance_error > ep.break_distance,
+            truncated: distance_error <= ep.break_distance && t >= ep.max_steps,
+        };
+        let outcome = status.done().then(|| EpisodeOutcome {
+            kept_formation: self.formation_kept,
+            reached_target: reached_target(c, p) && reached_target(c, i),
+            long_enough: t >= ep.success_min_steps,
+            terminated: status.terminated,
+            length: t,
+        });
+        self.info = StepInfo {
+            t,
+            terms,
+            rewards: agent_rewards,
+            distance_error,
+            outcome,
+        };
+        status
+    }
+
+    /// Diagnostics of the last step (or of the start).
+    pub fn info(&self) -> &StepInfo {
+        &self.info
+    }
+}
+
+/// `| ||p^P - p^I|| - σ |`.
+pub fn distance_error(config: &TransportConfig, robots: &[RobotState; 2]) -> f64 {
+    (distance(&robots[0], &robots[1]) - config.sigma).abs()
+}
+
+/// Success condition (2) for one robot: within tolerance of `(v*, θ*)`.
+pub fn reached_target(config: &TransportConfig, s: &RobotState) -> bool {
+    let ep = &config.episode;
+    let t = &config.target;
+    (s.v - t.v).abs() <= ep.success_speed
+        && wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
+}

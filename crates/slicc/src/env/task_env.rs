@@ -1,0 +1,82 @@
+//! The transport task behind one object-safe trait, whichever simulator moves the robots, and
+//! the one place that builds it from a config. The physics simulator lives in its own crate
+//! (`slicc-physics`, on rapier2d) so the core stays quick to build; that crate registers its
+//! builder here with [`install_physics`], and the `slicc` binary does so at start-up.
+
+use std::sync::OnceLock;
+
+use super::api::MultiAgentEnv;
+use super::config::TransportConfig;
+use super::dynamics::RobotState;
+use super::physics_config::Simulator;
+use super::transport::{StepInfo, TransportEnv};
+use crate::error::ConfigError;
+use crate::state::{StateError, StateReader, StateWriter};
+
+/// An environment of the transport task: the [`MultiAgentEnv`] the learners drive, plus what
+/// training, evaluation and checkpoints need from it.
+pub trait TransportTask: MultiAgentEnv<Info = StepInfo> + Send {
+    /// The task's configuration.
+    fn config(&self) -> &TransportConfig;
+    /// The two robots' states `[P, I]`, in the policy's space (as observed, before noise).
+    fn robots(&self) -> [RobotState; 2];
+    /// Pose `(x, y, θ)` of the carried object, where the simulator has one as a body.
+    fn object_pose(&self) -> Option<[f64; 3]> {
+        None
+    }
+    /// Saves the state to carry across a checkpoint (taken between episodes).
+    fn save_state(&self, w: &mut StateWriter);
+    /// Restores what [`TransportTask::save_state`] saved.
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError>;
+}
+
+impl TransportTask for TransportEnv {
+    fn config(&self) -> &TransportConfig {
+        TransportEnv::config(self)
+    }
+    fn robots(&self) -> [RobotState; 2] {
+        *TransportEnv::robots(self)
+    }
+    fn save_state(&self, w: &mut StateWriter) {
+        TransportEnv::save_state(self, w)
+    }
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        TransportEnv::load_state(self, r)
+    }
+}
+
+/// Builds a physics environment from a (validated) config and a seed.
+pub type PhysicsBuilder = fn(&TransportConfig, u64) -> Result<Box<dyn TransportTask>, ConfigError>;
+
+static PHYSICS: OnceLock<PhysicsBuilder> = OnceLock::new();
+
+/// Registers the physics simulator (called by `slicc_physics::install`). The first
+/// registration wins; later ones are ignored.
+pub fn install_physics(builder: PhysicsBuilder) {
+    let _ = PHYSICS.set(builder);
+}
+
+/// Whether a physics simulator is registered in this process.
+pub fn physics_available() -> bool {
+    PHYSICS.get().is_some()
+}
+
+/// The environment `config.simulator` asks for, its randomness streams from `seed`.
+pub fn build(config: &TransportConfig, seed: u64) -> Result<Box<dyn TransportTask>, ConfigError> {
+    match config.simulator {
+        Simulator::Kinematic => Ok(Box::new(TransportEnv::new(config.clone(), seed)?)),
+        Simulator::Physics => match PHYSICS.get() {
+            Some(builder) => {
+                config.validate()?;
+                builder(config, seed)
+            }
+            None => Err(ConfigError::Inconsistent {
+                field: "env.simulator".into(),
+                reason: "\"physics\" needs the slicc-physics crate, which this program does \
+                         not include: use the `slicc` command, or call \
+                         `slicc_physics::install()` first"
+                    .into(),
+            }),
+        },
+    }
+}
