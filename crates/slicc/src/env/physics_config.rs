@@ -165,7 +165,7 @@ mod tests {
     fn scaling_between_profiles_is_the_ratio_of_top_speeds() {
         let s = Scaling::between(&RobotProfile::burger(), &RobotProfile::kobuki());
         assert!((s.linear - 0.70 / 0.22).abs() < 1e-12);
-        assert!((s.angular - 3.14 / 2.84).abs() < 1e-12);
+        assert!((s.angular - std::f64::consts::PI / 2.84).abs() < 1e-12);
         let same = Scaling::between(&RobotProfile::burger(), &RobotProfile::burger());
         assert_eq!(same, Scaling::NONE);
     }

@@ -72,7 +72,7 @@ impl RobotProfile {
     }
 
     /// Kobuki base (the LoCoBot's), at the base's own limits. Sources: Kobuki user guide
-    /// (max 0.70 m/s, 180 deg/s = 3.14 rad/s, wheel diameter 70 mm, 230 mm wheel base,
+    /// (max 0.70 m/s, 180 deg/s = π rad/s, wheel diameter 70 mm, 230 mm wheel base,
     /// ~2.35 kg base, 351 mm diameter) and the Kobuki ROS driver's velocity smoother
     /// (acceleration limits 0.5 m/s^2 and 3.5 rad/s^2). The wheel torque is not published:
     /// 1.0 N m per wheel is assumed (it is not the binding limit: traction and the
@@ -81,7 +81,7 @@ impl RobotProfile {
         Self {
             name: "kobuki".into(),
             max_linear: 0.70,
-            max_angular: 3.14,
+            max_angular: std::f64::consts::PI,
             max_linear_accel: 0.5,
             max_angular_accel: 3.5,
             wheel_radius: 0.035,
@@ -160,7 +160,7 @@ mod tests {
         assert_eq!((b.max_linear, b.max_angular), (0.22, 2.84));
         assert_eq!((b.wheel_radius, b.wheel_separation), (0.033, 0.160));
         let k = RobotProfile::kobuki();
-        assert_eq!((k.max_linear, k.max_angular), (0.70, 3.14));
+        assert_eq!((k.max_linear, k.max_angular), (0.70, std::f64::consts::PI));
         assert_eq!((k.max_linear_accel, k.max_angular_accel), (0.5, 3.5));
         let l = RobotProfile::locobot();
         assert_eq!((l.max_linear, l.max_angular), (0.2, 0.5));
