@@ -54,7 +54,7 @@ impl Default for PhysicsConfig {
             robot: RobotProfile::burger(),
             step: 0.001,
             object_mass: 0.5,
-            grip_frequency: 2.0,
+            grip_frequency: 5.0,
             grip_damping: 1.0,
             scaling: Scaling::default(),
         }

@@ -9,7 +9,8 @@ use super::api::StepStatus;
 use super::config::TransportConfig;
 use super::dynamics::{RobotState, distance, wrap_angle};
 use super::reward::{self, RewardTerms};
-use super::transport::{EpisodeOutcome, StepInfo};
+use super::transport::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
+use crate::rng::{self, Rng64};
 
 /// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
 /// formation has held so far (success condition 1), and the last step's diagnostics.
@@ -103,4 +104,22 @@ pub fn reached_target(config: &TransportConfig, s: &RobotState) -> bool {
     let t = &config.target;
     (s.v - t.v).abs() <= ep.success_speed
         && wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
+}
+
+/// The start of an episode (SPEC.md): side by side, heading 0, at rest, P at `(0, +σ/2)` and I
+/// at `(0, -σ/2)`, each coordinate and heading jittered uniformly, drawn from `rng`.
+pub fn sample_start(config: &TransportConfig, rng: &mut Rng64) -> [RobotState; 2] {
+    let half = config.sigma / 2.0;
+    let pj = config.start.position_jitter;
+    let hj = config.start.heading_jitter;
+    let mut robots = [RobotState::default(); 2];
+    for (k, side) in [(PROSOCIAL, 1.0), (INTROSPECTIVE, -1.0)] {
+        robots[k] = RobotState {
+            x: rng::uniform(rng, -pj, pj),
+            y: side * half + rng::uniform(rng, -pj, pj),
+            theta: rng::uniform(rng, -hj, hj),
+            v: 0.0,
+        };
+    }
+    robots
 }

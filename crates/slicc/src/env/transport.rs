@@ -154,18 +154,7 @@ impl MultiAgentEnv for TransportEnv {
         if let Some(seed) = seed {
             self.reseed(seed);
         }
-        let half = self.config.sigma / 2.0;
-        let pj = self.config.start.position_jitter;
-        let hj = self.config.start.heading_jitter;
-        for (k, side) in [(PROSOCIAL, 1.0), (INTROSPECTIVE, -1.0)] {
-            let r = &mut self.init_rng;
-            self.robots[k] = RobotState {
-                x: rng::uniform(r, -pj, pj),
-                y: side * half + rng::uniform(r, -pj, pj),
-                theta: rng::uniform(r, -hj, hj),
-                v: 0.0,
-            };
-        }
+        self.robots = super::task::sample_start(&self.config, &mut self.init_rng);
         self.start_episode();
     }
 

@@ -1,0 +1,226 @@
+//! The transport task on the physics simulator: the same agents, observations, rewards and
+//! success conditions as the kinematic [`slicc::env::TransportEnv`], with the robots moved by
+//! [`RobotWorld`] instead of eqs. 1-4.
+//!
+//! One decision step (`dt`, 0.1 s): each agent's action is decoded as in the kinematic task;
+//! its linear increment accumulates into the commanded speed as eq. 4 does (clamped to
+//! `v_max`), its angular action is the commanded turn rate, as in eq. 3. The commands, scaled
+//! by `env.physics.scaling`, go to the robots' drivers, and the world advances
+//! `dt / physics.step` physics steps. The state the task scores is read off the bodies
+//! (velocity divided by the scaling), and the observations add the configured noise to it as
+//! measurement noise (in the kinematic task the same noise enters the dynamics).
+
+use slicc::ConfigError;
+use slicc::env::dynamics::{Noise, RobotState, wrap_angle};
+use slicc::env::task::{TaskScorer, sample_start};
+use slicc::env::transport::{INTROSPECTIVE, PROSOCIAL, StepInfo};
+use slicc::env::{
+    AgentSpec, EnvError, Increment, MultiAgentEnv, StepStatus, TransportConfig, TransportTask,
+};
+use slicc::rng::{self, Rng64, Stream};
+use slicc::state::{StateError, StateReader, StateWriter};
+
+use crate::drive::Twist;
+use crate::world::RobotWorld;
+
+/// The cooperative-transport task on rigid bodies.
+pub struct PhysicsEnv {
+    config: TransportConfig,
+    agents: [AgentSpec; 2],
+    world: RobotWorld,
+    /// The speed each policy has commanded (policy units): eq. 4 without noise.
+    commanded: [f64; 2],
+    /// The scored state `[P, I]` (policy units), read off the bodies after each step.
+    robots: [RobotState; 2],
+    /// What the agents observe: `robots` plus measurement noise.
+    observed: [RobotState; 2],
+    scorer: TaskScorer,
+    done: bool,
+    init_rng: Rng64,
+    noise_rng: Rng64,
+}
+
+impl std::fmt::Debug for PhysicsEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PhysicsEnv")
+            .field("robot", &self.config.physics.robot.name)
+            .field("robots", &self.robots)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PhysicsEnv {
+    /// A new environment; its randomness streams come from `seed` (the same streams as the
+    /// kinematic task's, so both start their episodes from the same poses).
+    pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let n = config.actions.count();
+        let world = RobotWorld::new(&config.physics, &[RobotState::default(); 2], None);
+        Ok(Self {
+            agents: [
+                AgentSpec {
+                    name: "P",
+                    observation_size: 8,
+                    action_count: n,
+                },
+                AgentSpec {
+                    name: "I",
+                    observation_size: 4,
+                    action_count: n,
+                },
+            ],
+            config,
+            world,
+            commanded: [0.0; 2],
+            robots: [RobotState::default(); 2],
+            observed: [RobotState::default(); 2],
+            scorer: TaskScorer::default(),
+            done: true,
+            init_rng: rng::stream(seed, Stream::EnvInit),
+            noise_rng: rng::stream(seed, Stream::EnvNoise),
+        })
+    }
+
+    /// The world (bodies, drives), for tests and inspection.
+    pub fn world(&self) -> &RobotWorld {
+        &self.world
+    }
+
+    /// Places the robots at `robots` (at rest, the object between them) and starts an episode.
+    pub fn set_robots(&mut self, robots: [RobotState; 2]) {
+        self.world = RobotWorld::new(&self.config.physics, &robots, Some(self.config.sigma));
+        self.commanded = [0.0; 2];
+        self.done = false;
+        self.read_state();
+        self.scorer.start(&self.config, &self.robots);
+    }
+
+    fn read_state(&mut self) {
+        let k_v = self.config.physics.scaling.linear;
+        for k in 0..2 {
+            let mut s = self.world.body(k).robot_state();
+            s.v /= k_v;
+            self.robots[k] = s;
+            let n = self.config.noise;
+            let r = &mut self.noise_rng;
+            let noise = Noise {
+                x: rng::gaussian(r, n.x),
+                y: rng::gaussian(r, n.y),
+                theta: rng::gaussian(r, n.theta),
+                v: rng::gaussian(r, n.v),
+            };
+            self.observed[k] = RobotState {
+                x: s.x + noise.x,
+                y: s.y + noise.y,
+                theta: wrap_angle(s.theta + noise.theta),
+                v: s.v + noise.v,
+            };
+        }
+    }
+}
+
+impl MultiAgentEnv for PhysicsEnv {
+    type Info = StepInfo;
+
+    fn agents(&self) -> &[AgentSpec] {
+        &self.agents
+    }
+
+    fn reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            self.init_rng = rng::stream(seed, Stream::EnvInit);
+            self.noise_rng = rng::stream(seed, Stream::EnvNoise);
+        }
+        let start = sample_start(&self.config, &mut self.init_rng);
+        self.set_robots(start);
+    }
+
+    fn observe(&self, agent: usize, out: &mut [f32]) {
+        let own = |k: usize, out: &mut [f32]| {
+            for (o, v) in out.iter_mut().zip(self.observed[k].to_array()) {
+                *o = v as f32;
+            }
+        };
+        match agent {
+            // o^P = (s^P, s^I)
+            PROSOCIAL => {
+                own(PROSOCIAL, &mut out[..4]);
+                own(INTROSPECTIVE, &mut out[4..8]);
+            }
+            // o^I = s^I
+            _ => own(INTROSPECTIVE, &mut out[..4]),
+        }
+    }
+
+    fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        if self.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        if actions.len() != 2 {
+            return Err(EnvError::WrongArity {
+                expected: 2,
+                got: actions.len(),
+            });
+        }
+        let set = self.config.actions;
+        let mut increments = [Increment::default(); 2];
+        for (k, &a) in actions.iter().enumerate() {
+            increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
+                agent: k,
+                action: a,
+                count: set.count(),
+            })?;
+        }
+        let scaling = self.config.physics.scaling;
+        let v_max = self.config.v_max;
+        for (k, inc) in increments.iter().enumerate() {
+            // eq. 4's accumulation, on the command: v_cmd' = clamp(v_cmd + a^v).
+            self.commanded[k] = (self.commanded[k] + inc.linear).clamp(-v_max, v_max);
+            self.world.command(
+                k,
+                Twist {
+                    linear: scaling.linear * self.commanded[k],
+                    angular: scaling.angular * inc.angular,
+                },
+            );
+        }
+        for _ in 0..self.config.physics.substeps(self.config.dt) {
+            self.world.step();
+        }
+        self.read_state();
+        let status = self
+            .scorer
+            .score(&self.config, &self.robots, increments, rewards);
+        self.done = status.done();
+        Ok(status)
+    }
+
+    fn info(&self) -> &StepInfo {
+        self.scorer.info()
+    }
+}
+
+impl TransportTask for PhysicsEnv {
+    fn config(&self) -> &TransportConfig {
+        &self.config
+    }
+
+    fn robots(&self) -> [RobotState; 2] {
+        self.robots
+    }
+
+    fn object_pose(&self) -> Option<[f64; 3]> {
+        self.world.object_pose()
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        w.value("rng.env_init", &self.init_rng);
+        w.value("rng.env_noise", &self.noise_rng);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.init_rng = r.value("rng.env_init")?;
+        self.noise_rng = r.value("rng.env_noise")?;
+        Ok(())
+    }
+}

@@ -1,0 +1,203 @@
+//! The rapier2d scene: a top-down plane without gravity, one rigid body per robot (no
+//! colliders: the robots never touch; their mass and inertia are given directly) and, when
+//! carried, the object as a third body held at each end by a soft revolute joint to a robot's
+//! centre, so a formation error stretches the grip and pulls the robots.
+//!
+//! Each physics step: the drives slew their commands, every wheel's grip cancels sideways
+//! velocity at its contact point and every wheel's motor pushes along the heading there (both
+//! as impulses over the step), then rapier integrates and solves the joints.
+
+use rapier2d::prelude::{
+    MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
+    SpringCoefficients, Vector,
+};
+use slicc::env::{PhysicsConfig, RobotState};
+
+use crate::drive::{DiffDrive, Twist};
+
+/// A robot's pose and velocities read off its body.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyState {
+    /// Position x (m).
+    pub x: f64,
+    /// Position y (m).
+    pub y: f64,
+    /// Heading θ (rad), in `(-π, π]`.
+    pub theta: f64,
+    /// Velocity along the heading (m/s).
+    pub forward: f64,
+    /// Velocity across the heading, to the left (m/s): zero while the wheels grip.
+    pub lateral: f64,
+    /// Angular velocity (rad/s).
+    pub angular: f64,
+}
+
+impl BodyState {
+    /// As the task's `(x, y, θ, v)`.
+    pub fn robot_state(&self) -> RobotState {
+        RobotState {
+            x: self.x,
+            y: self.y,
+            theta: self.theta,
+            v: self.forward,
+        }
+    }
+}
+
+/// Robots (and the object they carry) in a rapier world.
+pub struct RobotWorld {
+    world: PhysicsWorld,
+    robots: Vec<(RigidBodyHandle, DiffDrive)>,
+    object: Option<RigidBodyHandle>,
+    step: f64,
+}
+
+fn vector(x: f64, y: f64) -> Vector {
+    Vector::new(x as f32, y as f32)
+}
+
+impl RobotWorld {
+    /// Robots of `config.robot` at the given poses (their velocities are ignored: they start
+    /// at rest). With `object_length`, the robots carry an object of that length between the
+    /// first two, placed at their midpoint along the line joining them.
+    pub fn new(config: &PhysicsConfig, poses: &[RobotState], object_length: Option<f64>) -> Self {
+        let mut world = PhysicsWorld::default();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = config.step as f32;
+        let p = &config.robot;
+        // A box footprint's moment of inertia about its centre: m (l² + w²) / 12.
+        let inertia = p.mass * (p.length * p.length + p.width * p.width) / 12.0;
+        let payload = if object_length.is_some() {
+            config.object_mass / 2.0
+        } else {
+            0.0
+        };
+        let robots = poses
+            .iter()
+            .map(|s| {
+                let body = RigidBodyBuilder::dynamic()
+                    .translation(vector(s.x, s.y))
+                    .rotation(s.theta as f32)
+                    .additional_mass_properties(MassProperties::new(
+                        Vector::ZERO,
+                        p.mass as f32,
+                        inertia as f32,
+                    ))
+                    .can_sleep(false);
+                (
+                    world.insert_body(body),
+                    DiffDrive::new(p, payload, config.step),
+                )
+            })
+            .collect::<Vec<_>>();
+        let object = object_length.map(|length| {
+            let (a, b) = (&poses[0], &poses[1]);
+            let heading = (a.y - b.y).atan2(a.x - b.x);
+            let m = config.object_mass;
+            let body = RigidBodyBuilder::dynamic()
+                .translation(vector((a.x + b.x) / 2.0, (a.y + b.y) / 2.0))
+                .rotation(heading as f32)
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    m as f32,
+                    (m * length * length / 12.0) as f32,
+                ))
+                .can_sleep(false);
+            let object = world.insert_body(body);
+            let grip =
+                SpringCoefficients::new(config.grip_frequency as f32, config.grip_damping as f32);
+            // The object's +x end sits on robot 0 (P), its -x end on robot 1 (I).
+            for (k, end) in [(0, 0.5), (1, -0.5)] {
+                let joint = RevoluteJointBuilder::new()
+                    .local_anchor1(Vector::ZERO)
+                    .local_anchor2(vector(end * length, 0.0))
+                    .contacts_enabled(false)
+                    .softness(grip);
+                world.insert_impulse_joint(robots[k].0, object, joint);
+            }
+            object
+        });
+        Self {
+            world,
+            robots,
+            object,
+            step: config.step,
+        }
+    }
+
+    /// Number of robots.
+    pub fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Gives robot `k`'s driver a command (clamped to its top speeds).
+    pub fn command(&mut self, k: usize, twist: Twist) {
+        self.robots[k].1.command(twist);
+    }
+
+    /// Robot `k`'s drive (its smoothed command, profile).
+    pub fn drive(&self, k: usize) -> &DiffDrive {
+        &self.robots[k].1
+    }
+
+    /// Advances the world by one physics step.
+    pub fn step(&mut self) {
+        for (handle, drive) in &mut self.robots {
+            drive.slew(self.step);
+            let targets = drive.wheel_targets();
+            let body = &mut self.world.bodies[*handle];
+            let rotation = *body.rotation();
+            let (sin, cos) = (rotation.sin() as f64, rotation.cos() as f64);
+            let centre = body.translation();
+            let half = drive.profile().wheel_separation / 2.0;
+            // Left wheel at +half across the heading, right wheel at -half.
+            for (wheel, side) in [(0, 1.0), (1, -1.0)] {
+                let contact = centre + vector(-sin * half * side, cos * half * side);
+                let velocity = body.velocity_at_point(contact);
+                let (vx, vy) = (velocity.x as f64, velocity.y as f64);
+                let lateral = -sin * vx + cos * vy;
+                let j = drive.lateral_impulse(lateral);
+                body.apply_impulse_at_point(vector(-sin * j, cos * j), contact, false);
+                let forward = cos * vx + sin * vy;
+                let f = drive.wheel_force(targets[wheel], forward);
+                // The motor's force over the step, as an impulse: rapier's force path
+                // (`add_force_at_point`) rings at ~60 Hz here, the impulse path does not.
+                let jf = f * self.step;
+                body.apply_impulse_at_point(vector(cos * jf, sin * jf), contact, false);
+            }
+        }
+        self.world.step();
+    }
+
+    /// Robot `k`'s pose and velocities.
+    pub fn body(&self, k: usize) -> BodyState {
+        let body = &self.world.bodies[self.robots[k].0];
+        let t = body.translation();
+        let rotation = *body.rotation();
+        let (sin, cos) = (rotation.sin() as f64, rotation.cos() as f64);
+        let v = body.linvel();
+        let (vx, vy) = (v.x as f64, v.y as f64);
+        BodyState {
+            x: t.x as f64,
+            y: t.y as f64,
+            theta: sin.atan2(cos),
+            forward: cos * vx + sin * vy,
+            lateral: -sin * vx + cos * vy,
+            angular: body.angvel() as f64,
+        }
+    }
+
+    /// The object's pose `(x, y, θ)`, if carried.
+    pub fn object_pose(&self) -> Option<[f64; 3]> {
+        self.object.map(|h| {
+            let body = &self.world.bodies[h];
+            let t = body.translation();
+            let r = *body.rotation();
+            [
+                t.x as f64,
+                t.y as f64,
+                (r.sin() as f64).atan2(r.cos() as f64),
+            ]
+        })
+    }
+}

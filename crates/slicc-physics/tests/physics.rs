@@ -1,0 +1,312 @@
+//! The simulator against what the robots must do: follow the unicycle's arc, respect each
+//! profile's limits, keep the object between the robots, and replay bit for bit.
+
+use slicc::env::{
+    MultiAgentEnv, PhysicsConfig, RobotProfile, RobotState, Simulator, TransportConfig,
+    TransportTask,
+};
+use slicc_physics::{PhysicsEnv, RobotWorld, Twist};
+
+fn world_of(profile: RobotProfile, poses: &[RobotState], object: Option<f64>) -> RobotWorld {
+    let config = PhysicsConfig {
+        robot: profile,
+        ..PhysicsConfig::default()
+    };
+    RobotWorld::new(&config, poses, object)
+}
+
+fn at(x: f64, y: f64, theta: f64) -> RobotState {
+    RobotState {
+        x,
+        y,
+        theta,
+        v: 0.0,
+    }
+}
+
+/// Constant wheel speeds (a constant twist, once the driver's slew is over) trace the circle
+/// the unicycle model predicts: centre, radius and angular rate.
+#[test]
+fn a_constant_twist_follows_the_unicycle_arc() {
+    for profile in [RobotProfile::burger(), RobotProfile::kobuki()] {
+        let (v, w) = (0.15, 0.5);
+        let mut world = world_of(profile.clone(), &[at(0.0, 0.0, 0.0)], None);
+        world.command(
+            0,
+            Twist {
+                linear: v,
+                angular: w,
+            },
+        );
+        // Settle: the slew takes at most 0.3 s for either profile, the motors ~0.1 s more.
+        for _ in 0..1000 {
+            world.step();
+        }
+        let s0 = world.body(0);
+        assert!(
+            (s0.forward - v).abs() < 2e-3,
+            "{}: v = {}",
+            profile.name,
+            s0.forward
+        );
+        // The turn rate, from the heading over 0.1 s.
+        for _ in 0..100 {
+            world.step();
+        }
+        let turned = slicc::env::dynamics::wrap_angle(world.body(0).theta - s0.theta) / 0.1;
+        assert!((turned - w).abs() < 2e-3, "{}: ω = {turned}", profile.name);
+        let s0 = world.body(0);
+        // Unicycle from the settled pose: centre at radius v/ω to the left of the heading.
+        let r = v / w;
+        let (cx, cy) = (s0.x - r * s0.theta.sin(), s0.y + r * s0.theta.cos());
+        let mut worst = 0.0f64;
+        for step in 1..=5000 {
+            world.step();
+            if step % 100 == 0 {
+                let s = world.body(0);
+                let t = step as f64 * 0.001;
+                let theta = s0.theta + w * t;
+                let (px, py) = (cx + r * theta.sin(), cy - r * theta.cos());
+                worst = worst.max((s.x - px).hypot(s.y - py));
+                // On the circle at every sample, and sliding sideways by less than 1 mm/s.
+                assert!(
+                    ((s.x - cx).hypot(s.y - cy) - r).abs() < 2e-3,
+                    "{}",
+                    profile.name
+                );
+                assert!(
+                    s.lateral.abs() < 1e-3,
+                    "{}: lateral {}",
+                    profile.name,
+                    s.lateral
+                );
+            }
+        }
+        // After 5 s (2.5 rad of arc), within 1 cm of the unicycle's position.
+        assert!(
+            worst < 0.01,
+            "{}: {worst} m from the unicycle arc",
+            profile.name
+        );
+    }
+}
+
+/// Step commands far beyond the limits: speed never exceeds the profile's top speed and
+/// changes no faster than its acceleration limits allow. Rates are measured over 10 ms
+/// windows (the turn rate from the heading).
+#[test]
+fn each_profile_respects_its_velocity_and_acceleration_limits() {
+    use slicc::env::dynamics::wrap_angle;
+    for name in RobotProfile::NAMES {
+        let profile = RobotProfile::named(name).unwrap();
+        let mut world = world_of(profile.clone(), &[at(0.0, 0.0, 0.0)], None);
+        let window = 0.01;
+        let (mut max_v, mut max_w) = (0.0f64, 0.0f64);
+        let (mut max_acc, mut max_alpha) = (0.0f64, 0.0f64);
+        let mut prev = world.body(0);
+        let (mut prev_v, mut prev_w) = (0.0, 0.0);
+        // Each step command from rest (mixing a fast linear and angular command would let the
+        // driver's curvature-keeping wheel saturation change ω faster than its slew).
+        let stop = Twist::default();
+        for (phase, twist) in [
+            Twist {
+                linear: 10.0,
+                angular: 0.0,
+            },
+            stop,
+            Twist {
+                linear: -10.0,
+                angular: 0.0,
+            },
+            stop,
+            Twist {
+                linear: 0.0,
+                angular: 50.0,
+            },
+            Twist {
+                linear: 0.0,
+                angular: -50.0,
+            },
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            world.command(0, twist);
+            for _ in 0..300 {
+                for _ in 0..10 {
+                    world.step();
+                }
+                let s = world.body(0);
+                let v = s.forward;
+                let w = wrap_angle(s.theta - prev.theta) / window;
+                max_v = max_v.max(v.abs());
+                max_w = max_w.max(w.abs());
+                max_acc = max_acc.max((v - prev_v).abs() / window);
+                max_alpha = max_alpha.max((w - prev_w).abs() / window);
+                (prev, prev_v, prev_w) = (s, v, w);
+            }
+            if phase == 0 {
+                assert!(
+                    (prev_v - profile.max_linear).abs() < 1e-3,
+                    "{name}: v = {prev_v}"
+                );
+            }
+        }
+        // Reaches the top turn rate (on the spot: wheels at ±ω b/2 <= the top wheel speed).
+        let top_turn = profile
+            .max_angular
+            .min(2.0 * profile.max_linear / profile.wheel_separation);
+        assert!(
+            (prev_w.abs() - top_turn).abs() < 1e-2 * top_turn,
+            "{name}: ω = {prev_w}"
+        );
+        assert!(max_v <= profile.max_linear * 1.001, "{name}: v = {max_v}");
+        assert!(max_w <= top_turn * 1.01, "{name}: ω = {max_w}");
+        // The motors follow the slewed command with a lag, never faster than it.
+        assert!(
+            max_acc <= profile.max_linear_accel * 1.02,
+            "{name}: a = {max_acc}"
+        );
+        assert!(
+            max_alpha <= profile.max_angular_accel * 1.05,
+            "{name}: α = {max_alpha}"
+        );
+    }
+}
+
+/// Driving together, the object stays centred between the robots; when one robot stops and
+/// the other drives on, the stretched grip pulls the stopped one along.
+#[test]
+fn the_joints_keep_the_object_between_the_robots_and_pull_on_them() {
+    let sigma = 0.5;
+    let poses = [at(0.0, sigma / 2.0, 0.0), at(0.0, -sigma / 2.0, 0.0)];
+    let mut world = world_of(RobotProfile::burger(), &poses, Some(sigma));
+    for k in 0..2 {
+        world.command(
+            k,
+            Twist {
+                linear: 0.15,
+                angular: 0.0,
+            },
+        );
+    }
+    for _ in 0..5000 {
+        world.step();
+        let (p, i) = (world.body(0), world.body(1));
+        let [ox, oy, otheta] = world.object_pose().unwrap();
+        let (mx, my) = ((p.x + i.x) / 2.0, (p.y + i.y) / 2.0);
+        // The soft grip lets the object trail by about v / (2π f_grip) = 5 mm at 5 Hz.
+        let off = (ox - mx).hypot(oy - my);
+        assert!(off < 0.01, "object {off} m off centre");
+        let along = (p.y - i.y).atan2(p.x - i.x);
+        let twist = slicc::env::dynamics::wrap_angle(otheta - along).abs();
+        assert!(twist < 0.02, "object turned {twist} rad off the P-I line");
+        assert!(((p.x - i.x).hypot(p.y - i.y) - sigma).abs() < 1e-3);
+    }
+    // P drives on and turns away; I is told to stop.
+    world.command(
+        0,
+        Twist {
+            linear: 0.2,
+            angular: 0.8,
+        },
+    );
+    world.command(
+        1,
+        Twist {
+            linear: 0.0,
+            angular: 0.0,
+        },
+    );
+    let i_before = world.body(1);
+    let mut max_error = 0.0f64;
+    for _ in 0..3000 {
+        world.step();
+        let (p, i) = (world.body(0), world.body(1));
+        max_error = max_error.max(((p.x - i.x).hypot(p.y - i.y) - sigma).abs());
+    }
+    let i_after = world.body(1);
+    let dragged = (i_after.x - i_before.x).hypot(i_after.y - i_before.y);
+    assert!(
+        max_error > 0.005,
+        "the grip should stretch, error {max_error}"
+    );
+    assert!(
+        dragged > 0.02,
+        "I should be pulled along, moved {dragged} m"
+    );
+}
+
+fn physics_config(seed_noise: bool) -> TransportConfig {
+    let mut c = TransportConfig {
+        simulator: Simulator::Physics,
+        ..TransportConfig::default()
+    };
+    if !seed_noise {
+        c.noise = slicc::env::config::NoiseConfig::zero();
+    }
+    c
+}
+
+/// Two environments from the same seed, driven by the same action sequence, give the same
+/// observations, rewards and outcomes bit for bit; a different seed does not.
+#[test]
+fn replays_are_bit_identical_for_the_same_seed() {
+    let run = |seed: u64| {
+        let mut env = PhysicsEnv::new(physics_config(true), seed).unwrap();
+        let mut trace = Vec::new();
+        let mut obs = [0.0f32; 8];
+        let mut rewards = [0.0; 2];
+        let mut a = 12345u64;
+        for _ in 0..3 {
+            env.reset(None);
+            loop {
+                a = a
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let actions = [(a >> 33) as usize % 9, (a >> 45) as usize % 9];
+                let status = env.step(&actions, &mut rewards).unwrap();
+                env.observe(0, &mut obs);
+                trace.extend(obs.iter().map(|o| o.to_bits() as u64));
+                trace.extend(rewards.iter().map(|r| r.to_bits()));
+                if status.done() {
+                    let o = env.info().outcome.unwrap();
+                    trace.push(o.length as u64);
+                    break;
+                }
+            }
+        }
+        trace
+    };
+    let first = run(7);
+    assert!(first.len() > 100);
+    assert_eq!(first, run(7));
+    assert_ne!(first, run(8));
+}
+
+/// Doing nothing from a perfect start: the robots stay at rest, the formation holds, and the
+/// episode runs to the time limit, scored like the kinematic task (r_int = 0 every step).
+#[test]
+fn standing_still_is_scored_like_the_kinematic_task() {
+    let mut c = physics_config(false);
+    c.start.position_jitter = 0.0;
+    c.start.heading_jitter = 0.0;
+    let mut env = PhysicsEnv::new(c.clone(), 0).unwrap();
+    env.reset(None);
+    let mut kin = slicc::env::TransportEnv::new(c, 0).unwrap();
+    kin.reset(None);
+    let (mut r, mut rk) = ([0.0; 2], [0.0; 2]);
+    loop {
+        let s = env.step(&[0, 0], &mut r).unwrap();
+        kin.step(&[0, 0], &mut rk).unwrap();
+        for k in 0..2 {
+            assert!((r[k] - rk[k]).abs() < 1e-6, "{r:?} vs {rk:?}");
+        }
+        if s.done() {
+            assert!(s.truncated && !s.terminated);
+            break;
+        }
+    }
+    let [p, i] = env.robots();
+    assert!(p.v.abs() < 1e-6 && (p.y - 0.25).abs() < 1e-6 && (i.y + 0.25).abs() < 1e-6);
+}
