@@ -61,8 +61,10 @@ impl RobotWorld {
     /// at rest). With `object_length`, the robots carry an object of that length between the
     /// first two, placed at their midpoint along the line joining them.
     pub fn new(config: &PhysicsConfig, poses: &[RobotState], object_length: Option<f64>) -> Self {
-        let mut world = PhysicsWorld::default();
-        world.gravity = Vector::ZERO;
+        let mut world = PhysicsWorld {
+            gravity: Vector::ZERO,
+            ..PhysicsWorld::default()
+        };
         world.integration_parameters.dt = config.step as f32;
         let p = &config.robot;
         // A box footprint's moment of inertia about its centre: m (l² + w²) / 12.
