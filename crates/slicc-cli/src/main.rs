@@ -10,6 +10,7 @@ mod plots;
 mod render_cmd;
 mod report_cmd;
 mod train_cmd;
+mod transfer_cmd;
 
 use std::process::ExitCode;
 
@@ -37,6 +38,7 @@ enum Command {
     Experiment(experiment_cmd::ExperimentArgs),
     Sweep(experiment_cmd::SweepArgs),
     Report(report_cmd::ReportArgs),
+    Transfer(transfer_cmd::TransferArgs),
     Render(render_cmd::RenderArgs),
     Config(config_cmd::ConfigArgs),
     Bench(bench::BenchArgs),
@@ -44,6 +46,8 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // `env.simulator = "physics"` configs (training, evaluation, transfer) build on it.
+    slicc_physics::install();
     let result = match cli.command {
         Command::Train(a) => train_cmd::run(a),
         Command::Eval(a) => eval_cmd::run(a),
@@ -51,6 +55,7 @@ fn main() -> ExitCode {
         Command::Experiment(a) => experiment_cmd::run_experiment(a),
         Command::Sweep(a) => experiment_cmd::run_sweep(a),
         Command::Report(a) => report_cmd::run(a),
+        Command::Transfer(a) => transfer_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
         Command::Config(a) => config_cmd::run(a),
         Command::Bench(a) => bench::run(a),

@@ -28,6 +28,25 @@ pub struct RenderArgs {
     /// Draw every Nth step (footprints in the still, frames in the animation).
     #[arg(long, default_value_t = 10)]
     every: usize,
+    /// Robot whose footprint to draw: burger, kobuki or locobot.
+    #[arg(long, default_value = "burger")]
+    robot: String,
+    /// The object's length σ (m), to draw it at its own pose when the trajectory has one
+    /// (physics); otherwise the object is drawn from robot to robot.
+    #[arg(long, default_value_t = 0.5)]
+    sigma: f64,
+    /// A title above the picture (e.g. the target's name).
+    #[arg(long)]
+    title: Option<String>,
+}
+
+/// What the drawing needs beyond the steps.
+struct Style<'a> {
+    target: f64,
+    /// Footprint (length along the heading, width) in metres.
+    footprint: (f64, f64),
+    sigma: f64,
+    title: Option<&'a str>,
 }
 
 /// One recorded step: `[x, y, θ, v]` of P and I, time, distance error.
@@ -36,6 +55,8 @@ struct Step {
     p: [f64; 4],
     i: [f64; 4],
     distance_error: f64,
+    /// The object's `(x, y, θ)`, when the simulator has it as a body.
+    object: Option<[f64; 3]>,
 }
 
 fn load(path: &Path) -> Result<Vec<Step>, String> {
@@ -70,6 +91,10 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
         .iter()
         .map(|n| col(n))
         .collect::<Result<Vec<_>, _>>()?;
+    let object_cols: Option<Vec<usize>> = ["object_x", "object_y", "object_theta"]
+        .iter()
+        .map(|n| header.iter().position(|h| h == n))
+        .collect();
     let mut steps = Vec::new();
     for (n, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
@@ -88,6 +113,10 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
             p: [v(1)?, v(2)?, v(3)?, v(4)?],
             i: [v(5)?, v(6)?, v(7)?, v(8)?],
             distance_error: v(9)?,
+            object: object_cols.as_ref().and_then(|c| {
+                let get = |k: usize| f.get(c[k]).and_then(|s| s.parse::<f64>().ok());
+                Some([get(0)?, get(1)?, get(2)?])
+            }),
         });
     }
     if steps.is_empty() {
@@ -99,19 +128,20 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
 /// A point of the plane (m).
 type Point = (f64, f64);
 
-/// A robot footprint: a 0.14 x 0.10 m rectangle (a TurtleBot3 Burger is 0.138 x 0.178) with a
-/// nose marking its heading.
-fn footprint(s: &[f64; 4]) -> (Vec<Point>, [Point; 2]) {
+/// A robot footprint: its profile's `length x width` rectangle, with a nose marking its
+/// heading.
+fn footprint(s: &[f64; 4], (length, width): (f64, f64)) -> (Vec<Point>, [Point; 2]) {
     let (x, y, th) = (s[0], s[1], s[2]);
     let (c, sn) = (th.cos(), th.sin());
     let corner = |dx: f64, dy: f64| (x + dx * c - dy * sn, y + dx * sn + dy * c);
+    let (hl, hw) = (length / 2.0, width / 2.0);
     let body = vec![
-        corner(0.07, 0.05),
-        corner(-0.07, 0.05),
-        corner(-0.07, -0.05),
-        corner(0.07, -0.05),
+        corner(hl, hw),
+        corner(-hl, hw),
+        corner(-hl, -hw),
+        corner(hl, -hw),
     ];
-    (body, [(x, y), corner(0.11, 0.0)])
+    (body, [(x, y), corner(hl + 0.04, 0.0)])
 }
 
 fn frame<DB: DrawingBackend>(
@@ -119,16 +149,18 @@ fn frame<DB: DrawingBackend>(
     steps: &[Step],
     upto: usize,
     bounds: (f64, f64, f64, f64),
-    target: f64,
+    style: &Style,
     footprints_every: Option<usize>,
 ) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let s = &steps[upto];
+    let target = style.target;
+    let prefix = style.title.map(|t| format!("{t}   ")).unwrap_or_default();
     let mut chart = ChartBuilder::on(root)
         .caption(
             format!(
-                "t = {:.1} s   distance error {:.3} m",
+                "{prefix}t = {:.1} s   distance error {:.3} m",
                 s.t, s.distance_error
             ),
             ("sans-serif", 18),
@@ -187,14 +219,22 @@ fn frame<DB: DrawingBackend>(
     for &k in &marks {
         let st = &steps[k];
         let alpha = if k == upto { 1.0 } else { 0.35 };
+        // The object: at its own pose if simulated as a body, else from robot to robot.
+        let bar = match st.object {
+            Some([ox, oy, oth]) => {
+                let (dx, dy) = (style.sigma / 2.0 * oth.cos(), style.sigma / 2.0 * oth.sin());
+                vec![(ox - dx, oy - dy), (ox + dx, oy + dy)]
+            }
+            None => vec![(st.p[0], st.p[1]), (st.i[0], st.i[1])],
+        };
         chart
             .draw_series(std::iter::once(PathElement::new(
-                vec![(st.p[0], st.p[1]), (st.i[0], st.i[1])],
+                bar,
                 ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
             )))
             .map_err(e)?;
         for (s4, col) in [(&st.p, p_col), (&st.i, i_col)] {
-            let (body, nose) = footprint(s4);
+            let (body, nose) = footprint(s4, style.footprint);
             chart
                 .draw_series(std::iter::once(Polygon::new(
                     body,
@@ -225,20 +265,30 @@ fn still<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     steps: &[Step],
     bounds: (f64, f64, f64, f64),
-    a: &RenderArgs,
+    style: &Style,
+    every: usize,
 ) -> Result<(), String> {
-    frame(
-        &root,
-        steps,
-        steps.len() - 1,
-        bounds,
-        a.target_heading,
-        Some(a.every),
-    )
+    frame(&root, steps, steps.len() - 1, bounds, style, Some(every))
 }
 
 pub fn run(a: RenderArgs) -> CliResult {
     crate::plots::register_font();
+    let robot = slicc::env::RobotProfile::named(&a.robot).ok_or_else(|| {
+        format!(
+            "--robot {}: not a built-in robot; use one of {}",
+            a.robot,
+            slicc::env::RobotProfile::NAMES.join(", ")
+        )
+    })?;
+    if !(a.sigma.is_finite() && a.sigma > 0.0) {
+        return Err(format!("--sigma {}: must be a length > 0 (m)", a.sigma).into());
+    }
+    let style = Style {
+        target: a.target_heading,
+        footprint: (robot.length, robot.width),
+        sigma: a.sigma,
+        title: a.title.as_deref(),
+    };
     let steps = load(&a.trajectory)?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for s in &steps {
@@ -266,13 +316,15 @@ pub fn run(a: RenderArgs) -> CliResult {
             SVGBackend::new(&a.out, size).into_drawing_area(),
             &steps,
             bounds,
-            &a,
+            &style,
+            a.every,
         )?,
         "png" => still(
             BitMapBackend::new(&a.out, size).into_drawing_area(),
             &steps,
             bounds,
-            &a,
+            &style,
+            a.every,
         )?,
         "gif" => {
             let root = BitMapBackend::gif(&a.out, size, 100)
@@ -280,17 +332,10 @@ pub fn run(a: RenderArgs) -> CliResult {
                 .into_drawing_area();
             let mut k = 0;
             while k < steps.len() {
-                frame(&root, &steps, k, bounds, a.target_heading, None)?;
+                frame(&root, &steps, k, bounds, &style, None)?;
                 k += a.every.max(1);
             }
-            frame(
-                &root,
-                &steps,
-                steps.len() - 1,
-                bounds,
-                a.target_heading,
-                None,
-            )?;
+            frame(&root, &steps, steps.len() - 1, bounds, &style, None)?;
         }
         _ => {
             return Err(format!(

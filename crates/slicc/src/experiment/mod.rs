@@ -4,5 +4,6 @@
 pub mod report;
 pub mod stats;
 pub mod sweep;
+pub mod transfer;
 
 pub use sweep::{Sweep, SweepRun, execute, run_one};

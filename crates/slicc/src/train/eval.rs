@@ -51,11 +51,13 @@ pub struct TrajectoryStep {
     pub rewards: [f64; 2],
     /// `| ||p^P - p^I|| - σ |`.
     pub distance_error: f64,
+    /// The carried object's `(x, y, θ)`, where the simulator has it as a body (physics).
+    pub object: Option<[f64; 3]>,
 }
 
 /// The header of a trajectory CSV.
 pub const TRAJECTORY_HEADER: &str = "t,time,x_p,y_p,theta_p,v_p,x_i,y_i,theta_i,v_i,action_p,action_i,\
-action_p_name,action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error";
+action_p_name,action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error,object_x,object_y,object_theta";
 
 /// Runs `episodes` greedy episodes with environment randomness from `seed`'s evaluation
 /// stream, recording the first episode's trajectory.
@@ -106,6 +108,7 @@ pub fn evaluate(
                     ],
                     rewards: r,
                     distance_error: info.distance_error,
+                    object: env.object_pose(),
                 });
             }
         })?;
@@ -152,8 +155,12 @@ impl TrajectoryStep {
     /// The CSV line for step `t` (1-based), with action names from `actions`.
     pub fn csv(&self, t: usize, names: &crate::env::ActionSet) -> String {
         let s = &self.states;
+        let object = match self.object {
+            Some([x, y, theta]) => format!("{x},{y},{theta}"),
+            None => ",,".to_owned(),
+        };
         format!(
-            "{t},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{t},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{object}",
             self.time,
             s[0][0],
             s[0][1],

@@ -1,0 +1,124 @@
+//! `slicc transfer`: evaluate a trained policy, without retraining, on the kinematic task and
+//! on the physics simulator with each robot profile, scaled and not (paper section V-D).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use slicc::experiment::transfer::{self, TransferRow};
+use slicc::fsio::write_atomic;
+use slicc::train::eval::TRAJECTORY_HEADER;
+use slicc::train::run::load_trained;
+
+use crate::CliResult;
+
+/// Evaluate a trained policy on other simulators and robots without retraining.
+///
+/// Targets: the kinematic task; the physics simulator with the training robot (TurtleBot3
+/// Burger unless the run's `env.physics.robot` says otherwise); and the Kobuki base and the
+/// LoCoBot (Kobuki driven through PyRobot's speed caps), each unscaled and with the state and
+/// action spaces scaled from the training robot's velocity ranges. Every target uses the same
+/// greedy evaluation set (initial states from the run's evaluation stream).
+///
+/// Prints a table of success ratio (95% Wilson interval) and mean episode reward (95% CI)
+/// per target, and writes into --out: transfer.md, transfer.csv, and trajectory-<target>.csv
+/// (the first episode on each target, for `slicc render`).
+#[derive(Debug, Args)]
+pub struct TransferArgs {
+    /// The run directory (as written by `slicc train`).
+    #[arg(long, value_name = "DIR")]
+    run: PathBuf,
+    /// Greedy episodes per target.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    /// Seed of the evaluation stream [default: the run's seed].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output directory [default: <run>/transfer].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Only these targets (comma-separated names, e.g. kinematic,physics-locobot-scaled).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// Print the rows as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+pub fn run(a: TransferArgs) -> CliResult {
+    if a.episodes == 0 {
+        return Err("--episodes must be at least 1".into());
+    }
+    let (config, mut learner) = load_trained(&a.run)?;
+    let seed = a.seed.unwrap_or(config.seed);
+    let mut targets = transfer::standard_targets(&config.env);
+    if !a.only.is_empty() {
+        let known: Vec<String> = targets.iter().map(|t| t.name.clone()).collect();
+        if let Some(bad) = a.only.iter().find(|n| !known.contains(n)) {
+            return Err(format!(
+                "--only: no target `{bad}`; targets are: {}",
+                known.join(", ")
+            )
+            .into());
+        }
+        targets.retain(|t| a.only.contains(&t.name));
+    }
+    let out = a.out.clone().unwrap_or_else(|| a.run.join("transfer"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+
+    let bar = if a.quiet || a.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(targets.len() as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} targets, {elapsed} {msg}")
+            .expect("a valid template"),
+    );
+    let mut rows: Vec<TransferRow> = Vec::new();
+    for target in &targets {
+        bar.set_message(target.name.clone());
+        let (row, trajectory) =
+            transfer::evaluate_target(target, &config.env, learner.as_mut(), a.episodes, seed)?;
+        let mut text = format!("{TRAJECTORY_HEADER}\n");
+        for (t, step) in trajectory.iter().enumerate() {
+            text.push_str(&step.csv(t + 1, &config.env.actions));
+            text.push('\n');
+        }
+        let path = out.join(format!("trajectory-{}.csv", target.name));
+        write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        rows.push(row);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    let table = transfer::markdown(&rows);
+    let heading = format!(
+        "Transfer of {} ({}), {} greedy episodes per target, evaluation seed {seed}\n\n",
+        a.run.display(),
+        config.learner.name(),
+        a.episodes
+    );
+    for (name, text) in [
+        ("transfer.md", format!("{heading}{table}")),
+        ("transfer.csv", transfer::csv(&rows)),
+    ] {
+        let path = out.join(name);
+        write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        print!("{heading}{table}");
+        println!(
+            "\nwritten: {} (transfer.md, transfer.csv, trajectory-<target>.csv; draw one with \
+             `slicc render --trajectory FILE --robot NAME --out FILE.svg`)",
+            out.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
