@@ -173,3 +173,53 @@ fn malformed_configs_and_overrides_each_give_their_error() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
+    use slicc::env::{RobotProfile, Simulator};
+    let c = RunConfig::default()
+        .with_override("env.simulator=physics")
+        .unwrap()
+        .with_override("env.physics.robot=kobuki")
+        .unwrap()
+        .with_override("env.physics.robot.mass=3")
+        .unwrap();
+    assert_eq!(c.env.simulator, Simulator::Physics);
+    assert_eq!(
+        c.env.physics.robot.max_linear,
+        RobotProfile::kobuki().max_linear
+    );
+    assert_eq!(c.env.physics.robot.mass, 3.0);
+    c.validate().unwrap();
+    let err = RunConfig::default()
+        .with_override("env.physics.robot=roomba")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unknown robot `roomba`"), "{err}");
+    let err = RunConfig::default()
+        .with_override("env.simulator=gazebo")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("kinematic") && err.contains("physics"),
+        "{err}"
+    );
+    // Without the slicc-physics crate registered, building the environment says what to do.
+    let err = match slicc::env::build_task(&c.env, 0) {
+        Ok(_) => panic!("no physics simulator is registered in this test"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("slicc-physics"), "{err}");
+    // The robot files in configs/robots/ are the built-in profiles.
+    for name in RobotProfile::NAMES {
+        let path = root().join(format!("configs/robots/{name}.toml"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let physics: slicc::env::PhysicsConfig = toml::from_str(&text).unwrap();
+        assert_eq!(
+            physics.robot,
+            RobotProfile::named(name).unwrap(),
+            "{}",
+            path.display()
+        );
+    }
+}

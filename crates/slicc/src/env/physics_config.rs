@@ -32,7 +32,9 @@ impl Simulator {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
-    /// The simulated robots (both the same model).
+    /// The simulated robots (both the same model): a built-in's name (`"kobuki"`) or a table
+    /// of fields; a table naming a built-in starts from it (`name = "kobuki"`, `mass = 3.0`).
+    #[serde(deserialize_with = "super::robot::named_or_table")]
     pub robot: RobotProfile,
     /// The physics step (s); the decision step `dt` must be a whole number of them.
     pub step: f64,

@@ -2,6 +2,7 @@
 //! TurtleBot3 Burger differ from a Kobuki base. Plain data, so a run config can carry them and
 //! the core crate can validate them without the simulator.
 
+use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ConfigError, check};
@@ -145,6 +146,43 @@ impl RobotProfile {
     }
 }
 
+/// Deserialises a robot from a built-in's name, or from a table of fields; a table whose
+/// `name` is a built-in starts from that built-in, so only the differences need be written.
+pub fn named_or_table<'de, D: Deserializer<'de>>(d: D) -> Result<RobotProfile, D::Error> {
+    struct NamedOrTable;
+    impl<'de> Visitor<'de> for NamedOrTable {
+        type Value = RobotProfile;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(
+                f,
+                "a built-in robot ({}) or a table of robot fields",
+                RobotProfile::NAMES.join(", ")
+            )
+        }
+        fn visit_str<E: de::Error>(self, name: &str) -> Result<RobotProfile, E> {
+            RobotProfile::named(name).ok_or_else(|| {
+                E::custom(format!(
+                    "unknown robot `{name}`: the built-in robots are {}; or give a table of \
+                     fields",
+                    RobotProfile::NAMES.join(", ")
+                ))
+            })
+        }
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RobotProfile, A::Error> {
+            let given = toml::Table::deserialize(de::value::MapAccessDeserializer::new(map))?;
+            let base = given
+                .get("name")
+                .and_then(|n| n.as_str())
+                .and_then(RobotProfile::named)
+                .unwrap_or_default();
+            let mut merged = toml::Table::try_from(&base).map_err(de::Error::custom)?;
+            merged.extend(given);
+            RobotProfile::deserialize(merged).map_err(de::Error::custom)
+        }
+    }
+    d.deserialize_any(NamedOrTable)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,6 +204,23 @@ mod tests {
         assert_eq!((l.max_linear, l.max_angular), (0.2, 0.5));
         assert_eq!(l.wheel_separation, k.wheel_separation);
         assert!(RobotProfile::named("roomba").is_none());
+    }
+
+    #[test]
+    fn a_robot_is_a_name_or_a_table_starting_from_a_named_built_in() {
+        use crate::env::PhysicsConfig;
+        let c: PhysicsConfig = toml::from_str("robot = \"kobuki\"").unwrap();
+        assert_eq!(c.robot, RobotProfile::kobuki());
+        let c: PhysicsConfig = toml::from_str("[robot]\nname = \"locobot\"\nmass = 6.5").unwrap();
+        assert_eq!(c.robot.mass, 6.5);
+        assert_eq!(c.robot.max_linear, 0.2);
+        let c: PhysicsConfig = toml::from_str("[robot]\nname = \"mine\"\nmass = 3").unwrap();
+        assert_eq!((c.robot.name.as_str(), c.robot.mass), ("mine", 3.0));
+        assert_eq!(c.robot.wheel_radius, 0.033);
+        let err = toml::from_str::<PhysicsConfig>("robot = \"roomba\"").unwrap_err();
+        assert!(err.to_string().contains("burger, kobuki, locobot"), "{err}");
+        let err = toml::from_str::<PhysicsConfig>("[robot]\nmas = 3.0").unwrap_err();
+        assert!(err.to_string().contains("mas"), "{err}");
     }
 
     #[test]

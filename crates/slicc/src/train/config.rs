@@ -255,7 +255,8 @@ impl RunConfig {
             }
             node = table.get_mut(*part).expect("checked above");
         }
-        if node.is_table() {
+        // A robot profile may be replaced by a built-in's name (`env.physics.robot=kobuki`).
+        if node.is_table() && !(key == "env.physics.robot" && value.is_str()) {
             return Err(fail(format!(
                 "`{key}` is a table; set one of its fields, e.g. {key}.<field>=..."
             )));
