@@ -17,9 +17,11 @@ use crate::CliResult;
 ///
 /// Targets: the kinematic task; the physics simulator with the training robot (TurtleBot3
 /// Burger unless the run's `env.physics.robot` says otherwise); and the Kobuki base and the
-/// LoCoBot (Kobuki driven through PyRobot's speed caps), each unscaled and with the state and
-/// action spaces scaled from the training robot's velocity ranges. Every target uses the same
-/// greedy evaluation set (initial states from the run's evaluation stream).
+/// LoCoBot (Kobuki driven through PyRobot's speed caps), each unscaled, with the state and
+/// action spaces scaled by the ratio of the robots' top speeds (-scaled), and, where that
+/// differs, shrunk only as far as the robot cannot follow the policy's commands (-fitted).
+/// Every target uses the same greedy evaluation set (initial states from the run's
+/// evaluation stream). docs/physics.md writes the mapping down.
 ///
 /// Prints a table of success ratio (95% Wilson interval) and mean episode reward (95% CI)
 /// per target, and writes into --out: transfer.md, transfer.csv, and trajectory-<target>.csv
@@ -41,6 +43,10 @@ pub struct TransferArgs {
     /// Only these targets (comma-separated names, e.g. kinematic,physics-locobot-scaled).
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
+    /// Change the task on every target, e.g. `--set env.physics.grip_frequency=1` or
+    /// `--set env.noise.theta=0.02` (repeatable; the policy is unchanged).
+    #[arg(long, value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Print the rows as JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -55,7 +61,12 @@ pub fn run(a: TransferArgs) -> CliResult {
     }
     let (config, mut learner) = load_trained(&a.run)?;
     let seed = a.seed.unwrap_or(config.seed);
-    let mut targets = transfer::standard_targets(&config.env);
+    let mut varied = config.clone();
+    for expr in &a.set {
+        varied = varied.with_override(expr)?;
+    }
+    varied.validate()?;
+    let mut targets = transfer::standard_targets(&varied.env);
     if !a.only.is_empty() {
         let known: Vec<String> = targets.iter().map(|t| t.name.clone()).collect();
         if let Some(bad) = a.only.iter().find(|n| !known.contains(n)) {
@@ -97,8 +108,13 @@ pub fn run(a: TransferArgs) -> CliResult {
     bar.finish_and_clear();
 
     let table = transfer::markdown(&rows);
+    let changes = if a.set.is_empty() {
+        String::new()
+    } else {
+        format!(", task changed by --set {}", a.set.join(" --set "))
+    };
     let heading = format!(
-        "Transfer of {} ({}), {} greedy episodes per target, evaluation seed {seed}\n\n",
+        "Transfer of {} ({}), {} greedy episodes per target, evaluation seed {seed}{changes}\n\n",
         a.run.display(),
         config.learner.name(),
         a.episodes

@@ -136,11 +136,12 @@ fn transfer_evaluates_every_target_and_writes_renderable_trajectories() {
         "physics-kobuki-scaled",
         "physics-locobot ",
         "physics-locobot-scaled",
+        "physics-locobot-fitted",
     ] {
         assert!(text.contains(target), "no row `{target}` in\n{text}");
     }
     let csv = String::from_utf8(read(&out.join("transfer.csv"))).unwrap();
-    assert_eq!(csv.lines().count(), 7, "{csv}");
+    assert_eq!(csv.lines().count(), 8, "{csv}");
     assert!(
         csv.contains(",3.1818181818181817,"),
         "Kobuki's k_v = 0.70 / 0.22:\n{csv}"

@@ -104,6 +104,22 @@ impl Scaling {
         }
     }
 
+    /// Shrinks the policy's ranges only where `target` cannot reproduce them: `k_v` brings
+    /// the policy's top commanded speed (`v_max`) within the robot's, `k_w` its largest turn
+    /// action (`dw · angular_levels`); a factor never exceeds 1, so a robot able to follow the
+    /// policy's commands gets them unchanged.
+    pub fn fit(task: &super::TransportConfig, target: &RobotProfile) -> Self {
+        let top_turn = task.actions.dw * task.actions.angular_levels as f64;
+        Self {
+            linear: (target.max_linear / task.v_max).min(1.0),
+            angular: if top_turn > 0.0 {
+                (target.max_angular / top_turn).min(1.0)
+            } else {
+                1.0
+            },
+        }
+    }
+
     fn validate(&self) -> Result<(), ConfigError> {
         check::within("linear", self.linear, 1e-3, 1e3)?;
         check::within("angular", self.angular, 1e-3, 1e3)
@@ -170,5 +186,11 @@ mod tests {
         assert!((s.angular - std::f64::consts::PI / 2.84).abs() < 1e-12);
         let same = Scaling::between(&RobotProfile::burger(), &RobotProfile::burger());
         assert_eq!(same, Scaling::NONE);
+        // Fitting: LoCoBot's 0.2 m/s cap is under the policy's 0.22, its 0.5 rad/s over the
+        // largest turn action 2 · 0.2; the Kobuki follows everything.
+        let task = super::super::TransportConfig::default();
+        let fit = Scaling::fit(&task, &RobotProfile::locobot());
+        assert!((fit.linear - 0.2 / 0.22).abs() < 1e-12 && fit.angular == 1.0);
+        assert_eq!(Scaling::fit(&task, &RobotProfile::kobuki()), Scaling::NONE);
     }
 }

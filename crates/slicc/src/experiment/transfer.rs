@@ -21,9 +21,10 @@ pub struct TransferTarget {
 }
 
 /// The standard targets for a policy trained on `trained`: the kinematic task, then the
-/// physics simulator with each built-in robot, the non-training robots both unscaled and
-/// scaled from the training robot's velocity ranges (`Scaling::between`). The training robot
-/// is `trained.physics.robot` (the Burger unless the run said otherwise).
+/// physics simulator with each built-in robot; the non-training robots unscaled, scaled from
+/// the training robot's velocity ranges (`-scaled`, [`Scaling::between`]) and, where it
+/// differs from both, fitted to the policy's command ranges (`-fitted`, [`Scaling::fit`]).
+/// The training robot is `trained.physics.robot` (the Burger unless the run said otherwise).
 pub fn standard_targets(trained: &TransportConfig) -> Vec<TransferTarget> {
     let source = trained.physics.robot.clone();
     let mut targets = vec![TransferTarget {
@@ -53,10 +54,18 @@ pub fn standard_targets(trained: &TransportConfig) -> Vec<TransferTarget> {
             name: format!("physics-{name}"),
             env: physics(&robot, Scaling::NONE),
         });
+        let scaled = Scaling::between(&source, &robot);
         targets.push(TransferTarget {
             name: format!("physics-{name}-scaled"),
-            env: physics(&robot, Scaling::between(&source, &robot)),
+            env: physics(&robot, scaled),
         });
+        let fitted = Scaling::fit(trained, &robot);
+        if fitted != Scaling::NONE && fitted != scaled {
+            targets.push(TransferTarget {
+                name: format!("physics-{name}-fitted"),
+                env: physics(&robot, fitted),
+            });
+        }
     }
     targets
 }
@@ -238,7 +247,8 @@ mod tests {
                 "physics-kobuki",
                 "physics-kobuki-scaled",
                 "physics-locobot",
-                "physics-locobot-scaled"
+                "physics-locobot-scaled",
+                "physics-locobot-fitted"
             ]
         );
         assert_eq!(t[0].env, trained);
