@@ -28,16 +28,18 @@ use crate::CliResult;
 /// (the first episode on each target, for `slicc render`).
 #[derive(Debug, Args)]
 pub struct TransferArgs {
-    /// The run directory (as written by `slicc train`).
-    #[arg(long, value_name = "DIR")]
-    run: PathBuf,
+    /// The run directory (as written by `slicc train`). Several (`--run A --run B`, e.g. the
+    /// seeds of an experiment) give one table each and a summary over them in --out.
+    #[arg(long, value_name = "DIR", required = true)]
+    run: Vec<PathBuf>,
     /// Greedy episodes per target.
     #[arg(long, default_value_t = 100)]
     episodes: usize,
     /// Seed of the evaluation stream [default: the run's seed].
     #[arg(long)]
     seed: Option<u64>,
-    /// Output directory [default: <run>/transfer].
+    /// Output directory [default: <run>/transfer; required with several runs, each written
+    /// to a subdirectory named after it, with summary.md beside them].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Only these targets (comma-separated names, e.g. kinematic,physics-locobot-scaled).
@@ -59,7 +61,70 @@ pub fn run(a: TransferArgs) -> CliResult {
     if a.episodes == 0 {
         return Err("--episodes must be at least 1".into());
     }
-    let (config, mut learner) = load_trained(&a.run)?;
+    let several = a.run.len() > 1;
+    let base = match (&a.out, several) {
+        (Some(out), _) => out.clone(),
+        (None, false) => a.run[0].join("transfer"),
+        (None, true) => {
+            return Err("several --run directories need an --out directory for the summary".into());
+        }
+    };
+    let mut results = Vec::new();
+    let mut used = std::collections::HashSet::new();
+    for run_dir in &a.run {
+        let out = if several {
+            let mut name = run_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into());
+            if !used.insert(name.clone()) {
+                name = format!("{name}-{}", results.len() + 1);
+                used.insert(name.clone());
+            }
+            base.join(&name)
+        } else {
+            base.clone()
+        };
+        let rows = transfer_one(run_dir, &out, &a)?;
+        results.push((run_dir.display().to_string(), rows));
+    }
+    if several {
+        let mut text = format!(
+            "Transfer of {} runs, {} greedy episodes per target and run\n\n",
+            results.len(),
+            a.episodes
+        );
+        text.push_str(&transfer::summary_markdown(&results));
+        text.push_str("\nRuns: ");
+        text.push_str(
+            &results
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        );
+        text.push('\n');
+        let path = base.join("summary.md");
+        write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        if !a.json {
+            print!("\n{text}");
+            println!("\nwritten: {}", path.display());
+        }
+    }
+    if a.json {
+        let all: Vec<&TransferRow> = results.iter().flat_map(|(_, r)| r.iter()).collect();
+        println!("{}", serde_json::to_string_pretty(&all)?);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Evaluates one run on every target, writing its files into `out`.
+fn transfer_one(
+    run_dir: &std::path::Path,
+    out: &std::path::Path,
+    a: &TransferArgs,
+) -> Result<Vec<TransferRow>, Box<dyn std::error::Error>> {
+    let (config, mut learner) = load_trained(run_dir)?;
     let seed = a.seed.unwrap_or(config.seed);
     let mut varied = config.clone();
     for expr in &a.set {
@@ -78,8 +143,7 @@ pub fn run(a: TransferArgs) -> CliResult {
         }
         targets.retain(|t| a.only.contains(&t.name));
     }
-    let out = a.out.clone().unwrap_or_else(|| a.run.join("transfer"));
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
 
     let bar = if a.quiet || a.json {
         ProgressBar::hidden()
@@ -92,7 +156,7 @@ pub fn run(a: TransferArgs) -> CliResult {
     );
     let mut rows: Vec<TransferRow> = Vec::new();
     for target in &targets {
-        bar.set_message(target.name.clone());
+        bar.set_message(format!("{}: {}", run_dir.display(), target.name));
         let (row, trajectory) =
             transfer::evaluate_target(target, &config.env, learner.as_mut(), a.episodes, seed)?;
         let mut text = format!("{TRAJECTORY_HEADER}\n");
@@ -115,7 +179,7 @@ pub fn run(a: TransferArgs) -> CliResult {
     };
     let heading = format!(
         "Transfer of {} ({}), {} greedy episodes per target, evaluation seed {seed}{changes}\n\n",
-        a.run.display(),
+        run_dir.display(),
         config.learner.name(),
         a.episodes
     );
@@ -126,15 +190,13 @@ pub fn run(a: TransferArgs) -> CliResult {
         let path = out.join(name);
         write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-    } else {
+    if !a.json {
         print!("{heading}{table}");
         println!(
             "\nwritten: {} (transfer.md, transfer.csv, trajectory-<target>.csv; draw one with \
-             `slicc render --trajectory FILE --robot NAME --out FILE.svg`)",
+             `slicc render --trajectory FILE --robot NAME --out FILE.svg`)\n",
             out.display()
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(rows)
 }

@@ -208,4 +208,45 @@ fn transfer_evaluates_every_target_and_writes_renderable_trajectories() {
         "-q",
     ]);
     assert!(only.contains("physics-kobuki-scaled") && !only.contains("physics-burger"));
+    // Several runs: a table each, in subdirectories, and a summary over them.
+    let second = scratch("transfer-second");
+    let d2 = second.display().to_string();
+    ok(&[
+        "train",
+        "--episodes",
+        "2",
+        "--seed",
+        "2",
+        "--out",
+        &d2,
+        "-q",
+        "--set",
+        "learn.hidden=32",
+        "--set",
+        "eval.every=0",
+    ]);
+    let all = dir.join("all");
+    let a = all.display().to_string();
+    let text = ok(&[
+        "transfer",
+        "--run",
+        &d,
+        "--run",
+        &d2,
+        "--episodes",
+        "2",
+        "--out",
+        &a,
+        "--only",
+        "kinematic,physics-burger",
+        "-q",
+    ]);
+    let summary = String::from_utf8(read(&all.join("summary.md"))).unwrap();
+    assert!(summary.contains("| physics-burger | 2 |"), "{summary}");
+    assert!(text.contains("mean success ratio"));
+    for sub in [dir.file_name().unwrap(), second.file_name().unwrap()] {
+        assert!(all.join(sub).join("transfer.csv").exists());
+    }
+    let err = fails(&["transfer", "--run", &d, "--run", &d2]);
+    assert!(err.contains("--out"), "{err}");
 }

@@ -177,6 +177,42 @@ pub fn markdown(rows: &[TransferRow]) -> String {
     s
 }
 
+/// Several runs' rows (one `(name, rows)` per run, the same targets in the same order) as a
+/// Markdown table per target: mean success ratio and reward over the runs, each run's
+/// success ratio, and the episodes that dropped the object.
+pub fn summary_markdown(runs: &[(String, Vec<TransferRow>)]) -> String {
+    let mut s = format!(
+        "| target | runs | mean success ratio | per run | mean episode reward | dropped |\n\
+         |---|---|---|---|---|---|\n"
+    );
+    let Some((_, first)) = runs.first() else {
+        return s;
+    };
+    for (k, row) in first.iter().enumerate() {
+        let rows: Vec<&TransferRow> = runs.iter().filter_map(|(_, r)| r.get(k)).collect();
+        let n = rows.len() as f64;
+        let success = rows.iter().map(|r| r.report.success_ratio).sum::<f64>() / n;
+        let reward = rows.iter().map(|r| r.report.reward_mean).sum::<f64>() / n;
+        let per_run: Vec<String> = rows
+            .iter()
+            .map(|r| format!("{:.2}", r.report.success_ratio))
+            .collect();
+        let dropped: usize = rows.iter().map(|r| r.report.dropped).sum();
+        let episodes: usize = rows.iter().map(|r| r.report.episodes).sum();
+        s.push_str(&format!(
+            "| {} | {} | {:.3} | {} | {:.1} | {} of {} |\n",
+            row.target,
+            rows.len(),
+            success,
+            per_run.join(" "),
+            reward,
+            dropped,
+            episodes
+        ));
+    }
+    s
+}
+
 /// The rows as CSV (one header line).
 pub fn csv(rows: &[TransferRow]) -> String {
     let mut s = String::from(
