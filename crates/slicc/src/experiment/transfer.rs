@@ -181,9 +181,9 @@ pub fn markdown(rows: &[TransferRow]) -> String {
 /// Markdown table per target: mean success ratio and reward over the runs, each run's
 /// success ratio, and the episodes that dropped the object.
 pub fn summary_markdown(runs: &[(String, Vec<TransferRow>)]) -> String {
-    let mut s = format!(
+    let mut s = String::from(
         "| target | runs | mean success ratio | per run | mean episode reward | dropped |\n\
-         |---|---|---|---|---|---|\n"
+         |---|---|---|---|---|---|\n",
     );
     let Some((_, first)) = runs.first() else {
         return s;
