@@ -185,6 +185,28 @@ pub fn run(a: BenchArgs) -> CliResult {
         k += 1;
     });
     row("env step", t_env, None);
+    // The same step on the physics simulator (Burger, 1 ms physics steps under the 0.1 s
+    // decision step): 100 rapier steps with three bodies and two joints.
+    let mut physics = slicc::env::build_task(
+        &TransportConfig {
+            simulator: slicc::env::Simulator::Physics,
+            ..env_config.clone()
+        },
+        0,
+    )?;
+    physics.reset(None);
+    let mut k = 0usize;
+    let t_physics = time(a.samples.min(200), || {
+        if physics
+            .step(&[k % 9, (k / 9) % 9], &mut r)
+            .map(|s| s.done())
+            .unwrap_or(true)
+        {
+            physics.reset(None);
+        }
+        k += 1;
+    });
+    row("physics env step (100 substeps)", t_physics, None);
 
     // A filled replay buffer and a sampled batch of real transitions.
     let mut replay = ReplayBuffer::new(learn.replay_capacity, [8, 4]);
