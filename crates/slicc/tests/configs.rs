@@ -210,6 +210,13 @@ fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
         Err(e) => e.to_string(),
     };
     assert!(err.contains("slicc-physics"), "{err}");
+    // configs/physics/ is the paper's SLiCC RP_alpha config on the physics simulator.
+    let text = std::fs::read_to_string(root().join("configs/physics/slicc-rp-alpha.toml")).unwrap();
+    let physics = RunConfig::from_toml(&text, "configs/physics/slicc-rp-alpha.toml").unwrap();
+    physics.validate().unwrap();
+    let mut expected = RunConfig::default();
+    expected.env.simulator = Simulator::Physics;
+    assert_eq!(physics, expected);
     // The robot files in configs/robots/ are the built-in profiles.
     for name in RobotProfile::NAMES {
         let path = root().join(format!("configs/robots/{name}.toml"));
