@@ -43,8 +43,8 @@ pub struct RenderArgs {
 /// What the drawing needs beyond the steps.
 struct Style<'a> {
     target: f64,
-    /// Footprint (length along the heading, width) in metres.
-    footprint: (f64, f64),
+    /// Footprint (length along the heading, width) in metres, and whether it is round.
+    footprint: (f64, f64, bool),
     sigma: f64,
     title: Option<&'a str>,
 }
@@ -128,19 +128,28 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
 /// A point of the plane (m).
 type Point = (f64, f64);
 
-/// A robot footprint: its profile's `length x width` rectangle, with a nose marking its
-/// heading.
-fn footprint(s: &[f64; 4], (length, width): (f64, f64)) -> (Vec<Point>, [Point; 2]) {
+/// A robot footprint: its profile's `length x width` rectangle, or a disk for a round base,
+/// with a nose marking its heading.
+fn footprint(s: &[f64; 4], (length, width, round): (f64, f64, bool)) -> (Vec<Point>, [Point; 2]) {
     let (x, y, th) = (s[0], s[1], s[2]);
     let (c, sn) = (th.cos(), th.sin());
     let corner = |dx: f64, dy: f64| (x + dx * c - dy * sn, y + dx * sn + dy * c);
     let (hl, hw) = (length / 2.0, width / 2.0);
-    let body = vec![
-        corner(hl, hw),
-        corner(-hl, hw),
-        corner(-hl, -hw),
-        corner(hl, -hw),
-    ];
+    let body = if round {
+        (0..32)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 32.0;
+                corner(hl * a.cos(), hl * a.sin())
+            })
+            .collect()
+    } else {
+        vec![
+            corner(hl, hw),
+            corner(-hl, hw),
+            corner(-hl, -hw),
+            corner(hl, -hw),
+        ]
+    };
     (body, [(x, y), corner(hl + 0.04, 0.0)])
 }
 
@@ -285,7 +294,7 @@ pub fn run(a: RenderArgs) -> CliResult {
     }
     let style = Style {
         target: a.target_heading,
-        footprint: (robot.length, robot.width),
+        footprint: (robot.length, robot.width, robot.round),
         sigma: a.sigma,
         title: a.title.as_deref(),
     };

@@ -19,6 +19,10 @@ use crate::CliResult;
 /// per episode), eval.csv (periodic greedy evaluation), timing.csv, tb/ (TensorBoard),
 /// checkpoints/ and weights.safetensors.
 /// Ctrl-C writes a checkpoint and exits; `--resume` continues exactly where it stopped.
+///
+/// The robots move by the paper's kinematic model (eqs. 1-4) unless `env.simulator =
+/// "physics"` (e.g. `--set env.simulator=physics --set env.physics.robot=kobuki`): rigid-body
+/// robots with real profiles carrying a jointed object (docs/physics.md).
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     /// The run config (TOML). Without one, the paper's SLiCC RP_alpha defaults are used.

@@ -1,9 +1,10 @@
 //! A differential-drive robot's controller, as its driver and motors behave: the commanded
 //! `(v, ω)` is slewed at the profile's acceleration limits (the driver's velocity smoother),
 //! turned into two wheel-rim speeds (kept under the top wheel speed without changing the
-//! curvature), and each wheel's motor closes its speed error with a force capped by the motor
-//! torque and by traction. Sideways, each wheel grips the floor: the lateral velocity at its
-//! contact is cancelled by an impulse capped by friction (no slip until the cap).
+//! curvature), and each wheel's motor closes its speed error as a first-order loop, pushing
+//! with an impulse capped by the motor torque and by traction. Sideways, the wheels grip the
+//! floor: the body's lateral velocity is cancelled each physics step by an impulse capped by
+//! friction (the two caps are applied separately, not as one friction circle).
 
 use slicc::env::RobotProfile;
 
@@ -27,17 +28,32 @@ pub struct DiffDrive {
     smoothed: Twist,
     /// The command the driver was last given (clamped to the profile's top speeds).
     target: Twist,
-    /// Mass each wheel accelerates (half the robot plus its share of the object).
-    wheel_mass: f64,
-    /// Largest force one wheel can exert along the ground: min(torque / radius, μ N).
-    max_wheel_force: f64,
-    /// Largest lateral impulse per wheel per physics step: μ N h.
+    /// The robot body's mass (kg) and moment of inertia (kg m²) about its centre.
+    mass: f64,
+    inertia: f64,
+    /// Fraction of a rim-speed error a motor closes in one physics step: `1 - e^(-h/τ)`.
+    gain: f64,
+    /// Largest impulse one wheel can push along the ground per step: min(torque / radius, μN) h.
+    max_wheel_impulse: f64,
+    /// Largest lateral impulse per wheel per step: μ N h.
     max_lateral_impulse: f64,
 }
 
+/// A robot body's moment of inertia about its centre: a disk `m r² / 2` for round bases, a box
+/// `m (l² + w²) / 12` otherwise.
+pub fn inertia(profile: &RobotProfile) -> f64 {
+    let p = profile;
+    if p.round {
+        let r = p.length.max(p.width) / 2.0;
+        p.mass * r * r / 2.0
+    } else {
+        p.mass * (p.length * p.length + p.width * p.width) / 12.0
+    }
+}
+
 impl DiffDrive {
-    /// A drive for `profile`, carrying `payload` kg on top (its weight loads the wheels), with
-    /// physics step `step` (s).
+    /// A drive for `profile`, carrying `payload` kg on top (its weight loads the wheels; its
+    /// inertia is the object's own body), with physics step `step` (s).
     pub fn new(profile: &RobotProfile, payload: f64, step: f64) -> Self {
         let normal = (profile.mass + payload) * GRAVITY / 2.0;
         let traction = profile.friction * normal;
@@ -45,8 +61,10 @@ impl DiffDrive {
             profile: profile.clone(),
             smoothed: Twist::default(),
             target: Twist::default(),
-            wheel_mass: (profile.mass + payload) / 2.0,
-            max_wheel_force: (profile.wheel_torque / profile.wheel_radius).min(traction),
+            mass: profile.mass,
+            inertia: inertia(profile),
+            gain: 1.0 - (-step / profile.motor_time_constant).exp(),
+            max_wheel_impulse: (profile.wheel_torque / profile.wheel_radius).min(traction) * step,
             max_lateral_impulse: traction * step,
         }
     }
@@ -101,18 +119,42 @@ impl DiffDrive {
         }
     }
 
-    /// The force (N, along the heading) a wheel's motor exerts to bring its rim speed from
-    /// `actual` to `target`: a velocity loop with the profile's time constant, capped by
+    /// The impulses `[left, right]` (N s, along the heading) the wheel motors push with in one
+    /// step to bring the rim speeds from `actual` toward `target`: each wheel's speed loop
+    /// closes the fraction `1 - e^(-h/τ)` of its error (a first-order loop with time constant
+    /// τ, discretised exactly, so stable at any step), acting on the body's mass for the two
+    /// wheels' common speed and on its inertia for their difference, each impulse capped by
     /// torque and traction.
-    pub fn wheel_force(&self, target: f64, actual: f64) -> f64 {
-        let f = self.wheel_mass * (target - actual) / self.profile.motor_time_constant;
-        f.clamp(-self.max_wheel_force, self.max_wheel_force)
+    pub fn wheel_impulses(&self, target: [f64; 2], actual: [f64; 2]) -> [f64; 2] {
+        let b = self.profile.wheel_separation;
+        let (el, er) = (target[0] - actual[0], target[1] - actual[1]);
+        // Δv = gain · (e_l + e_r) / 2 needs J_l + J_r = m Δv; Δω = gain · (e_r - e_l) / b needs
+        // (J_r - J_l) b / 2 = I Δω.
+        let common = self.mass * self.gain * (el + er) / 4.0;
+        let differential = self.inertia * self.gain * (er - el) / (b * b);
+        let cap = self.max_wheel_impulse;
+        [
+            (common - differential).clamp(-cap, cap),
+            (common + differential).clamp(-cap, cap),
+        ]
     }
 
-    /// The lateral impulse (N s) a wheel applies to cancel sideways velocity `lateral` at its
-    /// contact, capped by friction: beyond the cap, the wheel slides.
+    /// The lateral impulse (N s, both wheels together) that cancels sideways velocity
+    /// `lateral` of the body, capped by friction at each wheel: beyond the cap, the robot
+    /// slides.
     pub fn lateral_impulse(&self, lateral: f64) -> f64 {
-        (-self.wheel_mass * lateral).clamp(-self.max_lateral_impulse, self.max_lateral_impulse)
+        let cap = 2.0 * self.max_lateral_impulse;
+        (-self.mass * lateral).clamp(-cap, cap)
+    }
+
+    /// The body's mass (kg).
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// The body's moment of inertia (kg m²).
+    pub fn inertia(&self) -> f64 {
+        self.inertia
     }
 }
 
@@ -166,15 +208,35 @@ mod tests {
     }
 
     #[test]
-    fn motor_force_and_lateral_grip_are_capped_by_traction() {
+    fn wheel_impulses_close_each_mode_by_the_loop_gain_and_are_capped_by_traction() {
         let b = RobotProfile::burger();
-        let d = DiffDrive::new(&b, 0.5, 0.001);
-        // Traction per wheel: 0.8 · (1.0 + 0.5) · g / 2; torque / radius = 42 N is larger.
+        let h = 0.001;
+        let d = DiffDrive::new(&b, 0.5, h);
+        let gain = 1.0 - (-h / 0.02f64).exp();
+        let i = 1.0 * (0.138f64.powi(2) + 0.178f64.powi(2)) / 12.0;
+        // Equal small errors: a pure push, m · gain · e split over the wheels.
+        let [l, r] = d.wheel_impulses([0.001, 0.001], [0.0, 0.0]);
+        assert!((l - 1.0 * gain * 0.001 / 2.0).abs() < 1e-15 && (l - r).abs() < 1e-18);
+        // Opposite errors: a pure turn; the impulses turn the body by gain · (e_r - e_l) / b.
+        let [l, r] = d.wheel_impulses([-0.001, 0.001], [0.0, 0.0]);
+        assert!((l + r).abs() < 1e-18);
+        let dw = (r - l) * 0.08 / i;
+        assert!((dw - gain * 0.002 / 0.16).abs() < 1e-12, "{dw}");
+        // Large errors: capped by traction per wheel, 0.8 · (1.0 + 0.5) · g / 2 (the torque
+        // limit, 1.4 / 0.033 = 42 N, is larger), over one step.
         let traction = 0.8 * 1.5 * GRAVITY / 2.0;
-        assert!((d.wheel_force(10.0, 0.0) - traction).abs() < 1e-9);
-        // Small errors: mass · error / time constant.
-        assert!((d.wheel_force(0.001, 0.0) - 0.75 * 0.001 / 0.02).abs() < 1e-12);
-        assert!((d.lateral_impulse(0.001) + 0.75 * 0.001).abs() < 1e-12);
-        assert!((d.lateral_impulse(-100.0) - traction * 0.001).abs() < 1e-12);
+        let [l, _] = d.wheel_impulses([10.0, 10.0], [0.0, 0.0]);
+        assert!((l - traction * h).abs() < 1e-12);
+        // The lateral grip cancels the body's sideways momentum, up to both wheels' friction.
+        assert!((d.lateral_impulse(0.001) + 1.0 * 0.001).abs() < 1e-15);
+        assert!((d.lateral_impulse(-100.0) - 2.0 * traction * h).abs() < 1e-12);
+    }
+
+    #[test]
+    fn round_bases_have_a_disk_inertia() {
+        let k = RobotProfile::kobuki();
+        assert!((inertia(&k) - 2.4 * 0.1755f64.powi(2) / 2.0).abs() < 1e-12);
+        let b = RobotProfile::burger();
+        assert!((inertia(&b) - (0.138f64.powi(2) + 0.178f64.powi(2)) / 12.0).abs() < 1e-12);
     }
 }

@@ -3,9 +3,9 @@
 //! carried, the object as a third body held at each end by a soft revolute joint to a robot's
 //! centre, so a formation error stretches the grip and pulls the robots.
 //!
-//! Each physics step: the drives slew their commands, every wheel's grip cancels sideways
-//! velocity at its contact point and every wheel's motor pushes along the heading there (both
-//! as impulses over the step), then rapier integrates and solves the joints.
+//! Each physics step: the drives slew their commands, the wheels' grip and motors change each
+//! robot's velocity by their impulses (applied to the body's velocity directly, with the mass
+//! and inertia the body was given), then rapier integrates and solves the joints.
 
 use rapier2d::prelude::{
     MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
@@ -60,6 +60,9 @@ impl RobotWorld {
     /// Robots of `config.robot` at the given poses (their velocities are ignored: they start
     /// at rest). With `object_length`, the robots carry an object of that length between the
     /// first two, placed at their midpoint along the line joining them.
+    ///
+    /// # Panics
+    /// With `object_length` and fewer than two poses.
     pub fn new(config: &PhysicsConfig, poses: &[RobotState], object_length: Option<f64>) -> Self {
         let mut world = PhysicsWorld {
             gravity: Vector::ZERO,
@@ -67,8 +70,7 @@ impl RobotWorld {
         };
         world.integration_parameters.dt = config.step as f32;
         let p = &config.robot;
-        // A box footprint's moment of inertia about its centre: m (l² + w²) / 12.
-        let inertia = p.mass * (p.length * p.length + p.width * p.width) / 12.0;
+        let inertia = crate::drive::inertia(p);
         let payload = if object_length.is_some() {
             config.object_mass / 2.0
         } else {
@@ -142,7 +144,9 @@ impl RobotWorld {
         &self.robots[k].1
     }
 
-    /// Advances the world by one physics step.
+    /// Advances the world by one physics step: each robot's driver slews, its wheels' grip
+    /// and motors change its velocity by their impulses (read from the velocity before either
+    /// acts), then rapier integrates and solves the joints.
     pub fn step(&mut self) {
         for (handle, drive) in &mut self.robots {
             drive.slew(self.step);
@@ -150,23 +154,25 @@ impl RobotWorld {
             let body = &mut self.world.bodies[*handle];
             let rotation = *body.rotation();
             let (sin, cos) = (rotation.sin() as f64, rotation.cos() as f64);
-            let centre = body.translation();
+            let v = body.linvel();
+            let (vx, vy) = (v.x as f64, v.y as f64);
+            let omega = body.angvel() as f64;
+            let forward = cos * vx + sin * vy;
+            let lateral = -sin * vx + cos * vy;
+            // Rim speeds: the left wheel sits at +b/2 across the heading.
             let half = drive.profile().wheel_separation / 2.0;
-            // Left wheel at +half across the heading, right wheel at -half.
-            for (wheel, side) in [(0, 1.0), (1, -1.0)] {
-                let contact = centre + vector(-sin * half * side, cos * half * side);
-                let velocity = body.velocity_at_point(contact);
-                let (vx, vy) = (velocity.x as f64, velocity.y as f64);
-                let lateral = -sin * vx + cos * vy;
-                let j = drive.lateral_impulse(lateral);
-                body.apply_impulse_at_point(vector(-sin * j, cos * j), contact, false);
-                let forward = cos * vx + sin * vy;
-                let f = drive.wheel_force(targets[wheel], forward);
-                // The motor's force over the step, as an impulse: rapier's force path
-                // (`add_force_at_point`) rings at ~60 Hz here, the impulse path does not.
-                let jf = f * self.step;
-                body.apply_impulse_at_point(vector(cos * jf, sin * jf), contact, false);
-            }
+            let rims = [forward - omega * half, forward + omega * half];
+            let [jl, jr] = drive.wheel_impulses(targets, rims);
+            let jlat = drive.lateral_impulse(lateral);
+            // Impulses along the heading at the wheels, sideways at the axle (no torque).
+            let (push, m) = (jl + jr, drive.mass());
+            let new_v = vector(
+                vx + (cos * push - sin * jlat) / m,
+                vy + (sin * push + cos * jlat) / m,
+            );
+            let new_omega = omega + (jr - jl) * half / drive.inertia();
+            body.set_linvel(new_v, false);
+            body.set_angvel(new_omega as f32, false);
         }
         self.world.step();
     }

@@ -174,36 +174,12 @@ fn each_profile_respects_its_velocity_and_acceleration_limits() {
     }
 }
 
-/// Driving together, the object stays centred between the robots; when one robot stops and
-/// the other drives on, the stretched grip pulls the stopped one along.
-#[test]
-fn the_joints_keep_the_object_between_the_robots_and_pull_on_them() {
+/// P drives on and turns away while I is told to stop; returns the largest formation error
+/// over 3 s and how far I moved.
+fn turn_away(object: bool) -> (f64, f64) {
     let sigma = 0.5;
     let poses = [at(0.0, sigma / 2.0, 0.0), at(0.0, -sigma / 2.0, 0.0)];
-    let mut world = world_of(RobotProfile::burger(), &poses, Some(sigma));
-    for k in 0..2 {
-        world.command(
-            k,
-            Twist {
-                linear: 0.15,
-                angular: 0.0,
-            },
-        );
-    }
-    for _ in 0..5000 {
-        world.step();
-        let (p, i) = (world.body(0), world.body(1));
-        let [ox, oy, otheta] = world.object_pose().unwrap();
-        let (mx, my) = ((p.x + i.x) / 2.0, (p.y + i.y) / 2.0);
-        // The soft grip lets the object trail by about v / (2π f_grip) = 5 mm at 5 Hz.
-        let off = (ox - mx).hypot(oy - my);
-        assert!(off < 0.01, "object {off} m off centre");
-        let along = (p.y - i.y).atan2(p.x - i.x);
-        let twist = slicc::env::dynamics::wrap_angle(otheta - along).abs();
-        assert!(twist < 0.02, "object turned {twist} rad off the P-I line");
-        assert!(((p.x - i.x).hypot(p.y - i.y) - sigma).abs() < 1e-3);
-    }
-    // P drives on and turns away; I is told to stop.
+    let mut world = world_of(RobotProfile::burger(), &poses, object.then_some(sigma));
     world.command(
         0,
         Twist {
@@ -211,13 +187,7 @@ fn the_joints_keep_the_object_between_the_robots_and_pull_on_them() {
             angular: 0.8,
         },
     );
-    world.command(
-        1,
-        Twist {
-            linear: 0.0,
-            angular: 0.0,
-        },
-    );
+    world.command(1, Twist::default());
     let i_before = world.body(1);
     let mut max_error = 0.0f64;
     for _ in 0..3000 {
@@ -226,15 +196,94 @@ fn the_joints_keep_the_object_between_the_robots_and_pull_on_them() {
         max_error = max_error.max(((p.x - i.x).hypot(p.y - i.y) - sigma).abs());
     }
     let i_after = world.body(1);
-    let dragged = (i_after.x - i_before.x).hypot(i_after.y - i_before.y);
+    (
+        max_error,
+        (i_after.x - i_before.x).hypot(i_after.y - i_before.y),
+    )
+}
+
+/// Driving together, the object stays centred between the robots and on the line joining
+/// them, and the wheels hold the pair on its arc; when one robot stops and the other turns
+/// away, the stretched grip pulls the stopped one along and holds the formation error well
+/// below what it becomes without the object.
+#[test]
+fn the_joints_keep_the_object_between_the_robots_and_pull_on_them() {
+    let sigma = 0.5;
+    let poses = [at(0.0, sigma / 2.0, 0.0), at(0.0, -sigma / 2.0, 0.0)];
+    let mut world = world_of(RobotProfile::burger(), &poses, Some(sigma));
+    // A left turn about I's side: P on the outside at 0.25 m/s, I inside at 0.05 m/s, both
+    // at 0.4 rad/s; the object must be swung round (a centripetal load on the grips).
+    world.command(
+        0,
+        Twist {
+            linear: 0.25,
+            angular: 0.4,
+        },
+    );
+    world.command(
+        1,
+        Twist {
+            linear: 0.05,
+            angular: 0.4,
+        },
+    );
+    let (mut worst_off, mut worst_twist, mut worst_slip) = (0.0f64, 0.0f64, 0.0f64);
+    for step in 0..5000 {
+        world.step();
+        let (p, i) = (world.body(0), world.body(1));
+        let [ox, oy, otheta] = world.object_pose().unwrap();
+        let (mx, my) = ((p.x + i.x) / 2.0, (p.y + i.y) / 2.0);
+        worst_off = worst_off.max((ox - mx).hypot(oy - my));
+        let along = (p.y - i.y).atan2(p.x - i.x);
+        worst_twist = worst_twist.max(slicc::env::dynamics::wrap_angle(otheta - along).abs());
+        if step >= 1000 {
+            worst_slip = worst_slip.max(p.lateral.abs()).max(i.lateral.abs());
+        }
+    }
+    // Measured: 1.9 cm and 0.024 rad at most, the object trailing its anchors (rapier's soft
+    // joints lag a moving anchor by roughly its speed / (2π · 5 Hz)).
+    assert!(worst_off < 0.03, "object {worst_off} m off the midpoint");
     assert!(
-        max_error > 0.005,
-        "the grip should stretch, error {max_error}"
+        worst_twist < 0.05,
+        "object turned {worst_twist} rad off the P-I line"
+    );
+    // Under the grips' load the wheels creep sideways by about load · h / m per step: measured
+    // 1.0 mm/s at most here.
+    assert!(worst_slip < 2e-3, "lateral slip {worst_slip} m/s");
+
+    let (with, dragged) = turn_away(true);
+    let (without, alone) = turn_away(false);
+    assert!(
+        alone < 1e-6,
+        "without the object I stays put, moved {alone} m"
     );
     assert!(
         dragged > 0.02,
-        "I should be pulled along, moved {dragged} m"
+        "the grip should pull I along, moved {dragged} m"
     );
+    assert!(
+        with < 0.8 * without,
+        "grip error {with} m vs {without} m without the object"
+    );
+}
+
+/// Episodes start where the kinematic task's start, for the same seed (up to the f32 of the
+/// physics engine).
+#[test]
+fn episodes_start_from_the_kinematic_tasks_poses() {
+    let config = physics_config(true);
+    let mut physics = PhysicsEnv::new(config.clone(), 11).unwrap();
+    let mut kinematic = slicc::env::TransportEnv::new(config, 11).unwrap();
+    for _ in 0..5 {
+        physics.reset(None);
+        kinematic.reset(None);
+        let (a, b) = (physics.robots(), *kinematic.robots());
+        for k in 0..2 {
+            assert!((a[k].x - b[k].x).abs() < 1e-6 && (a[k].y - b[k].y).abs() < 1e-6);
+            assert!((a[k].theta - b[k].theta).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+        assert!(b[0].theta != 0.0, "the start is jittered");
+    }
 }
 
 fn physics_config(seed_noise: bool) -> TransportConfig {

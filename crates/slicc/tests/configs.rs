@@ -204,6 +204,16 @@ fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
         err.contains("kinematic") && err.contains("physics"),
         "{err}"
     );
+    // The physics block is checked only when used: a kinematic dt need not be whole 1 ms steps.
+    let odd = RunConfig::default().with_override("env.dt=0.0333").unwrap();
+    odd.validate().unwrap();
+    let err = odd
+        .with_override("env.simulator=physics")
+        .unwrap()
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("env.physics.step"), "{err}");
     // Without the slicc-physics crate registered, building the environment says what to do.
     let err = match slicc::env::build_task(&c.env, 0) {
         Ok(_) => panic!("no physics simulator is registered in this test"),

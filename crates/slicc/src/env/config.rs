@@ -230,9 +230,13 @@ impl TransportConfig {
         check::positive("success_distance", e.success_distance).map_err(in_ep)?;
         check::non_negative("success_speed", e.success_speed).map_err(in_ep)?;
         check::non_negative("success_heading", e.success_heading).map_err(in_ep)?;
-        self.physics
-            .validate(self.dt)
-            .map_err(|e| e.within("physics"))?;
+        // The physics block is checked only when it is used, so a kinematic run's dt need not
+        // be a whole number of physics steps.
+        if self.simulator == Simulator::Physics {
+            self.physics
+                .validate(self.dt)
+                .map_err(|e| e.within("physics"))?;
+        }
         if e.success_distance > e.break_distance {
             return Err(ConfigError::Inconsistent {
                 field: "episode.success_distance".into(),

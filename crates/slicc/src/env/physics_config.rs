@@ -141,11 +141,11 @@ impl PhysicsConfig {
         check::within("grip_damping", self.grip_damping, 0.0, 100.0)?;
         self.scaling.validate().map_err(|e| e.within("scaling"))?;
         let n = dt / self.step;
-        if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() > 100_000.0 {
+        if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 || n.round() > 100_000.0 {
             return Err(ConfigError::Inconsistent {
                 field: "step".into(),
                 reason: format!(
-                    "the decision step dt = {dt} s is not a whole number (at most 100000) of \
+                    "the decision step dt = {dt} s is not a whole number (1 to 100000) of \
                      physics steps of {} s: choose a step that divides dt, e.g. 0.001",
                     self.step
                 ),

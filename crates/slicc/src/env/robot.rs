@@ -31,6 +31,8 @@ pub struct RobotProfile {
     pub length: f64,
     /// Footprint width (m).
     pub width: f64,
+    /// A round base (a disk of diameter `length`) rather than a box: its inertia and drawing.
+    pub round: bool,
     /// Largest torque one wheel motor can apply (N m).
     pub wheel_torque: f64,
     /// Time constant of each wheel's velocity loop (s): how fast a motor closes a speed error
@@ -66,6 +68,7 @@ impl RobotProfile {
             mass: 1.0,
             length: 0.138,
             width: 0.178,
+            round: false,
             wheel_torque: 1.4,
             motor_time_constant: 0.02,
             friction: 0.8,
@@ -90,6 +93,7 @@ impl RobotProfile {
             mass: 2.4,
             length: 0.351,
             width: 0.351,
+            round: true,
             wheel_torque: 1.0,
             motor_time_constant: 0.02,
             friction: 0.8,

@@ -47,7 +47,8 @@ pub fn standard_targets(trained: &TransportConfig) -> Vec<TransferTarget> {
     });
     for name in RobotProfile::NAMES {
         let robot = RobotProfile::named(name).expect("a built-in name");
-        if robot == source {
+        // The training robot (even an edited built-in of the same name) is the row above.
+        if robot.name == source.name {
             continue;
         }
         targets.push(TransferTarget {
@@ -177,9 +178,10 @@ pub fn markdown(rows: &[TransferRow]) -> String {
     s
 }
 
-/// Several runs' rows (one `(name, rows)` per run, the same targets in the same order) as a
-/// Markdown table per target: mean success ratio and reward over the runs, each run's
-/// success ratio, and the episodes that dropped the object.
+/// Several runs' rows (one `(name, rows)` per run) as a Markdown table per target, matched by
+/// target name in the first run's order (targets missing from a run are left out of its
+/// means): mean success ratio and reward over the runs, each run's success ratio, and the
+/// episodes that dropped the object.
 pub fn summary_markdown(runs: &[(String, Vec<TransferRow>)]) -> String {
     let mut s = String::from(
         "| target | runs | mean success ratio | per run | mean episode reward | dropped |\n\
@@ -188,8 +190,11 @@ pub fn summary_markdown(runs: &[(String, Vec<TransferRow>)]) -> String {
     let Some((_, first)) = runs.first() else {
         return s;
     };
-    for (k, row) in first.iter().enumerate() {
-        let rows: Vec<&TransferRow> = runs.iter().filter_map(|(_, r)| r.get(k)).collect();
+    for row in first {
+        let rows: Vec<&TransferRow> = runs
+            .iter()
+            .filter_map(|(_, r)| r.iter().find(|x| x.target == row.target))
+            .collect();
         let n = rows.len() as f64;
         let success = rows.iter().map(|r| r.report.success_ratio).sum::<f64>() / n;
         let reward = rows.iter().map(|r| r.report.reward_mean).sum::<f64>() / n;
