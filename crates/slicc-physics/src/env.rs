@@ -12,11 +12,9 @@
 
 use slicc::ConfigError;
 use slicc::env::dynamics::{Noise, RobotState, wrap_angle};
-use slicc::env::task::{TaskScorer, sample_start};
-use slicc::env::transport::{INTROSPECTIVE, PROSOCIAL, StepInfo};
-use slicc::env::{
-    AgentSpec, EnvError, Increment, MultiAgentEnv, StepStatus, TransportConfig, TransportTask,
-};
+use slicc::env::task::{self, TaskScorer, sample_start};
+use slicc::env::transport::StepInfo;
+use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TransportConfig, TransportTask};
 use slicc::rng::{self, Rng64, Stream};
 use slicc::state::{StateError, StateReader, StateWriter};
 
@@ -54,21 +52,9 @@ impl PhysicsEnv {
     /// kinematic task's, so both start their episodes from the same poses).
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
-        let n = config.actions.count();
         let world = RobotWorld::new(&config.physics, &[RobotState::default(); 2], None);
         Ok(Self {
-            agents: [
-                AgentSpec {
-                    name: "P",
-                    observation_size: 8,
-                    action_count: n,
-                },
-                AgentSpec {
-                    name: "I",
-                    observation_size: 4,
-                    action_count: n,
-                },
-            ],
+            agents: task::agent_specs(&config),
             config,
             world,
             commanded: [0.0; 2],
@@ -136,41 +122,14 @@ impl MultiAgentEnv for PhysicsEnv {
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        let own = |k: usize, out: &mut [f32]| {
-            for (o, v) in out.iter_mut().zip(self.observed[k].to_array()) {
-                *o = v as f32;
-            }
-        };
-        match agent {
-            // o^P = (s^P, s^I)
-            PROSOCIAL => {
-                own(PROSOCIAL, &mut out[..4]);
-                own(INTROSPECTIVE, &mut out[4..8]);
-            }
-            // o^I = s^I
-            _ => own(INTROSPECTIVE, &mut out[..4]),
-        }
+        task::observe(&self.observed, agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
         if self.done {
             return Err(EnvError::EpisodeOver);
         }
-        if actions.len() != 2 {
-            return Err(EnvError::WrongArity {
-                expected: 2,
-                got: actions.len(),
-            });
-        }
-        let set = self.config.actions;
-        let mut increments = [Increment::default(); 2];
-        for (k, &a) in actions.iter().enumerate() {
-            increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
-                agent: k,
-                action: a,
-                count: set.count(),
-            })?;
-        }
+        let increments = task::decode_joint_action(&self.config, actions)?;
         let scaling = self.config.physics.scaling;
         let v_max = self.config.v_max;
         for (k, inc) in increments.iter().enumerate() {

@@ -5,7 +5,7 @@
 //! simulator differ only in how they move the robots; they score a step the same way.
 
 use super::actions::Increment;
-use super::api::StepStatus;
+use super::api::{AgentSpec, EnvError, StepStatus};
 use super::config::TransportConfig;
 use super::dynamics::{RobotState, distance, wrap_angle};
 use super::reward::{self, RewardTerms};
@@ -122,4 +122,61 @@ pub fn sample_start(config: &TransportConfig, rng: &mut Rng64) -> [RobotState; 2
         };
     }
     robots
+}
+
+/// The two agents of the task: P observes both robots (8 values), I itself (4).
+pub fn agent_specs(config: &TransportConfig) -> [AgentSpec; 2] {
+    let n = config.actions.count();
+    [
+        AgentSpec {
+            name: "P",
+            observation_size: 8,
+            action_count: n,
+        },
+        AgentSpec {
+            name: "I",
+            observation_size: 4,
+            action_count: n,
+        },
+    ]
+}
+
+/// Checks a joint action and decodes each agent's action into its increment `(a^v, a^w)`.
+pub fn decode_joint_action(
+    config: &TransportConfig,
+    actions: &[usize],
+) -> Result<[Increment; 2], EnvError> {
+    if actions.len() != 2 {
+        return Err(EnvError::WrongArity {
+            expected: 2,
+            got: actions.len(),
+        });
+    }
+    let set = config.actions;
+    let mut increments = [Increment::default(); 2];
+    for (k, &a) in actions.iter().enumerate() {
+        increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
+            agent: k,
+            action: a,
+            count: set.count(),
+        })?;
+    }
+    Ok(increments)
+}
+
+/// Writes agent `agent`'s observation of the robots `[P, I]` into `out`: `o^P = (s^P, s^I)`,
+/// `o^I = s^I`.
+pub fn observe(robots: &[RobotState; 2], agent: usize, out: &mut [f32]) {
+    let own = |k: usize, out: &mut [f32]| {
+        for (o, v) in out.iter_mut().zip(robots[k].to_array()) {
+            *o = v as f32;
+        }
+    };
+    match agent {
+        PROSOCIAL => {
+            own(PROSOCIAL, &mut out[..4]);
+            own(INTROSPECTIVE, &mut out[4..8]);
+        }
+        _ => own(INTROSPECTIVE, &mut out[..4]),
+    }
 }

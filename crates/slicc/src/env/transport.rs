@@ -69,20 +69,8 @@ impl TransportEnv {
     /// before the first step.
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
-        let n = config.actions.count();
         Ok(Self {
-            agents: [
-                AgentSpec {
-                    name: "P",
-                    observation_size: 8,
-                    action_count: n,
-                },
-                AgentSpec {
-                    name: "I",
-                    observation_size: 4,
-                    action_count: n,
-                },
-            ],
+            agents: super::task::agent_specs(&config),
             config,
             robots: [RobotState::default(); 2],
             scorer: TaskScorer::default(),
@@ -159,44 +147,14 @@ impl MultiAgentEnv for TransportEnv {
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        match agent {
-            // o^P = (s^P, s^I)
-            PROSOCIAL => {
-                for (o, v) in out[..4].iter_mut().zip(self.robots[0].to_array()) {
-                    *o = v as f32;
-                }
-                for (o, v) in out[4..8].iter_mut().zip(self.robots[1].to_array()) {
-                    *o = v as f32;
-                }
-            }
-            // o^I = s^I
-            _ => {
-                for (o, v) in out[..4].iter_mut().zip(self.robots[1].to_array()) {
-                    *o = v as f32;
-                }
-            }
-        }
+        super::task::observe(&self.robots, agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
         if self.done {
             return Err(EnvError::EpisodeOver);
         }
-        if actions.len() != 2 {
-            return Err(EnvError::WrongArity {
-                expected: 2,
-                got: actions.len(),
-            });
-        }
-        let set = self.config.actions;
-        let mut increments = [Default::default(); 2];
-        for (k, &a) in actions.iter().enumerate() {
-            increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
-                agent: k,
-                action: a,
-                count: set.count(),
-            })?;
-        }
+        let increments = super::task::decode_joint_action(&self.config, actions)?;
         let (dt, v_max) = (self.config.dt, self.config.v_max);
         for (k, increment) in increments.iter().enumerate() {
             let noise = self.sample_noise();
