@@ -1,46 +1,10 @@
 //! The `slicc` binary end to end, as a user runs it: train, resume, eval, inspect, config, and
 //! the errors a user meets.
 
+mod common;
+
+use common::{fails, ok, read, root, scratch, slicc};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn slicc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slicc"))
-        .args(args)
-        .output()
-        .expect("the slicc binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = slicc(args);
-    assert!(
-        out.status.success(),
-        "slicc {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = slicc(args);
-    assert!(!out.status.success(), "slicc {args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(
-        !err.contains("panicked"),
-        "a panic is never an error message: {err}"
-    );
-    err
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("slicc-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn paper(file: &str) -> String {
     root()
@@ -78,10 +42,6 @@ fn train(dir: &Path, config: &str, episodes: &str, seed: &str) {
     ];
     args.extend(SMALL);
     ok(&args);
-}
-
-fn read(p: &Path) -> Vec<u8> {
-    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 #[test]

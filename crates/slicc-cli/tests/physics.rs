@@ -1,46 +1,10 @@
 //! The physics simulator through the `slicc` binary: training on it (`env.simulator =
 //! "physics"`), resuming, and `slicc transfer` with its table, files and renders.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn slicc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slicc"))
-        .args(args)
-        .output()
-        .expect("the slicc binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = slicc(args);
-    assert!(
-        out.status.success(),
-        "slicc {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = slicc(args);
-    assert!(!out.status.success(), "slicc {args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(
-        !err.contains("panicked"),
-        "a panic is never an error message: {err}"
-    );
-    err
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("slicc-physics-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn read(p: &Path) -> Vec<u8> {
-    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
+use common::{fails, ok, read, scratch, slicc};
+use std::path::Path;
 
 const PHYSICS: [&str; 12] = [
     "--set",
