@@ -93,7 +93,9 @@ pub struct RunConfig {
     pub seed: u64,
     /// Training episodes `M` of Algorithm 1.
     pub episodes: usize,
-    /// The task.
+    /// The task: a table, or just a simulator's name (`env = "physics"`: the defaults on
+    /// that simulator).
+    #[serde(deserialize_with = "crate::env::config::simulator_or_table")]
     pub env: TransportConfig,
     /// The Q-learning updates.
     pub learn: LearnConfig,
@@ -255,8 +257,10 @@ impl RunConfig {
             }
             node = table.get_mut(*part).expect("checked above");
         }
-        // A robot profile may be replaced by a built-in's name (`env.physics.robot=kobuki`).
-        if node.is_table() && !(key == "env.physics.robot" && value.is_str()) {
+        // A few tables may be replaced by a name: the task by a simulator's (`env=physics`), a
+        // robot profile by a built-in's (`env.physics.robot=kobuki`).
+        let named = matches!(key, "env" | "env.physics.robot") && value.is_str();
+        if node.is_table() && !named {
             return Err(fail(format!(
                 "`{key}` is a table; set one of its fields, e.g. {key}.<field>=..."
             )));
