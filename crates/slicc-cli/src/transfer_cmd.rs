@@ -52,6 +52,9 @@ pub struct TransferArgs {
     /// Print the rows as JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Runs evaluated at once, one per thread (results do not depend on it).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
@@ -69,23 +72,66 @@ pub fn run(a: TransferArgs) -> CliResult {
             return Err("several --run directories need an --out directory for the summary".into());
         }
     };
-    let mut results = Vec::new();
+    // Each run's output directory: its own name (made unique) under --out when there are several.
     let mut used = std::collections::HashSet::new();
-    for run_dir in &a.run {
-        let out = if several {
+    let outs: Vec<PathBuf> = a
+        .run
+        .iter()
+        .enumerate()
+        .map(|(k, run_dir)| {
+            if !several {
+                return base.clone();
+            }
             let mut name = run_dir
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "run".into());
             if !used.insert(name.clone()) {
-                name = format!("{name}-{}", results.len() + 1);
+                name = format!("{name}-{}", k + 1);
                 used.insert(name.clone());
             }
             base.join(&name)
-        } else {
-            base.clone()
-        };
-        let rows = transfer_one(run_dir, &out, &a)?;
+        })
+        .collect();
+
+    let bar = if a.quiet || a.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(0)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} targets, {elapsed} {msg}")
+            .expect("a valid template"),
+    );
+    // Runs are independent: `--jobs` threads take them in turn; the output keeps run order.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: Vec<std::sync::Mutex<Option<Result<(Vec<TransferRow>, String), String>>>> =
+        a.run.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..a.jobs.clamp(1, a.run.len()) {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if k >= a.run.len() {
+                        break;
+                    }
+                    let result =
+                        transfer_one(&a.run[k], &outs[k], &a, &bar).map_err(|e| e.to_string());
+                    *done[k].lock().expect("no thread panicked") = Some(result);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let mut results = Vec::new();
+    for (run_dir, slot) in a.run.iter().zip(done) {
+        let (rows, text) = slot
+            .into_inner()
+            .expect("no thread panicked")
+            .expect("every run was taken")?;
+        if !a.json {
+            print!("{text}");
+        }
         results.push((run_dir.display().to_string(), rows));
     }
     if several {
@@ -118,12 +164,14 @@ pub fn run(a: TransferArgs) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Evaluates one run on every target, writing its files into `out`.
+/// Evaluates one run on every target, writing its files into `out`; returns the rows and the
+/// table to print.
 fn transfer_one(
     run_dir: &std::path::Path,
     out: &std::path::Path,
     a: &TransferArgs,
-) -> Result<Vec<TransferRow>, Box<dyn std::error::Error>> {
+    bar: &ProgressBar,
+) -> Result<(Vec<TransferRow>, String), Box<dyn std::error::Error>> {
     let (config, mut learner) = load_trained(run_dir)?;
     let seed = a.seed.unwrap_or(config.seed);
     let mut varied = config.clone();
@@ -145,15 +193,7 @@ fn transfer_one(
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
 
-    let bar = if a.quiet || a.json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(targets.len() as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} targets, {elapsed} {msg}")
-            .expect("a valid template"),
-    );
+    bar.inc_length(targets.len() as u64);
     let mut rows: Vec<TransferRow> = Vec::new();
     for target in &targets {
         bar.set_message(format!("{}: {}", run_dir.display(), target.name));
@@ -169,7 +209,6 @@ fn transfer_one(
         rows.push(row);
         bar.inc(1);
     }
-    bar.finish_and_clear();
 
     let table = transfer::markdown(&rows);
     let changes = if a.set.is_empty() {
@@ -190,13 +229,10 @@ fn transfer_one(
         let path = out.join(name);
         write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    if !a.json {
-        print!("{heading}{table}");
-        println!(
-            "\nwritten: {} (transfer.md, transfer.csv, trajectory-<target>.csv; draw one with \
-             `slicc render --trajectory FILE --robot NAME --out FILE.svg`)\n",
-            out.display()
-        );
-    }
-    Ok(rows)
+    let text = format!(
+        "{heading}{table}\nwritten: {} (transfer.md, transfer.csv, trajectory-<target>.csv; draw \
+         one with `slicc render --trajectory FILE --robot NAME --out FILE.svg`)\n\n",
+        out.display()
+    );
+    Ok((rows, text))
 }
