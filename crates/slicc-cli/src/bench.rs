@@ -186,14 +186,13 @@ pub fn run(a: BenchArgs) -> CliResult {
     });
     row("env step", t_env, None);
     // The same step on the physics simulator (Burger, 1 ms physics steps under the 0.1 s
-    // decision step): 100 rapier steps with three bodies and two joints.
-    let mut physics = slicc::env::build_task(
-        &TransportConfig {
-            simulator: slicc::env::Simulator::Physics,
-            ..env_config.clone()
-        },
-        0,
-    )?;
+    // decision step): rapier steps with three bodies and two joints.
+    let physics_config = TransportConfig {
+        simulator: slicc::env::Simulator::Physics,
+        ..env_config.clone()
+    };
+    let substeps = physics_config.physics.substeps(physics_config.dt);
+    let mut physics = slicc::env::build_task(&physics_config, 0)?;
     physics.reset(None);
     let mut k = 0usize;
     let t_physics = time(a.samples.min(200), || {
@@ -206,7 +205,11 @@ pub fn run(a: BenchArgs) -> CliResult {
         }
         k += 1;
     });
-    row("physics env step (100 substeps)", t_physics, None);
+    row(
+        &format!("physics env step ({substeps} substeps)"),
+        t_physics,
+        None,
+    );
 
     // A filled replay buffer and a sampled batch of real transitions.
     let mut replay = ReplayBuffer::new(learn.replay_capacity, [8, 4]);

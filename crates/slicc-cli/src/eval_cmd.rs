@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use slicc::train::eval::{TRAJECTORY_HEADER, evaluate};
+use slicc::train::eval::{evaluate, trajectory_csv};
 use slicc::train::run::load_trained;
 
 use crate::CliResult;
@@ -38,11 +38,7 @@ pub fn run(a: EvalArgs) -> CliResult {
     let seed = a.seed.unwrap_or(config.seed);
     let (report, trajectory) = evaluate(&config.env, learner.as_mut(), a.episodes, seed)?;
     if let Some(path) = &a.trajectory {
-        let mut text = format!("{TRAJECTORY_HEADER}\n");
-        for (t, step) in trajectory.iter().enumerate() {
-            text.push_str(&step.csv(t + 1, &config.env.actions));
-            text.push('\n');
-        }
+        let text = trajectory_csv(&trajectory, &config.env.actions);
         slicc::fsio::write_atomic(path, text.as_bytes())
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }

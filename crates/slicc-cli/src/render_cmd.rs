@@ -1,4 +1,5 @@
-//! `slicc render`: draw an episode top-down from a trajectory CSV (`slicc eval --trajectory`),
+//! `slicc render`: draw an episode top-down from a trajectory CSV (`slicc eval --trajectory`
+//! or `slicc transfer`),
 //! as an SVG still (trails, footprints every few steps, the object, the target heading) or an
 //! animated GIF.
 
@@ -16,7 +17,7 @@ use crate::CliResult;
 /// along the way; `.gif` an animation.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// A trajectory CSV written by `slicc eval --trajectory`.
+    /// A trajectory CSV written by `slicc eval --trajectory` or `slicc transfer`.
     #[arg(long, value_name = "FILE")]
     trajectory: PathBuf,
     /// Output file: .svg or .png (still) or .gif (animation).
@@ -28,8 +29,9 @@ pub struct RenderArgs {
     /// Draw every Nth step (footprints in the still, frames in the animation).
     #[arg(long, default_value_t = 10)]
     every: usize,
-    /// Robot whose footprint to draw: burger, kobuki or locobot.
-    #[arg(long, default_value = "burger")]
+    /// Robot whose footprint to draw.
+    #[arg(long, default_value = "burger",
+          value_parser = clap::builder::PossibleValuesParser::new(slicc::env::RobotProfile::NAMES))]
     robot: String,
     /// The object's length σ (m), to draw it at its own pose when the trajectory has one
     /// (physics); otherwise the object is drawn from robot to robot.
@@ -70,7 +72,7 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
     let col = |name: &str| {
         header.iter().position(|h| *h == name).ok_or_else(|| {
             format!(
-                "{}: no column `{name}`: is this a trajectory from `slicc eval --trajectory`?",
+                "{}: no column `{name}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?",
                 path.display()
             )
         })
@@ -282,16 +284,8 @@ fn still<DB: DrawingBackend>(
 
 pub fn run(a: RenderArgs) -> CliResult {
     crate::plots::register_font();
-    let robot = slicc::env::RobotProfile::named(&a.robot).ok_or_else(|| {
-        format!(
-            "--robot {}: not a built-in robot; use one of {}",
-            a.robot,
-            slicc::env::RobotProfile::NAMES.join(", ")
-        )
-    })?;
-    if !(a.sigma.is_finite() && a.sigma > 0.0) {
-        return Err(format!("--sigma {}: must be a length > 0 (m)", a.sigma).into());
-    }
+    let robot = slicc::env::RobotProfile::named(&a.robot).expect("clap checked the name");
+    slicc::error::check::positive("--sigma", a.sigma)?;
     let style = Style {
         target: a.target_heading,
         footprint: (robot.length, robot.width, robot.round),

@@ -8,7 +8,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use slicc::experiment::transfer::{self, TransferRow};
 use slicc::fsio::write_atomic;
-use slicc::train::eval::TRAJECTORY_HEADER;
+use slicc::train::eval::trajectory_csv;
 use slicc::train::run::load_trained;
 
 use crate::CliResult;
@@ -104,31 +104,13 @@ pub fn run(a: TransferArgs) -> CliResult {
             .expect("a valid template"),
     );
     // Runs are independent: `--jobs` threads take them in turn; the output keeps run order.
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let done: Vec<std::sync::Mutex<Option<Result<(Vec<TransferRow>, String), String>>>> =
-        a.run.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..a.jobs.clamp(1, a.run.len()) {
-            scope.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    if k >= a.run.len() {
-                        break;
-                    }
-                    let result =
-                        transfer_one(&a.run[k], &outs[k], &a, &bar).map_err(|e| e.to_string());
-                    *done[k].lock().expect("no thread panicked") = Some(result);
-                }
-            });
-        }
+    let done = slicc::experiment::sweep::parallel_map(a.run.len(), a.jobs, |k| {
+        transfer_one(&a.run[k], &outs[k], &a, &bar).map_err(|e| e.to_string())
     });
     bar.finish_and_clear();
     let mut results = Vec::new();
-    for (run_dir, slot) in a.run.iter().zip(done) {
-        let (rows, text) = slot
-            .into_inner()
-            .expect("no thread panicked")
-            .expect("every run was taken")?;
+    for (run_dir, result) in a.run.iter().zip(done) {
+        let (rows, text) = result?;
         if !a.json {
             print!("{text}");
         }
@@ -199,11 +181,7 @@ fn transfer_one(
         bar.set_message(format!("{}: {}", run_dir.display(), target.name));
         let (row, trajectory) =
             transfer::evaluate_target(target, &config.env, learner.as_mut(), a.episodes, seed)?;
-        let mut text = format!("{TRAJECTORY_HEADER}\n");
-        for (t, step) in trajectory.iter().enumerate() {
-            text.push_str(&step.csv(t + 1, &config.env.actions));
-            text.push('\n');
-        }
+        let text = trajectory_csv(&trajectory, &config.env.actions);
         let path = out.join(format!("trajectory-{}.csv", target.name));
         write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
         rows.push(row);

@@ -44,7 +44,7 @@ pub struct DiffDrive {
 pub fn inertia(profile: &RobotProfile) -> f64 {
     let p = profile;
     if p.round {
-        let r = p.length.max(p.width) / 2.0;
+        let r = p.length / 2.0;
         p.mass * r * r / 2.0
     } else {
         p.mass * (p.length * p.length + p.width * p.width) / 12.0

@@ -67,11 +67,6 @@ impl PhysicsEnv {
         })
     }
 
-    /// The world (bodies, drives), for tests and inspection.
-    pub fn world(&self) -> &RobotWorld {
-        &self.world
-    }
-
     /// Places the robots at `robots` (at rest, the object between them) and starts an episode.
     pub fn set_robots(&mut self, robots: [RobotState; 2]) {
         self.world = RobotWorld::new(&self.config.physics, &robots, Some(self.config.sigma));

@@ -69,8 +69,6 @@ impl RobotWorld {
             ..PhysicsWorld::default()
         };
         world.integration_parameters.dt = config.step as f32;
-        let p = &config.robot;
-        let inertia = crate::drive::inertia(p);
         let payload = if object_length.is_some() {
             config.object_mass / 2.0
         } else {
@@ -79,19 +77,17 @@ impl RobotWorld {
         let robots = poses
             .iter()
             .map(|s| {
+                let drive = DiffDrive::new(&config.robot, payload, config.step);
                 let body = RigidBodyBuilder::dynamic()
                     .translation(vector(s.x, s.y))
                     .rotation(s.theta as f32)
                     .additional_mass_properties(MassProperties::new(
                         Vector::ZERO,
-                        p.mass as f32,
-                        inertia as f32,
+                        drive.mass() as f32,
+                        drive.inertia() as f32,
                     ))
                     .can_sleep(false);
-                (
-                    world.insert_body(body),
-                    DiffDrive::new(p, payload, config.step),
-                )
+                (world.insert_body(body), drive)
             })
             .collect::<Vec<_>>();
         let object = object_length.map(|length| {
@@ -129,19 +125,9 @@ impl RobotWorld {
         }
     }
 
-    /// Number of robots.
-    pub fn robot_count(&self) -> usize {
-        self.robots.len()
-    }
-
     /// Gives robot `k`'s driver a command (clamped to its top speeds).
     pub fn command(&mut self, k: usize, twist: Twist) {
         self.robots[k].1.command(twist);
-    }
-
-    /// Robot `k`'s drive (its smoothed command, profile).
-    pub fn drive(&self, k: usize) -> &DiffDrive {
-        &self.robots[k].1
     }
 
     /// Advances the world by one physics step: each robot's driver slews, its wheels' grip

@@ -191,16 +191,12 @@ fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
     );
     assert_eq!(c.env.physics.robot.mass, 3.0);
     c.validate().unwrap();
-    // The shorthand: `env = "physics"` is every task default on the physics simulator.
-    let short = RunConfig::from_toml("env = \"physics\"", "short.toml").unwrap();
-    assert_eq!(short.env.simulator, Simulator::Physics);
-    assert_eq!(short.env.physics, slicc::env::PhysicsConfig::default());
-    let set = RunConfig::default().with_override("env=physics").unwrap();
-    assert_eq!(set, short);
-    let err = RunConfig::from_toml("env = \"gazebo\"", "bad.toml")
+    // The task is a table: `env=physics` would replace it all, and is refused with the fix.
+    let err = RunConfig::default()
+        .with_override("env=physics")
         .unwrap_err()
         .to_string();
-    assert!(err.contains("bad.toml") && err.contains("physics"), "{err}");
+    assert!(err.contains("env.<field>"), "{err}");
     let err = RunConfig::default()
         .with_override("env.physics.robot=roomba")
         .unwrap_err()

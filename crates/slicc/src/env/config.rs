@@ -187,37 +187,9 @@ impl Default for EpisodeConfig {
     }
 }
 
-/// Deserialises the task from a table, or from a simulator's name alone (`"kinematic"`,
-/// `"physics"`), meaning every default on that simulator.
-pub fn simulator_or_table<'de, D: serde::Deserializer<'de>>(
-    d: D,
-) -> Result<TransportConfig, D::Error> {
-    use serde::de::{self, MapAccess, Visitor};
-    struct SimulatorOrTable;
-    impl<'de> Visitor<'de> for SimulatorOrTable {
-        type Value = TransportConfig;
-        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-            write!(
-                f,
-                "a simulator (\"kinematic\" or \"physics\") or a table of task fields"
-            )
-        }
-        fn visit_str<E: de::Error>(self, name: &str) -> Result<TransportConfig, E> {
-            let simulator = Simulator::deserialize(de::value::StrDeserializer::<E>::new(name))?;
-            Ok(TransportConfig {
-                simulator,
-                ..TransportConfig::default()
-            })
-        }
-        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<TransportConfig, A::Error> {
-            TransportConfig::deserialize(de::value::MapAccessDeserializer::new(map))
-        }
-    }
-    d.deserialize_any(SimulatorOrTable)
-}
-
 impl TransportConfig {
-    /// Checks every field; the error names the field (dotted path) and its allowed range.
+    /// Checks every field (the `physics` block only when `simulator = "physics"`); the error
+    /// names the field (dotted path) and its allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check::positive("dt", self.dt)?;
         check::positive("v_max", self.v_max)?;

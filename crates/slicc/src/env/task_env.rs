@@ -45,7 +45,7 @@ impl TransportTask for TransportEnv {
     }
 }
 
-/// Builds a physics environment from a (validated) config and a seed.
+/// Builds a physics environment from a config (which it validates) and a seed.
 pub type PhysicsBuilder = fn(&TransportConfig, u64) -> Result<Box<dyn TransportTask>, ConfigError>;
 
 static PHYSICS: OnceLock<PhysicsBuilder> = OnceLock::new();
@@ -56,20 +56,12 @@ pub fn install_physics(builder: PhysicsBuilder) {
     let _ = PHYSICS.set(builder);
 }
 
-/// Whether a physics simulator is registered in this process.
-pub fn physics_available() -> bool {
-    PHYSICS.get().is_some()
-}
-
 /// The environment `config.simulator` asks for, its randomness streams from `seed`.
 pub fn build(config: &TransportConfig, seed: u64) -> Result<Box<dyn TransportTask>, ConfigError> {
     match config.simulator {
         Simulator::Kinematic => Ok(Box::new(TransportEnv::new(config.clone(), seed)?)),
         Simulator::Physics => match PHYSICS.get() {
-            Some(builder) => {
-                config.validate()?;
-                builder(config, seed)
-            }
+            Some(builder) => builder(config, seed),
             None => Err(ConfigError::Inconsistent {
                 field: "env.simulator".into(),
                 reason: "\"physics\" needs the slicc-physics crate, which this program does \

@@ -66,9 +66,43 @@ pub fn band(per_seed: &[Vec<f64>], resamples: usize, rng: &mut Rng64) -> Band {
     b
 }
 
+/// The 95% Wilson score interval of `successes` out of `n` (sensible at 0 and n, unlike the
+/// normal approximation).
+pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054f64;
+    let n = n as f64;
+    let p = successes as f64 / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_interval_matches_hand_values() {
+        // 0 of 10: [0, z²/(n+z²)] = [0, 0.2775]; 5 of 10: 0.5 ± 0.2634 -> [0.2366, 0.7634].
+        let (lo, hi) = wilson_interval(0, 10);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 0.27753).abs() < 1e-4, "{hi}");
+        let (lo, hi) = wilson_interval(5, 10);
+        assert!(
+            (lo - 0.23659).abs() < 1e-4 && (hi - 0.76341).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = wilson_interval(10, 10);
+        assert!(
+            (lo - 0.72247).abs() < 1e-4 && (hi - 1.0).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+    }
+
     use crate::rng::{Stream, stream};
 
     #[test]

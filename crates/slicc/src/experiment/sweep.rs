@@ -186,19 +186,28 @@ pub fn execute(
     jobs: usize,
     on_episode: &(dyn Fn(usize, &EpisodeRecord) + Sync),
 ) -> Vec<Result<Start, RunError>> {
+    parallel_map(sweep.runs.len(), jobs, |i| {
+        run_one(&sweep.runs[i], |rec| on_episode(i, rec))
+    })
+}
+
+/// `f(0), f(1), ..., f(n - 1)` computed on `jobs` threads, each taking the next index when it
+/// is free; the results come back in index order, so they do not depend on `jobs`.
+pub fn parallel_map<T: Send>(n: usize, jobs: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Start, RunError>>>> =
-        Mutex::new((0..sweep.runs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
     std::thread::scope(|s| {
-        for _ in 0..jobs.max(1).min(sweep.runs.len().max(1)) {
+        for _ in 0..jobs.max(1).min(n.max(1)) {
             s.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(run) = sweep.runs.get(i) else { break };
-                    let outcome = run_one(run, |rec| on_episode(i, rec));
+                    if i >= n {
+                        break;
+                    }
+                    let value = f(i);
                     results
                         .lock()
-                        .expect("no worker panics while holding the lock")[i] = Some(outcome);
+                        .expect("no worker panics while holding the lock")[i] = Some(value);
                 }
             });
         }
@@ -207,6 +216,6 @@ pub fn execute(
         .into_inner()
         .expect("workers finished")
         .into_iter()
-        .map(|r| r.expect("every run was executed"))
+        .map(|r| r.expect("every index was computed"))
         .collect()
 }

@@ -7,6 +7,7 @@
 
 use serde::Serialize;
 
+use super::stats::{mean, wilson_interval};
 use crate::env::{RobotProfile, Scaling, Simulator, TransportConfig};
 use crate::learn::Learner;
 use crate::train::eval::{EvalError, EvalReport, TrajectoryStep, evaluate};
@@ -94,21 +95,6 @@ pub struct TransferRow {
     pub report: EvalReport,
 }
 
-/// The 95% Wilson score interval of `successes` out of `n` (sensible at 0 and n, unlike the
-/// normal approximation).
-pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let z = 1.959_963_984_540_054f64;
-    let n = n as f64;
-    let p = successes as f64 / n;
-    let denom = 1.0 + z * z / n;
-    let centre = (p + z * z / (2.0 * n)) / denom;
-    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
-    ((centre - half).max(0.0), (centre + half).min(1.0))
-}
-
 /// Evaluates `learner` greedily on `target` for `episodes` episodes from the evaluation stream
 /// of `seed`, returning the row and the first episode's trajectory.
 pub fn evaluate_target(
@@ -121,25 +107,16 @@ pub fn evaluate_target(
     let (report, trajectory) = evaluate(&target.env, learner, episodes, seed)?;
     let (success_low, success_high) = wilson_interval(report.successes, report.episodes);
     let env = &target.env;
-    let physics = env.simulator == Simulator::Physics;
+    let (robot, scaling) = match env.simulator {
+        Simulator::Physics => (env.physics.robot.name.clone(), env.physics.scaling),
+        Simulator::Kinematic => ("-".into(), Scaling::NONE),
+    };
     let row = TransferRow {
         target: target.name.clone(),
         simulator: env.simulator.name(),
-        robot: if physics {
-            env.physics.robot.name.clone()
-        } else {
-            "-".into()
-        },
-        scale_linear: if physics {
-            env.physics.scaling.linear
-        } else {
-            1.0
-        },
-        scale_angular: if physics {
-            env.physics.scaling.angular
-        } else {
-            1.0
-        },
+        robot,
+        scale_linear: scaling.linear,
+        scale_angular: scaling.angular,
         trained_here: env == trained,
         success_low,
         success_high,
@@ -195,9 +172,18 @@ pub fn summary_markdown(runs: &[(String, Vec<TransferRow>)]) -> String {
             .iter()
             .filter_map(|(_, r)| r.iter().find(|x| x.target == row.target))
             .collect();
-        let n = rows.len() as f64;
-        let success = rows.iter().map(|r| r.report.success_ratio).sum::<f64>() / n;
-        let reward = rows.iter().map(|r| r.report.reward_mean).sum::<f64>() / n;
+        let success = mean(
+            &rows
+                .iter()
+                .map(|r| r.report.success_ratio)
+                .collect::<Vec<_>>(),
+        );
+        let reward = mean(
+            &rows
+                .iter()
+                .map(|r| r.report.reward_mean)
+                .collect::<Vec<_>>(),
+        );
         let per_run: Vec<String> = rows
             .iter()
             .map(|r| format!("{:.2}", r.report.success_ratio))
@@ -256,24 +242,6 @@ pub fn csv(rows: &[TransferRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wilson_interval_matches_hand_values() {
-        // 0 of 10: [0, z²/(n+z²)] = [0, 0.2775]; 5 of 10: 0.5 ± 0.2634 -> [0.2366, 0.7634].
-        let (lo, hi) = wilson_interval(0, 10);
-        assert_eq!(lo, 0.0);
-        assert!((hi - 0.27753).abs() < 1e-4, "{hi}");
-        let (lo, hi) = wilson_interval(5, 10);
-        assert!(
-            (lo - 0.23659).abs() < 1e-4 && (hi - 0.76341).abs() < 1e-4,
-            "{lo} {hi}"
-        );
-        let (lo, hi) = wilson_interval(10, 10);
-        assert!(
-            (lo - 0.72247).abs() < 1e-4 && (hi - 1.0).abs() < 1e-12,
-            "{lo} {hi}"
-        );
-    }
 
     #[test]
     fn standard_targets_cover_every_robot_scaled_and_not() {

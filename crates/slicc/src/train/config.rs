@@ -93,9 +93,7 @@ pub struct RunConfig {
     pub seed: u64,
     /// Training episodes `M` of Algorithm 1.
     pub episodes: usize,
-    /// The task: a table, or just a simulator's name (`env = "physics"`: the defaults on
-    /// that simulator).
-    #[serde(deserialize_with = "crate::env::config::simulator_or_table")]
+    /// The task.
     pub env: TransportConfig,
     /// The Q-learning updates.
     pub learn: LearnConfig,
@@ -257,13 +255,16 @@ impl RunConfig {
             }
             node = table.get_mut(*part).expect("checked above");
         }
-        // A few tables may be replaced by a name: the task by a simulator's (`env=physics`), a
-        // robot profile by a built-in's (`env.physics.robot=kobuki`).
-        let named = matches!(key, "env" | "env.physics.robot") && value.is_str();
-        if node.is_table() && !named {
-            return Err(fail(format!(
-                "`{key}` is a table; set one of its fields, e.g. {key}.<field>=..."
-            )));
+        // A table replaced by a plain value is kept only where the field's deserialiser takes
+        // one (a robot profile by a built-in's name: `env.physics.robot=kobuki`).
+        if node.is_table() && !value.is_table() {
+            *node = value;
+            return root.try_into::<Self>().map_err(|e| {
+                fail(format!(
+                    "`{key}` is a table; set one of its fields, e.g. {key}.<field>=... ({})",
+                    e.message().trim_end()
+                ))
+            });
         }
         // Integers may be given where floats are expected (`env.dt=1`).
         *node = match (&*node, value) {

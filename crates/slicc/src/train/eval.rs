@@ -151,6 +151,16 @@ pub enum EvalError {
     Episode(#[from] EpisodeError),
 }
 
+/// A recorded episode as CSV: the header, then one line per step.
+pub fn trajectory_csv(steps: &[TrajectoryStep], actions: &crate::env::ActionSet) -> String {
+    let mut text = format!("{TRAJECTORY_HEADER}\n");
+    for (t, step) in steps.iter().enumerate() {
+        text.push_str(&step.csv(t + 1, actions));
+        text.push('\n');
+    }
+    text
+}
+
 impl TrajectoryStep {
     /// The CSV line for step `t` (1-based), with action names from `actions`.
     pub fn csv(&self, t: usize, names: &crate::env::ActionSet) -> String {

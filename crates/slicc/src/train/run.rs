@@ -483,8 +483,8 @@ pub fn save_weights(path: &Path, learner: &dyn Learner) -> Result<(), WeightsErr
 /// A trained run loaded for evaluation: its config and its learner with the saved weights.
 pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunError> {
     let config = RunConfig::load(&dir.join(files::CONFIG), &[])?;
-    let env = crate::env::build_task(&config.env, config.seed)?;
-    let mut learner = crate::learn::build(config.learner, &config.learn, env.agents(), config.seed);
+    let agents = crate::env::task::agent_specs(&config.env);
+    let mut learner = crate::learn::build(config.learner, &config.learn, &agents, config.seed);
     let weights = dir.join(files::WEIGHTS);
     {
         let mut nets = learner.networks_mut();
