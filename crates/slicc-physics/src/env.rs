@@ -11,11 +11,11 @@
 //! measurement noise (in the kinematic task the same noise enters the dynamics).
 
 use slicc::ConfigError;
-use slicc::env::dynamics::{Noise, RobotState, wrap_angle};
-use slicc::env::task::{self, TaskScorer, sample_start};
+use slicc::env::dynamics::{RobotState, wrap_angle};
+use slicc::env::task::{self, EnvRngs, TaskScorer, sample_start};
 use slicc::env::transport::StepInfo;
 use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TransportConfig, TransportTask};
-use slicc::rng::{self, Rng64, Stream};
+
 use slicc::state::{StateError, StateReader, StateWriter};
 
 use crate::drive::Twist;
@@ -34,8 +34,7 @@ pub struct PhysicsEnv {
     observed: [RobotState; 2],
     scorer: TaskScorer,
     done: bool,
-    init_rng: Rng64,
-    noise_rng: Rng64,
+    rngs: EnvRngs,
 }
 
 impl std::fmt::Debug for PhysicsEnv {
@@ -62,8 +61,7 @@ impl PhysicsEnv {
             observed: [RobotState::default(); 2],
             scorer: TaskScorer::default(),
             done: true,
-            init_rng: rng::stream(seed, Stream::EnvInit),
-            noise_rng: rng::stream(seed, Stream::EnvNoise),
+            rngs: EnvRngs::new(seed),
         })
     }
 
@@ -82,14 +80,7 @@ impl PhysicsEnv {
             let mut s = self.world.body(k).robot_state();
             s.v /= k_v;
             self.robots[k] = s;
-            let n = self.config.noise;
-            let r = &mut self.noise_rng;
-            let noise = Noise {
-                x: rng::gaussian(r, n.x),
-                y: rng::gaussian(r, n.y),
-                theta: rng::gaussian(r, n.theta),
-                v: rng::gaussian(r, n.v),
-            };
+            let noise = self.rngs.noise(&self.config.noise);
             self.observed[k] = RobotState {
                 x: s.x + noise.x,
                 y: s.y + noise.y,
@@ -109,10 +100,9 @@ impl MultiAgentEnv for PhysicsEnv {
 
     fn reset(&mut self, seed: Option<u64>) {
         if let Some(seed) = seed {
-            self.init_rng = rng::stream(seed, Stream::EnvInit);
-            self.noise_rng = rng::stream(seed, Stream::EnvNoise);
+            self.rngs = EnvRngs::new(seed);
         }
-        let start = sample_start(&self.config, &mut self.init_rng);
+        let start = sample_start(&self.config, &mut self.rngs.init);
         self.set_robots(start);
     }
 
@@ -168,13 +158,10 @@ impl TransportTask for PhysicsEnv {
     }
 
     fn save_state(&self, w: &mut StateWriter) {
-        w.value("rng.env_init", &self.init_rng);
-        w.value("rng.env_noise", &self.noise_rng);
+        self.rngs.save(w);
     }
 
     fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.init_rng = r.value("rng.env_init")?;
-        self.noise_rng = r.value("rng.env_noise")?;
-        Ok(())
+        self.rngs.load(r)
     }
 }

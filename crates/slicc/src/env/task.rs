@@ -6,11 +6,14 @@
 
 use super::actions::Increment;
 use super::api::{AgentSpec, EnvError, StepStatus};
+use super::config::NoiseConfig;
 use super::config::TransportConfig;
+use super::dynamics::Noise;
 use super::dynamics::{RobotState, distance, wrap_angle};
 use super::reward::{self, RewardTerms};
 use super::transport::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
-use crate::rng::{self, Rng64};
+use crate::rng::{self, Rng64, Stream};
+use crate::state::{StateError, StateReader, StateWriter};
 
 /// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
 /// formation has held so far (success condition 1), and the last step's diagnostics.
@@ -178,5 +181,48 @@ pub fn observe(robots: &[RobotState; 2], agent: usize, out: &mut [f32]) {
             own(INTROSPECTIVE, &mut out[4..8]);
         }
         _ => own(INTROSPECTIVE, &mut out[..4]),
+    }
+}
+
+/// The task's two randomness streams, the same for every simulator: start poses and noise.
+#[derive(Debug, Clone)]
+pub struct EnvRngs {
+    /// Initial states (`Stream::EnvInit`).
+    pub init: Rng64,
+    /// Noise (`Stream::EnvNoise`).
+    pub noise: Rng64,
+}
+
+impl EnvRngs {
+    /// Both streams of `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self {
+            init: rng::stream(seed, Stream::EnvInit),
+            noise: rng::stream(seed, Stream::EnvNoise),
+        }
+    }
+
+    /// One draw of the four noise terms `(ε_x, ε_y, ε_θ, ε_v)`, in that order.
+    pub fn noise(&mut self, n: &NoiseConfig) -> Noise {
+        let r = &mut self.noise;
+        Noise {
+            x: rng::gaussian(r, n.x),
+            y: rng::gaussian(r, n.y),
+            theta: rng::gaussian(r, n.theta),
+            v: rng::gaussian(r, n.v),
+        }
+    }
+
+    /// Saves both generators' states.
+    pub fn save(&self, w: &mut StateWriter) {
+        w.value("rng.env_init", &self.init);
+        w.value("rng.env_noise", &self.noise);
+    }
+
+    /// Restores what [`EnvRngs::save`] saved.
+    pub fn load(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.init = r.value("rng.env_init")?;
+        self.noise = r.value("rng.env_noise")?;
+        Ok(())
     }
 }

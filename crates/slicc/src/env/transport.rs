@@ -5,9 +5,9 @@ use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
 use super::config::TransportConfig;
 use super::dynamics::{Noise, RobotState};
 use super::reward::RewardTerms;
-use super::task::TaskScorer;
+use super::task::{EnvRngs, TaskScorer};
 use crate::error::ConfigError;
-use crate::rng::{self, Rng64, Stream};
+
 use crate::state::{StateError, StateReader, StateWriter};
 
 /// Index of the prosocial agent in joint actions, rewards and observations.
@@ -60,8 +60,7 @@ pub struct TransportEnv {
     robots: [RobotState; 2],
     scorer: TaskScorer,
     done: bool,
-    init_rng: Rng64,
-    noise_rng: Rng64,
+    rngs: EnvRngs,
 }
 
 impl TransportEnv {
@@ -75,27 +74,22 @@ impl TransportEnv {
             robots: [RobotState::default(); 2],
             scorer: TaskScorer::default(),
             done: true,
-            init_rng: rng::stream(seed, Stream::EnvInit),
-            noise_rng: rng::stream(seed, Stream::EnvNoise),
+            rngs: EnvRngs::new(seed),
         })
     }
 
     fn reseed(&mut self, seed: u64) {
-        self.init_rng = rng::stream(seed, Stream::EnvInit);
-        self.noise_rng = rng::stream(seed, Stream::EnvNoise);
+        self.rngs = EnvRngs::new(seed);
     }
 
     /// Saves the generator states (between episodes, that is all the environment's state).
     pub fn save_state(&self, w: &mut StateWriter) {
-        w.value("rng.env_init", &self.init_rng);
-        w.value("rng.env_noise", &self.noise_rng);
+        self.rngs.save(w);
     }
 
     /// Restores what [`TransportEnv::save_state`] saved.
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.init_rng = r.value("rng.env_init")?;
-        self.noise_rng = r.value("rng.env_noise")?;
-        Ok(())
+        self.rngs.load(r)
     }
 
     /// The task's configuration.
@@ -121,13 +115,7 @@ impl TransportEnv {
     }
 
     fn sample_noise(&mut self) -> Noise {
-        let n = self.config.noise;
-        Noise {
-            x: rng::gaussian(&mut self.noise_rng, n.x),
-            y: rng::gaussian(&mut self.noise_rng, n.y),
-            theta: rng::gaussian(&mut self.noise_rng, n.theta),
-            v: rng::gaussian(&mut self.noise_rng, n.v),
-        }
+        self.rngs.noise(&self.config.noise)
     }
 }
 
@@ -142,7 +130,7 @@ impl MultiAgentEnv for TransportEnv {
         if let Some(seed) = seed {
             self.reseed(seed);
         }
-        self.robots = super::task::sample_start(&self.config, &mut self.init_rng);
+        self.robots = super::task::sample_start(&self.config, &mut self.rngs.init);
         self.start_episode();
     }
 
