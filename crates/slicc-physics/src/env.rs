@@ -12,8 +12,7 @@
 
 use slicc::ConfigError;
 use slicc::env::dynamics::{RobotState, wrap_angle};
-use slicc::env::task::{self, EnvRngs, TaskScorer, sample_start};
-use slicc::env::transport::StepInfo;
+use slicc::env::task::{self, EnvRngs, StepInfo, TaskScorer, sample_start};
 use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TransportConfig, TransportTask};
 
 use slicc::state::{StateError, StateReader, StateWriter};

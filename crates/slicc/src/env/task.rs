@@ -2,7 +2,9 @@
 //! states after a step and the actions taken, the reward terms (section V-A), the agents'
 //! rewards under the prototype, termination (the object dropped), truncation (the time limit)
 //! and, on the last step, the three success conditions. The kinematic model and the physics
-//! simulator differ only in how they move the robots; they score a step the same way.
+//! simulator differ only in how they move the robots; they score a step the same way. Here
+//! too: the agents' indices and specs, action decoding, observations, start poses, the two
+//! randomness streams, and the step diagnostics (`StepInfo`, `EpisodeOutcome`).
 
 use super::actions::Increment;
 use super::api::{AgentSpec, EnvError, StepStatus};
@@ -11,9 +13,50 @@ use super::config::TransportConfig;
 use super::dynamics::Noise;
 use super::dynamics::{RobotState, distance, wrap_angle};
 use super::reward::{self, RewardTerms};
-use super::transport::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
 use crate::rng::{self, Rng64, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
+
+/// Index of the prosocial agent in joint actions, rewards and observations.
+pub const PROSOCIAL: usize = 0;
+/// Index of the introspective agent.
+pub const INTROSPECTIVE: usize = 1;
+
+/// How an episode ended, against the paper's three success conditions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeOutcome {
+    /// (1) the distance error stayed within `success_distance` at every step.
+    pub kept_formation: bool,
+    /// (2) at the last step both robots were within tolerance of `(v*, θ*)`.
+    pub reached_target: bool,
+    /// (3) the episode lasted at least `success_min_steps`.
+    pub long_enough: bool,
+    /// The object was dropped (a terminal state), as opposed to the time limit.
+    pub terminated: bool,
+    /// Steps taken.
+    pub length: usize,
+}
+
+impl EpisodeOutcome {
+    /// All three conditions hold.
+    pub fn success(&self) -> bool {
+        self.kept_formation && self.reached_target && self.long_enough
+    }
+}
+
+/// Diagnostics of the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// Steps taken in this episode.
+    pub t: usize,
+    /// The reward constituents.
+    pub terms: RewardTerms,
+    /// `(r^P, r^I)` under the configured prototype.
+    pub rewards: [f64; 2],
+    /// `| ||p^P - p^I|| - σ |`.
+    pub distance_error: f64,
+    /// Set on the step that ends the episode.
+    pub outcome: Option<EpisodeOutcome>,
+}
 
 /// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
 /// formation has held so far (success condition 1), and the last step's diagnostics.

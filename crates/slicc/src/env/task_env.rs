@@ -9,7 +9,8 @@ use super::api::MultiAgentEnv;
 use super::config::TransportConfig;
 use super::dynamics::RobotState;
 use super::physics_config::Simulator;
-use super::transport::{StepInfo, TransportEnv};
+use super::task::StepInfo;
+use super::transport::TransportEnv;
 use crate::error::ConfigError;
 use crate::state::{StateError, StateReader, StateWriter};
 

@@ -4,53 +4,11 @@
 use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
 use super::config::TransportConfig;
 use super::dynamics::{Noise, RobotState};
-use super::reward::RewardTerms;
 use super::task::{EnvRngs, TaskScorer};
 use crate::error::ConfigError;
-
 use crate::state::{StateError, StateReader, StateWriter};
 
-/// Index of the prosocial agent in joint actions, rewards and observations.
-pub const PROSOCIAL: usize = 0;
-/// Index of the introspective agent.
-pub const INTROSPECTIVE: usize = 1;
-
-/// How an episode ended, against the paper's three success conditions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct EpisodeOutcome {
-    /// (1) the distance error stayed within `success_distance` at every step.
-    pub kept_formation: bool,
-    /// (2) at the last step both robots were within tolerance of `(v*, θ*)`.
-    pub reached_target: bool,
-    /// (3) the episode lasted at least `success_min_steps`.
-    pub long_enough: bool,
-    /// The object was dropped (a terminal state), as opposed to the time limit.
-    pub terminated: bool,
-    /// Steps taken.
-    pub length: usize,
-}
-
-impl EpisodeOutcome {
-    /// All three conditions hold.
-    pub fn success(&self) -> bool {
-        self.kept_formation && self.reached_target && self.long_enough
-    }
-}
-
-/// Diagnostics of the last step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StepInfo {
-    /// Steps taken in this episode.
-    pub t: usize,
-    /// The reward constituents.
-    pub terms: RewardTerms,
-    /// `(r^P, r^I)` under the configured prototype.
-    pub rewards: [f64; 2],
-    /// `| ||p^P - p^I|| - σ |`.
-    pub distance_error: f64,
-    /// Set on the step that ends the episode.
-    pub outcome: Option<EpisodeOutcome>,
-}
+pub use super::task::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
 
 /// The kinematic transport environment of eqs. 1-4.
 #[derive(Debug, Clone)]
