@@ -80,13 +80,35 @@ pub fn dense_row(h: &[f32], w: &[f32], bias: &[f32], out: &mut [f32]) {
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     let h = out.len();
-    let blocks = h / LANES;
+    // Four blocks of LANES units at a time: each unit's sum and tanh are a long chain of
+    // dependent operations, and four independent chains keep the vector units busy where one
+    // left them waiting on latency. Every unit's operations and their order are unchanged,
+    // so results are bit-identical to one block at a time.
+    const WIDE: usize = 4 * LANES;
+    let wide = h / WIDE;
     for (c, (out_blk, b_blk)) in out
-        .chunks_exact_mut(LANES)
-        .zip(bias.chunks_exact(LANES))
+        .chunks_exact_mut(WIDE)
+        .zip(bias.chunks_exact(WIDE))
         .enumerate()
     {
-        let mut acc: [f32; LANES] = b_blk.try_into().expect("LANES values");
+        let mut acc: [f32; WIDE] = b_blk.try_into().expect("WIDE values");
+        for (k, &xk) in x.iter().enumerate() {
+            let w: &[f32; WIDE] = w_t[k * h + c * WIDE..][..WIDE]
+                .try_into()
+                .expect("WIDE values");
+            for l in 0..WIDE {
+                acc[l] += xk * w[l];
+            }
+        }
+        for (o, a) in out_blk.iter_mut().zip(acc) {
+            *o = tanh(a);
+        }
+    }
+    let blocks = h / LANES;
+    for c in wide * (WIDE / LANES)..blocks {
+        let mut acc: [f32; LANES] = bias[c * LANES..][..LANES]
+            .try_into()
+            .expect("LANES values");
         for (k, &xk) in x.iter().enumerate() {
             let w: &[f32; LANES] = w_t[k * h + c * LANES..][..LANES]
                 .try_into()
@@ -95,7 +117,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
                 acc[l] += xk * w[l];
             }
         }
-        for (o, a) in out_blk.iter_mut().zip(acc) {
+        for (o, a) in out[c * LANES..][..LANES].iter_mut().zip(acc) {
             *o = tanh(a);
         }
     }
