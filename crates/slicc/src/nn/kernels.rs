@@ -106,9 +106,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     }
     let blocks = h / LANES;
     for c in wide * (WIDE / LANES)..blocks {
-        let mut acc: [f32; LANES] = bias[c * LANES..][..LANES]
-            .try_into()
-            .expect("LANES values");
+        let mut acc: [f32; LANES] = bias[c * LANES..][..LANES].try_into().expect("LANES values");
         for (k, &xk) in x.iter().enumerate() {
             let w: &[f32; LANES] = w_t[k * h + c * LANES..][..LANES]
                 .try_into()
