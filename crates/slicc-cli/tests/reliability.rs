@@ -77,10 +77,14 @@ fn assert_same_run(a: &Path, b: &Path) {
 fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
     let episodes = 40;
     let reference = scratch("kill-ref");
+    let started = std::time::Instant::now();
     let out = run(&train_args(&reference, episodes)
         .iter()
         .map(String::as_str)
         .collect::<Vec<_>>());
+    // Kill moments are fractions of the uninterrupted run's time, so the test interrupts the
+    // run however fast this machine and build are.
+    let full = started.elapsed().as_secs_f64();
     assert!(
         out.status.success(),
         "{}",
@@ -92,7 +96,9 @@ fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
     // (some land during checkpoint writes), until a resume runs to the end.
     let mut first = true;
     let mut kills = 0;
-    for delay_ms in [150u64, 260, 90, 410, 330, 55, 600, 200, 475, 125, 700, 350] {
+    for fraction in [
+        0.3, 0.25, 0.15, 0.35, 0.2, 0.1, 0.45, 0.3, 0.4, 0.2, 0.6, 0.5,
+    ] {
         let args: Vec<String> = if first {
             train_args(&victim, episodes)
         } else {
@@ -110,7 +116,7 @@ fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(delay_ms));
+        std::thread::sleep(Duration::from_secs_f64(full * fraction));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             kills += 1;
