@@ -38,6 +38,24 @@ fn train_physics(dir: &Path, episodes: &str, extra: &[&str]) {
     ok(&args);
 }
 
+/// A tiny kinematic run to transfer: 2 episodes, a small network, no evaluation.
+fn train_kinematic(dir: &str, seed: &str) {
+    ok(&[
+        "train",
+        "--episodes",
+        "2",
+        "--seed",
+        seed,
+        "--out",
+        dir,
+        "-q",
+        "--set",
+        "learn.hidden=32",
+        "--set",
+        "eval.every=0",
+    ]);
+}
+
 #[test]
 fn training_on_the_physics_simulator_is_deterministic_and_resumable() {
     let (a, b, c) = (scratch("a"), scratch("b"), scratch("c"));
@@ -67,20 +85,7 @@ fn training_on_the_physics_simulator_is_deterministic_and_resumable() {
 fn transfer_evaluates_every_target_and_writes_renderable_trajectories() {
     let dir = scratch("transfer");
     let d = dir.display().to_string();
-    ok(&[
-        "train",
-        "--episodes",
-        "2",
-        "--seed",
-        "1",
-        "--out",
-        &d,
-        "-q",
-        "--set",
-        "learn.hidden=32",
-        "--set",
-        "eval.every=0",
-    ]);
+    train_kinematic(&d, "1");
     let out = dir.join("t");
     let o = out.display().to_string();
     let text = ok(&[
@@ -175,20 +180,7 @@ fn transfer_evaluates_every_target_and_writes_renderable_trajectories() {
     // Several runs: a table each, in subdirectories, and a summary over them.
     let second = scratch("transfer-second");
     let d2 = second.display().to_string();
-    ok(&[
-        "train",
-        "--episodes",
-        "2",
-        "--seed",
-        "2",
-        "--out",
-        &d2,
-        "-q",
-        "--set",
-        "learn.hidden=32",
-        "--set",
-        "eval.every=0",
-    ]);
+    train_kinematic(&d2, "2");
     let all = dir.join("all");
     let a = all.display().to_string();
     let text = ok(&[

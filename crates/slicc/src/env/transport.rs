@@ -36,10 +36,6 @@ impl TransportEnv {
         })
     }
 
-    fn reseed(&mut self, seed: u64) {
-        self.rngs = EnvRngs::new(seed);
-    }
-
     /// Saves the generator states (between episodes, that is all the environment's state).
     pub fn save_state(&self, w: &mut StateWriter) {
         self.rngs.save(w);
@@ -86,7 +82,7 @@ impl MultiAgentEnv for TransportEnv {
 
     fn reset(&mut self, seed: Option<u64>) {
         if let Some(seed) = seed {
-            self.reseed(seed);
+            self.rngs = EnvRngs::new(seed);
         }
         self.robots = super::task::sample_start(&self.config, &mut self.rngs.init);
         self.start_episode();
