@@ -75,7 +75,9 @@ impl Adam {
         let c = self.config;
         let t = self.t as i32;
         let step_size = (c.learning_rate / (1.0 - c.beta1.powi(t))) as f32;
-        let bias2_sqrt = (1.0 - c.beta2.powi(t)).sqrt() as f32;
+        // `sqrt(v) / sqrt(1 - β2^t)` as a multiplication by the reciprocal, computed once in
+        // f64: one division per parameter instead of two.
+        let inv_bias2_sqrt = (1.0 / (1.0 - c.beta2.powi(t)).sqrt()) as f32;
         super::kernels::adam(
             params,
             grads,
@@ -84,7 +86,7 @@ impl Adam {
             c.beta1 as f32,
             c.beta2 as f32,
             step_size,
-            bias2_sqrt,
+            inv_bias2_sqrt,
             c.eps as f32,
         );
     }

@@ -1,7 +1,11 @@
 //! The elementwise and row-wise loops of the network, each compiled for AVX-512, AVX2+FMA and
 //! baseline x86-64 (by `multiversion`, chosen once at run time). They are written so LLVM
-//! vectorises them: fixed blocks of [`LANES`] values with explicit accumulators. Rust never
-//! contracts `a * b + c` into an FMA, so every version computes bit-identical results.
+//! vectorises them: fixed blocks of [`LANES`] values with explicit accumulators.
+//!
+//! Multiply-adds are written as `mul_add`, a fused multiply-add with one rounding: one
+//! instruction on AVX2+FMA and AVX-512, a correctly rounded library call on baseline x86-64.
+//! Rust never contracts a separate `a * b + c` into one, and every reduction has a fixed order,
+//! so every version computes bit-identical results.
 
 use multiversion::multiversion;
 
@@ -14,7 +18,7 @@ pub const LANES: usize = 16;
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
     for (y, x) in y.iter_mut().zip(x) {
-        *y += alpha * x;
+        *y = alpha.mul_add(*x, *y);
     }
 }
 
@@ -42,14 +46,20 @@ fn dot_inline(a: &[f32], b: &[f32]) -> f32 {
             &b[c * DOT_ACC..(c + 1) * DOT_ACC],
         );
         for l in 0..DOT_ACC {
-            acc[l] += x[l] * y[l];
+            acc[l] = x[l].mul_add(y[l], acc[l]);
         }
     }
     let mut tail = 0.0;
     for i in blocks * DOT_ACC..n {
-        tail += a[i] * b[i];
+        tail = a[i].mul_add(b[i], tail);
     }
     // A fixed pairwise reduction, so the result does not depend on the instruction set.
+    reduce(acc, tail)
+}
+
+/// The fixed pairwise reduction of [`dot_inline`]'s accumulators.
+#[inline(always)]
+fn reduce(mut acc: [f32; DOT_ACC], tail: f32) -> f32 {
     let mut width = DOT_ACC / 2;
     while width > 0 {
         for l in 0..width {
@@ -58,6 +68,50 @@ fn dot_inline(a: &[f32], b: &[f32]) -> f32 {
         width /= 2;
     }
     acc[0] + tail
+}
+
+/// Four dot products `h · w_o` at once, each exactly as [`dot_inline`] computes it (so the
+/// results are bit-identical to four [`dot`] calls, so an output's value does not depend
+/// on which path computed it): every block of `h` is loaded once for
+/// four rows of weights, which halves the loads per multiply-add.
+#[inline(always)]
+fn dot4_inline(h: &[f32], w: [&[f32]; 4]) -> [f32; 4] {
+    let n = h.len();
+    let [w0, w1, w2, w3] = w.map(|w| &w[..n]);
+    let (mut a0, mut a1, mut a2, mut a3) = (
+        [0.0f32; DOT_ACC],
+        [0.0f32; DOT_ACC],
+        [0.0f32; DOT_ACC],
+        [0.0f32; DOT_ACC],
+    );
+    let blocks = n / DOT_ACC;
+    for c in 0..blocks {
+        let r = c * DOT_ACC..(c + 1) * DOT_ACC;
+        let x: &[f32; DOT_ACC] = h[r.clone()].try_into().expect("DOT_ACC values");
+        let y0: &[f32; DOT_ACC] = w0[r.clone()].try_into().expect("DOT_ACC values");
+        let y1: &[f32; DOT_ACC] = w1[r.clone()].try_into().expect("DOT_ACC values");
+        let y2: &[f32; DOT_ACC] = w2[r.clone()].try_into().expect("DOT_ACC values");
+        let y3: &[f32; DOT_ACC] = w3[r].try_into().expect("DOT_ACC values");
+        for l in 0..DOT_ACC {
+            a0[l] = x[l].mul_add(y0[l], a0[l]);
+            a1[l] = x[l].mul_add(y1[l], a1[l]);
+            a2[l] = x[l].mul_add(y2[l], a2[l]);
+            a3[l] = x[l].mul_add(y3[l], a3[l]);
+        }
+    }
+    let mut tails = [0.0f32; 4];
+    for i in blocks * DOT_ACC..n {
+        tails[0] = h[i].mul_add(w0[i], tails[0]);
+        tails[1] = h[i].mul_add(w1[i], tails[1]);
+        tails[2] = h[i].mul_add(w2[i], tails[2]);
+        tails[3] = h[i].mul_add(w3[i], tails[3]);
+    }
+    [
+        reduce(a0, tails[0]),
+        reduce(a1, tails[1]),
+        reduce(a2, tails[2]),
+        reduce(a3, tails[3]),
+    ]
 }
 
 /// `a · b` over the common length.
@@ -70,8 +124,17 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_row(h: &[f32], w: &[f32], bias: &[f32], out: &mut [f32]) {
     let n = h.len();
-    for (o, (y, b)) in out.iter_mut().zip(bias).enumerate() {
-        *y = b + dot_inline(&w[o * n..(o + 1) * n], h);
+    let row = |o: usize| &w[o * n..(o + 1) * n];
+    let quads = out.len() / 4;
+    for q in 0..quads {
+        let o = 4 * q;
+        let d = dot4_inline(h, [row(o), row(o + 1), row(o + 2), row(o + 3)]);
+        for k in 0..4 {
+            out[o + k] = bias[o + k] + d[k];
+        }
+    }
+    for o in 4 * quads..out.len() {
+        out[o] = bias[o] + dot_inline(row(o), h);
     }
 }
 
@@ -97,7 +160,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
                 .try_into()
                 .expect("WIDE values");
             for l in 0..WIDE {
-                acc[l] += xk * w[l];
+                acc[l] = xk.mul_add(w[l], acc[l]);
             }
         }
         for (o, a) in out_blk.iter_mut().zip(acc) {
@@ -112,7 +175,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
                 .try_into()
                 .expect("LANES values");
             for l in 0..LANES {
-                acc[l] += xk * w[l];
+                acc[l] = xk.mul_add(w[l], acc[l]);
             }
         }
         for (o, a) in out[c * LANES..][..LANES].iter_mut().zip(acc) {
@@ -122,60 +185,151 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     for j in blocks * LANES..h {
         let mut acc = bias[j];
         for (k, &xk) in x.iter().enumerate() {
-            acc += xk * w_t[k * h + j];
+            acc = xk.mul_add(w_t[k * h + j], acc);
         }
         out[j] = tanh(acc);
     }
 }
 
-/// The backward pass of one row through a one-hot output gradient `g` at output row `w2_row`
-/// of `W2`, into the gradients:
+/// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
+/// `LANES` units by this many inputs at a time.
+const BACKWARD_INPUTS: usize = 4;
+
+/// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
+/// (`batch x n_in`) and `h` (`batch x H`) has gradient `g[i]` at output `cols[i]`.
 /// ```text
-/// dW2[a] += g h          dz = g W2[a] ⊙ (1 - h²)
-/// db1    += dz           dW1_t[k] += x[k] dz
+/// dW2[a_i] += g_i h_i          dz_i = g_i W2[a_i] ⊙ (1 - h_i²)     (tanh' = 1 - tanh²)
+/// db1 = Σ_i dz_i               dW1ᵀ[k] = Σ_i x_ik dz_i
 /// ```
+/// `gw2` is added into (the caller zeroes it); `gb1` and `gw1_t` (`n_in x H`) are written.
+///
+/// One block of `LANES` hidden units is finished over every row before the next, with the
+/// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
+/// per row (the rows of `dW1ᵀ` are 4 KiB apart, so row-at-a-time updates also fought over one
+/// L1 set). Rows are added in order, so the result does not depend on the instruction set.
+#[allow(clippy::too_many_arguments)] // the forward pass's tensors and the gradient's, named
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn backward_row(
-    g: f32,
+pub fn backward_one_hot(
     x: &[f32],
+    n_in: usize,
     h: &[f32],
-    w2_row: &[f32],
-    gw2_row: &mut [f32],
+    cols: &[usize],
+    g: &[f32],
+    w2: &[f32],
+    gw2: &mut [f32],
     gb1: &mut [f32],
     gw1_t: &mut [f32],
 ) {
-    let n = h.len();
-    let blocks = n / LANES;
-    for c in 0..blocks {
-        let j = c * LANES;
-        let hb: &[f32; LANES] = h[j..j + LANES].try_into().expect("LANES values");
-        let wb: &[f32; LANES] = w2_row[j..j + LANES].try_into().expect("LANES values");
-        let gw2: &mut [f32; LANES] = (&mut gw2_row[j..j + LANES])
-            .try_into()
-            .expect("LANES values");
-        let gb: &mut [f32; LANES] = (&mut gb1[j..j + LANES]).try_into().expect("LANES values");
-        let mut dz = [0.0f32; LANES];
-        for l in 0..LANES {
-            gw2[l] += g * hb[l];
-            dz[l] = g * wb[l] * (1.0 - hb[l] * hb[l]);
-            gb[l] += dz[l];
+    let mut k0 = 0;
+    loop {
+        let width = (n_in - k0).min(BACKWARD_INPUTS);
+        let pass = BackwardPass {
+            x,
+            n_in,
+            k0,
+            first: k0 == 0,
+            h,
+            cols,
+            g,
+            w2,
+        };
+        // One monomorphised pass per input count, so the sums are a fixed set of registers.
+        match width {
+            0 => pass.run::<0>(gw2, gb1, gw1_t),
+            1 => pass.run::<1>(gw2, gb1, gw1_t),
+            2 => pass.run::<2>(gw2, gb1, gw1_t),
+            3 => pass.run::<3>(gw2, gb1, gw1_t),
+            4 => pass.run::<4>(gw2, gb1, gw1_t),
+            _ => pass.run::<BACKWARD_INPUTS>(gw2, gb1, gw1_t),
         }
-        for (k, &xk) in x.iter().enumerate() {
-            let row: &mut [f32; LANES] = (&mut gw1_t[k * n + j..k * n + j + LANES])
-                .try_into()
-                .expect("LANES values");
-            for l in 0..LANES {
-                row[l] += xk * dz[l];
-            }
+        k0 += width;
+        if k0 >= n_in {
+            break;
         }
     }
-    for j in blocks * LANES..n {
-        let a = h[j];
-        gw2_row[j] += g * a;
-        let dz = g * w2_row[j] * (1.0 - a * a);
-        gb1[j] += dz;
-        for (k, &xk) in x.iter().enumerate() {
-            gw1_t[k * n + j] += xk * dz;
+}
+
+/// One pass of [`backward_one_hot`] over inputs `k0..k0 + K`; the first pass also does `dW2`
+/// and `db1`.
+struct BackwardPass<'a> {
+    x: &'a [f32],
+    n_in: usize,
+    k0: usize,
+    first: bool,
+    h: &'a [f32],
+    cols: &'a [usize],
+    g: &'a [f32],
+    w2: &'a [f32],
+}
+
+impl BackwardPass<'_> {
+    #[inline(always)]
+    fn run<const K: usize>(&self, gw2: &mut [f32], gb1: &mut [f32], gw1_t: &mut [f32]) {
+        let n = gb1.len();
+        let batch = self.g.len();
+        let blocks = n / LANES;
+        for c in 0..blocks {
+            let j = c * LANES;
+            let mut acc = [[0.0f32; LANES]; K];
+            let mut acc_b = [0.0f32; LANES];
+            for i in 0..batch {
+                let (a, gi) = (self.cols[i], self.g[i]);
+                let hb: &[f32; LANES] = self.h[i * n + j..][..LANES]
+                    .try_into()
+                    .expect("LANES values");
+                let wb: &[f32; LANES] = self.w2[a * n + j..][..LANES]
+                    .try_into()
+                    .expect("LANES values");
+                let mut dz = [0.0f32; LANES];
+                for l in 0..LANES {
+                    dz[l] = gi * wb[l] * (-hb[l]).mul_add(hb[l], 1.0);
+                }
+                if self.first {
+                    let gw: &mut [f32; LANES] = (&mut gw2[a * n + j..][..LANES])
+                        .try_into()
+                        .expect("LANES values");
+                    for l in 0..LANES {
+                        gw[l] = gi.mul_add(hb[l], gw[l]);
+                        acc_b[l] += dz[l];
+                    }
+                }
+                let xi = &self.x[i * self.n_in + self.k0..][..K];
+                for k in 0..K {
+                    for l in 0..LANES {
+                        acc[k][l] = xi[k].mul_add(dz[l], acc[k][l]);
+                    }
+                }
+            }
+            for (k, sums) in acc.iter().enumerate() {
+                gw1_t[(self.k0 + k) * n + j..][..LANES].copy_from_slice(sums);
+            }
+            if self.first {
+                gb1[j..j + LANES].copy_from_slice(&acc_b);
+            }
+        }
+        // The units past the last whole block, one at a time in the same order.
+        for j in blocks * LANES..n {
+            let mut acc = [0.0f32; K];
+            let mut acc_b = 0.0f32;
+            for i in 0..batch {
+                let (a, gi) = (self.cols[i], self.g[i]);
+                let hj = self.h[i * n + j];
+                let dz = gi * self.w2[a * n + j] * (-hj).mul_add(hj, 1.0);
+                if self.first {
+                    gw2[a * n + j] = gi.mul_add(hj, gw2[a * n + j]);
+                    acc_b += dz;
+                }
+                let xi = &self.x[i * self.n_in + self.k0..][..K];
+                for k in 0..K {
+                    acc[k] = xi[k].mul_add(dz, acc[k]);
+                }
+            }
+            for (k, &sum) in acc.iter().enumerate() {
+                gw1_t[(self.k0 + k) * n + j] = sum;
+            }
+            if self.first {
+                gb1[j] = acc_b;
+            }
         }
     }
 }
@@ -191,7 +345,7 @@ pub fn adam(
     beta1: f32,
     beta2: f32,
     step_size: f32,
-    bias2_sqrt: f32,
+    inv_bias2_sqrt: f32,
     eps: f32,
 ) {
     for (((p, &g), m), v) in params
@@ -200,9 +354,9 @@ pub fn adam(
         .zip(m.iter_mut())
         .zip(v.iter_mut())
     {
-        *m = beta1 * *m + (1.0 - beta1) * g;
-        *v = beta2 * *v + (1.0 - beta2) * g * g;
-        *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
+        *m = beta1.mul_add(*m, (1.0 - beta1) * g);
+        *v = beta2.mul_add(*v, (1.0 - beta2) * g * g);
+        *p -= step_size * *m / v.sqrt().mul_add(inv_bias2_sqrt, eps);
     }
 }
 
@@ -270,6 +424,17 @@ mod tests {
         dense_row(&b, &w, &[1.0, 2.0], &mut out);
         assert!((out[0] as f64 - (1.0 + want)).abs() < 1e-5);
         let bb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum();
+        // Seven outputs: one group of four and three single dot products, all bit-identical
+        // to `dot` (the hidden length 200 also leaves a tail past the last whole block).
+        let h: Vec<f32> = (0..200).map(|i| (i as f32 * 0.37).sin()).collect();
+        let w7: Vec<f32> = (0..7 * 200).map(|i| (i as f32 * 0.11).cos()).collect();
+        let bias7 = [0.5f32, -1.0, 0.0, 2.0, 0.25, -0.75, 1.5];
+        let mut out7 = [0.0f32; 7];
+        dense_row(&h, &w7, &bias7, &mut out7);
+        for o in 0..7 {
+            let want = bias7[o] + dot(&w7[o * 200..(o + 1) * 200], &h);
+            assert_eq!(out7[o].to_bits(), want.to_bits(), "output {o}");
+        }
         assert!((out[1] as f64 - (2.0 + bb)).abs() < 1e-4);
         assert!((sum_of_squares(&b) - bb).abs() < 1e-9);
     }

@@ -205,23 +205,25 @@ impl Mlp {
         let h = s.hidden;
         let l = self.layers(&self.params);
         let _ = dz; // the fused kernel keeps each row's dz in registers
-        grads.fill(0.0);
         let (gw1, rest) = grads.split_at_mut(s.hidden * s.input);
         let (gb1, rest) = rest.split_at_mut(h);
         let (gw2, gb2) = rest.split_at_mut(s.output * h);
-        for i in 0..batch {
-            let (j, g) = (cols[i], grad_out[i]);
-            // dW2[j] += g h_i, db2[j] += g, dz_i = g W2[j] ⊙ (1 - h_i²) (tanh' = 1 - tanh²),
-            // db1 += dz_i, dW1ᵀ[k] += x_ik dz_i.
-            kernels::backward_row(
-                g,
-                &x[i * s.input..(i + 1) * s.input],
-                &hidden[i * h..(i + 1) * h],
-                &l.w2[j * h..(j + 1) * h],
-                &mut gw2[j * h..(j + 1) * h],
-                gb1,
-                gw1,
-            );
+        // dW1ᵀ and db1 are written whole; dW2 and db2 are sums over the rows that took each
+        // output, from zero.
+        gw2.fill(0.0);
+        gb2.fill(0.0);
+        kernels::backward_one_hot(
+            &x[..batch * s.input],
+            s.input,
+            &hidden[..batch * h],
+            &cols[..batch],
+            &grad_out[..batch],
+            l.w2,
+            gw2,
+            gb1,
+            gw1,
+        );
+        for (&j, &g) in cols[..batch].iter().zip(&grad_out[..batch]) {
             gb2[j] += g;
         }
     }
