@@ -1,0 +1,123 @@
+//! Times each network kernel at the training loop's sizes (batch 64, hidden 1024), in ns per
+//! call and per 16-wide vector of work, with hot caches (the training loop runs them colder):
+//! where `docs/performance.md` looks for what bounds each kernel.
+//!
+//! `cargo run --release -p slicc --example kernel_times`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use slicc::nn::kernels;
+
+fn median_ns(mut f: impl FnMut()) -> f64 {
+    for _ in 0..50 {
+        f();
+    }
+    let mut samples: Vec<f64> = (0..41)
+        .map(|_| {
+            let reps = 200;
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_secs_f64() * 1e9 / reps as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+fn filled(n: usize, seed: f32) -> Vec<f32> {
+    (0..n)
+        .map(|i| ((i as f32 + seed) * 0.618).sin() * 0.5)
+        .collect()
+}
+
+fn main() {
+    let (b, h) = (64usize, 1024usize);
+    let vectors = (b * h / 16) as f64;
+    for n_in in [8usize, 4, 1] {
+        let x = filled(b * n_in, 1.0);
+        let w = filled(n_in * h, 2.0);
+        let bias = filled(h, 3.0);
+        let mut out = vec![0.0f32; b * h];
+        let t = median_ns(|| {
+            for (xr, o) in x.chunks_exact(n_in).zip(out.chunks_exact_mut(h)) {
+                kernels::dense_tanh_row(xr, &w, &bias, o);
+            }
+            black_box(&out);
+        });
+        println!(
+            "dense_tanh_row 64 x ({n_in} -> 1024): {:8.1} us  {:5.2} ns/vector",
+            t / 1e3,
+            t / vectors
+        );
+    }
+    let hid = filled(b * h, 4.0);
+    for outputs in [9usize, 81] {
+        let w2 = filled(outputs * h, 5.0);
+        let b2 = filled(outputs, 6.0);
+        let mut y = vec![0.0f32; b * outputs];
+        let t = median_ns(|| {
+            for (hr, yr) in hid.chunks_exact(h).zip(y.chunks_exact_mut(outputs)) {
+                kernels::dense_row(hr, &w2, &b2, yr);
+            }
+            black_box(&y);
+        });
+        let fmas = (b * outputs * h / 16) as f64;
+        println!(
+            "dense_row 64 x (1024 -> {outputs}):      {:8.1} us  {:5.2} ns/FMA vector",
+            t / 1e3,
+            t / fmas
+        );
+    }
+    let w2 = filled(81 * h, 5.0);
+    let t = median_ns(|| {
+        let mut s = 0.0;
+        for i in 0..b {
+            for u in 0..9 {
+                let j = 9 * u + (i % 9);
+                s += kernels::dot(&w2[j * h..(j + 1) * h], &hid[i * h..(i + 1) * h]);
+            }
+        }
+        black_box(s);
+    });
+    println!(
+        "dot x 576 (P's target columns): {:8.1} us  {:5.2} ns/FMA vector",
+        t / 1e3,
+        t / (576.0 * 64.0)
+    );
+    for (n_in, outputs) in [(8usize, 81usize), (4, 9)] {
+        let x = filled(b * n_in, 7.0);
+        let w2 = filled(outputs * h, 8.0);
+        let cols: Vec<usize> = (0..b).map(|i| (i * 7) % outputs).collect();
+        let g = filled(b, 9.0);
+        let mut gw2 = vec![0.0f32; outputs * h];
+        let mut gb1 = vec![0.0f32; h];
+        let mut gw1 = vec![0.0f32; n_in * h];
+        let t = median_ns(|| {
+            kernels::backward_one_hot(&x, n_in, &hid, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1);
+            black_box(&gw1);
+        });
+        println!(
+            "backward_one_hot 64 x ({n_in}, {outputs}):  {:8.1} us  {:5.2} ns/vector",
+            t / 1e3,
+            t / vectors
+        );
+    }
+    for n in [92_241usize, 14_345] {
+        let mut p = filled(n, 1.0);
+        let g = filled(n, 2.0);
+        let mut m = vec![0.0f32; n];
+        let mut v = vec![0.0f32; n];
+        let t = median_ns(|| {
+            kernels::adam(&mut p, &g, &mut m, &mut v, 0.9, 0.999, 1e-4, 1.0, 1e-8);
+            black_box(&p);
+        });
+        println!(
+            "adam {n:6} parameters:          {:8.1} us  {:5.2} ns/vector",
+            t / 1e3,
+            t / (n as f64 / 16.0)
+        );
+    }
+}
