@@ -24,7 +24,6 @@ pub struct QNetwork {
     act_hidden: Vec<f32>,
     act_out: Vec<f32>,
     hidden: Vec<f32>,
-    dz: Vec<f32>,
     grads: Vec<f32>,
     q: Vec<f32>,
     grad_out: Vec<f32>,
@@ -63,7 +62,6 @@ impl QNetwork {
             act_hidden: vec![0.0; h],
             act_out: vec![0.0; output],
             hidden: vec![0.0; b * h],
-            dz: vec![0.0; b * h],
             grads: vec![0.0; shape.parameter_count()],
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
@@ -224,7 +222,6 @@ impl QNetwork {
             batch,
             cols,
             &self.grad_out,
-            &mut self.dz,
             &mut self.grads,
         );
         if self.grad_clip > 0.0 {

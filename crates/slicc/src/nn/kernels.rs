@@ -3,9 +3,11 @@
 //! vectorises them: fixed blocks of [`LANES`] values with explicit accumulators.
 //!
 //! Multiply-adds are written as `mul_add`, a fused multiply-add with one rounding: one
-//! instruction on AVX2+FMA and AVX-512, a correctly rounded library call on baseline x86-64.
-//! Rust never contracts a separate `a * b + c` into one, and every reduction has a fixed order,
-//! so every version computes bit-identical results.
+//! instruction on AVX2+FMA and AVX-512. Rust never contracts a separate `a * b + c` into one,
+//! and every reduction has a fixed order, so the AVX2 and AVX-512 versions compute bit-identical
+//! results. On a CPU without FMA the baseline version calls the C library's `fmaf` per element
+//! (correctly rounded in glibc and musl, so the same bits on Linux; not in every Windows C
+//! runtime), which does not vectorise: expect such machines to train several times slower.
 
 use multiversion::multiversion;
 
@@ -73,7 +75,7 @@ fn reduce(mut acc: [f32; DOT_ACC], tail: f32) -> f32 {
 /// Four dot products `h · w_o` at once, each exactly as [`dot_inline`] computes it (so the
 /// results are bit-identical to four [`dot`] calls, so an output's value does not depend
 /// on which path computed it): every block of `h` is loaded once for
-/// four rows of weights, which halves the loads per multiply-add.
+/// four rows of weights: five loads per four multiply-adds instead of eight.
 #[inline(always)]
 fn dot4_inline(h: &[f32], w: [&[f32]; 4]) -> [f32; 4] {
     let n = h.len();
@@ -220,6 +222,9 @@ pub fn backward_one_hot(
     gb1: &mut [f32],
     gw1_t: &mut [f32],
 ) {
+    let (n, batch) = (gb1.len(), g.len());
+    debug_assert!(x.len() == batch * n_in && h.len() == batch * n && cols.len() == batch);
+    debug_assert!(gw1_t.len() == n_in * n && gw2.len() == w2.len() && w2.len() % n == 0);
     let mut k0 = 0;
     loop {
         let width = (n_in - k0).min(BACKWARD_INPUTS);
@@ -239,8 +244,8 @@ pub fn backward_one_hot(
             1 => pass.run::<1>(gw2, gb1, gw1_t),
             2 => pass.run::<2>(gw2, gb1, gw1_t),
             3 => pass.run::<3>(gw2, gb1, gw1_t),
-            4 => pass.run::<4>(gw2, gb1, gw1_t),
-            _ => pass.run::<BACKWARD_INPUTS>(gw2, gb1, gw1_t),
+            BACKWARD_INPUTS => pass.run::<BACKWARD_INPUTS>(gw2, gb1, gw1_t),
+            _ => unreachable!("a pass takes at most BACKWARD_INPUTS inputs"),
         }
         k0 += width;
         if k0 >= n_in {
@@ -406,6 +411,49 @@ mod tests {
         for j in 0..h {
             let z: f64 = b[j] as f64 + (0..n_in).map(|k| (x[k] * w[k * h + j]) as f64).sum::<f64>();
             assert!((out[j] as f64 - z.tanh()).abs() < 1e-6, "unit {j}");
+        }
+    }
+
+    #[test]
+    fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
+        let (batch, n, outputs) = (5, 37, 3);
+        for n_in in [0usize, 1, 4, 6, 9] {
+            let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
+            let h: Vec<f32> = (0..batch * n)
+                .map(|i| (i as f32 * 0.3).sin() * 0.9)
+                .collect();
+            let w2: Vec<f32> = (0..outputs * n).map(|i| (i as f32 * 0.7).sin()).collect();
+            let cols = [2usize, 0, 2, 1, 2];
+            let g = [0.5f32, -1.5, 0.25, 2.0, -0.75];
+            let mut gw2 = vec![0.0f32; outputs * n];
+            let (mut gb1, mut gw1) = (vec![f32::NAN; n], vec![f32::NAN; n_in * n]);
+            backward_one_hot(&x, n_in, &h, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1);
+            let mut want_w2 = vec![0.0f64; outputs * n];
+            let mut want_b1 = vec![0.0f64; n];
+            let mut want_w1 = vec![0.0f64; n_in * n];
+            for i in 0..batch {
+                let (a, gi) = (cols[i], g[i] as f64);
+                for j in 0..n {
+                    let hj = h[i * n + j] as f64;
+                    want_w2[a * n + j] += gi * hj;
+                    let dz = gi * w2[a * n + j] as f64 * (1.0 - hj * hj);
+                    want_b1[j] += dz;
+                    for k in 0..n_in {
+                        want_w1[k * n + j] += x[i * n_in + k] as f64 * dz;
+                    }
+                }
+            }
+            let close = |got: &[f32], want: &[f64], what: &str| {
+                for (j, (&a, &b)) in got.iter().zip(want).enumerate() {
+                    assert!(
+                        (a as f64 - b).abs() < 1e-5,
+                        "{n_in} inputs, {what}[{j}]: {a} vs {b}"
+                    );
+                }
+            };
+            close(&gw2, &want_w2, "dW2");
+            close(&gb1, &want_b1, "db1");
+            close(&gw1, &want_w1, "dW1");
         }
     }
 

@@ -189,8 +189,7 @@ impl Mlp {
     /// Backward pass for a loss that depends on one output per row: row `i` has gradient
     /// `grad_out[i]` at output `cols[i]` and zero elsewhere. Writes the parameter gradient into
     /// `grads` (overwriting it). `x` and `hidden` are the inputs and activations of the forward
-    /// pass; `dz` is scratch of `batch x H`.
-    #[allow(clippy::too_many_arguments)] // the forward pass's buffers, named, beat a bundle
+    /// pass.
     pub fn backward_one_hot(
         &self,
         x: &[f32],
@@ -198,13 +197,11 @@ impl Mlp {
         batch: usize,
         cols: &[usize],
         grad_out: &[f32],
-        dz: &mut [f32],
         grads: &mut [f32],
     ) {
         let s = self.shape;
         let h = s.hidden;
         let l = self.layers(&self.params);
-        let _ = dz; // the fused kernel keeps each row's dz in registers
         let (gw1, rest) = grads.split_at_mut(s.hidden * s.input);
         let (gb1, rest) = rest.split_at_mut(h);
         let (gw2, gb2) = rest.split_at_mut(s.output * h);
@@ -303,19 +300,29 @@ mod tests {
     use crate::rng::{Stream, stream};
 
     fn tiny() -> (Mlp, Vec<f32>, usize) {
+        net_of(3, 5, 4)
+    }
+
+    /// A network of the given sizes and a batch of 6 inputs.
+    fn net_of(input: usize, hidden: usize, output: usize) -> (Mlp, Vec<f32>, usize) {
         let shape = MlpShape {
-            input: 3,
-            hidden: 5,
-            output: 4,
+            input,
+            hidden,
+            output,
         };
         let mut r = stream(3, Stream::NetworkInit);
         let net = Mlp::new(shape, Init::Pytorch, &mut r);
         let batch = 6;
-        let x: Vec<f32> = (0..batch * 3)
+        let x: Vec<f32> = (0..batch * input)
             .map(|i| (i as f32 * 0.7).sin() * 2.0)
             .collect();
         (net, x, batch)
     }
+
+    /// Shapes that reach every path of the batched backward kernel: one pass of three inputs
+    /// over a partial block only; two passes (4 + 4, P's shape) over whole 16-unit blocks; three
+    /// passes (4 + 4 + 1) over whole blocks and a tail.
+    const BACKWARD_SHAPES: [(usize, usize, usize); 3] = [(3, 5, 4), (8, 32, 81), (9, 37, 5)];
 
     /// `L = Σ_i c_i · y_i[cols_i]` in f64, the loss whose gradient is one-hot with `c_i`.
     fn loss(net: &Mlp, x: &[f32], batch: usize, cols: &[usize], c: &[f32]) -> f64 {
@@ -345,16 +352,22 @@ mod tests {
 
     #[test]
     fn backward_matches_central_finite_differences() {
-        let (net, x, batch) = tiny();
+        for (input, hidden, output) in BACKWARD_SHAPES {
+            finite_differences_agree(input, hidden, output);
+        }
+    }
+
+    fn finite_differences_agree(input: usize, hidden: usize, output: usize) {
+        let (net, x, batch) = net_of(input, hidden, output);
         let s = net.shape();
         let cols = [0, 3, 1, 1, 2, 0];
         let c = [0.5, -1.0, 2.0, 0.3, -0.7, 1.1];
         let mut h = vec![0.0; batch * s.hidden];
         let mut y = vec![0.0; batch * s.output];
         net.forward(&x, batch, &mut h, &mut y);
-        let mut dz = vec![0.0; batch * s.hidden];
-        let mut g = vec![0.0; s.parameter_count()];
-        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut dz, &mut g);
+        // Garbage in the buffer: the backward pass must overwrite every element.
+        let mut g = vec![f32::NAN; s.parameter_count()];
+        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut g);
         let eps = 1e-2f32;
         let mut checked = 0;
         for (k, &analytic) in g.iter().enumerate() {
@@ -367,7 +380,7 @@ mod tests {
             let tol = 2e-3 * (1.0 + fd.abs());
             assert!(
                 (analytic as f64 - fd).abs() < tol,
-                "param {k}: analytic {analytic} vs numeric {fd}"
+                "{input}-{hidden}-{output}, param {k}: analytic {analytic} vs numeric {fd}"
             );
             checked += 1;
         }
@@ -376,7 +389,13 @@ mod tests {
 
     #[test]
     fn one_hot_backward_equals_dense_backward() {
-        let (net, x, batch) = tiny();
+        for (input, hidden, output) in BACKWARD_SHAPES {
+            one_hot_equals_dense(input, hidden, output);
+        }
+    }
+
+    fn one_hot_equals_dense(input: usize, hidden: usize, output: usize) {
+        let (net, x, batch) = net_of(input, hidden, output);
         let s = net.shape();
         let cols = [2, 2, 0, 3, 1, 2];
         let c = [0.1, -0.4, 0.9, 1.5, -2.0, 0.25];
@@ -388,12 +407,15 @@ mod tests {
             dense[i * s.output + cols[i]] = c[i];
         }
         let mut dz = vec![0.0; batch * s.hidden];
-        let mut g1 = vec![0.0; s.parameter_count()];
+        let mut g1 = vec![7.0; s.parameter_count()];
         let mut g2 = vec![7.0; s.parameter_count()];
-        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut dz, &mut g1);
+        net.backward_one_hot(&x, &h, batch, &cols, &c, &mut g1);
         net.backward_dense(&x, &h, batch, &dense, &mut dz, &mut g2);
-        for (a, b) in g1.iter().zip(&g2) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        for (k, (a, b)) in g1.iter().zip(&g2).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-5,
+                "{input}-{hidden}-{output}, param {k}: {a} vs {b}"
+            );
         }
     }
 

@@ -3,7 +3,8 @@
 //! `f32::tanh` calls into libm one element at a time (about 1 ms per 64x1024 hidden layer,
 //! more than the matrix products around it). This is the rational minimax approximation used by
 //! Eigen and XLA: an odd degree-13 numerator over an even degree-6 denominator on `[-c, c]`,
-//! saturating to ±1 beyond. Branch-free, so the compiler vectorises the loop.
+//! saturating beyond (at 1 - 2^-23, two ulps below 1). Branch-free, so the compiler
+//! vectorises the loop.
 //!
 //! Error bound (checked by a test over `[-10, 10]` against `f64::tanh`): at most
 //! [`MAX_ABS_ERROR`] absolute.
@@ -64,8 +65,9 @@ mod tests {
         }
         assert!(worst <= MAX_ABS_ERROR as f64, "worst error {worst:e}");
         assert_eq!(tanh(0.0), 0.0);
-        // Saturated: within the bound of ±1 (the fused Horner steps land one ulp short).
-        assert!(1.0 - tanh(50.0) <= MAX_ABS_ERROR && tanh(-50.0) == -tanh(50.0));
+        // Saturated: the fused Horner steps land two ulps short of ±1 (1 - 2^-23).
+        assert_eq!(tanh(50.0), 1.0 - f32::EPSILON);
+        assert_eq!(tanh(-50.0), -tanh(50.0));
         assert!(tanh(f32::NAN).is_nan());
         // Odd, and monotone on a fine grid up to rounding wobble near saturation.
         let mut last = -1.0f32;
