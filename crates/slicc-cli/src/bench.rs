@@ -298,6 +298,15 @@ pub fn run(a: BenchArgs) -> CliResult {
         t_i,
         Some(floor(update_macs(4), i_params)),
     );
+
+    // The full SLiCC training step (env step, replay, action, targets, both updates) as the sum
+    // of its parts, against the sum of their floors.
+    let step = t_env + t_push + t_sample + t_act + t_targets + t_p + t_i;
+    let step_floor = floor(8 * h + h * n * n + 4 * h + h * n, 0)
+        + floor(target_macs, 0)
+        + floor(update_macs(8), p_params)
+        + floor(update_macs(4), i_params);
+    row("full SLiCC step (sum of its parts)", step, Some(step_floor));
     let t_c = time(a.samples, || {
         black_box(c.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
@@ -323,6 +332,14 @@ pub fn run(a: BenchArgs) -> CliResult {
         }
         println!("{:<34} {:>13.0}", kind.name(), rate);
     }
+    // The loop's time per step also carries episode bookkeeping and colder caches.
+    println!(
+        "{:<34} {:>10.1} us {:>10.1} us {:>7.2}x   (1 / steps/s, against the step's floor)",
+        "slicc, one loop step",
+        1e6 / slicc_rate,
+        step_floor * 1e6,
+        1.0 / slicc_rate / step_floor
+    );
     // Two seeds at once, one per core: the second core is for a second run.
     let rates: Vec<f64> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..2)
