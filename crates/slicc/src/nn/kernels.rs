@@ -194,7 +194,8 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
 }
 
 /// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
-/// `LANES` units by this many inputs at a time.
+/// `LANES` units by this many inputs at a time. Eight spilled them to the stack (P's update
+/// took 300 µs instead of 130, `docs/performance.md`).
 const BACKWARD_INPUTS: usize = 4;
 
 /// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
