@@ -256,22 +256,16 @@ pub fn run(a: BenchArgs) -> CliResult {
     let t_act = time(a.samples, || {
         black_box(learner.act([&op, &oi], 0.0).ok());
     });
-    row(
-        "SLiCC action (eqs. 5-7)",
-        t_act,
-        Some(floor(8 * h + h * n * n + 4 * h + h * n, 0)),
-    );
+    let f_act = floor(8 * h + h * n * n + 4 * h + h * n, 0);
+    row("SLiCC action (eqs. 5-7)", t_act, Some(f_act));
 
     // Targets: P's hidden layer + 9 of 81 outputs; I's bootstrap and F^I forwards.
     let t_targets = time(a.samples, || {
         black_box(learner.compute_targets(&batch).ok());
     });
     let target_macs = b * 8 * h + b * n * h + 2 * (b * 4 * h + b * h * n);
-    row(
-        "SLiCC targets (eqs. 10-12)",
-        t_targets,
-        Some(floor(target_macs, 0)),
-    );
+    let f_targets = floor(target_macs, 0);
+    row("SLiCC targets (eqs. 10-12)", t_targets, Some(f_targets));
 
     // Updates: forward, one-hot backward, Adam.
     let mut init = rng::stream(0, Stream::NetworkInit);
@@ -284,37 +278,24 @@ pub fn run(a: BenchArgs) -> CliResult {
     let t_p = time(a.samples, || {
         black_box(p.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
-    row(
-        "P update (8-1024-81)",
-        t_p,
-        Some(floor(update_macs(8), p_params)),
-    );
+    let f_p = floor(update_macs(8), p_params);
+    row("P update (8-1024-81)", t_p, Some(f_p));
     let cols_i: Vec<usize> = cols.iter().map(|c| c % n).collect();
     let t_i = time(a.samples, || {
         black_box(i.fit(&batch.obs[1], b, &cols_i, &targets).ok());
     });
-    row(
-        "I update (4-1024-9)",
-        t_i,
-        Some(floor(update_macs(4), i_params)),
-    );
+    let f_i = floor(update_macs(4), i_params);
+    row("I update (4-1024-9)", t_i, Some(f_i));
 
     // The full SLiCC training step (env step, replay, action, targets, both updates) as the sum
     // of its parts, against the sum of their floors.
     let step = t_env + t_push + t_sample + t_act + t_targets + t_p + t_i;
-    let step_floor = floor(8 * h + h * n * n + 4 * h + h * n, 0)
-        + floor(target_macs, 0)
-        + floor(update_macs(8), p_params)
-        + floor(update_macs(4), i_params);
+    let step_floor = f_act + f_targets + f_p + f_i;
     row("full SLiCC step (sum of its parts)", step, Some(step_floor));
     let t_c = time(a.samples, || {
         black_box(c.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
-    row(
-        "centralized update (8-1024-81)",
-        t_c,
-        Some(floor(update_macs(8), p_params)),
-    );
+    row("centralized update (8-1024-81)", t_c, Some(f_p));
 
     println!(
         "\n{:<34} {:>13}",
