@@ -2,12 +2,16 @@
 //! call and per 16-wide vector of work, with hot caches (the training loop runs them colder):
 //! where `docs/performance.md` looks for what bounds each kernel.
 //!
+//! Buffers are laid out as the networks lay them out: cache-line aligned, rows
+//! `MlpShape::row_stride` apart.
+//!
 //! `cargo run --release -p slicc --example kernel_times`
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use slicc::nn::kernels;
+use slicc::nn::buffer::{self, AlignedVec};
+use slicc::nn::{MlpShape, kernels};
 
 fn median_ns(mut f: impl FnMut()) -> f64 {
     for _ in 0..50 {
@@ -27,23 +31,33 @@ fn median_ns(mut f: impl FnMut()) -> f64 {
     samples[samples.len() / 2]
 }
 
-fn filled(n: usize, seed: f32) -> Vec<f32> {
-    (0..n)
-        .map(|i| ((i as f32 + seed) * 0.618).sin() * 0.5)
-        .collect()
+/// `n` values, cache-line aligned as the networks store them.
+fn filled(n: usize, seed: f32) -> AlignedVec {
+    let mut v = buffer::zeros(n);
+    for (i, x) in v.iter_mut().enumerate() {
+        *x = ((i as f32 + seed) * 0.618).sin() * 0.5;
+    }
+    v
 }
 
 fn main() {
     let (b, h) = (64usize, 1024usize);
+    // Rows of W1ᵀ, W2 and the hidden activations start this far apart, as in `Mlp`.
+    let stride = MlpShape {
+        input: 8,
+        hidden: h,
+        output: 81,
+    }
+    .row_stride();
     let vectors = (b * h / 16) as f64;
     for n_in in [8usize, 4, 1] {
         let x = filled(b * n_in, 1.0);
-        let w = filled(n_in * h, 2.0);
+        let w = filled(n_in * stride, 2.0);
         let bias = filled(h, 3.0);
-        let mut out = vec![0.0f32; b * h];
+        let mut out = buffer::zeros(b * stride);
         let t = median_ns(|| {
-            for (xr, o) in x.chunks_exact(n_in).zip(out.chunks_exact_mut(h)) {
-                kernels::dense_tanh_row(xr, &w, &bias, o);
+            for (xr, o) in x.chunks_exact(n_in).zip(out.chunks_exact_mut(stride)) {
+                kernels::dense_tanh_row(xr, &w, stride, &bias, &mut o[..h]);
             }
             black_box(&out);
         });
@@ -53,14 +67,14 @@ fn main() {
             t / vectors
         );
     }
-    let hid = filled(b * h, 4.0);
+    let hid = filled(b * stride, 4.0);
     for outputs in [9usize, 81] {
-        let w2 = filled(outputs * h, 5.0);
+        let w2 = filled(outputs * stride, 5.0);
         let b2 = filled(outputs, 6.0);
         let mut y = vec![0.0f32; b * outputs];
         let t = median_ns(|| {
-            for (hr, yr) in hid.chunks_exact(h).zip(y.chunks_exact_mut(outputs)) {
-                kernels::dense_row(hr, &w2, &b2, yr);
+            for (hr, yr) in hid.chunks_exact(stride).zip(y.chunks_exact_mut(outputs)) {
+                kernels::dense_row(&hr[..h], &w2, stride, &b2, yr);
             }
             black_box(&y);
         });
@@ -71,13 +85,13 @@ fn main() {
             t / fmas
         );
     }
-    let w2 = filled(81 * h, 5.0);
+    let w2 = filled(81 * stride, 5.0);
     let t = median_ns(|| {
         let mut s = 0.0;
         for i in 0..b {
             for u in 0..9 {
                 let j = 9 * u + (i % 9);
-                s += kernels::dot(&w2[j * h..(j + 1) * h], &hid[i * h..(i + 1) * h]);
+                s += kernels::dot(&w2[j * stride..][..h], &hid[i * stride..][..h]);
             }
         }
         black_box(s);
@@ -89,14 +103,16 @@ fn main() {
     );
     for (n_in, outputs) in [(8usize, 81usize), (4, 9)] {
         let x = filled(b * n_in, 7.0);
-        let w2 = filled(outputs * h, 8.0);
+        let w2 = filled(outputs * stride, 8.0);
         let cols: Vec<usize> = (0..b).map(|i| (i * 7) % outputs).collect();
         let g = filled(b, 9.0);
-        let mut gw2 = vec![0.0f32; outputs * h];
-        let mut gb1 = vec![0.0f32; h];
-        let mut gw1 = vec![0.0f32; n_in * h];
+        let mut gw2 = buffer::zeros(outputs * stride);
+        let mut gb1 = buffer::zeros(h);
+        let mut gw1 = buffer::zeros(n_in * stride);
         let t = median_ns(|| {
-            kernels::backward_one_hot(&x, n_in, &hid, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1);
+            kernels::backward_one_hot(
+                &x, n_in, &hid, stride, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+            );
             black_box(&gw1);
         });
         println!(
@@ -108,8 +124,8 @@ fn main() {
     for n in [92_241usize, 14_345] {
         let mut p = filled(n, 1.0);
         let g = filled(n, 2.0);
-        let mut m = vec![0.0f32; n];
-        let mut v = vec![0.0f32; n];
+        let mut m = buffer::zeros(n);
+        let mut v = buffer::zeros(n);
         let t = median_ns(|| {
             kernels::adam(&mut p, &g, &mut m, &mut v, 0.9, 0.999, 1e-4, 1.0, 1e-8);
             black_box(&p);

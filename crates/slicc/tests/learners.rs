@@ -23,7 +23,7 @@ fn small(batch: usize, target_sync: usize) -> LearnConfig {
 /// `[W1ᵀ | b1 | W2 | b2]` for a 4-unit hidden layer (`W1ᵀ` is input x hidden).
 fn set(net: &mut Mlp, w1: &[f32], b1: &[f32], w2: &[f32], b2: &[f32]) {
     let p: Vec<f32> = [w1, b1, w2, b2].concat();
-    net.params_mut().copy_from_slice(&p);
+    *net = Mlp::from_params(net.shape(), &p).expect("the network's shape");
 }
 
 /// P: `Q^P(o, u, j) = 0.05 j - 0.1 |u - j|` whatever `o` (so column j's maximum is 0.05 j).

@@ -4,6 +4,7 @@
 use super::config::LearnConfig;
 use super::learner::LearnError;
 use crate::game::argmax;
+use crate::nn::buffer::{self, AlignedVec};
 use crate::nn::{Adam, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
 use crate::rng::Rng64;
 use crate::state::{StateError, StateReader, StateWriter};
@@ -21,13 +22,13 @@ pub struct QNetwork {
     sync_every: u64,
     updates: u64,
     // Scratch, sized once for the minibatch.
-    act_hidden: Vec<f32>,
+    act_hidden: AlignedVec,
     act_out: Vec<f32>,
-    hidden: Vec<f32>,
-    grads: Vec<f32>,
+    hidden: AlignedVec,
+    grads: AlignedVec,
     q: Vec<f32>,
     grad_out: Vec<f32>,
-    next_hidden: Vec<f32>,
+    next_hidden: AlignedVec,
     next_out: Vec<f32>,
 }
 
@@ -48,10 +49,11 @@ impl QNetwork {
         let online = Mlp::new(shape, config.init, init_rng);
         let target = (config.target_sync > 0).then(|| online.clone());
         let b = config.batch_size;
-        let h = config.hidden;
         Self {
             name,
-            adam: Adam::new(config.adam(), shape.parameter_count()),
+            // Adam, the gradient and target copies run over the stored parameters, pads
+            // included (they stay zero).
+            adam: Adam::new(config.adam(), shape.storage_len()),
             online,
             target,
             loss: config.loss,
@@ -59,13 +61,13 @@ impl QNetwork {
             grad_clip: config.grad_clip,
             sync_every: config.target_sync as u64,
             updates: 0,
-            act_hidden: vec![0.0; h],
+            act_hidden: buffer::zeros(shape.hidden_len(1)),
             act_out: vec![0.0; output],
-            hidden: vec![0.0; b * h],
-            grads: vec![0.0; shape.parameter_count()],
+            hidden: buffer::zeros(shape.hidden_len(b)),
+            grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
-            next_hidden: vec![0.0; b * h],
+            next_hidden: buffer::zeros(shape.hidden_len(b)),
             next_out: vec![0.0; b * output],
         }
     }
@@ -166,13 +168,12 @@ impl QNetwork {
         column: impl Fn(usize, usize) -> usize,
         max: &mut [f32],
     ) -> Result<(), LearnError> {
-        let h = self.online.shape().hidden;
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         net.forward_hidden(next_obs, batch, &mut self.next_hidden);
         for (i, m) in max.iter_mut().enumerate().take(batch) {
-            let hidden_row = &self.next_hidden[i * h..(i + 1) * h];
+            let hidden_row = net.hidden_row(&self.next_hidden, i);
             let mut best = f32::NEG_INFINITY;
             for u in 0..count {
                 let v = net.output_at(hidden_row, column(i, u));
@@ -198,10 +199,11 @@ impl QNetwork {
         cols: &[usize],
         targets: &[f32],
     ) -> Result<f32, LearnError> {
-        let h = self.online.shape().hidden;
         self.online.forward_hidden(obs, batch, &mut self.hidden);
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
-            *q = self.online.output_at(&self.hidden[i * h..(i + 1) * h], col);
+            *q = self
+                .online
+                .output_at(self.online.hidden_row(&self.hidden, i), col);
         }
         let loss = loss_and_grad(
             self.loss,
@@ -236,15 +238,18 @@ impl QNetwork {
     }
 
     /// Saves online and target weights, Adam's moments and step count, and the update count.
+    /// Vectors are saved in the logical layout (without the storage pads), so a checkpoint
+    /// does not depend on how memory is laid out.
     pub fn save_state(&self, w: &mut StateWriter) {
         let n = self.name;
-        w.f32s(&format!("{n}.online"), self.online.params());
+        let s = self.online.shape();
+        w.f32s(&format!("{n}.online"), &self.online.logical_params());
         if let Some(t) = &self.target {
-            w.f32s(&format!("{n}.target"), t.params());
+            w.f32s(&format!("{n}.target"), &t.logical_params());
         }
         let (m, v) = self.adam.moments();
-        w.f32s(&format!("{n}.adam.m"), m);
-        w.f32s(&format!("{n}.adam.v"), v);
+        w.f32s(&format!("{n}.adam.m"), &s.gather(m));
+        w.f32s(&format!("{n}.adam.v"), &s.gather(v));
         w.value(&format!("{n}.adam.t"), &self.adam.steps());
         w.value(&format!("{n}.updates"), &self.updates);
     }
@@ -252,15 +257,23 @@ impl QNetwork {
     /// Restores what [`QNetwork::save_state`] saved; sizes must match this network's.
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
         let n = self.name;
-        r.f32s_into(&format!("{n}.online"), self.online.params_mut())?;
+        let s = self.online.shape();
+        // Read into the logical layout, then scatter into storage (whose pads stay zero).
+        let mut logical = vec![0.0; s.parameter_count()];
+        let mut read = |key: &str, into: &mut [f32]| -> Result<(), StateError> {
+            r.f32s_into(&format!("{n}.{key}"), &mut logical)?;
+            into.fill(0.0);
+            s.scatter(&logical, into);
+            Ok(())
+        };
+        read("online", self.online.params_mut())?;
         if let Some(t) = &mut self.target {
-            r.f32s_into(&format!("{n}.target"), t.params_mut())?;
+            read("target", t.params_mut())?;
         }
-        let len = self.online.params().len();
-        let mut m = vec![0.0; len];
-        let mut v = vec![0.0; len];
-        r.f32s_into(&format!("{n}.adam.m"), &mut m)?;
-        r.f32s_into(&format!("{n}.adam.v"), &mut v)?;
+        let mut m = vec![0.0; s.storage_len()];
+        let mut v = vec![0.0; s.storage_len()];
+        read("adam.m", &mut m)?;
+        read("adam.v", &mut v)?;
         let t: u64 = r.value(&format!("{n}.adam.t"))?;
         self.adam.restore(&m, &v, t);
         self.updates = r.value(&format!("{n}.updates"))?;

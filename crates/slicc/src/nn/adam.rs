@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::buffer::{self, AlignedVec};
+
 /// Adam's hyperparameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -36,8 +38,8 @@ impl Default for AdamConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Adam {
     config: AdamConfig,
-    m: Vec<f32>,
-    v: Vec<f32>,
+    m: AlignedVec,
+    v: AlignedVec,
     t: u64,
 }
 
@@ -46,8 +48,8 @@ impl Adam {
     pub fn new(config: AdamConfig, n: usize) -> Self {
         Self {
             config,
-            m: vec![0.0; n],
-            v: vec![0.0; n],
+            m: buffer::zeros(n),
+            v: buffer::zeros(n),
             t: 0,
         }
     }

@@ -122,11 +122,11 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     dot_inline(a, b)
 }
 
-/// `out[o] = bias[o] + w[o] · h` for every output `o` (`w` is `outputs x h.len()`).
+/// `out[o] = bias[o] + w[o] · h` for every output `o` (row `o` of `w` starts at `o * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_row(h: &[f32], w: &[f32], bias: &[f32], out: &mut [f32]) {
+pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
     let n = h.len();
-    let row = |o: usize| &w[o * n..(o + 1) * n];
+    let row = |o: usize| &w[o * stride..o * stride + n];
     let quads = out.len() / 4;
     for q in 0..quads {
         let o = 4 * q;
@@ -141,9 +141,9 @@ pub fn dense_row(h: &[f32], w: &[f32], bias: &[f32], out: &mut [f32]) {
 }
 
 /// The first layer for one input row: `out[j] = tanh(bias[j] + Σ_k x[k] w_t[k][j])`, where
-/// `w_t` is `x.len() x out.len()` (input-major, so each input adds one contiguous row).
+/// `w_t` is input-major (so each input adds one contiguous row; row `k` starts at `k * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
+pub fn dense_tanh_row(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
     let h = out.len();
     // Four blocks of LANES units at a time: each unit's sum and tanh are a long chain of
     // dependent operations, and four independent chains keep the vector units busy where one
@@ -158,7 +158,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     {
         let mut acc: [f32; WIDE] = b_blk.try_into().expect("WIDE values");
         for (k, &xk) in x.iter().enumerate() {
-            let w: &[f32; WIDE] = w_t[k * h + c * WIDE..][..WIDE]
+            let w: &[f32; WIDE] = w_t[k * stride + c * WIDE..][..WIDE]
                 .try_into()
                 .expect("WIDE values");
             for l in 0..WIDE {
@@ -173,7 +173,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     for c in wide * (WIDE / LANES)..blocks {
         let mut acc: [f32; LANES] = bias[c * LANES..][..LANES].try_into().expect("LANES values");
         for (k, &xk) in x.iter().enumerate() {
-            let w: &[f32; LANES] = w_t[k * h + c * LANES..][..LANES]
+            let w: &[f32; LANES] = w_t[k * stride + c * LANES..][..LANES]
                 .try_into()
                 .expect("LANES values");
             for l in 0..LANES {
@@ -187,7 +187,7 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
     for j in blocks * LANES..h {
         let mut acc = bias[j];
         for (k, &xk) in x.iter().enumerate() {
-            acc = xk.mul_add(w_t[k * h + j], acc);
+            acc = xk.mul_add(w_t[k * stride + j], acc);
         }
         out[j] = tanh(acc);
     }
@@ -199,7 +199,8 @@ pub fn dense_tanh_row(x: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
 const BACKWARD_INPUTS: usize = 4;
 
 /// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
-/// (`batch x n_in`) and `h` (`batch x H`) has gradient `g[i]` at output `cols[i]`.
+/// (`batch x n_in`) and `h` has gradient `g[i]` at output `cols[i]`. The rows of `h`, `W2`,
+/// `dW2` and `dW1ᵀ` hold `H` values each and start `stride` apart (see `MlpShape::row_stride`).
 /// ```text
 /// dW2[a_i] += g_i h_i          dz_i = g_i W2[a_i] ⊙ (1 - h_i²)     (tanh' = 1 - tanh²)
 /// db1 = Σ_i dz_i               dW1ᵀ[k] = Σ_i x_ik dz_i
@@ -216,6 +217,7 @@ pub fn backward_one_hot(
     x: &[f32],
     n_in: usize,
     h: &[f32],
+    stride: usize,
     cols: &[usize],
     g: &[f32],
     w2: &[f32],
@@ -224,8 +226,18 @@ pub fn backward_one_hot(
     gw1_t: &mut [f32],
 ) {
     let (n, batch) = (gb1.len(), g.len());
-    debug_assert!(x.len() == batch * n_in && h.len() == batch * n && cols.len() == batch);
-    debug_assert!(gw1_t.len() == n_in * n && gw2.len() == w2.len() && w2.len() % n == 0);
+    debug_assert!(x.len() == batch * n_in && cols.len() == batch);
+    let rows_len = |rows: usize| {
+        if rows == 0 {
+            0
+        } else {
+            (rows - 1) * stride + n
+        }
+    };
+    debug_assert!(stride >= n && h.len() >= rows_len(batch) && gw2.len() == w2.len());
+    debug_assert!(
+        gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
+    );
     let mut k0 = 0;
     loop {
         let width = (n_in - k0).min(BACKWARD_INPUTS);
@@ -235,6 +247,7 @@ pub fn backward_one_hot(
             k0,
             first: k0 == 0,
             h,
+            stride,
             cols,
             g,
             w2,
@@ -263,6 +276,7 @@ struct BackwardPass<'a> {
     k0: usize,
     first: bool,
     h: &'a [f32],
+    stride: usize,
     cols: &'a [usize],
     g: &'a [f32],
     w2: &'a [f32],
@@ -280,10 +294,10 @@ impl BackwardPass<'_> {
             let mut acc_b = [0.0f32; LANES];
             for i in 0..batch {
                 let (a, gi) = (self.cols[i], self.g[i]);
-                let hb: &[f32; LANES] = self.h[i * n + j..][..LANES]
+                let hb: &[f32; LANES] = self.h[i * self.stride + j..][..LANES]
                     .try_into()
                     .expect("LANES values");
-                let wb: &[f32; LANES] = self.w2[a * n + j..][..LANES]
+                let wb: &[f32; LANES] = self.w2[a * self.stride + j..][..LANES]
                     .try_into()
                     .expect("LANES values");
                 let mut dz = [0.0f32; LANES];
@@ -291,7 +305,7 @@ impl BackwardPass<'_> {
                     dz[l] = gi * wb[l] * (-hb[l]).mul_add(hb[l], 1.0);
                 }
                 if self.first {
-                    let gw: &mut [f32; LANES] = (&mut gw2[a * n + j..][..LANES])
+                    let gw: &mut [f32; LANES] = (&mut gw2[a * self.stride + j..][..LANES])
                         .try_into()
                         .expect("LANES values");
                     for l in 0..LANES {
@@ -307,7 +321,7 @@ impl BackwardPass<'_> {
                 }
             }
             for (k, sums) in acc.iter().enumerate() {
-                gw1_t[(self.k0 + k) * n + j..][..LANES].copy_from_slice(sums);
+                gw1_t[(self.k0 + k) * self.stride + j..][..LANES].copy_from_slice(sums);
             }
             if self.first {
                 gb1[j..j + LANES].copy_from_slice(&acc_b);
@@ -319,10 +333,10 @@ impl BackwardPass<'_> {
             let mut acc_b = 0.0f32;
             for i in 0..batch {
                 let (a, gi) = (self.cols[i], self.g[i]);
-                let hj = self.h[i * n + j];
-                let dz = gi * self.w2[a * n + j] * (-hj).mul_add(hj, 1.0);
+                let hj = self.h[i * self.stride + j];
+                let dz = gi * self.w2[a * self.stride + j] * (-hj).mul_add(hj, 1.0);
                 if self.first {
-                    gw2[a * n + j] = gi.mul_add(hj, gw2[a * n + j]);
+                    gw2[a * self.stride + j] = gi.mul_add(hj, gw2[a * self.stride + j]);
                     acc_b += dz;
                 }
                 let xi = &self.x[i * self.n_in + self.k0..][..K];
@@ -331,7 +345,7 @@ impl BackwardPass<'_> {
                 }
             }
             for (k, &sum) in acc.iter().enumerate() {
-                gw1_t[(self.k0 + k) * n + j] = sum;
+                gw1_t[(self.k0 + k) * self.stride + j] = sum;
             }
             if self.first {
                 gb1[j] = acc_b;
@@ -408,7 +422,7 @@ mod tests {
             .collect();
         let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
         let mut out = vec![0.0; h];
-        dense_tanh_row(&x, &w, &b, &mut out);
+        dense_tanh_row(&x, &w, h, &b, &mut out);
         for j in 0..h {
             let z: f64 = b[j] as f64 + (0..n_in).map(|k| (x[k] * w[k * h + j]) as f64).sum::<f64>();
             assert!((out[j] as f64 - z.tanh()).abs() < 1e-6, "unit {j}");
@@ -428,7 +442,9 @@ mod tests {
             let g = [0.5f32, -1.5, 0.25, 2.0, -0.75];
             let mut gw2 = vec![0.0f32; outputs * n];
             let (mut gb1, mut gw1) = (vec![f32::NAN; n], vec![f32::NAN; n_in * n]);
-            backward_one_hot(&x, n_in, &h, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1);
+            backward_one_hot(
+                &x, n_in, &h, n, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+            );
             let mut want_w2 = vec![0.0f64; outputs * n];
             let mut want_b1 = vec![0.0f64; n];
             let mut want_w1 = vec![0.0f64; n_in * n];
@@ -470,7 +486,7 @@ mod tests {
         assert!((dot(&a, &b) as f64 - want).abs() < 1e-5);
         let mut out = [0.0; 2];
         let w = [a.clone(), b.clone()].concat();
-        dense_row(&b, &w, &[1.0, 2.0], &mut out);
+        dense_row(&b, &w, 50, &[1.0, 2.0], &mut out);
         assert!((out[0] as f64 - (1.0 + want)).abs() < 1e-5);
         let bb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum();
         // Seven outputs: one group of four and three single dot products, all bit-identical
@@ -479,7 +495,7 @@ mod tests {
         let w7: Vec<f32> = (0..7 * 200).map(|i| (i as f32 * 0.11).cos()).collect();
         let bias7 = [0.5f32, -1.0, 0.0, 2.0, 0.25, -0.75, 1.5];
         let mut out7 = [0.0f32; 7];
-        dense_row(&h, &w7, &bias7, &mut out7);
+        dense_row(&h, &w7, 200, &bias7, &mut out7);
         for o in 0..7 {
             let want = bias7[o] + dot(&w7[o * 200..(o + 1) * 200], &h);
             assert_eq!(out7[o].to_bits(), want.to_bits(), "output {o}");

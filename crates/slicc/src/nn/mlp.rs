@@ -8,7 +8,11 @@
 //! Adam, gradient clipping, the divergence check and target-network copies are single passes.
 //! `W2` is stored as PyTorch's `nn.Linear` stores it (`output x hidden`, row-major); `W1` is
 //! stored transposed (`input x hidden`), so each input adds one contiguous row to the hidden
-//! layer. Saved weights use PyTorch's layout for both (see `safetensors_io`).
+//! layer. Every row of `W1ᵀ` and `W2`, and `b1`, is padded with zeros to
+//! [`MlpShape::row_stride`] values in a cache-line-aligned vector, so the kernels' rows never
+//! share an L1 set or straddle cache lines; the pads are never read as weights, stay zero under
+//! Adam, and change no result. Saved weights use PyTorch's layout for both, without pads (see
+//! `safetensors_io`).
 //!
 //! The DQN loss touches one output per minibatch row (the Q-value of the action taken), so the
 //! backward pass takes one output gradient per row ([`Mlp::backward_one_hot`]) instead of a
@@ -17,6 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::buffer::{self, AlignedVec};
 use super::kernels;
 use super::matmul::{Strided, matmul};
 use crate::rng::{self, Rng64};
@@ -44,25 +49,57 @@ pub struct MlpShape {
 }
 
 impl MlpShape {
-    /// Total number of parameters.
+    /// Number of parameters (the pads of the storage layout not counted).
     pub fn parameter_count(&self) -> usize {
         self.hidden * self.input + self.hidden + self.output * self.hidden + self.output
     }
 
+    /// Distance in values between the starts of consecutive rows of `hidden` values: of
+    /// `W1ᵀ`, of `W2` and of a batch of hidden activations. `hidden` rounded up to whole
+    /// 64-byte cache lines, and to an odd number of them. With 1024 units a row would be 4 KiB
+    /// and every row's `j`-th value would fall in the same L1 set (so the backward pass, which
+    /// reads up to 81 rows of `W2` and `dW2` at once, missed L1 on nearly every access) and
+    /// alias a store 4 KiB away; with 1040 consecutive rows go to different sets.
+    pub fn row_stride(&self) -> usize {
+        let lines = self.hidden.div_ceil(buffer::LINE_VALUES);
+        (lines | 1) * buffer::LINE_VALUES
+    }
+
+    /// Length of the stored parameter vector: `[W1ᵀ | b1 | W2 | b2]` with every row of `W1ᵀ`
+    /// and `W2`, and `b1`, padded to [`MlpShape::row_stride`] with zeros.
+    pub fn storage_len(&self) -> usize {
+        (self.input + 1 + self.output) * self.row_stride() + self.output
+    }
+
+    /// Length of a buffer of hidden activations for `batch` rows.
+    pub fn hidden_len(&self, batch: usize) -> usize {
+        batch * self.row_stride()
+    }
+
     fn w1(&self) -> std::ops::Range<usize> {
-        0..self.hidden * self.input
+        0..self.input * self.row_stride()
     }
     fn b1(&self) -> std::ops::Range<usize> {
-        let s = self.hidden * self.input;
+        let s = self.w1().end;
         s..s + self.hidden
     }
     fn w2(&self) -> std::ops::Range<usize> {
-        let s = self.b1().end;
-        s..s + self.output * self.hidden
+        let s = self.w1().end + self.row_stride();
+        s..s + self.output * self.row_stride()
     }
     fn b2(&self) -> std::ops::Range<usize> {
         let s = self.w2().end;
         s..s + self.output
+    }
+
+    /// The stored ranges of the parameters in their logical order `[W1ᵀ | b1 | W2 | b2]`:
+    /// the rows of `W1ᵀ`, `b1`, the rows of `W2`, then `b2` (the pads between them left out).
+    fn segments(&self) -> impl Iterator<Item = std::ops::Range<usize>> + use<> {
+        let (stride, hidden, output) = (self.row_stride(), self.hidden, self.output);
+        let b2 = self.b2();
+        (0..self.input + 1 + output)
+            .map(move |r| r * stride..r * stride + hidden)
+            .chain(std::iter::once(b2))
     }
 }
 
@@ -70,16 +107,18 @@ impl MlpShape {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
     shape: MlpShape,
-    params: Vec<f32>,
+    params: AlignedVec,
 }
 
-/// The four parameter tensors of an [`Mlp`] (or of its gradient), borrowed from one vector.
+/// The four parameter tensors of an [`Mlp`] (or of its gradient), borrowed from one vector in
+/// the storage layout: the rows of `w1` and `w2` start [`MlpShape::row_stride`] values apart.
 pub struct Layers<'a> {
-    /// `W1ᵀ`, `input x hidden` (row `k` holds input `k`'s weights into every hidden unit).
+    /// `W1ᵀ`, `input` rows of `hidden` (row `k` holds input `k`'s weights into every hidden
+    /// unit).
     pub w1: &'a [f32],
     /// `b1`, `hidden`.
     pub b1: &'a [f32],
-    /// `W2`, `output x hidden`.
+    /// `W2`, `output` rows of `hidden`.
     pub w2: &'a [f32],
     /// `b2`, `output`.
     pub b2: &'a [f32],
@@ -88,31 +127,45 @@ pub struct Layers<'a> {
 impl Mlp {
     /// A freshly initialised network.
     pub fn new(shape: MlpShape, init: Init, rng: &mut Rng64) -> Self {
-        let mut params = vec![0.0f32; shape.parameter_count()];
-        let mut fill = |range: std::ops::Range<usize>, bound: f64| {
-            for p in &mut params[range] {
-                *p = rng::uniform(rng, -bound, bound) as f32;
+        let mut params = buffer::zeros(shape.storage_len());
+        let stride = shape.row_stride();
+        // Values are drawn row by row in the logical order, so the pads change no draw.
+        let mut fill = |rows: std::ops::Range<usize>, len: usize, bound: f64| {
+            for r in rows {
+                for p in &mut params[r * stride..r * stride + len] {
+                    *p = rng::uniform(rng, -bound, bound) as f32;
+                }
             }
         };
         let (i, h, o) = (shape.input as f64, shape.hidden as f64, shape.output as f64);
+        let (w1_rows, b1_row) = (0..shape.input, shape.input..shape.input + 1);
+        let w2_rows = shape.input + 1..shape.input + 1 + shape.output;
         match init {
             Init::Glorot => {
-                fill(shape.w1(), (6.0 / (i + h)).sqrt());
-                fill(shape.w2(), (6.0 / (h + o)).sqrt());
+                fill(w1_rows, shape.hidden, (6.0 / (i + h)).sqrt());
+                fill(w2_rows, shape.hidden, (6.0 / (h + o)).sqrt());
             }
             Init::Pytorch => {
-                fill(shape.w1(), 1.0 / i.sqrt());
-                fill(shape.b1(), 1.0 / i.sqrt());
-                fill(shape.w2(), 1.0 / h.sqrt());
-                fill(shape.b2(), 1.0 / h.sqrt());
+                fill(w1_rows, shape.hidden, 1.0 / i.sqrt());
+                fill(b1_row, shape.hidden, 1.0 / i.sqrt());
+                fill(w2_rows, shape.hidden, 1.0 / h.sqrt());
+                let b2 = shape.b2();
+                for p in &mut params[b2] {
+                    *p = rng::uniform(rng, -1.0 / h.sqrt(), 1.0 / h.sqrt()) as f32;
+                }
             }
         }
         Self { shape, params }
     }
 
-    /// A network with the given parameters (`[W1 | b1 | W2 | b2]`).
-    pub fn from_params(shape: MlpShape, params: Vec<f32>) -> Option<Self> {
-        (params.len() == shape.parameter_count()).then_some(Self { shape, params })
+    /// A network with the given parameters, in the logical layout `[W1ᵀ | b1 | W2 | b2]`
+    /// ([`MlpShape::parameter_count`] values); `None` if the length differs.
+    pub fn from_params(shape: MlpShape, params: &[f32]) -> Option<Self> {
+        let mut stored = buffer::zeros(shape.storage_len());
+        shape.scatter(params, &mut stored).then_some(Self {
+            shape,
+            params: stored,
+        })
     }
 
     /// Layer sizes.
@@ -120,14 +173,20 @@ impl Mlp {
         self.shape
     }
 
-    /// All parameters, `[W1 | b1 | W2 | b2]`.
+    /// All parameters in the storage layout (rows padded with zeros, see
+    /// [`MlpShape::storage_len`]): what the optimiser, clipping and target copies run over.
     pub fn params(&self) -> &[f32] {
         &self.params
     }
 
-    /// All parameters, mutable (for the optimiser).
+    /// All parameters in the storage layout, mutable (for the optimiser).
     pub fn params_mut(&mut self) -> &mut [f32] {
         &mut self.params
+    }
+
+    /// The parameters in the logical layout `[W1ᵀ | b1 | W2 | b2]`, without pads.
+    pub fn logical_params(&self) -> Vec<f32> {
+        self.shape.gather(&self.params)
     }
 
     /// Copies another network's parameters (a target-network sync). Shapes must match.
@@ -136,7 +195,7 @@ impl Mlp {
         self.params.copy_from_slice(&other.params);
     }
 
-    /// The four tensors of a parameter-shaped vector (the parameters or a gradient).
+    /// The four tensors of a vector in the storage layout (the parameters or a gradient).
     pub fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
         let s = self.shape;
         Layers {
@@ -147,15 +206,22 @@ impl Mlp {
         }
     }
 
-    /// `hidden (batch x H) = tanh(x W1^T + b1)` for `x` of `batch x input`.
+    /// Row `i` of a buffer of hidden activations.
+    pub fn hidden_row<'a>(&self, hidden: &'a [f32], i: usize) -> &'a [f32] {
+        let start = i * self.shape.row_stride();
+        &hidden[start..start + self.shape.hidden]
+    }
+
+    /// `hidden = tanh(x W1^T + b1)` for `x` of `batch x input`, one row of `hidden` per row
+    /// of `x` (`hidden` holds [`MlpShape::hidden_len`] values).
     pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         for (x_row, h_row) in x[..batch * s.input]
             .chunks_exact(s.input)
-            .zip(hidden[..batch * s.hidden].chunks_exact_mut(s.hidden))
+            .zip(hidden[..s.hidden_len(batch)].chunks_exact_mut(s.row_stride()))
         {
-            kernels::dense_tanh_row(x_row, l.w1, l.b1, h_row);
+            kernels::dense_tanh_row(x_row, l.w1, s.row_stride(), l.b1, &mut h_row[..s.hidden]);
         }
     }
 
@@ -164,15 +230,22 @@ impl Mlp {
     pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
-        for (h_row, y_row) in hidden[..batch * s.hidden]
-            .chunks_exact(s.hidden)
-            .zip(out[..batch * s.output].chunks_exact_mut(s.output))
+        for (i, y_row) in out[..batch * s.output]
+            .chunks_exact_mut(s.output)
+            .enumerate()
         {
-            kernels::dense_row(h_row, l.w2, l.b2, y_row);
+            kernels::dense_row(
+                self.hidden_row(hidden, i),
+                l.w2,
+                s.row_stride(),
+                l.b2,
+                y_row,
+            );
         }
     }
 
-    /// Both layers: `out = W2 tanh(W1 x + b1) + b2`. `hidden` is scratch of `batch x H`.
+    /// Both layers: `out = W2 tanh(W1 x + b1) + b2`. `hidden` is scratch of
+    /// [`MlpShape::hidden_len`] values.
     pub fn forward(&self, x: &[f32], batch: usize, hidden: &mut [f32], out: &mut [f32]) {
         self.forward_hidden(x, batch, hidden);
         self.forward_output(hidden, batch, out);
@@ -183,13 +256,14 @@ impl Mlp {
     pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
         let s = self.shape;
         let l = self.layers(&self.params);
-        l.b2[j] + kernels::dot(&l.w2[j * s.hidden..(j + 1) * s.hidden], hidden_row)
+        let start = j * s.row_stride();
+        l.b2[j] + kernels::dot(&l.w2[start..start + s.hidden], hidden_row)
     }
 
     /// Backward pass for a loss that depends on one output per row: row `i` has gradient
     /// `grad_out[i]` at output `cols[i]` and zero elsewhere. Writes the parameter gradient into
-    /// `grads` (overwriting it). `x` and `hidden` are the inputs and activations of the forward
-    /// pass.
+    /// `grads` (storage layout, overwritten, pads zero). `x` and `hidden` are the inputs and
+    /// activations of the forward pass.
     pub fn backward_one_hot(
         &self,
         x: &[f32],
@@ -200,24 +274,29 @@ impl Mlp {
         grads: &mut [f32],
     ) {
         let s = self.shape;
-        let h = s.hidden;
+        let (h, stride) = (s.hidden, s.row_stride());
         let l = self.layers(&self.params);
-        let (gw1, rest) = grads.split_at_mut(s.hidden * s.input);
-        let (gb1, rest) = rest.split_at_mut(h);
-        let (gw2, gb2) = rest.split_at_mut(s.output * h);
-        // dW1ᵀ and db1 are written whole; dW2 and db2 are sums over the rows that took each
-        // output, from zero.
+        let (gw1, rest) = grads.split_at_mut(s.w1().end);
+        let (gb1, rest) = rest.split_at_mut(stride);
+        let (gw2, gb2) = rest.split_at_mut(s.output * stride);
+        // dW1ᵀ and db1 are written whole (and their pads zeroed here); dW2 and db2 are sums
+        // over the rows that took each output, from zero.
+        for row in gw1.chunks_exact_mut(stride) {
+            row[h..].fill(0.0);
+        }
+        gb1[h..].fill(0.0);
         gw2.fill(0.0);
         gb2.fill(0.0);
         kernels::backward_one_hot(
             &x[..batch * s.input],
             s.input,
-            &hidden[..batch * h],
+            &hidden[..s.hidden_len(batch)],
+            stride,
             &cols[..batch],
             &grad_out[..batch],
             l.w2,
             gw2,
-            gb1,
+            &mut gb1[..h],
             gw1,
         );
         for (&j, &g) in cols[..batch].iter().zip(&grad_out[..batch]) {
@@ -225,72 +304,95 @@ impl Mlp {
         }
     }
 
-    /// Backward pass for a dense output gradient `grad_out` (`batch x O`). Same contract as
-    /// [`Mlp::backward_one_hot`]; used to check it and for losses over every output.
+    /// Backward pass for a dense output gradient `grad_out` (`batch x O`), by GEMM in the
+    /// logical layout. Same contract as [`Mlp::backward_one_hot`]; the reference that checks
+    /// it. Allocates its temporaries.
     pub fn backward_dense(
         &self,
         x: &[f32],
         hidden: &[f32],
         batch: usize,
         grad_out: &[f32],
-        dz: &mut [f32],
         grads: &mut [f32],
     ) {
         let s = self.shape;
         let (h, o) = (s.hidden, s.output);
-        let l = self.layers(&self.params);
-        let (gw1_b1, gw2_b2) = grads.split_at_mut(s.w2().start);
-        let (gw2, gb2) = gw2_b2.split_at_mut(o * h);
+        let logical = self.logical_params();
+        let w2 = &logical[h * s.input + h..][..o * h];
+        let hidden: Vec<f32> = (0..batch)
+            .flat_map(|i| self.hidden_row(hidden, i).iter().copied())
+            .collect();
+        let mut g = vec![0.0f32; s.parameter_count()];
+        let (g_w1_b1, g_w2_b2) = g.split_at_mut(h * s.input + h);
+        let (gw2, gb2) = g_w2_b2.split_at_mut(o * h);
         let grad_out = &grad_out[..batch * o];
         // dW2 = dY^T H
         matmul(
             gw2,
             false,
             Strided::transposed(grad_out, o),
-            Strided::rows(&hidden[..batch * h], h),
+            Strided::rows(&hidden, h),
             o,
             h,
             batch,
         );
-        gb2.fill(0.0);
         for row in grad_out.chunks_exact(o) {
             kernels::add_assign(gb2, row);
         }
         // dH = dY W2, then dz = dH ⊙ (1 - h²)
-        let dz = &mut dz[..batch * h];
+        let mut dz = vec![0.0f32; batch * h];
         matmul(
-            dz,
+            &mut dz,
             false,
             Strided::rows(grad_out, o),
-            Strided::rows(l.w2, h),
+            Strided::rows(w2, h),
             batch,
             h,
             o,
         );
-        for (d, &a) in dz.iter_mut().zip(&hidden[..batch * h]) {
+        for (d, &a) in dz.iter_mut().zip(&hidden) {
             *d *= 1.0 - a * a;
         }
-        self.backward_first_layer(x, batch, dz, gw1_b1);
-    }
-
-    /// `dW1ᵀ = xᵀ dz`, `db1 = Σ_i dz_i`, into `g` = `[dW1ᵀ | db1]`.
-    fn backward_first_layer(&self, x: &[f32], batch: usize, dz: &[f32], g: &mut [f32]) {
-        let s = self.shape;
-        let (gw1, gb1) = g.split_at_mut(s.hidden * s.input);
-        let dz = &dz[..batch * s.hidden];
+        // dW1ᵀ = xᵀ dz, db1 = Σ_i dz_i
+        let (gw1, gb1) = g_w1_b1.split_at_mut(h * s.input);
         matmul(
             gw1,
             false,
             Strided::transposed(&x[..batch * s.input], s.input),
-            Strided::rows(dz, s.hidden),
+            Strided::rows(&dz, h),
             s.input,
-            s.hidden,
+            h,
             batch,
         );
-        gb1.fill(0.0);
-        for row in dz.chunks_exact(s.hidden) {
+        for row in dz.chunks_exact(h) {
             kernels::add_assign(gb1, row);
         }
+        grads[..s.storage_len()].fill(0.0);
+        s.scatter(&g, grads);
+    }
+}
+
+impl MlpShape {
+    /// The logical parameters of a vector in the storage layout.
+    pub fn gather(&self, stored: &[f32]) -> Vec<f32> {
+        self.segments()
+            .flat_map(|r| stored[r].iter().copied())
+            .collect()
+    }
+
+    /// Writes `logical` (`[W1ᵀ | b1 | W2 | b2]`) into the storage layout, leaving the pads
+    /// as they are; `false` (and nothing written) if the lengths are not this shape's.
+    pub fn scatter(&self, logical: &[f32], stored: &mut [f32]) -> bool {
+        if logical.len() != self.parameter_count() || stored.len() != self.storage_len() {
+            return false;
+        }
+        let mut rest = logical;
+        for r in self.segments() {
+            let (head, tail) = rest.split_at(r.len());
+            stored[r].copy_from_slice(head);
+            rest = tail;
+        }
+        true
     }
 }
 
@@ -327,7 +429,7 @@ mod tests {
     /// `L = Σ_i c_i · y_i[cols_i]` in f64, the loss whose gradient is one-hot with `c_i`.
     fn loss(net: &Mlp, x: &[f32], batch: usize, cols: &[usize], c: &[f32]) -> f64 {
         let s = net.shape();
-        let mut h = vec![0.0; batch * s.hidden];
+        let mut h = vec![0.0; s.hidden_len(batch)];
         let mut y = vec![0.0; batch * s.output];
         net.forward(x, batch, &mut h, &mut y);
         (0..batch)
@@ -339,12 +441,12 @@ mod tests {
     fn output_at_matches_the_full_forward() {
         let (net, x, batch) = tiny();
         let s = net.shape();
-        let mut h = vec![0.0; batch * s.hidden];
+        let mut h = vec![0.0; s.hidden_len(batch)];
         let mut y = vec![0.0; batch * s.output];
         net.forward(&x, batch, &mut h, &mut y);
         for i in 0..batch {
             for j in 0..s.output {
-                let a = net.output_at(&h[i * s.hidden..(i + 1) * s.hidden], j);
+                let a = net.output_at(net.hidden_row(&h, i), j);
                 assert!((a - y[i * s.output + j]).abs() < 1e-6);
             }
         }
@@ -362,11 +464,12 @@ mod tests {
         let s = net.shape();
         let cols = [0, 3, 1, 1, 2, 0];
         let c = [0.5, -1.0, 2.0, 0.3, -0.7, 1.1];
-        let mut h = vec![0.0; batch * s.hidden];
+        let mut h = vec![0.0; s.hidden_len(batch)];
         let mut y = vec![0.0; batch * s.output];
         net.forward(&x, batch, &mut h, &mut y);
-        // Garbage in the buffer: the backward pass must overwrite every element.
-        let mut g = vec![f32::NAN; s.parameter_count()];
+        // Garbage in the buffer: the backward pass must overwrite every element, the pads too
+        // (their numeric gradient is zero).
+        let mut g = vec![f32::NAN; s.storage_len()];
         net.backward_one_hot(&x, &h, batch, &cols, &c, &mut g);
         let eps = 1e-2f32;
         let mut checked = 0;
@@ -384,7 +487,7 @@ mod tests {
             );
             checked += 1;
         }
-        assert_eq!(checked, s.parameter_count()); // both layers, weights and biases
+        assert_eq!(checked, s.storage_len()); // both layers, weights, biases and pads
     }
 
     #[test]
@@ -399,24 +502,51 @@ mod tests {
         let s = net.shape();
         let cols = [2, 2, 0, 3, 1, 2];
         let c = [0.1, -0.4, 0.9, 1.5, -2.0, 0.25];
-        let mut h = vec![0.0; batch * s.hidden];
+        let mut h = vec![0.0; s.hidden_len(batch)];
         let mut y = vec![0.0; batch * s.output];
         net.forward(&x, batch, &mut h, &mut y);
         let mut dense = vec![0.0f32; batch * s.output];
         for i in 0..batch {
             dense[i * s.output + cols[i]] = c[i];
         }
-        let mut dz = vec![0.0; batch * s.hidden];
-        let mut g1 = vec![7.0; s.parameter_count()];
-        let mut g2 = vec![7.0; s.parameter_count()];
+        let mut g1 = vec![7.0; s.storage_len()];
+        let mut g2 = vec![7.0; s.storage_len()];
         net.backward_one_hot(&x, &h, batch, &cols, &c, &mut g1);
-        net.backward_dense(&x, &h, batch, &dense, &mut dz, &mut g2);
+        net.backward_dense(&x, &h, batch, &dense, &mut g2);
         for (k, (a, b)) in g1.iter().zip(&g2).enumerate() {
             assert!(
                 (a - b).abs() < 1e-5,
                 "{input}-{hidden}-{output}, param {k}: {a} vs {b}"
             );
         }
+    }
+
+    #[test]
+    fn storage_layout_pads_rows_to_an_odd_number_of_cache_lines() {
+        for (hidden, stride) in [(1024, 1040), (37, 48), (32, 48), (5, 16), (16, 16)] {
+            let shape = MlpShape {
+                input: 3,
+                hidden,
+                output: 4,
+            };
+            assert_eq!(shape.row_stride(), stride, "{hidden} units");
+            assert_eq!(shape.storage_len(), 8 * stride + 4);
+        }
+        let (net, _, _) = net_of(3, 37, 4);
+        let s = net.shape();
+        let logical = net.logical_params();
+        assert_eq!(logical.len(), s.parameter_count());
+        let back = Mlp::from_params(s, &logical).expect("same shape");
+        assert_eq!(back, net);
+        // Eight rows of 48 (three of W1ᵀ, b1, four of W2), then b2: 11 pad values per row.
+        let pads: Vec<f32> = (0..8)
+            .flat_map(|r| net.params()[r * 48 + 37..(r + 1) * 48].to_vec())
+            .collect();
+        assert_eq!(pads, vec![0.0; 8 * 11]);
+        assert!(Mlp::from_params(s, &logical[1..]).is_none());
+        // Logical order: W1ᵀ row 1 starts at 37, W2 row 0 right after b1.
+        assert_eq!(logical[37], net.params()[48]);
+        assert_eq!(logical[4 * 37], net.params()[4 * 48]);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! knows nothing of robots or games.
 
 pub mod adam;
+pub mod buffer;
 pub mod kernels;
 pub mod loss;
 pub mod matmul;

@@ -90,9 +90,13 @@ pub fn to_bytes(
 ) -> Result<Vec<u8>, safetensors::SafeTensorError> {
     let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (prefix, net) in nets {
-        let l = net.layers(net.params());
-        let w1 = transpose(l.w1, net.shape().input, net.shape().hidden);
-        let parts = [&w1[..], l.b1, l.w2, l.b2];
+        let s = net.shape();
+        let logical = net.logical_params();
+        let (w1_t, rest) = logical.split_at(s.input * s.hidden);
+        let (b1, rest) = rest.split_at(s.hidden);
+        let (w2, b2) = rest.split_at(s.output * s.hidden);
+        let w1 = transpose(w1_t, s.input, s.hidden);
+        let parts = [&w1[..], b1, w2, b2];
         for ((name, shape), data) in tensor_specs(prefix, net.shape()).into_iter().zip(parts) {
             buffers.push((name, shape, to_le_bytes(data)));
         }
@@ -168,7 +172,9 @@ pub fn from_bytes(
         loaded.push(params);
     }
     for ((_, net), params) in nets.iter_mut().zip(loaded) {
-        net.params_mut().copy_from_slice(&params);
+        let s = net.shape();
+        let scattered = s.scatter(&params, net.params_mut());
+        debug_assert!(scattered, "every tensor's shape was checked above");
     }
     Ok(())
 }
@@ -226,7 +232,7 @@ mod tests {
                 z.tanh()
             })
             .collect();
-        let mut hidden = vec![0.0; 6];
+        let mut hidden = vec![0.0; net.shape().hidden_len(1)];
         let mut out = vec![0.0; 5];
         net.forward(&x, 1, &mut hidden, &mut out);
         for o in 0..5 {

@@ -403,12 +403,15 @@ impl Run {
     /// network with a non-finite weight is refused: a checkpoint is always a usable state.
     pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
         for (name, net) in self.trainer.learner().networks() {
-            if let Some(i) = net.params().iter().position(|w| !w.is_finite()) {
+            if net.params().iter().any(|w| !w.is_finite()) {
+                // Named by its index in the saved (logical) layout.
+                let logical = net.logical_params();
+                let i = logical.iter().position(|w| !w.is_finite()).unwrap_or(0);
                 return Err(RunError::Episode {
                     episode: self.trainer.episode(),
                     source: EpisodeError::Learn(crate::learn::LearnError::Diverged {
                         network: name,
-                        what: format!("weight {i} ({})", net.params()[i]),
+                        what: format!("weight {i} ({})", logical[i]),
                     }),
                 });
             }
