@@ -30,6 +30,7 @@ pub struct QNetwork {
     grad_out: Vec<f32>,
     next_hidden: AlignedVec,
     next_out: Vec<f32>,
+    cols: Vec<usize>,
 }
 
 impl QNetwork {
@@ -67,8 +68,9 @@ impl QNetwork {
             grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
-            next_hidden: buffer::zeros(shape.hidden_len(b)),
+            next_hidden: buffer::zeros(shape.hidden_len(1)),
             next_out: vec![0.0; b * output],
+            cols: vec![0; output],
         }
     }
 
@@ -129,7 +131,7 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+        net.forward_by_row(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
         for i in 0..batch {
             let row = &self.next_out[i * o..(i + 1) * o];
             let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -150,7 +152,7 @@ impl QNetwork {
     ) -> Result<(), LearnError> {
         let o = self.online.shape().output;
         self.online
-            .forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+            .forward_by_row(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
             let row = &self.next_out[i * o..(i + 1) * o];
             *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -171,12 +173,18 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward_hidden(next_obs, batch, &mut self.next_hidden);
+        let input = net.shape().input;
         for (i, m) in max.iter_mut().enumerate().take(batch) {
-            let hidden_row = net.hidden_row(&self.next_hidden, i);
+            // One row at a time, so its activations are still in L1 for the dot products.
+            net.forward_hidden(&next_obs[i * input..], 1, &mut self.next_hidden);
+            let hidden_row = net.hidden_row(&self.next_hidden, 0);
+            let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..count]);
+            for (u, c) in cols.iter_mut().enumerate() {
+                *c = column(i, u);
+            }
+            net.outputs_at(hidden_row, cols, values);
             let mut best = f32::NEG_INFINITY;
-            for u in 0..count {
-                let v = net.output_at(hidden_row, column(i, u));
+            for (u, &v) in values.iter().enumerate() {
                 if v.is_nan() {
                     return Err(LearnError::Diverged {
                         network: self.name,

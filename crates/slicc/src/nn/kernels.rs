@@ -140,6 +140,32 @@ pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f
     }
 }
 
+/// `out[k] = bias[c] + w[c] · h` for the outputs `c = cols[k]` only (row `c` of `w` starts at
+/// `c * stride`), four at a time as in [`dense_row`]: each value bit-identical to [`dot`].
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn dense_row_at(
+    h: &[f32],
+    w: &[f32],
+    stride: usize,
+    bias: &[f32],
+    cols: &[usize],
+    out: &mut [f32],
+) {
+    let n = h.len();
+    let row = |c: usize| &w[c * stride..c * stride + n];
+    let quads = cols.len() / 4;
+    for q in 0..quads {
+        let c = &cols[4 * q..4 * q + 4];
+        let d = dot4_inline(h, [row(c[0]), row(c[1]), row(c[2]), row(c[3])]);
+        for k in 0..4 {
+            out[4 * q + k] = bias[c[k]] + d[k];
+        }
+    }
+    for k in 4 * quads..cols.len() {
+        out[k] = bias[cols[k]] + dot_inline(row(cols[k]), h);
+    }
+}
+
 /// The first layer for one input row: `out[j] = tanh(bias[j] + Σ_k x[k] w_t[k][j])`, where
 /// `w_t` is input-major (so each input adds one contiguous row; row `k` starts at `k * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
@@ -499,6 +525,13 @@ mod tests {
         for o in 0..7 {
             let want = bias7[o] + dot(&w7[o * 200..(o + 1) * 200], &h);
             assert_eq!(out7[o].to_bits(), want.to_bits(), "output {o}");
+        }
+        // Chosen outputs, in any order and repeated: the same bits as `dense_row`.
+        let cols = [6usize, 0, 3, 3, 5, 1];
+        let mut picked = [0.0f32; 6];
+        dense_row_at(&h, &w7, 200, &bias7, &cols, &mut picked);
+        for (k, &c) in cols.iter().enumerate() {
+            assert_eq!(picked[k].to_bits(), out7[c].to_bits(), "column {c}");
         }
         assert!((out[1] as f64 - (2.0 + bb)).abs() < 1e-4);
         assert!((sum_of_squares(&b) - bb).abs() < 1e-9);
