@@ -32,6 +32,11 @@ pub struct BenchArgs {
     /// PyTorch into a venv on first use) for the same number of steps, and print the ratio.
     #[arg(long)]
     peer: bool,
+    /// With --peer: rounds of the SLiCC loop and the peer, one after the other, each round's
+    /// ratio taken from the pair; the median round is reported. On a shared or virtual
+    /// machine a slow spell then skews one round, not the result.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=99))]
+    rounds: u32,
     /// The peer's launcher script.
     #[arg(long, value_name = "FILE", default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/run_peer.sh"))]
     peer_script: std::path::PathBuf,
@@ -355,27 +360,66 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     if a.peer {
         println!("\nPyTorch peer ({}):", a.peer_script.display());
-        let out = std::process::Command::new(&a.peer_script)
-            .args(["--steps", &a.steps.to_string()])
-            .output()
-            .map_err(|e| format!("{}: {e}", a.peer_script.display()))?;
-        let text = String::from_utf8_lossy(&out.stdout);
-        let peer = text
-            .lines()
-            .find_map(|l| l.strip_prefix("steps_per_second: "))
-            .and_then(|v| v.trim().parse::<f64>().ok());
-        let Some(p) = peer else {
-            return Err(format!(
-                "the peer printed no steps_per_second line:\n{text}\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            )
-            .into());
-        };
-        for l in text.lines().filter(|l| l.starts_with("torch")) {
-            println!("  {l}");
+        println!(
+            "{:<34} {:>13} {:>13} {:>8}",
+            "round (slicc loop, then peer)", "slicc", "pytorch", "ratio"
+        );
+        let mut rounds = Vec::new();
+        for r in 1..=a.rounds {
+            let ours = loop_rate(LearnerKind::Slicc, a.steps)?;
+            let (theirs, versions) = peer_rate(&a.peer_script, a.steps)?;
+            if r == 1 {
+                for l in &versions {
+                    println!("  {l}");
+                }
+            }
+            println!(
+                "{:<34} {:>13.0} {:>13.0} {:>7.2}x",
+                format!("round {r}"),
+                ours,
+                theirs,
+                ours / theirs
+            );
+            rounds.push((ours / theirs, ours, theirs));
         }
-        println!("{:<34} {:>13.0}", "pytorch slicc (one thread)", p);
-        println!("{:<34} {:>12.2}x", "slicc / pytorch", slicc_rate / p);
+        rounds.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let (ratio, ours, theirs) = rounds[rounds.len() / 2];
+        println!(
+            "{:<34} {:>13.0} {:>13.0} {:>7.2}x",
+            "median round", ours, theirs, ratio
+        );
+        println!("{:<34} {:>12.2}x", "slicc / pytorch", ratio);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The peer's environment steps per second for `steps` steps, and its version lines.
+fn peer_rate(
+    script: &std::path::Path,
+    steps: usize,
+) -> Result<(f64, Vec<String>), Box<dyn std::error::Error>> {
+    let out = std::process::Command::new(script)
+        .args(["--steps", &steps.to_string()])
+        .output()
+        .map_err(|e| format!("{}: {e}", script.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let peer = text
+        .lines()
+        .find_map(|l| l.strip_prefix("steps_per_second: "))
+        .and_then(|v| v.trim().parse::<f64>().ok());
+    let Some(p) = peer else {
+        return Err(format!(
+            "{}: the peer printed no steps_per_second line (exit status {}):\n{text}\n{}",
+            script.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        )
+        .into());
+    };
+    let versions = text
+        .lines()
+        .filter(|l| l.starts_with("torch"))
+        .map(str::to_owned)
+        .collect();
+    Ok((p, versions))
 }
