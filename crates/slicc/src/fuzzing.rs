@@ -44,13 +44,12 @@ fn small_config() -> RunConfig {
 /// `data` as a checkpoint (verified, then restored into a small trainer) and as a weights
 /// file loaded into small networks.
 pub fn checkpoint_bytes(data: &[u8]) {
-    if let Ok(r) = StateReader::from_bytes(data, "fuzz") {
-        if let Ok(mut t) = Trainer::new(small_config()) {
-            if t.load_state(&r).is_ok() {
-                // A restored trainer must be able to keep training.
-                let _ = t.train_episode();
-            }
-        }
+    if let Ok(r) = StateReader::from_bytes(data, "fuzz")
+        && let Ok(mut t) = Trainer::new(small_config())
+        && t.load_state(&r).is_ok()
+    {
+        // A restored trainer must be able to keep training.
+        let _ = t.train_episode();
     }
     let env = TransportEnv::new(small_config().env, 0).expect("valid small config");
     let a = env.agents();

@@ -239,7 +239,7 @@ impl QNetwork {
         }
         self.adam.step(self.online.params_mut(), &self.grads);
         self.updates += 1;
-        if self.sync_every > 0 && self.updates % self.sync_every == 0 {
+        if self.sync_every > 0 && self.updates.is_multiple_of(self.sync_every) {
             self.sync_target();
         }
         Ok(loss)

@@ -223,7 +223,7 @@ mod tests {
             actions: [v as usize % 3, 1],
             rewards: [v as f64, -(v as f64)],
             next_obs: [&np, &ni],
-            terminated: v as usize % 2 == 0,
+            terminated: (v as usize).is_multiple_of(2),
         });
     }
 
@@ -267,7 +267,7 @@ mod tests {
             assert_eq!(batch.rewards[0][r], v);
             assert_eq!(batch.rewards[1][r], -v);
             assert_eq!(batch.actions[0][r], v as usize % 3);
-            assert_eq!(batch.terminated[r], v as usize % 2 == 0);
+            assert_eq!(batch.terminated[r], (v as usize).is_multiple_of(2));
         }
         assert_eq!(seen.len(), 4, "uniform sampling reaches every slot");
     }
