@@ -277,6 +277,54 @@ pub fn dense_row_at(
 /// `w_t` is input-major (so each input adds one contiguous row; row `k` starts at `k * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_tanh_row(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
+    // The networks' input counts (I's 4, P's and the centralized learner's 8) get a version
+    // with the inputs held in registers and the rows sliced once: per input and block it is
+    // one multiply-add, where the general loop also loaded and broadcast the input and checked
+    // two bounds (branches that compete with the vector work for port 0). The same
+    // operations in the same order, so the same bits.
+    match x.len() {
+        4 => dense_tanh_row_fixed::<4>(x, w_t, stride, bias, out),
+        8 => dense_tanh_row_fixed::<8>(x, w_t, stride, bias, out),
+        _ => dense_tanh_row_any(x, w_t, stride, bias, out),
+    }
+}
+
+/// [`dense_tanh_row`] for `K` inputs.
+#[inline(always)]
+fn dense_tanh_row_fixed<const K: usize>(
+    x: &[f32],
+    w_t: &[f32],
+    stride: usize,
+    bias: &[f32],
+    out: &mut [f32],
+) {
+    const WIDE: usize = 4 * LANES;
+    let h = out.len();
+    let x: [f32; K] = x.try_into().expect("K inputs");
+    let rows: [&[f32]; K] = std::array::from_fn(|k| &w_t[k * stride..k * stride + h]);
+    let bias = &bias[..h];
+    let wide = h / WIDE;
+    for c in 0..wide {
+        let r = c * WIDE..(c + 1) * WIDE;
+        let mut acc: [f32; WIDE] = bias[r.clone()].try_into().expect("WIDE values");
+        for k in 0..K {
+            let w: &[f32; WIDE] = rows[k][r.clone()].try_into().expect("WIDE values");
+            for l in 0..WIDE {
+                acc[l] = x[k].mul_add(w[l], acc[l]);
+            }
+        }
+        for (o, a) in out[r].iter_mut().zip(acc) {
+            *o = tanh(a);
+        }
+    }
+    // The units past the last four whole blocks, as the general version does them.
+    let done = wide * WIDE;
+    dense_tanh_row_any(&x, &w_t[done..], stride, &bias[done..], &mut out[done..]);
+}
+
+/// [`dense_tanh_row`] for any number of inputs.
+#[inline(always)]
+fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
     let h = out.len();
     // Four blocks of LANES units at a time: each unit's sum and tanh are a long chain of
     // dependent operations, and four independent chains keep the vector units busy where one
@@ -548,17 +596,35 @@ mod tests {
 
     #[test]
     fn dense_tanh_row_matches_the_definition_with_tails() {
-        let (n_in, h) = (3, 37);
-        let x = [0.5f32, -1.0, 2.0];
-        let w: Vec<f32> = (0..n_in * h)
-            .map(|i| ((i * 7) % 11) as f32 / 11.0 - 0.5)
-            .collect();
-        let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
-        let mut out = vec![0.0; h];
-        dense_tanh_row(&x, &w, h, &b, &mut out);
-        for j in 0..h {
-            let z: f64 = b[j] as f64 + (0..n_in).map(|k| (x[k] * w[k * h + j]) as f64).sum::<f64>();
-            assert!((out[j] as f64 - z.tanh()).abs() < 1e-6, "unit {j}");
+        // 101 units in rows 112 apart: one group of four blocks, two single blocks and a tail.
+        // 4 and 8 inputs take the fixed-count version, 3 the general one; all must give the
+        // general version's bits.
+        let (h, stride) = (101, 112);
+        for n_in in [3usize, 4, 8] {
+            let x: Vec<f32> = (0..n_in).map(|k| (k as f32 * 1.3).sin() * 2.0).collect();
+            let w: Vec<f32> = (0..n_in * stride)
+                .map(|i| ((i * 7) % 11) as f32 / 11.0 - 0.5)
+                .collect();
+            let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
+            let mut out = vec![0.0; h];
+            dense_tanh_row(&x, &w, stride, &b, &mut out);
+            let mut general = vec![0.0; h];
+            dense_tanh_row_any(&x, &w, stride, &b, &mut general);
+            for j in 0..h {
+                let z: f64 = b[j] as f64
+                    + (0..n_in)
+                        .map(|k| (x[k] * w[k * stride + j]) as f64)
+                        .sum::<f64>();
+                assert!(
+                    (out[j] as f64 - z.tanh()).abs() < 1e-6,
+                    "{n_in} inputs, unit {j}"
+                );
+                assert_eq!(
+                    out[j].to_bits(),
+                    general[j].to_bits(),
+                    "{n_in} inputs, unit {j}"
+                );
+            }
         }
     }
 
