@@ -86,18 +86,27 @@ fn main() {
         );
     }
     let w2 = filled(81 * stride, 5.0);
+    let b2 = filled(81, 6.0);
+    let mut picked = [0.0f32; 9];
     let t = median_ns(|| {
         let mut s = 0.0;
         for i in 0..b {
-            for u in 0..9 {
-                let j = 9 * u + (i % 9);
-                s += kernels::dot(&w2[j * stride..][..h], &hid[i * stride..][..h]);
-            }
+            // Column F^I of the 9x9 table: outputs 9u + F^I, as P's target reads them.
+            let cols: [usize; 9] = std::array::from_fn(|u| 9 * u + i % 9);
+            kernels::dense_row_at(
+                &hid[i * stride..][..h],
+                &w2,
+                stride,
+                &b2,
+                &cols,
+                &mut picked,
+            );
+            s += picked[0];
         }
         black_box(s);
     });
     println!(
-        "dot x 576 (P's target columns): {:8.1} us  {:5.2} ns/FMA vector",
+        "dense_row_at 64 x 9 of 81 (P's target): {:6.1} us  {:5.2} ns/FMA vector",
         t / 1e3,
         t / (576.0 * 64.0)
     );
