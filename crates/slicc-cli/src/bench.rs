@@ -33,7 +33,8 @@ pub struct BenchArgs {
     #[arg(long)]
     peer: bool,
     /// With --peer: rounds of the SLiCC loop and the peer, one after the other, each round's
-    /// ratio taken from the pair; the median round is reported. On a shared or virtual
+    /// ratio taken from the pair; the median round is reported (for an even count, the upper
+    /// of the two middle ones). On a shared or virtual
     /// machine a slow spell then skews one round, not the result.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=99))]
     rounds: u32,

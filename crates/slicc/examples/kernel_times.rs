@@ -130,7 +130,16 @@ fn main() {
             t / vectors
         );
     }
-    for n in [92_241usize, 14_345] {
+    // Adam runs over the stored parameters, pads included: P's 93 681, I's 14 569.
+    let stored = |input, output| {
+        MlpShape {
+            input,
+            hidden: h,
+            output,
+        }
+        .storage_len()
+    };
+    for n in [stored(8, 81), stored(4, 9)] {
         let mut p = filled(n, 1.0);
         let g = filled(n, 2.0);
         let mut m = buffer::zeros(n);

@@ -5,7 +5,7 @@ use super::config::LearnConfig;
 use super::learner::LearnError;
 use crate::game::argmax;
 use crate::nn::buffer::{self, AlignedVec};
-use crate::nn::{Adam, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
+use crate::nn::{Adam, GradRows, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
 use crate::rng::Rng64;
 use crate::state::{StateError, StateReader, StateWriter};
 
@@ -31,6 +31,7 @@ pub struct QNetwork {
     next_hidden: AlignedVec,
     next_out: Vec<f32>,
     cols: Vec<usize>,
+    grad_rows: GradRows,
 }
 
 impl QNetwork {
@@ -71,6 +72,7 @@ impl QNetwork {
             next_hidden: buffer::zeros(shape.hidden_len(1)),
             next_out: vec![0.0; b * output],
             cols: vec![0; output],
+            grad_rows: GradRows::new(output),
         }
     }
 
@@ -226,13 +228,14 @@ impl QNetwork {
                 what: format!("the TD loss ({loss})"),
             });
         }
-        self.online.backward_one_hot(
+        self.online.backward_one_hot_reusing(
             obs,
             &self.hidden,
             batch,
             cols,
             &self.grad_out,
             &mut self.grads,
+            &mut self.grad_rows,
         );
         if self.grad_clip > 0.0 {
             clip_grad_norm(&mut self.grads, self.grad_clip);

@@ -233,6 +233,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
     let n = h.len();
+    debug_assert!(stride >= n, "rows of w start at least a row apart");
     let row = |o: usize| &w[o * stride..o * stride + n];
     let quads = out.len() / 4;
     for q in 0..quads {
@@ -259,6 +260,7 @@ pub fn dense_row_at(
     out: &mut [f32],
 ) {
     let n = h.len();
+    debug_assert!(stride >= n && cols.len() <= out.len());
     let row = |c: usize| &w[c * stride..c * stride + n];
     let quads = cols.len() / 4;
     for q in 0..quads {
@@ -277,6 +279,10 @@ pub fn dense_row_at(
 /// `w_t` is input-major (so each input adds one contiguous row; row `k` starts at `k * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_tanh_row(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
+    debug_assert!(
+        stride >= out.len(),
+        "rows of w_t start at least a row apart"
+    );
     // The networks' input counts (I's 4, P's and the centralized learner's 8) get a version
     // with the inputs held in registers and the rows sliced once: per input and block it is
     // one multiply-add, where the general loop also loaded and broadcast the input and checked

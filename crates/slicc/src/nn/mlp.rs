@@ -9,8 +9,8 @@
 //! `W2` is stored as PyTorch's `nn.Linear` stores it (`output x hidden`, row-major); `W1` is
 //! stored transposed (`input x hidden`), so each input adds one contiguous row to the hidden
 //! layer. Every row of `W1ᵀ` and `W2`, and `b1`, is padded with zeros to
-//! [`MlpShape::row_stride`] values in a cache-line-aligned vector, so the kernels' rows never
-//! share an L1 set or straddle cache lines; the pads are never read as weights, stay zero under
+//! [`MlpShape::row_stride`] values in a cache-line-aligned vector, so consecutive rows fall in
+//! different L1 sets and no vector load straddles two cache lines; the pads are never read as weights, stay zero under
 //! Adam, and change no result. Saved weights use PyTorch's layout for both, without pads (see
 //! `safetensors_io`).
 //!
@@ -100,6 +100,40 @@ impl MlpShape {
         (0..self.input + 1 + output)
             .map(move |r| r * stride..r * stride + hidden)
             .chain(std::iter::once(b2))
+    }
+}
+
+/// Which rows of `dW2` a reused gradient buffer holds values in
+/// ([`Mlp::backward_one_hot_reusing`]); preallocated, so keeping it up to date never allocates.
+#[derive(Debug, Clone)]
+pub struct GradRows {
+    rows: Vec<usize>,
+    marked: Vec<bool>,
+}
+
+impl GradRows {
+    /// None yet, for a network with `outputs` outputs.
+    pub fn new(outputs: usize) -> Self {
+        Self {
+            rows: Vec::with_capacity(outputs),
+            marked: vec![false; outputs],
+        }
+    }
+
+    /// Zeroes the rows written last time (rows `stride` apart in `gw2`), then records the
+    /// distinct `cols` as this time's.
+    fn renew(&mut self, gw2: &mut [f32], stride: usize, cols: &[usize]) {
+        for &r in &self.rows {
+            gw2[r * stride..(r + 1) * stride].fill(0.0);
+            self.marked[r] = false;
+        }
+        self.rows.clear();
+        for &a in cols {
+            if !self.marked[a] {
+                self.marked[a] = true;
+                self.rows.push(a);
+            }
+        }
     }
 }
 
@@ -268,6 +302,7 @@ impl Mlp {
     /// the same value as [`Mlp::output_at`], four sharing each load of the row.
     pub fn outputs_at(&self, hidden_row: &[f32], cols: &[usize], out: &mut [f32]) {
         let s = self.shape;
+        debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
         let l = self.layers(&self.params);
         kernels::dense_row_at(hidden_row, l.w2, s.row_stride(), l.b2, cols, out);
     }
@@ -277,6 +312,7 @@ impl Mlp {
     pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
         let s = self.shape;
         let l = self.layers(&self.params);
+        debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
         let start = j * s.row_stride();
         l.b2[j] + kernels::dot(&l.w2[start..start + s.hidden], hidden_row)
     }
@@ -294,6 +330,40 @@ impl Mlp {
         grad_out: &[f32],
         grads: &mut [f32],
     ) {
+        self.backward_one_hot_with(x, hidden, batch, cols, grad_out, grads, None);
+    }
+
+    /// [`Mlp::backward_one_hot`] into a gradient buffer used step after step: only its rows of
+    /// `dW2` that `rows` says the previous call wrote are zeroed, not all of `dW2`, and `rows`
+    /// then holds this call's. The same gradient. Start from a buffer of zeros and an empty
+    /// [`GradRows`], and let nothing else write `dW2`'s other rows (scaling is fine). The DQN
+    /// loss reaches only the actions in the minibatch, often few once the policy settles: P's
+    /// update zeroed all 81 rows (332 KB) every step.
+    #[allow(clippy::too_many_arguments)] // the forward pass's tensors, the result, its rows
+    pub fn backward_one_hot_reusing(
+        &self,
+        x: &[f32],
+        hidden: &[f32],
+        batch: usize,
+        cols: &[usize],
+        grad_out: &[f32],
+        grads: &mut [f32],
+        rows: &mut GradRows,
+    ) {
+        self.backward_one_hot_with(x, hidden, batch, cols, grad_out, grads, Some(rows));
+    }
+
+    #[allow(clippy::too_many_arguments)] // as the two above
+    fn backward_one_hot_with(
+        &self,
+        x: &[f32],
+        hidden: &[f32],
+        batch: usize,
+        cols: &[usize],
+        grad_out: &[f32],
+        grads: &mut [f32],
+        rows: Option<&mut GradRows>,
+    ) {
         let s = self.shape;
         let (h, stride) = (s.hidden, s.row_stride());
         let l = self.layers(&self.params);
@@ -306,7 +376,10 @@ impl Mlp {
             row[h..].fill(0.0);
         }
         gb1[h..].fill(0.0);
-        gw2.fill(0.0);
+        match rows {
+            None => gw2.fill(0.0),
+            Some(rows) => rows.renew(gw2, stride, &cols[..batch]),
+        }
         gb2.fill(0.0);
         kernels::backward_one_hot(
             &x[..batch * s.input],
@@ -389,7 +462,11 @@ impl Mlp {
             kernels::add_assign(gb1, row);
         }
         grads[..s.storage_len()].fill(0.0);
-        s.scatter(&g, grads);
+        let written = s.scatter(&g, &mut grads[..s.storage_len()]);
+        assert!(
+            written,
+            "backward_dense: a gradient of this shape's parameter count"
+        );
     }
 }
 
@@ -553,6 +630,37 @@ mod tests {
                 (a - b).abs() < 1e-5,
                 "{input}-{hidden}-{output}, param {k}: {a} vs {b}"
             );
+        }
+    }
+
+    #[test]
+    fn a_reused_gradient_buffer_gets_the_same_gradient_as_a_fresh_one() {
+        for (input, hidden, output) in BACKWARD_SHAPES {
+            let (net, x, batch) = net_of(input, hidden, output);
+            let s = net.shape();
+            let mut h = vec![0.0; s.hidden_len(batch)];
+            let mut y = vec![0.0; batch * s.output];
+            net.forward(&x, batch, &mut h, &mut y);
+            let mut reused = vec![0.0; s.storage_len()];
+            let mut rows = GradRows::new(s.output);
+            // Different actions each step, so rows written before must be cleared.
+            for step in 0..5 {
+                let cols: Vec<usize> = (0..batch).map(|i| (i * (step + 1)) % s.output).collect();
+                let c: Vec<f32> = (0..batch)
+                    .map(|i| ((i + step) as f32 * 0.7).cos())
+                    .collect();
+                let mut fresh = vec![f32::NAN; s.storage_len()];
+                net.backward_one_hot(&x, &h, batch, &cols, &c, &mut fresh);
+                net.backward_one_hot_reusing(&x, &h, batch, &cols, &c, &mut reused, &mut rows);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&reused),
+                    bits(&fresh),
+                    "{input}-{hidden}-{output}, step {step}"
+                );
+                // Scaling (gradient clipping) keeps the untouched rows zero.
+                reused.iter_mut().for_each(|g| *g *= 0.5);
+            }
         }
     }
 

@@ -13,4 +13,4 @@ pub mod tanh;
 
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use loss::{LossKind, loss_and_grad};
-pub use mlp::{Init, Mlp, MlpShape};
+pub use mlp::{GradRows, Init, Mlp, MlpShape};

@@ -404,14 +404,18 @@ impl Run {
     pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
         for (name, net) in self.trainer.learner().networks() {
             if net.params().iter().any(|w| !w.is_finite()) {
-                // Named by its index in the saved (logical) layout.
+                // Named by its index in the saved (logical) layout; a pad (never written by
+                // training) would be a bug, and is named as one.
                 let logical = net.logical_params();
-                let i = logical.iter().position(|w| !w.is_finite()).unwrap_or(0);
+                let what = match logical.iter().position(|w| !w.is_finite()) {
+                    Some(i) => format!("weight {i} ({})", logical[i]),
+                    None => "a storage pad between weight rows".to_owned(),
+                };
                 return Err(RunError::Episode {
                     episode: self.trainer.episode(),
                     source: EpisodeError::Learn(crate::learn::LearnError::Diverged {
                         network: name,
-                        what: format!("weight {i} ({})", logical[i]),
+                        what,
                     }),
                 });
             }

@@ -1,0 +1,53 @@
+//! Pins the numbers training produces, so a change that alters them cannot pass unnoticed:
+//! a refactor claimed bit-identical must keep these checksums, and a declared numeric change
+//! updates them in the same commit (with a rerun of `docs/results/`).
+
+use std::path::Path;
+
+use slicc::train::{RunConfig, Trainer};
+
+/// CRC-32C of the bits of every network's parameters, in the logical layout.
+fn weights_crc(trainer: &Trainer) -> Vec<(&'static str, u32)> {
+    trainer
+        .learner()
+        .networks()
+        .into_iter()
+        .map(|(name, net)| {
+            let bytes: Vec<u8> = net
+                .logical_params()
+                .iter()
+                .flat_map(|w| w.to_bits().to_le_bytes())
+                .collect();
+            (name, crc32c::crc32c(&bytes))
+        })
+        .collect()
+}
+
+fn trained(config: &str, overrides: &[&str]) -> Trainer {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(config);
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let config = RunConfig::load(&path, &overrides).expect("the config loads");
+    let mut trainer = Trainer::new(config).expect("a valid config");
+    while !trainer.is_done() {
+        trainer.train_episode().expect("training runs");
+    }
+    trainer
+}
+
+/// SLiCC RP_alpha with 37 hidden units (rows padded to 48, a tail in every kernel) for 30
+/// episodes: the values `slicc train --config configs/paper/slicc-rp-alpha.toml --episodes 30
+/// --set learn.hidden=37` writes to `weights.safetensors`: the build before session 4's
+/// memory-layout and kernel changes gave the same checksums (computed from its weights file).
+#[test]
+fn slicc_training_numbers_are_pinned() {
+    let t = trained(
+        "configs/paper/slicc-rp-alpha.toml",
+        &["episodes=30", "learn.hidden=37"],
+    );
+    assert_eq!(
+        weights_crc(&t),
+        vec![("P", 379_333_247), ("I", 3_493_022_487)]
+    );
+}
