@@ -32,10 +32,11 @@ pub struct BenchArgs {
     /// PyTorch into a venv on first use) for the same number of steps, and print the ratio.
     #[arg(long)]
     peer: bool,
-    /// With --peer: rounds of the SLiCC loop and the peer, one after the other, each round's
-    /// ratio taken from the pair; the median round is reported (for an even count, the upper
-    /// of the two middle ones). On a shared or virtual
-    /// machine a slow spell then skews one round, not the result.
+    /// Rounds of the two-runs-in-parallel figure (one run alone, then two together) and, with
+    /// --peer, of the SLiCC loop against the peer (one after the other); each round's ratio
+    /// comes from its pair and the median round is reported (for an even count, the upper of
+    /// the two middle ones). On a shared or virtual machine a slow spell then skews one round,
+    /// not the result.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=99))]
     rounds: u32,
     /// The peer's launcher script.
@@ -327,22 +328,35 @@ pub fn run(a: BenchArgs) -> CliResult {
         step_floor * 1e6,
         1.0 / slicc_rate / step_floor
     );
-    // Two seeds at once, one per core: the second core is for a second run.
-    let rates: Vec<f64> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..2)
-            .map(|_| s.spawn(|| loop_rate(LearnerKind::Slicc, a.steps).map_err(|e| e.to_string())))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("bench thread").unwrap_or(0.0))
-            .collect()
-    });
-    let together: f64 = rates.iter().sum();
+    // Two seeds at once, one per core: the second core is for a second run. Each round times
+    // one run alone and then two together, and the median round's ratio is reported, so a slow
+    // spell of a shared machine skews one round, not the result.
+    let mut rounds = Vec::new();
+    for _ in 0..a.rounds {
+        let one = loop_rate(LearnerKind::Slicc, a.steps)?;
+        let rates: Vec<Result<f64, String>> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..2)
+                .map(|_| {
+                    s.spawn(|| loop_rate(LearnerKind::Slicc, a.steps).map_err(|e| e.to_string()))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("bench thread"))
+                .collect()
+        });
+        let together = rates.into_iter().sum::<Result<f64, String>>()?;
+        rounds.push((together / one, together));
+    }
+    let shown: Vec<String> = rounds.iter().map(|r| format!("{:.2}x", r.0)).collect();
+    rounds.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let (ratio, together) = rounds[rounds.len() / 2];
     println!(
-        "{:<34} {:>13.0}   ({:.2}x one run)",
+        "{:<34} {:>13.0}   ({:.2}x one run; rounds {})",
         "slicc, two runs in parallel (sum)",
         together,
-        together / slicc_rate
+        ratio,
+        shown.join(" ")
     );
     if let Some(kb) = std::fs::read_to_string("/proc/self/status")
         .ok()
