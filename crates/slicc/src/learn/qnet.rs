@@ -209,11 +209,13 @@ impl QNetwork {
         cols: &[usize],
         targets: &[f32],
     ) -> Result<f32, LearnError> {
-        self.online.forward_hidden(obs, batch, &mut self.hidden);
+        let input = self.online.shape().input;
+        let stride = self.online.shape().row_stride();
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
-            *q = self
-                .online
-                .output_at(self.online.hidden_row(&self.hidden, i), col);
+            // The hidden row and, while it is in L1, the one output the loss needs.
+            let row = &mut self.hidden[i * stride..(i + 1) * stride];
+            self.online.forward_hidden(&obs[i * input..], 1, row);
+            *q = self.online.output_at(self.online.hidden_row(row, 0), col);
         }
         let loss = loss_and_grad(
             self.loss,
