@@ -232,20 +232,8 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// `out[o] = bias[o] + w[o] · h` for every output `o` (row `o` of `w` starts at `o * stride`).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
-    let n = h.len();
-    debug_assert!(stride >= n, "rows of w start at least a row apart");
-    let row = |o: usize| &w[o * stride..o * stride + n];
-    let quads = out.len() / 4;
-    for q in 0..quads {
-        let o = 4 * q;
-        let d = dot4_inline::<{ tree!() }>(h, [row(o), row(o + 1), row(o + 2), row(o + 3)]);
-        for k in 0..4 {
-            out[o + k] = bias[o + k] + d[k];
-        }
-    }
-    for o in 4 * quads..out.len() {
-        out[o] = bias[o] + dot_inline::<{ tree!() }>(row(o), h);
-    }
+    let outputs = out.len();
+    outputs_of_row::<{ tree!() }>(h, w, stride, bias, outputs, |k| k, out);
 }
 
 /// `out[k] = bias[c] + w[c] · h` for the outputs `c = cols[k]` only (row `c` of `w` starts at
@@ -259,19 +247,35 @@ pub fn dense_row_at(
     cols: &[usize],
     out: &mut [f32],
 ) {
+    debug_assert!(cols.len() <= out.len());
+    outputs_of_row::<{ tree!() }>(h, w, stride, bias, cols.len(), |k| cols[k], out);
+}
+
+/// `out[k] = bias[c] + w[c] · h` for `c = col(k)`, `k < count`: four outputs per load of `h`
+/// ([`dot4_inline`]), the rest one at a time, each bit-identical to [`dot`].
+#[inline(always)]
+fn outputs_of_row<const TREE: u8>(
+    h: &[f32],
+    w: &[f32],
+    stride: usize,
+    bias: &[f32],
+    count: usize,
+    col: impl Fn(usize) -> usize,
+    out: &mut [f32],
+) {
     let n = h.len();
-    debug_assert!(stride >= n && cols.len() <= out.len());
+    debug_assert!(stride >= n, "rows of w start at least a row apart");
     let row = |c: usize| &w[c * stride..c * stride + n];
-    let quads = cols.len() / 4;
+    let quads = count / 4;
     for q in 0..quads {
-        let c = &cols[4 * q..4 * q + 4];
-        let d = dot4_inline::<{ tree!() }>(h, [row(c[0]), row(c[1]), row(c[2]), row(c[3])]);
+        let c: [usize; 4] = std::array::from_fn(|k| col(4 * q + k));
+        let d = dot4_inline::<TREE>(h, c.map(row));
         for k in 0..4 {
             out[4 * q + k] = bias[c[k]] + d[k];
         }
     }
-    for k in 4 * quads..cols.len() {
-        out[k] = bias[cols[k]] + dot_inline::<{ tree!() }>(row(cols[k]), h);
+    for k in 4 * quads..count {
+        out[k] = bias[col(k)] + dot_inline::<TREE>(row(col(k)), h);
     }
 }
 

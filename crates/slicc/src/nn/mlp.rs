@@ -101,6 +101,28 @@ impl MlpShape {
             .map(move |r| r * stride..r * stride + hidden)
             .chain(std::iter::once(b2))
     }
+
+    /// The logical parameters of a vector in the storage layout.
+    pub fn gather(&self, stored: &[f32]) -> Vec<f32> {
+        self.segments()
+            .flat_map(|r| stored[r].iter().copied())
+            .collect()
+    }
+
+    /// Writes `logical` (`[W1ᵀ | b1 | W2 | b2]`) into the storage layout, leaving the pads
+    /// as they are; `false` (and nothing written) if the lengths are not this shape's.
+    pub fn scatter(&self, logical: &[f32], stored: &mut [f32]) -> bool {
+        if logical.len() != self.parameter_count() || stored.len() != self.storage_len() {
+            return false;
+        }
+        let mut rest = logical;
+        for r in self.segments() {
+            let (head, tail) = rest.split_at(r.len());
+            stored[r].copy_from_slice(head);
+            rest = tail;
+        }
+        true
+    }
 }
 
 /// Which rows of `dW2` a reused gradient buffer holds values in
@@ -174,6 +196,8 @@ impl Mlp {
         let (i, h, o) = (shape.input as f64, shape.hidden as f64, shape.output as f64);
         let (w1_rows, b1_row) = (0..shape.input, shape.input..shape.input + 1);
         let w2_rows = shape.input + 1..shape.input + 1 + shape.output;
+        // b2 starts where a row after W2's would.
+        let b2_row = w2_rows.end..w2_rows.end + 1;
         match init {
             Init::Glorot => {
                 fill(w1_rows, shape.hidden, (6.0 / (i + h)).sqrt());
@@ -183,10 +207,7 @@ impl Mlp {
                 fill(w1_rows, shape.hidden, 1.0 / i.sqrt());
                 fill(b1_row, shape.hidden, 1.0 / i.sqrt());
                 fill(w2_rows, shape.hidden, 1.0 / h.sqrt());
-                let b2 = shape.b2();
-                for p in &mut params[b2] {
-                    *p = rng::uniform(rng, -1.0 / h.sqrt(), 1.0 / h.sqrt()) as f32;
-                }
+                fill(b2_row, shape.output, 1.0 / h.sqrt());
             }
         }
         Self { shape, params }
@@ -467,30 +488,6 @@ impl Mlp {
             written,
             "backward_dense: a gradient of this shape's parameter count"
         );
-    }
-}
-
-impl MlpShape {
-    /// The logical parameters of a vector in the storage layout.
-    pub fn gather(&self, stored: &[f32]) -> Vec<f32> {
-        self.segments()
-            .flat_map(|r| stored[r].iter().copied())
-            .collect()
-    }
-
-    /// Writes `logical` (`[W1ᵀ | b1 | W2 | b2]`) into the storage layout, leaving the pads
-    /// as they are; `false` (and nothing written) if the lengths are not this shape's.
-    pub fn scatter(&self, logical: &[f32], stored: &mut [f32]) -> bool {
-        if logical.len() != self.parameter_count() || stored.len() != self.storage_len() {
-            return false;
-        }
-        let mut rest = logical;
-        for r in self.segments() {
-            let (head, tail) = rest.split_at(r.len());
-            stored[r].copy_from_slice(head);
-            rest = tail;
-        }
-        true
     }
 }
 
