@@ -53,7 +53,7 @@ fn time(samples: usize, mut f: impl FnMut()) -> f64 {
         calls += 1;
     }
     let per = calls.max(1);
-    let mut out: Vec<f64> = (0..samples.max(1))
+    let out: Vec<f64> = (0..samples.max(1))
         .map(|_| {
             let t = Instant::now();
             for _ in 0..per {
@@ -62,8 +62,13 @@ fn time(samples: usize, mut f: impl FnMut()) -> f64 {
             t.elapsed().as_secs_f64() / per as f64
         })
         .collect();
-    out.sort_by(f64::total_cmp);
-    out[out.len() / 2]
+    median_by(out, |&t| t)
+}
+
+/// The middle element by `key` (for an even count, the upper of the two middle ones).
+fn median_by<T: Copy>(mut items: Vec<T>, key: impl Fn(&T) -> f64) -> T {
+    items.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    items[items.len() / 2]
 }
 
 struct Rates {
@@ -349,8 +354,7 @@ pub fn run(a: BenchArgs) -> CliResult {
         rounds.push((together / one, together));
     }
     let shown: Vec<String> = rounds.iter().map(|r| format!("{:.2}x", r.0)).collect();
-    rounds.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let (ratio, together) = rounds[rounds.len() / 2];
+    let (ratio, together) = median_by(rounds, |r| r.0);
     println!(
         "{:<34} {:>13.0}   ({:.2}x one run; rounds {})",
         "slicc, two runs in parallel (sum)",
@@ -397,8 +401,7 @@ pub fn run(a: BenchArgs) -> CliResult {
             );
             rounds.push((ours / theirs, ours, theirs));
         }
-        rounds.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let (ratio, ours, theirs) = rounds[rounds.len() / 2];
+        let (ratio, ours, theirs) = median_by(rounds, |r| r.0);
         println!(
             "{:<34} {:>13.0} {:>13.0} {:>7.2}x",
             "median round", ours, theirs, ratio
