@@ -102,6 +102,15 @@ impl MlpShape {
             .chain(std::iter::once(b2))
     }
 
+    /// The four tensors of a vector in the logical layout `[W1ᵀ | b1 | W2 | b2]` (rows of
+    /// `hidden` values, no pads), as files and the GEMM reference use it.
+    pub fn logical_layers<'a>(&self, logical: &'a [f32]) -> Layers<'a> {
+        let (w1, rest) = logical.split_at(self.input * self.hidden);
+        let (b1, rest) = rest.split_at(self.hidden);
+        let (w2, b2) = rest.split_at(self.output * self.hidden);
+        Layers { w1, b1, w2, b2 }
+    }
+
     /// The logical parameters of a vector in the storage layout.
     pub fn gather(&self, stored: &[f32]) -> Vec<f32> {
         self.segments()
@@ -433,7 +442,7 @@ impl Mlp {
         let s = self.shape;
         let (h, o) = (s.hidden, s.output);
         let logical = self.logical_params();
-        let w2 = &logical[h * s.input + h..][..o * h];
+        let w2 = s.logical_layers(&logical).w2;
         let hidden: Vec<f32> = (0..batch)
             .flat_map(|i| self.hidden_row(hidden, i).iter().copied())
             .collect();

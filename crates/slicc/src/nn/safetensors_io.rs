@@ -92,11 +92,9 @@ pub fn to_bytes(
     for (prefix, net) in nets {
         let s = net.shape();
         let logical = net.logical_params();
-        let (w1_t, rest) = logical.split_at(s.input * s.hidden);
-        let (b1, rest) = rest.split_at(s.hidden);
-        let (w2, b2) = rest.split_at(s.output * s.hidden);
-        let w1 = transpose(w1_t, s.input, s.hidden);
-        let parts = [&w1[..], b1, w2, b2];
+        let l = s.logical_layers(&logical);
+        let w1 = transpose(l.w1, s.input, s.hidden);
+        let parts = [&w1[..], l.b1, l.w2, l.b2];
         for ((name, shape), data) in tensor_specs(prefix, net.shape()).into_iter().zip(parts) {
             buffers.push((name, shape, to_le_bytes(data)));
         }
