@@ -139,7 +139,7 @@ fn main() {
         }
         .storage_len()
     };
-    for n in [stored(8, 81), stored(4, 9)] {
+    for n in [stored(8, 81), stored(4, 9), 1024] {
         let mut p = filled(n, 1.0);
         let g = filled(n, 2.0);
         let mut m = buffer::zeros(n);

@@ -4,6 +4,7 @@
 
 pub mod adam;
 pub mod buffer;
+pub mod fma_sqrt;
 pub mod kernels;
 pub mod loss;
 pub mod matmul;
