@@ -56,13 +56,11 @@ fn main() {
         let bias = filled(h, 3.0);
         let mut out = buffer::zeros(b * stride);
         let t = median_ns(|| {
-            for (xr, o) in x.chunks_exact(n_in).zip(out.chunks_exact_mut(stride)) {
-                kernels::dense_tanh_row(xr, &w, stride, &bias, &mut o[..h]);
-            }
+            kernels::dense_tanh_rows(&x, n_in, &w, stride, &bias[..h], &mut out);
             black_box(&out);
         });
         println!(
-            "dense_tanh_row 64 x ({n_in} -> 1024): {:8.1} us  {:5.2} ns/vector",
+            "dense_tanh_rows 64 x ({n_in} -> 1024): {:8.1} us  {:5.2} ns/vector",
             t / 1e3,
             t / vectors
         );

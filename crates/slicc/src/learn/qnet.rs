@@ -69,7 +69,7 @@ impl QNetwork {
             grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
-            next_hidden: buffer::zeros(shape.hidden_len(1)),
+            next_hidden: buffer::zeros(shape.hidden_len(b)),
             next_out: vec![0.0; b * output],
             cols: vec![0; output],
             grad_rows: GradRows::new(output),
@@ -133,7 +133,7 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward_by_row(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+        net.forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
         for i in 0..batch {
             let row = &self.next_out[i * o..(i + 1) * o];
             let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -154,7 +154,7 @@ impl QNetwork {
     ) -> Result<(), LearnError> {
         let o = self.online.shape().output;
         self.online
-            .forward_by_row(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+            .forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
             let row = &self.next_out[i * o..(i + 1) * o];
             *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -175,11 +175,9 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        let input = net.shape().input;
+        net.forward_hidden(next_obs, batch, &mut self.next_hidden);
         for (i, m) in max.iter_mut().enumerate().take(batch) {
-            // One row at a time, so its activations are still in L1 for the dot products.
-            net.forward_hidden(&next_obs[i * input..], 1, &mut self.next_hidden);
-            let hidden_row = net.hidden_row(&self.next_hidden, 0);
+            let hidden_row = net.hidden_row(&self.next_hidden, i);
             let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..count]);
             for (u, c) in cols.iter_mut().enumerate() {
                 *c = column(i, u);
@@ -209,13 +207,12 @@ impl QNetwork {
         cols: &[usize],
         targets: &[f32],
     ) -> Result<f32, LearnError> {
-        let input = self.online.shape().input;
-        let stride = self.online.shape().row_stride();
+        self.online.forward_hidden(obs, batch, &mut self.hidden);
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
-            // The hidden row and, while it is in L1, the one output the loss needs.
-            let row = &mut self.hidden[i * stride..(i + 1) * stride];
-            self.online.forward_hidden(&obs[i * input..], 1, row);
-            *q = self.online.output_at(self.online.hidden_row(row, 0), col);
+            // The one output per row the loss needs.
+            *q = self
+                .online
+                .output_at(self.online.hidden_row(&self.hidden, i), col);
         }
         let loss = loss_and_grad(
             self.loss,

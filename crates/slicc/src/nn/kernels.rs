@@ -279,60 +279,9 @@ fn outputs_of_row<const TREE: u8>(
     }
 }
 
-/// The first layer for one input row: `out[j] = tanh(bias[j] + Σ_k x[k] w_t[k][j])`, where
-/// `w_t` is input-major (so each input adds one contiguous row; row `k` starts at `k * stride`).
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_tanh_row(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
-    debug_assert!(
-        stride >= out.len(),
-        "rows of w_t start at least a row apart"
-    );
-    // The networks' input counts (I's 4, P's and the centralized learner's 8) get a version
-    // with the inputs held in registers and the rows sliced once: per input and block it is
-    // one multiply-add, where the general loop also loaded and broadcast the input and checked
-    // two bounds (branches that compete with the vector work for port 0). The same
-    // operations in the same order, so the same bits.
-    match x.len() {
-        4 => dense_tanh_row_fixed::<4>(x, w_t, stride, bias, out),
-        8 => dense_tanh_row_fixed::<8>(x, w_t, stride, bias, out),
-        _ => dense_tanh_row_any(x, w_t, stride, bias, out),
-    }
-}
-
-/// [`dense_tanh_row`] for `K` inputs.
-#[inline(always)]
-fn dense_tanh_row_fixed<const K: usize>(
-    x: &[f32],
-    w_t: &[f32],
-    stride: usize,
-    bias: &[f32],
-    out: &mut [f32],
-) {
-    const WIDE: usize = 4 * LANES;
-    let h = out.len();
-    let x: [f32; K] = x.try_into().expect("K inputs");
-    let rows: [&[f32]; K] = std::array::from_fn(|k| &w_t[k * stride..k * stride + h]);
-    let bias = &bias[..h];
-    let wide = h / WIDE;
-    for c in 0..wide {
-        let r = c * WIDE..(c + 1) * WIDE;
-        let mut acc: [f32; WIDE] = bias[r.clone()].try_into().expect("WIDE values");
-        for k in 0..K {
-            let w: &[f32; WIDE] = rows[k][r.clone()].try_into().expect("WIDE values");
-            for l in 0..WIDE {
-                acc[l] = x[k].mul_add(w[l], acc[l]);
-            }
-        }
-        for (o, a) in out[r].iter_mut().zip(acc) {
-            *o = tanh(a);
-        }
-    }
-    // The units past the last four whole blocks, as the general version does them.
-    let done = wide * WIDE;
-    dense_tanh_row_any(&x, &w_t[done..], stride, &bias[done..], &mut out[done..]);
-}
-
-/// [`dense_tanh_row`] for any number of inputs.
+/// The first layer for one input row, any number of inputs: `out[j] = tanh(bias[j] +
+/// Σ_k x[k] w_t[k][j])`, where `w_t` is input-major (so each input adds one contiguous row;
+/// row `k` starts at `k * stride`). The definition [`dense_tanh_rows`] follows.
 #[inline(always)]
 fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
     let h = out.len();
@@ -381,6 +330,93 @@ fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: 
             acc = xk.mul_add(w_t[k * stride + j], acc);
         }
         out[j] = tanh(acc);
+    }
+}
+
+/// The first layer for a batch: `out[r][j] = tanh(bias[j] + Σ_k x[r][k] w_t[k][j])` for
+/// `bias.len()` units, where `x` is `rows x n_in` (packed), `w_t` input-major (row `k` starts
+/// at `k * stride`) and row `r` of `out` starts at `r * stride`.
+///
+/// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
+/// its weight vectors and bias into registers once and runs every row through them, where a
+/// row at a time read all of `W1ᵀ` (33 KiB for P) once per row (SLiCC's targets 123 -> 111 µs).
+/// Each unit's operations are those of `dense_tanh_row_any`, in the same order, so the bits
+/// are the same whatever the path.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn dense_tanh_rows(
+    x: &[f32],
+    n_in: usize,
+    w_t: &[f32],
+    stride: usize,
+    bias: &[f32],
+    out: &mut [f32],
+) {
+    let h = bias.len();
+    debug_assert!(stride >= h, "rows start at least a row apart");
+    let rows = x.len().checked_div(n_in).unwrap_or(0);
+    // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
+    const AVX512: bool = multiversion::target::target_cfg_f!(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f"
+    ));
+    match (n_in, AVX512) {
+        (4, _) => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
+        (8, true) => dense_tanh_rows_fixed::<8, LANES>(x, w_t, stride, bias, out, rows),
+        (8, false) => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
+        _ => {
+            for r in 0..rows {
+                let o = &mut out[r * stride..r * stride + h];
+                dense_tanh_row_any(&x[r * n_in..(r + 1) * n_in], w_t, stride, bias, o);
+            }
+        }
+    }
+}
+
+/// [`dense_tanh_rows`] for `K` inputs, `W` units per block.
+#[inline(always)]
+fn dense_tanh_rows_fixed<const K: usize, const W: usize>(
+    x: &[f32],
+    w_t: &[f32],
+    stride: usize,
+    bias: &[f32],
+    out: &mut [f32],
+    rows: usize,
+) {
+    let h = bias.len();
+    let blocks = h / W;
+    assert!(x.len() >= rows * K && out.len() >= rows.saturating_sub(1) * stride + h);
+    for c in 0..blocks {
+        let o = c * W;
+        let w: [[f32; W]; K] =
+            std::array::from_fn(|k| w_t[k * stride + o..][..W].try_into().expect("W values"));
+        let b: [f32; W] = bias[o..o + W].try_into().expect("W values");
+        for r in 0..rows {
+            let xr: &[f32; K] = x[r * K..][..K].try_into().expect("K inputs");
+            let mut acc = b;
+            for k in 0..K {
+                for l in 0..W {
+                    acc[l] = xr[k].mul_add(w[k][l], acc[l]);
+                }
+            }
+            let dst: &mut [f32; W] = (&mut out[r * stride + o..][..W])
+                .try_into()
+                .expect("W values");
+            for l in 0..W {
+                dst[l] = tanh(acc[l]);
+            }
+        }
+    }
+    let done = blocks * W;
+    if done < h {
+        for r in 0..rows {
+            dense_tanh_row_any(
+                &x[r * K..(r + 1) * K],
+                &w_t[done..],
+                stride,
+                &bias[done..],
+                &mut out[r * stride + done..r * stride + h],
+            );
+        }
     }
 }
 
@@ -656,35 +692,41 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dense_tanh_row_matches_the_definition_with_tails() {
-        // 101 units in rows 112 apart: one group of four blocks, two single blocks and a tail.
-        // 4 and 8 inputs take the fixed-count version, 3 the general one; all must give the
-        // general version's bits.
-        let (h, stride) = (101, 112);
+    fn dense_tanh_rows_matches_the_definition_with_tails() {
+        // Three rows of 101 units, rows 112 apart: six whole blocks and a tail. 4 and 8 inputs
+        // take the weights-in-registers version, 3 the general one; all must give the bits of
+        // the one-row definition.
+        let (rows, h, stride) = (3, 101, 112);
         for n_in in [3usize, 4, 8] {
-            let x: Vec<f32> = (0..n_in).map(|k| (k as f32 * 1.3).sin() * 2.0).collect();
+            let x: Vec<f32> = (0..rows * n_in)
+                .map(|k| (k as f32 * 1.3).sin() * 2.0)
+                .collect();
             let w: Vec<f32> = (0..n_in * stride)
                 .map(|i| ((i * 7) % 11) as f32 / 11.0 - 0.5)
                 .collect();
             let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
-            let mut out = vec![0.0; h];
-            dense_tanh_row(&x, &w, stride, &b, &mut out);
-            let mut general = vec![0.0; h];
-            dense_tanh_row_any(&x, &w, stride, &b, &mut general);
-            for j in 0..h {
-                let z: f64 = b[j] as f64
-                    + (0..n_in)
-                        .map(|k| (x[k] * w[k * stride + j]) as f64)
-                        .sum::<f64>();
-                assert!(
-                    (out[j] as f64 - z.tanh()).abs() < 1e-6,
-                    "{n_in} inputs, unit {j}"
-                );
-                assert_eq!(
-                    out[j].to_bits(),
-                    general[j].to_bits(),
-                    "{n_in} inputs, unit {j}"
-                );
+            let mut out = vec![f32::NAN; rows * stride];
+            dense_tanh_rows(&x, n_in, &w, stride, &b, &mut out);
+            for r in 0..rows {
+                let xr = &x[r * n_in..(r + 1) * n_in];
+                let mut one = vec![0.0; h];
+                dense_tanh_row_any(xr, &w, stride, &b, &mut one);
+                for j in 0..h {
+                    let z: f64 = b[j] as f64
+                        + (0..n_in)
+                            .map(|k| (xr[k] * w[k * stride + j]) as f64)
+                            .sum::<f64>();
+                    let got = out[r * stride + j];
+                    assert!(
+                        (got as f64 - z.tanh()).abs() < 1e-6,
+                        "{n_in} inputs, row {r}, unit {j}"
+                    );
+                    assert_eq!(
+                        got.to_bits(),
+                        one[j].to_bits(),
+                        "{n_in} inputs, row {r}, unit {j}"
+                    );
+                }
             }
         }
     }

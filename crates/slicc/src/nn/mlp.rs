@@ -281,12 +281,14 @@ impl Mlp {
     pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
-        for (x_row, h_row) in x[..batch * s.input]
-            .chunks_exact(s.input)
-            .zip(hidden[..s.hidden_len(batch)].chunks_exact_mut(s.row_stride()))
-        {
-            kernels::dense_tanh_row(x_row, l.w1, s.row_stride(), l.b1, &mut h_row[..s.hidden]);
-        }
+        kernels::dense_tanh_rows(
+            &x[..batch * s.input],
+            s.input,
+            l.w1,
+            s.row_stride(),
+            l.b1,
+            &mut hidden[..s.hidden_len(batch)],
+        );
     }
 
     /// `out (batch x O) = hidden W2^T + b2`: every output, one row at a time by dot
@@ -313,19 +315,6 @@ impl Mlp {
     pub fn forward(&self, x: &[f32], batch: usize, hidden: &mut [f32], out: &mut [f32]) {
         self.forward_hidden(x, batch, hidden);
         self.forward_output(hidden, batch, out);
-    }
-
-    /// [`Mlp::forward`] one row at a time, keeping only the outputs: `hidden_row` is scratch
-    /// for one row ([`MlpShape::hidden_len`]`(1)` values), so each row's activations are still
-    /// in L1 when its outputs read them. The same values as [`Mlp::forward`].
-    pub fn forward_by_row(&self, x: &[f32], batch: usize, hidden_row: &mut [f32], out: &mut [f32]) {
-        let s = self.shape;
-        for (x_row, y_row) in x[..batch * s.input]
-            .chunks_exact(s.input)
-            .zip(out[..batch * s.output].chunks_exact_mut(s.output))
-        {
-            self.forward(x_row, 1, hidden_row, y_row);
-        }
     }
 
     /// The outputs `cols[k]` only, from one row of hidden activations, into `out[k]`: each
@@ -539,20 +528,6 @@ mod tests {
         (0..batch)
             .map(|i| c[i] as f64 * y[i * s.output + cols[i]] as f64)
             .sum()
-    }
-
-    #[test]
-    fn forward_by_row_matches_the_batched_forward_bit_for_bit() {
-        let (net, x, batch) = net_of(3, 37, 5);
-        let s = net.shape();
-        let mut h = vec![0.0; s.hidden_len(batch)];
-        let mut y = vec![0.0; batch * s.output];
-        net.forward(&x, batch, &mut h, &mut y);
-        let mut row = vec![f32::NAN; s.hidden_len(1)];
-        let mut y2 = vec![f32::NAN; batch * s.output];
-        net.forward_by_row(&x, batch, &mut row, &mut y2);
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&y), bits(&y2));
     }
 
     #[test]
