@@ -421,8 +421,8 @@ fn dense_tanh_rows_fixed<const K: usize, const W: usize>(
 }
 
 /// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
-/// `LANES` units by this many inputs at a time. Eight spilled them to the stack (P's update
-/// took 300 µs instead of 130, `docs/performance.md`).
+/// one block of units by this many inputs at a time. Eight spilled them to the stack (P's
+/// update took 300 µs instead of 130, `docs/performance.md`).
 const BACKWARD_INPUTS: usize = 4;
 
 /// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
@@ -434,7 +434,7 @@ const BACKWARD_INPUTS: usize = 4;
 /// ```
 /// `gw2` is added into (the caller zeroes it); `gb1` and `gw1_t` (`n_in x H`) are written.
 ///
-/// One block of `LANES` hidden units is finished over every row before the next, with the
+/// One block of hidden units (64 in AVX-512) is finished over every row before the next, with the
 /// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
 /// per row (the rows of `dW1ᵀ` are 4 KiB apart, so row-at-a-time updates also fought over one
 /// L1 set). Rows are added in order, so the result does not depend on the instruction set.
@@ -479,13 +479,23 @@ pub fn backward_one_hot(
             g,
             w2,
         };
+        // Units per block: four registers' worth in AVX-512 (its 32 registers hold the sums),
+        // one (two registers) in AVX2, whose 16 would spill four.
+        const W: usize = if multiversion::target::target_cfg_f!(all(
+            target_arch = "x86_64",
+            target_feature = "avx512f"
+        )) {
+            4 * LANES
+        } else {
+            LANES
+        };
         // One monomorphised pass per input count, so the sums are a fixed set of registers.
         match width {
-            0 => pass.run::<0>(gw2, gb1, gw1_t),
-            1 => pass.run::<1>(gw2, gb1, gw1_t),
-            2 => pass.run::<2>(gw2, gb1, gw1_t),
-            3 => pass.run::<3>(gw2, gb1, gw1_t),
-            BACKWARD_INPUTS => pass.run::<BACKWARD_INPUTS>(gw2, gb1, gw1_t),
+            0 => pass.run::<0, W>(gw2, gb1, gw1_t),
+            1 => pass.run::<1, W>(gw2, gb1, gw1_t),
+            2 => pass.run::<2, W>(gw2, gb1, gw1_t),
+            3 => pass.run::<3, W>(gw2, gb1, gw1_t),
+            BACKWARD_INPUTS => pass.run::<BACKWARD_INPUTS, W>(gw2, gb1, gw1_t),
             _ => unreachable!("a pass takes at most BACKWARD_INPUTS inputs"),
         }
         k0 += width;
@@ -511,51 +521,85 @@ struct BackwardPass<'a> {
 
 impl BackwardPass<'_> {
     #[inline(always)]
-    fn run<const K: usize>(&self, gw2: &mut [f32], gb1: &mut [f32], gw1_t: &mut [f32]) {
+    fn run<const K: usize, const W: usize>(
+        &self,
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) {
         let n = gb1.len();
+        // Each gradient element sums the minibatch's rows in order, a chain of 64 dependent
+        // multiply-adds; blocks of `W` units (four registers' worth in AVX-512) keep several
+        // chains in flight, where one register's worth at a time waited on their latency
+        // (P's backward 34 -> 20 µs). Then single blocks, then single units.
+        let wide = n / W * W;
+        self.blocks::<K, W>(0..wide, gw2, gb1, gw1_t);
+        let blocks = n / LANES * LANES;
+        self.blocks::<K, LANES>(wide..blocks, gw2, gb1, gw1_t);
+        self.units::<K>(blocks..n, gw2, gb1, gw1_t);
+    }
+
+    /// [`BackwardPass::run`] over the units `units`, `W` at a time (`units` is a multiple).
+    #[inline(always)]
+    fn blocks<const K: usize, const W: usize>(
+        &self,
+        units: std::ops::Range<usize>,
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) {
         let batch = self.g.len();
-        let blocks = n / LANES;
-        for c in 0..blocks {
-            let j = c * LANES;
-            let mut acc = [[0.0f32; LANES]; K];
-            let mut acc_b = [0.0f32; LANES];
+        for j in units.step_by(W) {
+            let mut acc = [[0.0f32; W]; K];
+            let mut acc_b = [0.0f32; W];
             for i in 0..batch {
                 let (a, gi) = (self.cols[i], self.g[i]);
-                let hb: &[f32; LANES] = self.h[i * self.stride + j..][..LANES]
+                let hb: &[f32; W] = self.h[i * self.stride + j..][..W]
                     .try_into()
-                    .expect("LANES values");
-                let wb: &[f32; LANES] = self.w2[a * self.stride + j..][..LANES]
+                    .expect("W values");
+                let wb: &[f32; W] = self.w2[a * self.stride + j..][..W]
                     .try_into()
-                    .expect("LANES values");
-                let mut dz = [0.0f32; LANES];
-                for l in 0..LANES {
+                    .expect("W values");
+                let mut dz = [0.0f32; W];
+                for l in 0..W {
                     dz[l] = gi * wb[l] * (-hb[l]).mul_add(hb[l], 1.0);
                 }
                 if self.first {
-                    let gw: &mut [f32; LANES] = (&mut gw2[a * self.stride + j..][..LANES])
+                    let gw: &mut [f32; W] = (&mut gw2[a * self.stride + j..][..W])
                         .try_into()
-                        .expect("LANES values");
-                    for l in 0..LANES {
+                        .expect("W values");
+                    for l in 0..W {
                         gw[l] = gi.mul_add(hb[l], gw[l]);
                         acc_b[l] += dz[l];
                     }
                 }
                 let xi = &self.x[i * self.n_in + self.k0..][..K];
                 for k in 0..K {
-                    for l in 0..LANES {
+                    for l in 0..W {
                         acc[k][l] = xi[k].mul_add(dz[l], acc[k][l]);
                     }
                 }
             }
             for (k, sums) in acc.iter().enumerate() {
-                gw1_t[(self.k0 + k) * self.stride + j..][..LANES].copy_from_slice(sums);
+                gw1_t[(self.k0 + k) * self.stride + j..][..W].copy_from_slice(sums);
             }
             if self.first {
-                gb1[j..j + LANES].copy_from_slice(&acc_b);
+                gb1[j..j + W].copy_from_slice(&acc_b);
             }
         }
-        // The units past the last whole block, one at a time in the same order.
-        for j in blocks * LANES..n {
+    }
+
+    /// [`BackwardPass::run`] over the units `units`, one at a time.
+    #[inline(always)]
+    fn units<const K: usize>(
+        &self,
+        units: std::ops::Range<usize>,
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) {
+        let batch = self.g.len();
+        for j in units {
             let mut acc = [0.0f32; K];
             let mut acc_b = 0.0f32;
             for i in 0..batch {
@@ -733,7 +777,8 @@ mod tests {
 
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
-        let (batch, n, outputs) = (5, 37, 3);
+        // 85 units: a block of 64 (AVX-512), one of 16 and five single units.
+        let (batch, n, outputs) = (5, 85, 3);
         for n_in in [0usize, 1, 4, 6, 9] {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
@@ -773,6 +818,28 @@ mod tests {
             close(&gw2, &want_w2, "dW2");
             close(&gb1, &want_b1, "db1");
             close(&gw1, &want_w1, "dW1");
+            // Each unit alone (a network of one hidden unit takes the single-unit path) gives
+            // the same bits as the blocks did.
+            for j in 0..n {
+                let hj: Vec<f32> = (0..batch).map(|i| h[i * n + j]).collect();
+                let w2j: Vec<f32> = (0..outputs).map(|a| w2[a * n + j]).collect();
+                let mut gw2j = vec![0.0f32; outputs];
+                let (mut gb1j, mut gw1j) = ([0.0f32], vec![0.0f32; n_in]);
+                backward_one_hot(
+                    &x, n_in, &hj, 1, &cols, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
+                );
+                assert_eq!(
+                    gb1j[0].to_bits(),
+                    gb1[j].to_bits(),
+                    "{n_in} inputs, db1[{j}]"
+                );
+                for a in 0..outputs {
+                    assert_eq!(gw2j[a].to_bits(), gw2[a * n + j].to_bits(), "dW2[{a}][{j}]");
+                }
+                for k in 0..n_in {
+                    assert_eq!(gw1j[k].to_bits(), gw1[k * n + j].to_bits(), "dW1[{k}][{j}]");
+                }
+            }
         }
     }
 
