@@ -82,6 +82,15 @@ fn main() {
             t / 1e3,
             t / fmas
         );
+        let t = median_ns(|| {
+            kernels::dense_rows(&hid, h, stride, b, &w2, &b2, &mut y);
+            black_box(&y);
+        });
+        println!(
+            "dense_rows 64 x (1024 -> {outputs}):     {:8.1} us  {:5.2} ns/FMA vector",
+            t / 1e3,
+            t / fmas
+        );
     }
     let w2 = filled(81 * stride, 5.0);
     let b2 = filled(81, 6.0);

@@ -236,6 +236,103 @@ pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f
     outputs_of_row::<{ tree!() }>(h, w, stride, bias, outputs, |k| k, out);
 }
 
+/// [`dense_row`] for `rows` rows of `h` (row `r` starts at `r * stride`, `n` values each) into
+/// `out` (`rows x bias.len()`, packed): each value bit-identical to [`dot`].
+///
+/// Two rows by three outputs at a time in AVX-512: 24 registers of sums, and per 64 values 8
+/// loads of `h` and 12 of `w` for 24 multiply-adds, where [`dense_row`] loads 20 for 16. The
+/// rest (an odd last row, outputs past a multiple of three; everything in AVX2, whose 16
+/// registers cannot hold the sums) as in [`dense_row`].
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn dense_rows(
+    h: &[f32],
+    n: usize,
+    stride: usize,
+    rows: usize,
+    w: &[f32],
+    bias: &[f32],
+    out: &mut [f32],
+) {
+    const AVX512: bool = multiversion::target::target_cfg_f!(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f"
+    ));
+    let outputs = bias.len();
+    debug_assert!(stride >= n && out.len() >= rows * outputs);
+    let h_row = |r: usize| &h[r * stride..r * stride + n];
+    let w_row = |o: usize| &w[o * stride..o * stride + n];
+    let (pairs, triples) = if AVX512 {
+        (rows / 2, outputs / 3)
+    } else {
+        (0, 0)
+    };
+    for p in 0..pairs {
+        let (r0, r1) = (2 * p, 2 * p + 1);
+        for t in 0..triples {
+            let o = 3 * t;
+            let d = dot2x3_inline::<{ tree!() }>(
+                [h_row(r0), h_row(r1)],
+                [w_row(o), w_row(o + 1), w_row(o + 2)],
+            );
+            for (r, dr) in [r0, r1].into_iter().zip(d) {
+                for k in 0..3 {
+                    out[r * outputs + o + k] = bias[o + k] + dr[k];
+                }
+            }
+        }
+        let done = 3 * triples;
+        for r in [r0, r1] {
+            let y = &mut out[r * outputs + done..(r + 1) * outputs];
+            outputs_of_row::<{ tree!() }>(
+                h_row(r),
+                &w[done * stride..],
+                stride,
+                &bias[done..],
+                outputs - done,
+                |k| k,
+                y,
+            );
+        }
+    }
+    for r in 2 * pairs..rows {
+        let y = &mut out[r * outputs..(r + 1) * outputs];
+        outputs_of_row::<{ tree!() }>(h_row(r), w, stride, bias, outputs, |k| k, y);
+    }
+}
+
+/// Six dot products, rows `h[0..2]` by weight rows `w[0..3]`, each exactly as [`dot_inline`]
+/// computes it: every block of a row of `h` is loaded once for three weight rows and every
+/// block of a weight row once for two rows of `h`.
+#[inline(always)]
+fn dot2x3_inline<const TREE: u8>(h: [&[f32]; 2], w: [&[f32]; 3]) -> [[f32; 3]; 2] {
+    let n = h[0].len();
+    let h = h.map(|h| &h[..n]);
+    let w = w.map(|w| &w[..n]);
+    let mut acc = [[[0.0f32; DOT_ACC]; 3]; 2];
+    let blocks = n / DOT_ACC;
+    for c in 0..blocks {
+        let r = c * DOT_ACC..(c + 1) * DOT_ACC;
+        let x: [&[f32; DOT_ACC]; 2] = h.map(|h| h[r.clone()].try_into().expect("DOT_ACC values"));
+        let y: [&[f32; DOT_ACC]; 3] = w.map(|w| w[r.clone()].try_into().expect("DOT_ACC values"));
+        for l in 0..DOT_ACC {
+            for i in 0..2 {
+                for o in 0..3 {
+                    acc[i][o][l] = x[i][l].mul_add(y[o][l], acc[i][o][l]);
+                }
+            }
+        }
+    }
+    let mut tails = [[0.0f32; 3]; 2];
+    for j in blocks * DOT_ACC..n {
+        for i in 0..2 {
+            for o in 0..3 {
+                tails[i][o] = h[i][j].mul_add(w[o][j], tails[i][o]);
+            }
+        }
+    }
+    std::array::from_fn(|i| std::array::from_fn(|o| reduce::<TREE>(acc[i][o], tails[i][o])))
+}
+
 /// `out[k] = bias[c] + w[c] · h` for the outputs `c = cols[k]` only (row `c` of `w` starts at
 /// `c * stride`), four at a time as in [`dense_row`]: each value bit-identical to [`dot`].
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
@@ -910,5 +1007,30 @@ mod tests {
         }
         assert!((out[1] as f64 - (2.0 + bb)).abs() < 1e-4);
         assert!((sum_of_squares(&b) - bb).abs() < 1e-9);
+    }
+
+    #[test]
+    fn dense_rows_gives_each_rows_dense_row_bits() {
+        // Five rows of 200 values, rows 208 apart (two pairs and a last row), by seven
+        // outputs (two triples and one more): every path of `dense_rows`.
+        let (n, stride, rows, outputs) = (200, 208, 5, 7);
+        let h: Vec<f32> = (0..rows * stride).map(|i| (i as f32 * 0.37).sin()).collect();
+        let w: Vec<f32> = (0..outputs * stride)
+            .map(|i| (i as f32 * 0.11).cos())
+            .collect();
+        let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
+        let mut out = vec![f32::NAN; rows * outputs];
+        dense_rows(&h, n, stride, rows, &w, &bias, &mut out);
+        for r in 0..rows {
+            let mut one = vec![0.0f32; outputs];
+            dense_row(&h[r * stride..r * stride + n], &w, stride, &bias, &mut one);
+            for o in 0..outputs {
+                assert_eq!(
+                    out[r * outputs + o].to_bits(),
+                    one[o].to_bits(),
+                    "row {r}, output {o}"
+                );
+            }
+        }
     }
 }

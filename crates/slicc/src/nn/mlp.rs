@@ -296,18 +296,15 @@ impl Mlp {
     pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
-        for (i, y_row) in out[..batch * s.output]
-            .chunks_exact_mut(s.output)
-            .enumerate()
-        {
-            kernels::dense_row(
-                self.hidden_row(hidden, i),
-                l.w2,
-                s.row_stride(),
-                l.b2,
-                y_row,
-            );
-        }
+        kernels::dense_rows(
+            hidden,
+            s.hidden,
+            s.row_stride(),
+            batch,
+            l.w2,
+            l.b2,
+            &mut out[..batch * s.output],
+        );
     }
 
     /// Both layers: `out = W2 tanh(W1 x + b1) + b2`. `hidden` is scratch of
