@@ -121,13 +121,14 @@ fn main() {
         let x = filled(b * n_in, 7.0);
         let w2 = filled(outputs * stride, 8.0);
         let cols: Vec<usize> = (0..b).map(|i| (i * 7) % outputs).collect();
+        let fresh: Vec<bool> = (0..b).map(|i| !cols[..i].contains(&cols[i])).collect();
         let g = filled(b, 9.0);
         let mut gw2 = buffer::zeros(outputs * stride);
         let mut gb1 = buffer::zeros(h);
         let mut gw1 = buffer::zeros(n_in * stride);
         let t = median_ns(|| {
             kernels::backward_one_hot(
-                &x, n_in, &hid, stride, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+                &x, n_in, &hid, stride, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
             );
             black_box(&gw1);
         });

@@ -529,7 +529,10 @@ const BACKWARD_INPUTS: usize = 4;
 /// dW2[a_i] += g_i h_i          dz_i = g_i W2[a_i] ⊙ (1 - h_i²)     (tanh' = 1 - tanh²)
 /// db1 = Σ_i dz_i               dW1ᵀ[k] = Σ_i x_ik dz_i
 /// ```
-/// `gw2` is added into (the caller zeroes it); `gb1` and `gw1_t` (`n_in x H`) are written.
+/// `fresh[i]` says row `i` is the first with its output: it writes `dW2[a_i] = g_i h_i` (as
+/// `g_i h_i + 0` in one rounding, the bits of adding into zero) and later rows add, so `dW2`
+/// needs no zeroing first (its other rows are left as they are). `gb1` and `gw1_t`
+/// (`n_in x H`) are written.
 ///
 /// One block of hidden units (64 in AVX-512) is finished over every row before the next, with the
 /// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
@@ -543,6 +546,7 @@ pub fn backward_one_hot(
     h: &[f32],
     stride: usize,
     cols: &[usize],
+    fresh: &[bool],
     g: &[f32],
     w2: &[f32],
     gw2: &mut [f32],
@@ -550,7 +554,7 @@ pub fn backward_one_hot(
     gw1_t: &mut [f32],
 ) {
     let (n, batch) = (gb1.len(), g.len());
-    debug_assert!(x.len() == batch * n_in && cols.len() == batch);
+    debug_assert!(x.len() == batch * n_in && cols.len() == batch && fresh.len() == batch);
     let rows_len = |rows: usize| {
         if rows == 0 {
             0
@@ -569,10 +573,11 @@ pub fn backward_one_hot(
             x,
             n_in,
             k0,
-            first: k0 == 0,
+            with_outputs: k0 == 0,
             h,
             stride,
             cols,
+            fresh,
             g,
             w2,
         };
@@ -602,16 +607,17 @@ pub fn backward_one_hot(
     }
 }
 
-/// One pass of [`backward_one_hot`] over inputs `k0..k0 + K`; the first pass also does `dW2`
+/// One pass of [`backward_one_hot`] over inputs `k0..k0 + K`; the first (`with_outputs`) also does `dW2`
 /// and `db1`.
 struct BackwardPass<'a> {
     x: &'a [f32],
     n_in: usize,
     k0: usize,
-    first: bool,
+    with_outputs: bool,
     h: &'a [f32],
     stride: usize,
     cols: &'a [usize],
+    fresh: &'a [bool],
     g: &'a [f32],
     w2: &'a [f32],
 }
@@ -661,12 +667,13 @@ impl BackwardPass<'_> {
                 for l in 0..W {
                     dz[l] = gi * wb[l] * (-hb[l]).mul_add(hb[l], 1.0);
                 }
-                if self.first {
+                if self.with_outputs {
                     let gw: &mut [f32; W] = (&mut gw2[a * self.stride + j..][..W])
                         .try_into()
                         .expect("W values");
+                    let sum: [f32; W] = if self.fresh[i] { [0.0; W] } else { *gw };
                     for l in 0..W {
-                        gw[l] = gi.mul_add(hb[l], gw[l]);
+                        gw[l] = gi.mul_add(hb[l], sum[l]);
                         acc_b[l] += dz[l];
                     }
                 }
@@ -680,7 +687,7 @@ impl BackwardPass<'_> {
             for (k, sums) in acc.iter().enumerate() {
                 gw1_t[(self.k0 + k) * self.stride + j..][..W].copy_from_slice(sums);
             }
-            if self.first {
+            if self.with_outputs {
                 gb1[j..j + W].copy_from_slice(&acc_b);
             }
         }
@@ -703,8 +710,13 @@ impl BackwardPass<'_> {
                 let (a, gi) = (self.cols[i], self.g[i]);
                 let hj = self.h[i * self.stride + j];
                 let dz = gi * self.w2[a * self.stride + j] * (-hj).mul_add(hj, 1.0);
-                if self.first {
-                    gw2[a * self.stride + j] = gi.mul_add(hj, gw2[a * self.stride + j]);
+                if self.with_outputs {
+                    let sum = if self.fresh[i] {
+                        0.0
+                    } else {
+                        gw2[a * self.stride + j]
+                    };
+                    gw2[a * self.stride + j] = gi.mul_add(hj, sum);
                     acc_b += dz;
                 }
                 let xi = &self.x[i * self.n_in + self.k0..][..K];
@@ -715,7 +727,7 @@ impl BackwardPass<'_> {
             for (k, &sum) in acc.iter().enumerate() {
                 gw1_t[(self.k0 + k) * self.stride + j] = sum;
             }
-            if self.first {
+            if self.with_outputs {
                 gb1[j] = acc_b;
             }
         }
@@ -875,7 +887,8 @@ mod tests {
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
         // 85 units: a block of 64 (AVX-512), one of 16 and five single units.
-        let (batch, n, outputs) = (5, 85, 3);
+        // Output 3 is taken by no row: its dW2 row must be left as it was.
+        let (batch, n, outputs) = (5, 85, 4);
         for n_in in [0usize, 1, 4, 6, 9] {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
@@ -883,13 +896,16 @@ mod tests {
                 .collect();
             let w2: Vec<f32> = (0..outputs * n).map(|i| (i as f32 * 0.7).sin()).collect();
             let cols = [2usize, 0, 2, 1, 2];
+            let fresh = [true, true, false, true, false];
             let g = [0.5f32, -1.5, 0.25, 2.0, -0.75];
-            let mut gw2 = vec![0.0f32; outputs * n];
+            // Stale values everywhere: the first row of each output overwrites them.
+            let mut gw2 = vec![7.0f32; outputs * n];
             let (mut gb1, mut gw1) = (vec![f32::NAN; n], vec![f32::NAN; n_in * n]);
             backward_one_hot(
-                &x, n_in, &h, n, &cols, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+                &x, n_in, &h, n, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
             );
             let mut want_w2 = vec![0.0f64; outputs * n];
+            want_w2[3 * n..].fill(7.0);
             let mut want_b1 = vec![0.0f64; n];
             let mut want_w1 = vec![0.0f64; n_in * n];
             for i in 0..batch {
@@ -920,10 +936,10 @@ mod tests {
             for j in 0..n {
                 let hj: Vec<f32> = (0..batch).map(|i| h[i * n + j]).collect();
                 let w2j: Vec<f32> = (0..outputs).map(|a| w2[a * n + j]).collect();
-                let mut gw2j = vec![0.0f32; outputs];
+                let mut gw2j = vec![7.0f32; outputs];
                 let (mut gb1j, mut gw1j) = ([0.0f32], vec![0.0f32; n_in]);
                 backward_one_hot(
-                    &x, n_in, &hj, 1, &cols, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
+                    &x, n_in, &hj, 1, &cols, &fresh, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
                 );
                 assert_eq!(
                     gb1j[0].to_bits(),
@@ -1014,7 +1030,9 @@ mod tests {
         // Five rows of 200 values, rows 208 apart (two pairs and a last row), by seven
         // outputs (two triples and one more): every path of `dense_rows`.
         let (n, stride, rows, outputs) = (200, 208, 5, 7);
-        let h: Vec<f32> = (0..rows * stride).map(|i| (i as f32 * 0.37).sin()).collect();
+        let h: Vec<f32> = (0..rows * stride)
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
         let w: Vec<f32> = (0..outputs * stride)
             .map(|i| (i as f32 * 0.11).cos())
             .collect();

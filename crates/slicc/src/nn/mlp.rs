@@ -135,11 +135,16 @@ impl MlpShape {
 }
 
 /// Which rows of `dW2` a reused gradient buffer holds values in
-/// ([`Mlp::backward_one_hot_reusing`]); preallocated, so keeping it up to date never allocates.
+/// ([`Mlp::backward_one_hot_reusing`]), and which minibatch rows write rather than add;
+/// preallocated, so keeping it up to date never allocates after the first call.
 #[derive(Debug, Clone)]
 pub struct GradRows {
+    /// The rows of `dW2` the last call wrote.
     rows: Vec<usize>,
-    marked: Vec<bool>,
+    /// Scratch: the outputs this call's minibatch takes (all false between calls).
+    taken: Vec<bool>,
+    /// Per minibatch row: the first to take its output.
+    fresh: Vec<bool>,
 }
 
 impl GradRows {
@@ -147,23 +152,33 @@ impl GradRows {
     pub fn new(outputs: usize) -> Self {
         Self {
             rows: Vec::with_capacity(outputs),
-            marked: vec![false; outputs],
+            taken: vec![false; outputs],
+            fresh: Vec::new(),
         }
     }
 
-    /// Zeroes the rows written last time (rows `stride` apart in `gw2`), then records the
-    /// distinct `cols` as this time's.
+    /// Records this call's outputs `cols` and which minibatch row writes each first; zeroes
+    /// the rows of `gw2` (`stride` apart) the last call wrote and this one will not (the
+    /// others the backward pass overwrites).
     fn renew(&mut self, gw2: &mut [f32], stride: usize, cols: &[usize]) {
-        for &r in &self.rows {
-            gw2[r * stride..(r + 1) * stride].fill(0.0);
-            self.marked[r] = false;
-        }
-        self.rows.clear();
+        let old = self.rows.len();
+        self.fresh.clear();
         for &a in cols {
-            if !self.marked[a] {
-                self.marked[a] = true;
+            let first = !self.taken[a];
+            self.fresh.push(first);
+            if first {
+                self.taken[a] = true;
                 self.rows.push(a);
             }
+        }
+        for &r in &self.rows[..old] {
+            if !self.taken[r] {
+                gw2[r * stride..(r + 1) * stride].fill(0.0);
+            }
+        }
+        self.rows.drain(..old);
+        for &r in &self.rows {
+            self.taken[r] = false;
         }
     }
 }
@@ -336,7 +351,8 @@ impl Mlp {
     /// Backward pass for a loss that depends on one output per row: row `i` has gradient
     /// `grad_out[i]` at output `cols[i]` and zero elsewhere. Writes the parameter gradient into
     /// `grads` (storage layout, overwritten, pads zero). `x` and `hidden` are the inputs and
-    /// activations of the forward pass.
+    /// activations of the forward pass. Allocates its bookkeeping; the training loop uses
+    /// [`Mlp::backward_one_hot_reusing`].
     pub fn backward_one_hot(
         &self,
         x: &[f32],
@@ -346,15 +362,19 @@ impl Mlp {
         grad_out: &[f32],
         grads: &mut [f32],
     ) {
-        self.backward_one_hot_with(x, hidden, batch, cols, grad_out, grads, None);
+        // A fresh GradRows knows of no earlier rows, so all of dW2 starts from zero here.
+        grads.fill(0.0);
+        let mut rows = GradRows::new(self.shape.output);
+        self.backward_one_hot_reusing(x, hidden, batch, cols, grad_out, grads, &mut rows);
     }
 
-    /// [`Mlp::backward_one_hot`] into a gradient buffer used step after step: only its rows of
-    /// `dW2` that `rows` says the previous call wrote are zeroed, not all of `dW2`, and `rows`
-    /// then holds this call's. The same gradient. Start from a buffer of zeros and an empty
-    /// [`GradRows`], and let nothing else write `dW2`'s other rows (scaling is fine). The DQN
-    /// loss reaches only the actions in the minibatch, often few once the policy settles: P's
-    /// update zeroed all 81 rows (332 KB) every step.
+    /// [`Mlp::backward_one_hot`] into a gradient buffer used step after step: the first
+    /// minibatch row to take each output writes its row of `dW2` (the others add), and only the
+    /// rows `rows` says the previous call wrote and this one does not are zeroed, not all of
+    /// `dW2`; `rows` then holds this call's. The same gradient. Start from a buffer of zeros
+    /// and an empty [`GradRows`], and let nothing else write `dW2`'s other rows (scaling is
+    /// fine). The DQN loss reaches only the actions in the minibatch: P's update zeroed all 81
+    /// rows (332 KB) every step, and then added into them.
     #[allow(clippy::too_many_arguments)] // the forward pass's tensors, the result, its rows
     pub fn backward_one_hot_reusing(
         &self,
@@ -366,36 +386,19 @@ impl Mlp {
         grads: &mut [f32],
         rows: &mut GradRows,
     ) {
-        self.backward_one_hot_with(x, hidden, batch, cols, grad_out, grads, Some(rows));
-    }
-
-    #[allow(clippy::too_many_arguments)] // as the two above
-    fn backward_one_hot_with(
-        &self,
-        x: &[f32],
-        hidden: &[f32],
-        batch: usize,
-        cols: &[usize],
-        grad_out: &[f32],
-        grads: &mut [f32],
-        rows: Option<&mut GradRows>,
-    ) {
         let s = self.shape;
         let (h, stride) = (s.hidden, s.row_stride());
         let l = self.layers(&self.params);
         let (gw1, rest) = grads.split_at_mut(s.w1().end);
         let (gb1, rest) = rest.split_at_mut(stride);
         let (gw2, gb2) = rest.split_at_mut(s.output * stride);
-        // dW1ᵀ and db1 are written whole (and their pads zeroed here); dW2 and db2 are sums
-        // over the rows that took each output, from zero.
+        // dW1ᵀ and db1 are written whole (and their pads zeroed here); dW2's rows as above,
+        // and db2 is a sum over the rows that took each output, from zero.
         for row in gw1.chunks_exact_mut(stride) {
             row[h..].fill(0.0);
         }
         gb1[h..].fill(0.0);
-        match rows {
-            None => gw2.fill(0.0),
-            Some(rows) => rows.renew(gw2, stride, &cols[..batch]),
-        }
+        rows.renew(gw2, stride, &cols[..batch]);
         gb2.fill(0.0);
         kernels::backward_one_hot(
             &x[..batch * s.input],
@@ -403,6 +406,7 @@ impl Mlp {
             &hidden[..s.hidden_len(batch)],
             stride,
             &cols[..batch],
+            &rows.fresh,
             &grad_out[..batch],
             l.w2,
             gw2,
