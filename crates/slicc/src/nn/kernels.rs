@@ -266,9 +266,9 @@ pub fn dense_rows(
     } else {
         (0, 0)
     };
-    for p in 0..pairs {
-        let (r0, r1) = (2 * p, 2 * p + 1);
-        for t in 0..triples {
+    for t in 0..triples {
+        for p in 0..pairs {
+            let (r0, r1) = (2 * p, 2 * p + 1);
             let o = 3 * t;
             let d = dot2x3_inline::<{ tree!() }>(
                 [h_row(r0), h_row(r1)],
@@ -280,6 +280,9 @@ pub fn dense_rows(
                 }
             }
         }
+    }
+    for p in 0..pairs {
+        let (r0, r1) = (2 * p, 2 * p + 1);
         let done = 3 * triples;
         for r in [r0, r1] {
             let y = &mut out[r * outputs + done..(r + 1) * outputs];
