@@ -117,6 +117,26 @@ fn main() {
         t / 1e3,
         t / (576.0 * 64.0)
     );
+    let (mut p0, mut p1) = ([0.0f32; 9], [0.0f32; 9]);
+    let t = median_ns(|| {
+        let mut s = 0.0;
+        for i in 0..b / 2 {
+            // Rows paired by equal F^I, as P's target pairs them.
+            let cols: [usize; 9] = std::array::from_fn(|u| 9 * u + i % 9);
+            let (h0, h1) = (
+                &hid[2 * i * stride..][..h],
+                &hid[(2 * i + 1) * stride..][..h],
+            );
+            kernels::dense_row_pair_at(h0, h1, &w2, stride, &b2, &cols, &mut p0, &mut p1);
+            s += p0[0] + p1[0];
+        }
+        black_box(s);
+    });
+    println!(
+        "dense_row_pair_at 32 x 2 x 9 of 81:    {:6.1} us  {:5.2} ns/FMA vector",
+        t / 1e3,
+        t / (576.0 * 64.0)
+    );
     for (n_in, outputs) in [(8usize, 81usize), (4, 9)] {
         let x = filled(b * n_in, 7.0);
         let w2 = filled(outputs * stride, 8.0);

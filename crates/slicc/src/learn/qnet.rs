@@ -31,6 +31,8 @@ pub struct QNetwork {
     next_hidden: AlignedVec,
     next_out: Vec<f32>,
     cols: Vec<usize>,
+    /// Per output, a minibatch row of `bootstrap_max_over` waiting for a partner.
+    waiting: Vec<Option<usize>>,
     grad_rows: GradRows,
 }
 
@@ -72,6 +74,7 @@ impl QNetwork {
             next_hidden: buffer::zeros(shape.hidden_len(b)),
             next_out: vec![0.0; b * output],
             cols: vec![0; output],
+            waiting: vec![None; output],
             grad_rows: GradRows::new(output),
         }
     }
@@ -163,7 +166,9 @@ impl QNetwork {
     }
 
     /// For each row `i`, `max_u Q_boot(o'_i, column(i, u))` over `u in 0..count`: only the
-    /// `count` outputs named are computed (P's target needs 9 of its 81).
+    /// `count` outputs named are computed (P's target needs 9 of its 81). Rows that name the
+    /// same outputs (P's rows with the same `F^I`) are evaluated two at a time, sharing each
+    /// load of the weights; the values do not depend on the pairing.
     pub fn bootstrap_max_over(
         &mut self,
         next_obs: &[f32],
@@ -176,13 +181,9 @@ impl QNetwork {
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         net.forward_hidden(next_obs, batch, &mut self.next_hidden);
-        for (i, m) in max.iter_mut().enumerate().take(batch) {
-            let hidden_row = net.hidden_row(&self.next_hidden, i);
-            let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..count]);
-            for (u, c) in cols.iter_mut().enumerate() {
-                *c = column(i, u);
-            }
-            net.outputs_at(hidden_row, cols, values);
+        let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..2 * count]);
+        let (v0, v1) = values.split_at_mut(count);
+        let best = |i: usize, values: &[f32]| {
             let mut best = f32::NEG_INFINITY;
             for (u, &v) in values.iter().enumerate() {
                 if v.is_nan() {
@@ -193,7 +194,42 @@ impl QNetwork {
                 }
                 best = best.max(v);
             }
-            *m = best;
+            Ok(best)
+        };
+        let same_columns = |i: usize, j: usize| (0..count).all(|u| column(i, u) == column(j, u));
+        // A row waits, under its first output, for a later row with the same outputs.
+        let waiting = &mut self.waiting;
+        waiting.fill(None);
+        let single = |i: usize, cols: &mut [usize], out: &mut [f32]| {
+            for (u, c) in cols.iter_mut().enumerate() {
+                *c = column(i, u);
+            }
+            net.outputs_at(net.hidden_row(&self.next_hidden, i), cols, out);
+        };
+        for i in 0..batch {
+            let key = column(i, 0);
+            match waiting[key] {
+                Some(j) if same_columns(i, j) => {
+                    waiting[key] = None;
+                    for (u, c) in cols.iter_mut().enumerate() {
+                        *c = column(i, u);
+                    }
+                    let rows = [j, i].map(|r| net.hidden_row(&self.next_hidden, r));
+                    net.outputs_at_pair(rows, cols, v0, v1);
+                    max[j] = best(j, v0)?;
+                    max[i] = best(i, v1)?;
+                }
+                Some(j) => {
+                    single(j, cols, v0);
+                    max[j] = best(j, v0)?;
+                    waiting[key] = Some(i);
+                }
+                None => waiting[key] = Some(i),
+            }
+        }
+        for j in waiting.iter().flatten() {
+            single(*j, cols, v0);
+            max[*j] = best(*j, v0)?;
         }
         Ok(())
     }
@@ -295,5 +331,40 @@ impl QNetwork {
 pub fn td_targets(rewards: &[f32], terminated: &[bool], next: &[f32], gamma: f32, out: &mut [f32]) {
     for (((o, &r), &t), &n) in out.iter_mut().zip(rewards).zip(terminated).zip(next) {
         *o = if t { r } else { r + gamma * n };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_xoshiro::rand_core::SeedableRng;
+
+    #[test]
+    fn paired_rows_get_the_same_target_values_as_single_rows() {
+        // P's shape at a small width (100 units: a whole block and a tail in the kernels), 9
+        // rows of which rows 0, 3, 4 and 8 share their outputs (two pairs), as do 1 and 6.
+        let config = LearnConfig {
+            hidden: 100,
+            batch_size: 9,
+            ..LearnConfig::default()
+        };
+        let mut net = QNetwork::new("P", 8, 81, &config, &mut Rng64::seed_from_u64(7));
+        let (batch, count) = (9, 9);
+        let follower = [2usize, 5, 0, 2, 2, 7, 5, 1, 2];
+        let obs: Vec<f32> = (0..batch * 8).map(|i| (i as f32 * 0.77).sin()).collect();
+        let mut max = vec![f32::NAN; batch];
+        net.bootstrap_max_over(&obs, batch, count, |i, u| 9 * u + follower[i], &mut max)
+            .unwrap();
+        // The same maxima from every output of each row alone.
+        let target = net.target().unwrap().clone();
+        let mut hidden = vec![0.0; target.shape().hidden_len(1)];
+        let mut out = vec![0.0; 81];
+        for i in 0..batch {
+            target.forward(&obs[i * 8..(i + 1) * 8], 1, &mut hidden, &mut out);
+            let want = (0..count)
+                .map(|u| out[9 * u + follower[i]])
+                .fold(f32::NEG_INFINITY, f32::max);
+            assert_eq!(max[i].to_bits(), want.to_bits(), "row {i}");
+        }
     }
 }

@@ -351,6 +351,44 @@ pub fn dense_row_at(
     outputs_of_row::<{ tree!() }>(h, w, stride, bias, cols.len(), |k| cols[k], out);
 }
 
+/// [`dense_row_at`] for two rows `h0` and `h1` that need the same outputs `cols`, into `out0`
+/// and `out1`: three outputs by both rows at a time in AVX-512 (as [`dense_rows`] does), the
+/// rest as [`dense_row_at`]. Each value bit-identical to [`dot`].
+#[allow(clippy::too_many_arguments)] // two rows in, two out, named
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn dense_row_pair_at(
+    h0: &[f32],
+    h1: &[f32],
+    w: &[f32],
+    stride: usize,
+    bias: &[f32],
+    cols: &[usize],
+    out0: &mut [f32],
+    out1: &mut [f32],
+) {
+    const AVX512: bool = multiversion::target::target_cfg_f!(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f"
+    ));
+    let n = h0.len();
+    debug_assert!(h1.len() == n && stride >= n);
+    let w_row = |c: usize| &w[c * stride..c * stride + n];
+    let triples = if AVX512 { cols.len() / 3 } else { 0 };
+    for t in 0..triples {
+        let c = [cols[3 * t], cols[3 * t + 1], cols[3 * t + 2]];
+        let d = dot2x3_inline::<{ tree!() }>([h0, h1], c.map(w_row));
+        for k in 0..3 {
+            out0[3 * t + k] = bias[c[k]] + d[0][k];
+            out1[3 * t + k] = bias[c[k]] + d[1][k];
+        }
+    }
+    let done = 3 * triples;
+    let rest = &cols[done..];
+    for (h, out) in [(h0, &mut out0[done..]), (h1, &mut out1[done..])] {
+        outputs_of_row::<{ tree!() }>(h, w, stride, bias, rest.len(), |k| rest[k], out);
+    }
+}
+
 /// `out[k] = bias[c] + w[c] · h` for `c = col(k)`, `k < count`: four outputs per load of `h`
 /// ([`dot4_inline`]), the rest one at a time, each bit-identical to [`dot`].
 #[inline(always)]

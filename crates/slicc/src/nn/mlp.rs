@@ -338,6 +338,33 @@ impl Mlp {
         kernels::dense_row_at(hidden_row, l.w2, s.row_stride(), l.b2, cols, out);
     }
 
+    /// [`Mlp::outputs_at`] for two rows of hidden activations that need the same outputs,
+    /// into `out0` and `out1`: the same values, with each block of `W2` loaded once for both.
+    pub fn outputs_at_pair(
+        &self,
+        rows: [&[f32]; 2],
+        cols: &[usize],
+        out0: &mut [f32],
+        out1: &mut [f32],
+    ) {
+        let s = self.shape;
+        debug_assert!(
+            rows.iter().all(|r| r.len() == s.hidden),
+            "rows of hidden activations"
+        );
+        let l = self.layers(&self.params);
+        kernels::dense_row_pair_at(
+            rows[0],
+            rows[1],
+            l.w2,
+            s.row_stride(),
+            l.b2,
+            cols,
+            out0,
+            out1,
+        );
+    }
+
     /// One output `j` from one row of hidden activations: `b2[j] + W2[j] · h`.
     #[inline]
     pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
