@@ -24,11 +24,12 @@ pub struct QNetwork {
     // Scratch, sized once for the minibatch.
     act_hidden: AlignedVec,
     act_out: Vec<f32>,
+    /// The minibatch's hidden activations: of the bootstrap passes, then of the fit (whose
+    /// backward pass reads them). One buffer for all, so it stays in cache between them.
     hidden: AlignedVec,
     grads: AlignedVec,
     q: Vec<f32>,
     grad_out: Vec<f32>,
-    next_hidden: AlignedVec,
     next_out: Vec<f32>,
     cols: Vec<usize>,
     /// Per output, a minibatch row of `bootstrap_max_over` waiting for a partner.
@@ -71,7 +72,6 @@ impl QNetwork {
             grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
-            next_hidden: buffer::zeros(shape.hidden_len(b)),
             next_out: vec![0.0; b * output],
             cols: vec![0; output],
             waiting: vec![None; output],
@@ -136,7 +136,7 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+        net.forward(next_obs, batch, &mut self.hidden, &mut self.next_out);
         for i in 0..batch {
             let row = &self.next_out[i * o..(i + 1) * o];
             let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -157,7 +157,7 @@ impl QNetwork {
     ) -> Result<(), LearnError> {
         let o = self.online.shape().output;
         self.online
-            .forward(next_obs, batch, &mut self.next_hidden, &mut self.next_out);
+            .forward(next_obs, batch, &mut self.hidden, &mut self.next_out);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
             let row = &self.next_out[i * o..(i + 1) * o];
             *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -180,7 +180,7 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward_hidden(next_obs, batch, &mut self.next_hidden);
+        net.forward_hidden(next_obs, batch, &mut self.hidden);
         let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..2 * count]);
         let (v0, v1) = values.split_at_mut(count);
         let best = |i: usize, values: &[f32]| {
@@ -204,7 +204,7 @@ impl QNetwork {
             for (u, c) in cols.iter_mut().enumerate() {
                 *c = column(i, u);
             }
-            net.outputs_at(net.hidden_row(&self.next_hidden, i), cols, out);
+            net.outputs_at(net.hidden_row(&self.hidden, i), cols, out);
         };
         for i in 0..batch {
             let key = column(i, 0);
@@ -214,7 +214,7 @@ impl QNetwork {
                     for (u, c) in cols.iter_mut().enumerate() {
                         *c = column(i, u);
                     }
-                    let rows = [j, i].map(|r| net.hidden_row(&self.next_hidden, r));
+                    let rows = [j, i].map(|r| net.hidden_row(&self.hidden, r));
                     net.outputs_at_pair(rows, cols, v0, v1);
                     max[j] = best(j, v0)?;
                     max[i] = best(i, v1)?;
