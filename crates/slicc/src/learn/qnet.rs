@@ -116,6 +116,18 @@ impl QNetwork {
         }
     }
 
+    /// Exchanges this network's minibatch activation buffer with `other`'s: a learner whose
+    /// networks run one after another hands one buffer to whichever runs next, so a single
+    /// buffer stays in cache instead of two taking turns. Panics if the buffers' sizes differ.
+    pub fn swap_scratch(&mut self, other: &mut QNetwork) {
+        assert_eq!(
+            self.hidden.len(),
+            other.hidden.len(),
+            "swap_scratch: networks of different hidden widths or minibatches"
+        );
+        std::mem::swap(&mut self.hidden, &mut other.hidden);
+    }
+
     /// All outputs of the online network for one observation.
     pub fn q_values(&mut self, obs: &[f32]) -> &[f32] {
         self.online

@@ -82,6 +82,9 @@ impl Slicc {
         let gamma = self.config.gamma as f32;
         // I's bootstrap value max_u Q^I(o^I', u) (and F^I too, when it comes from the target).
         let follower_from_target = self.config.follower_source == FollowerSource::Target;
+        // P's activation buffer serves I's passes too (handed over and back), so one 266 KB
+        // buffer stays in cache through the step.
+        self.i.swap_scratch(&mut self.p);
         self.i.bootstrap_max(
             &batch.next_obs[1],
             bsz,
@@ -93,6 +96,7 @@ impl Slicc {
             self.i
                 .online_argmax(&batch.next_obs[1], bsz, &mut self.follower_next)?;
         }
+        self.i.swap_scratch(&mut self.p);
         // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated.
         let n_i = self.n_i;
         let follower = &self.follower_next;
@@ -138,9 +142,12 @@ impl Slicc {
         let loss_p = self
             .p
             .fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
+        self.i.swap_scratch(&mut self.p);
         let loss_i = self
             .i
-            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i)?;
+            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i);
+        self.i.swap_scratch(&mut self.p);
+        let loss_i = loss_i?;
         Ok(LearnStats {
             losses: [Some(loss_p), Some(loss_i)],
         })
