@@ -607,6 +607,48 @@ pub fn backward_one_hot(
     debug_assert!(
         gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
     );
+    const AVX512: bool = multiversion::target::target_cfg_f!(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f"
+    ));
+    // In AVX-512, five to eight inputs (P's 8) take one pass of explicit 32-unit blocks with all
+    // the sums in registers, instead of two passes that each recompute dz (LLVM does not keep
+    // eight inputs' sums in registers by itself: 190 µs for P). P's backward 19.3 -> 16.6 µs.
+    #[cfg(target_arch = "x86_64")]
+    if AVX512 && (5..=8).contains(&n_in) {
+        let pass = BackwardPass {
+            x,
+            n_in,
+            k0: 0,
+            with_outputs: true,
+            h,
+            stride,
+            cols,
+            fresh,
+            g,
+            w2,
+        };
+        let blocks = n / (2 * LANES) * (2 * LANES);
+        // SAFETY: AVX512 is true only in the version of this function compiled for AVX-512F,
+        // which runs only on a CPU that has it. (That version needs no `unsafe`; the others,
+        // where this is dead code, do.)
+        #[allow(unused_unsafe)]
+        unsafe {
+            match n_in {
+                5 => backward_x86::blocks16::<5>(&pass, blocks, gw2, gb1, gw1_t),
+                6 => backward_x86::blocks16::<6>(&pass, blocks, gw2, gb1, gw1_t),
+                7 => backward_x86::blocks16::<7>(&pass, blocks, gw2, gb1, gw1_t),
+                _ => backward_x86::blocks16::<8>(&pass, blocks, gw2, gb1, gw1_t),
+            }
+        }
+        match n_in {
+            5 => pass.units::<5>(blocks..n, gw2, gb1, gw1_t),
+            6 => pass.units::<6>(blocks..n, gw2, gb1, gw1_t),
+            7 => pass.units::<7>(blocks..n, gw2, gb1, gw1_t),
+            _ => pass.units::<8>(blocks..n, gw2, gb1, gw1_t),
+        }
+        return;
+    }
     let mut k0 = 0;
     loop {
         let width = (n_in - k0).min(BACKWARD_INPUTS);
@@ -624,14 +666,7 @@ pub fn backward_one_hot(
         };
         // Units per block: four registers' worth in AVX-512 (its 32 registers hold the sums),
         // one (two registers) in AVX2, whose 16 would spill four.
-        const W: usize = if multiversion::target::target_cfg_f!(all(
-            target_arch = "x86_64",
-            target_feature = "avx512f"
-        )) {
-            4 * LANES
-        } else {
-            LANES
-        };
+        const W: usize = if AVX512 { 4 * LANES } else { LANES };
         // One monomorphised pass per input count, so the sums are a fixed set of registers.
         match width {
             0 => pass.run::<0, W>(gw2, gb1, gw1_t),
@@ -770,6 +805,71 @@ impl BackwardPass<'_> {
             }
             if self.with_outputs {
                 gb1[j] = acc_b;
+            }
+        }
+    }
+}
+
+/// The AVX-512 pass of [`backward_one_hot`] for five to eight inputs.
+#[cfg(target_arch = "x86_64")]
+mod backward_x86 {
+    use std::arch::x86_64::*;
+
+    use super::{BackwardPass, LANES};
+
+    /// [`BackwardPass::blocks`] for all `K` inputs in one pass, 32 units at a time over the
+    /// units `0..end` (a multiple of 32), with `dz`, the `K` sums of `dW1` and the sums of `db1`
+    /// in registers: the same operations in the same order, so the same bits. (16 at a time
+    /// waited on the sums' latency: P's backward 21 µs, against 16.6.)
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn blocks16<const K: usize>(
+        pass: &BackwardPass,
+        end: usize,
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) {
+        let (stride, batch) = (pass.stride, pass.g.len());
+        let one = _mm512_set1_ps(1.0);
+        let load = |v: &[f32]| {
+            let v: &[f32; LANES] = v[..LANES].try_into().expect("LANES values");
+            // SAFETY: 16 values.
+            unsafe { _mm512_loadu_ps(v.as_ptr()) }
+        };
+        let store = |v: &mut [f32], x: __m512| {
+            let v: &mut [f32; LANES] = (&mut v[..LANES]).try_into().expect("LANES values");
+            // SAFETY: 16 values.
+            unsafe { _mm512_storeu_ps(v.as_mut_ptr(), x) }
+        };
+        // Two registers of units per block: 2K + 2 chains of sums in flight.
+        for j in (0..end).step_by(2 * LANES) {
+            let mut acc = [[_mm512_setzero_ps(); 2]; K];
+            let mut acc_b = [_mm512_setzero_ps(); 2];
+            for i in 0..batch {
+                let (a, gi) = (pass.cols[i], _mm512_set1_ps(pass.g[i]));
+                let fresh = pass.fresh[i];
+                let xi: &[f32; K] = pass.x[i * pass.n_in..][..K].try_into().expect("K inputs");
+                for half in 0..2 {
+                    let u = j + half * LANES;
+                    let hb = load(&pass.h[i * stride + u..]);
+                    let wb = load(&pass.w2[a * stride + u..]);
+                    // dz = (g_i W2[a_i]) ⊙ (1 - h²), with 1 - h² in one rounding.
+                    let dz = _mm512_mul_ps(_mm512_mul_ps(gi, wb), _mm512_fnmadd_ps(hb, hb, one));
+                    let gw = &mut gw2[a * stride + u..];
+                    let sum = if fresh { _mm512_setzero_ps() } else { load(gw) };
+                    store(gw, _mm512_fmadd_ps(gi, hb, sum));
+                    acc_b[half] = _mm512_add_ps(acc_b[half], dz);
+                    for k in 0..K {
+                        acc[k][half] = _mm512_fmadd_ps(_mm512_set1_ps(xi[k]), dz, acc[k][half]);
+                    }
+                }
+            }
+            for half in 0..2 {
+                let u = j + half * LANES;
+                for (k, sums) in acc.iter().enumerate() {
+                    store(&mut gw1_t[k * stride + u..], sums[half]);
+                }
+                store(&mut gb1[u..], acc_b[half]);
             }
         }
     }
@@ -930,7 +1030,8 @@ mod tests {
         // 85 units: a block of 64 (AVX-512), one of 16 and five single units.
         // Output 3 is taken by no row: its dW2 row must be left as it was.
         let (batch, n, outputs) = (5, 85, 4);
-        for n_in in [0usize, 1, 4, 6, 9] {
+        // 6 and 8 inputs take AVX-512's one-pass version, the others two passes or one.
+        for n_in in [0usize, 1, 4, 6, 8, 9] {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
                 .map(|i| (i as f32 * 0.3).sin() * 0.9)
