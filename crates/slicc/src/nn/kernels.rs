@@ -1001,6 +1001,18 @@ mod tests {
             let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
             let mut out = vec![f32::NAN; rows * stride];
             dense_tanh_rows(&x, n_in, &w, stride, &b, &mut out);
+            // The AVX2 version's 8-unit blocks (this CPU may run the AVX-512 version): the
+            // same bits.
+            if n_in == 8 {
+                let mut out8 = vec![f32::NAN; rows * stride];
+                dense_tanh_rows_fixed::<8, 8>(&x, &w, stride, &b, &mut out8, rows);
+                for r in 0..rows {
+                    for j in 0..h {
+                        let (a, c) = (out[r * stride + j], out8[r * stride + j]);
+                        assert_eq!(a.to_bits(), c.to_bits(), "8-unit blocks, row {r}, unit {j}");
+                    }
+                }
+            }
             for r in 0..rows {
                 let xr = &x[r * n_in..(r + 1) * n_in];
                 let mut one = vec![0.0; h];
