@@ -49,7 +49,7 @@ pub fn sqrt16(v: __m512) -> __m512 {
 }
 
 /// Adam over a parameter vector exactly as `kernels::adam` defines it, 16 parameters at a time
-/// with [`sqrt16`]; the last `n % 16` by the scalar formula.
+/// with [`sqrt16`]; the last `n % 16` by `kernels::adam_portable`.
 ///
 /// # Safety
 /// The CPU must have AVX-512F. All four slices must have the same length.
@@ -101,11 +101,18 @@ pub unsafe fn adam16(
             _mm512_storeu_ps(pp.add(o), p);
         }
     }
-    for i in blocks * 16..n {
-        m[i] = beta1.mul_add(m[i], (1.0 - beta1) * grads[i]);
-        v[i] = beta2.mul_add(v[i], (1.0 - beta2) * grads[i] * grads[i]);
-        params[i] -= step_size * m[i] / v[i].sqrt().mul_add(inv_bias2_sqrt, eps);
-    }
+    let done = blocks * 16;
+    super::kernels::adam_portable(
+        &mut params[done..],
+        &grads[done..],
+        &mut m[done..],
+        &mut v[done..],
+        beta1,
+        beta2,
+        step_size,
+        inv_bias2_sqrt,
+        eps,
+    );
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
