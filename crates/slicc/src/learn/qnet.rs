@@ -72,7 +72,8 @@ impl QNetwork {
             grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
-            next_out: vec![0.0; b * output],
+            // A minibatch's outputs, or two rows' chosen ones (`bootstrap_max_over`).
+            next_out: vec![0.0; b.max(2) * output],
             cols: vec![0; output],
             waiting: vec![None; output],
             grad_rows: GradRows::new(output),

@@ -82,21 +82,28 @@ impl Slicc {
         let gamma = self.config.gamma as f32;
         // I's bootstrap value max_u Q^I(o^I', u) (and F^I too, when it comes from the target).
         let follower_from_target = self.config.follower_source == FollowerSource::Target;
-        // P's activation buffer serves I's passes too (handed over and back), so one 266 KB
-        // buffer stays in cache through the step.
+        // P's activation buffer serves I's passes too (handed over and back, errors or not),
+        // so one 266 KB buffer stays in cache through the step.
         self.i.swap_scratch(&mut self.p);
-        self.i.bootstrap_max(
-            &batch.next_obs[1],
-            bsz,
-            &mut self.next_max_i,
-            follower_from_target.then_some(&mut self.follower_next[..]),
-        )?;
-        // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
-        if !follower_from_target {
-            self.i
-                .online_argmax(&batch.next_obs[1], bsz, &mut self.follower_next)?;
-        }
+        let follower = self
+            .i
+            .bootstrap_max(
+                &batch.next_obs[1],
+                bsz,
+                &mut self.next_max_i,
+                follower_from_target.then_some(&mut self.follower_next[..]),
+            )
+            .and_then(|()| {
+                // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
+                if follower_from_target {
+                    Ok(())
+                } else {
+                    self.i
+                        .online_argmax(&batch.next_obs[1], bsz, &mut self.follower_next)
+                }
+            });
         self.i.swap_scratch(&mut self.p);
+        follower?;
         // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated.
         let n_i = self.n_i;
         let follower = &self.follower_next;

@@ -125,6 +125,14 @@ const TREE_PORTABLE: u8 = 0;
 const TREE_AVX2: u8 = 1;
 const TREE_AVX512: u8 = 2;
 
+/// Whether the multiversioned function this is used in is its AVX-512 version (a constant in
+/// each version): kernels pick their block sizes and AVX-512-only paths by it.
+macro_rules! avx512 {
+    () => {
+        multiversion::target::target_cfg_f!(all(target_arch = "x86_64", target_feature = "avx512f"))
+    };
+}
+
 /// The [`reduce`] tree for the instruction set of the multiversioned function it is used in.
 macro_rules! tree {
     () => {
@@ -253,10 +261,7 @@ pub fn dense_rows(
     bias: &[f32],
     out: &mut [f32],
 ) {
-    const AVX512: bool = multiversion::target::target_cfg_f!(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f"
-    ));
+    const AVX512: bool = avx512!();
     let outputs = bias.len();
     debug_assert!(stride >= n && out.len() >= rows * outputs);
     let h_row = |r: usize| &h[r * stride..r * stride + n];
@@ -366,10 +371,7 @@ pub fn dense_row_pair_at(
     out0: &mut [f32],
     out1: &mut [f32],
 ) {
-    const AVX512: bool = multiversion::target::target_cfg_f!(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f"
-    ));
+    const AVX512: bool = avx512!();
     let n = h0.len();
     debug_assert!(h1.len() == n && stride >= n);
     let w_row = |c: usize| &w[c * stride..c * stride + n];
@@ -491,12 +493,15 @@ pub fn dense_tanh_rows(
 ) {
     let h = bias.len();
     debug_assert!(stride >= h, "rows start at least a row apart");
-    let rows = x.len().checked_div(n_in).unwrap_or(0);
+    // The rows `out` holds (the last may end after its `h` values), so a network without
+    // inputs still gets `tanh(bias)` in each.
+    let rows = out.len().div_ceil(stride);
+    assert!(
+        x.len() >= rows * n_in,
+        "dense_tanh_rows: x has fewer rows than out"
+    );
     // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
-    const AVX512: bool = multiversion::target::target_cfg_f!(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f"
-    ));
+    const AVX512: bool = avx512!();
     match (n_in, AVX512) {
         (4, _) => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
         (8, true) => dense_tanh_rows_fixed::<8, LANES>(x, w_t, stride, bias, out, rows),
@@ -575,10 +580,10 @@ const BACKWARD_INPUTS: usize = 4;
 /// needs no zeroing first (its other rows are left as they are). `gb1` and `gw1_t`
 /// (`n_in x H`) are written.
 ///
-/// One block of hidden units (64 in AVX-512) is finished over every row before the next, with the
-/// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
-/// per row (the rows of `dW1ᵀ` are 4 KiB apart, so row-at-a-time updates also fought over one
-/// L1 set). Rows are added in order, so the result does not depend on the instruction set.
+/// One block of hidden units (64 in AVX-512, 32 for five to eight inputs, 16 in AVX2) is
+/// finished over every row before the next, with the sums of `db1` and `dW1` in registers: each
+/// gradient element is written once instead of once per row. Rows are added in order, so the
+/// result does not depend on the instruction set or the block size.
 #[allow(clippy::too_many_arguments)] // the forward pass's tensors and the gradient's, named
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn backward_one_hot(
@@ -607,10 +612,7 @@ pub fn backward_one_hot(
     debug_assert!(
         gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
     );
-    const AVX512: bool = multiversion::target::target_cfg_f!(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f"
-    ));
+    const AVX512: bool = avx512!();
     // In AVX-512, five to eight inputs (P's 8) take one pass of explicit 32-unit blocks with all
     // the sums in registers, instead of two passes that each recompute dz (LLVM does not keep
     // eight inputs' sums in registers by itself: 190 µs for P). P's backward 19.3 -> 16.6 µs.
@@ -635,10 +637,10 @@ pub fn backward_one_hot(
         #[allow(unused_unsafe)]
         unsafe {
             match n_in {
-                5 => backward_x86::blocks16::<5>(&pass, blocks, gw2, gb1, gw1_t),
-                6 => backward_x86::blocks16::<6>(&pass, blocks, gw2, gb1, gw1_t),
-                7 => backward_x86::blocks16::<7>(&pass, blocks, gw2, gb1, gw1_t),
-                _ => backward_x86::blocks16::<8>(&pass, blocks, gw2, gb1, gw1_t),
+                5 => backward_x86::blocks32::<5>(&pass, blocks, gw2, gb1, gw1_t),
+                6 => backward_x86::blocks32::<6>(&pass, blocks, gw2, gb1, gw1_t),
+                7 => backward_x86::blocks32::<7>(&pass, blocks, gw2, gb1, gw1_t),
+                _ => backward_x86::blocks32::<8>(&pass, blocks, gw2, gb1, gw1_t),
             }
         }
         match n_in {
@@ -822,7 +824,7 @@ mod backward_x86 {
     /// in registers: the same operations in the same order, so the same bits. (16 at a time
     /// waited on the sums' latency: P's backward 21 µs, against 16.6.)
     #[target_feature(enable = "avx512f")]
-    pub(super) fn blocks16<const K: usize>(
+    pub(super) fn blocks32<const K: usize>(
         pass: &BackwardPass,
         end: usize,
         gw2: &mut [f32],
@@ -988,10 +990,10 @@ mod tests {
     #[test]
     fn dense_tanh_rows_matches_the_definition_with_tails() {
         // Three rows of 101 units, rows 112 apart: six whole blocks and a tail. 4 and 8 inputs
-        // take the weights-in-registers version, 3 the general one; all must give the bits of
-        // the one-row definition.
+        // take the weights-in-registers version, 0 and 3 the general one (0: every unit is
+        // tanh of its bias); all must give the bits of the one-row definition.
         let (rows, h, stride) = (3, 101, 112);
-        for n_in in [3usize, 4, 8] {
+        for n_in in [0usize, 3, 4, 8] {
             let x: Vec<f32> = (0..rows * n_in)
                 .map(|k| (k as f32 * 1.3).sin() * 2.0)
                 .collect();

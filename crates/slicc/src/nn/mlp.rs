@@ -151,7 +151,8 @@ impl GradRows {
     /// None yet, for a network with `outputs` outputs.
     pub fn new(outputs: usize) -> Self {
         Self {
-            rows: Vec::with_capacity(outputs),
+            // The last call's rows and this one's, at most `outputs` each, while renewing.
+            rows: Vec::with_capacity(2 * outputs),
             taken: vec![false; outputs],
             fresh: Vec::new(),
         }
@@ -306,8 +307,9 @@ impl Mlp {
         );
     }
 
-    /// `out (batch x O) = hidden W2^T + b2`: every output, one row at a time by dot
-    /// products (no allocation, unlike a GEMM call, and as fast at these sizes).
+    /// `out (batch x O) = hidden W2^T + b2`: every output, by dot products two rows and three
+    /// outputs at a time (`kernels::dense_rows`; no allocation, unlike a GEMM call, and as fast
+    /// at these sizes).
     pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
