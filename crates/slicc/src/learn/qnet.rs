@@ -213,36 +213,37 @@ impl QNetwork {
         // A row waits, under its first output, for a later row with the same outputs.
         let waiting = &mut self.waiting;
         waiting.fill(None);
-        let single = |i: usize, cols: &mut [usize], out: &mut [f32]| {
+        let columns_of = |i: usize, cols: &mut [usize]| {
             for (u, c) in cols.iter_mut().enumerate() {
                 *c = column(i, u);
             }
+        };
+        // Row `i` alone: its outputs into `out`, and their maximum.
+        let single = |i: usize, cols: &mut [usize], out: &mut [f32]| {
+            columns_of(i, cols);
             net.outputs_at(net.hidden_row(&self.hidden, i), cols, out);
+            best(i, out)
         };
         for i in 0..batch {
             let key = column(i, 0);
             match waiting[key] {
                 Some(j) if same_columns(i, j) => {
                     waiting[key] = None;
-                    for (u, c) in cols.iter_mut().enumerate() {
-                        *c = column(i, u);
-                    }
+                    columns_of(i, cols);
                     let rows = [j, i].map(|r| net.hidden_row(&self.hidden, r));
                     net.outputs_at_pair(rows, cols, v0, v1);
                     max[j] = best(j, v0)?;
                     max[i] = best(i, v1)?;
                 }
                 Some(j) => {
-                    single(j, cols, v0);
-                    max[j] = best(j, v0)?;
+                    max[j] = single(j, cols, v0)?;
                     waiting[key] = Some(i);
                 }
                 None => waiting[key] = Some(i),
             }
         }
-        for j in waiting.iter().flatten() {
-            single(*j, cols, v0);
-            max[*j] = best(*j, v0)?;
+        for &j in waiting.iter().flatten() {
+            max[j] = single(j, cols, v0)?;
         }
         Ok(())
     }
