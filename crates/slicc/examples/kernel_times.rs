@@ -173,7 +173,14 @@ fn main() {
         let mut m = buffer::zeros(n);
         let mut v = buffer::zeros(n);
         let t = median_ns(|| {
-            kernels::adam(&mut p, &g, &mut m, &mut v, 0.9, 0.999, 1e-4, 1.0, 1e-8);
+            let s = kernels::AdamStep {
+                beta1: 0.9,
+                beta2: 0.999,
+                step_size: 1e-4,
+                inv_bias2_sqrt: 1.0,
+                eps: 1e-8,
+            };
+            kernels::adam(&mut p, &g, &mut m, &mut v, s);
             black_box(&p);
         });
         println!(

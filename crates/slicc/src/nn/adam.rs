@@ -80,17 +80,14 @@ impl Adam {
         // `sqrt(v) / sqrt(1 - β2^t)` as a multiplication by the reciprocal, computed once in
         // f64: one division per parameter instead of two.
         let inv_bias2_sqrt = (1.0 / (1.0 - c.beta2.powi(t)).sqrt()) as f32;
-        super::kernels::adam(
-            params,
-            grads,
-            &mut self.m,
-            &mut self.v,
-            c.beta1 as f32,
-            c.beta2 as f32,
+        let s = super::kernels::AdamStep {
+            beta1: c.beta1 as f32,
+            beta2: c.beta2 as f32,
             step_size,
             inv_bias2_sqrt,
-            c.eps as f32,
-        );
+            eps: c.eps as f32,
+        };
+        super::kernels::adam(params, grads, &mut self.m, &mut self.v, s);
     }
 }
 

@@ -14,6 +14,9 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
+#[cfg(target_arch = "x86_64")]
+use super::kernels::AdamStep;
+
 /// `sqrt(v)` in each lane, bit-identical to `_mm512_sqrt_ps` (and `f32::sqrt`) for every input
 /// except NaN, where both give some NaN.
 ///
@@ -54,21 +57,17 @@ pub fn sqrt16(v: __m512) -> __m512 {
 /// # Safety
 /// The CPU must have AVX-512F. All four slices must have the same length.
 #[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)] // the optimiser's scalars, named as in `kernels::adam`
 #[target_feature(enable = "avx512f")]
-pub unsafe fn adam16(
-    params: &mut [f32],
-    grads: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    beta1: f32,
-    beta2: f32,
-    step_size: f32,
-    inv_bias2_sqrt: f32,
-    eps: f32,
-) {
+pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     let n = params.len();
     assert!(grads.len() == n && m.len() == n && v.len() == n);
+    let AdamStep {
+        beta1,
+        beta2,
+        step_size,
+        inv_bias2_sqrt,
+        eps,
+    } = s;
     let (b1, b2) = (_mm512_set1_ps(beta1), _mm512_set1_ps(beta2));
     let (c1, c2) = (_mm512_set1_ps(1.0 - beta1), _mm512_set1_ps(1.0 - beta2));
     let (step, inv, eps16) = (
@@ -107,11 +106,7 @@ pub unsafe fn adam16(
         &grads[done..],
         &mut m[done..],
         &mut v[done..],
-        beta1,
-        beta2,
-        step_size,
-        inv_bias2_sqrt,
-        eps,
+        s,
     );
 }
 
@@ -180,16 +175,16 @@ mod tests {
             let g: Vec<f32> = (0..n).map(|_| next()).collect();
             let step = 1e-3 / (1.0 - 0.9f64.powi(t));
             let inv = 1.0 / (1.0 - 0.999f64.powi(t)).sqrt();
-            let args = (0.9, 0.999, step as f32, inv as f32, 1e-8);
-            // SAFETY: the CPU has AVX-512F and the slices have one length.
-            unsafe {
-                adam16(
-                    &mut p, &g, &mut m, &mut v, args.0, args.1, args.2, args.3, args.4,
-                )
+            let s = AdamStep {
+                beta1: 0.9,
+                beta2: 0.999,
+                step_size: step as f32,
+                inv_bias2_sqrt: inv as f32,
+                eps: 1e-8,
             };
-            super::super::kernels::adam_portable(
-                &mut p2, &g, &mut m2, &mut v2, args.0, args.1, args.2, args.3, args.4,
-            );
+            // SAFETY: the CPU has AVX-512F and the slices have one length.
+            unsafe { adam16(&mut p, &g, &mut m, &mut v, s) };
+            super::super::kernels::adam_portable(&mut p2, &g, &mut m2, &mut v2, s);
         }
         for i in 0..n {
             assert_eq!(p[i].to_bits(), p2[i].to_bits(), "parameter {i}");

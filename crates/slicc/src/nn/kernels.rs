@@ -877,7 +877,23 @@ mod backward_x86 {
     }
 }
 
-/// Adam over a parameter vector (PyTorch's formulation, see [`super::adam`]):
+/// The scalars of one Adam step over a parameter vector (see [`adam`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdamStep {
+    /// `β1`.
+    pub beta1: f32,
+    /// `β2`.
+    pub beta2: f32,
+    /// `lr / (1 - β1^t)`.
+    pub step_size: f32,
+    /// `1 / sqrt(1 - β2^t)`.
+    pub inv_bias2_sqrt: f32,
+    /// `ε`.
+    pub eps: f32,
+}
+
+/// Adam over a parameter vector (PyTorch's formulation, see [`super::adam`]), with the
+/// scalars `s` of this step:
 /// ```text
 /// m ← β1 m + (1 - β1) g      v ← β2 v + ((1 - β2) g) g
 /// p ← p - (step_size · m) / (√v · inv_bias2_sqrt + ε)
@@ -885,63 +901,26 @@ mod backward_x86 {
 /// On a CPU with AVX-512 the square root runs on the multiply-add units
 /// ([`super::fma_sqrt`], the same bits), since the divider it shares with the division was the
 /// bound; elsewhere [`adam_portable`].
-#[allow(clippy::too_many_arguments)] // the optimiser's scalars, named
-pub fn adam(
-    params: &mut [f32],
-    grads: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    beta1: f32,
-    beta2: f32,
-    step_size: f32,
-    inv_bias2_sqrt: f32,
-    eps: f32,
-) {
+pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU has AVX-512F; `adam16` checks the slices' lengths.
-        unsafe {
-            super::fma_sqrt::adam16(
-                params,
-                grads,
-                m,
-                v,
-                beta1,
-                beta2,
-                step_size,
-                inv_bias2_sqrt,
-                eps,
-            )
-        };
+        unsafe { super::fma_sqrt::adam16(params, grads, m, v, s) };
         return;
     }
-    adam_portable(
-        params,
-        grads,
-        m,
-        v,
+    adam_portable(params, grads, m, v, s);
+}
+
+/// [`adam`] as written, vectorised by the compiler (AVX2 or baseline x86-64).
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn adam_portable(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+    let AdamStep {
         beta1,
         beta2,
         step_size,
         inv_bias2_sqrt,
         eps,
-    );
-}
-
-/// [`adam`] as written, vectorised by the compiler (AVX2 or baseline x86-64).
-#[allow(clippy::too_many_arguments)] // the optimiser's scalars, named
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn adam_portable(
-    params: &mut [f32],
-    grads: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    beta1: f32,
-    beta2: f32,
-    step_size: f32,
-    inv_bias2_sqrt: f32,
-    eps: f32,
-) {
+    } = s;
     for (((p, &g), m), v) in params
         .iter_mut()
         .zip(grads)
