@@ -480,8 +480,9 @@ fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: 
 /// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
 /// its weight vectors and bias into registers once and runs every row through them, where a
 /// row at a time read all of `W1ᵀ` (33 KiB for P) once per row (SLiCC's targets 123 -> 111 µs).
-/// Each unit's operations are those of `dense_tanh_row_any`, in the same order, so the bits
-/// are the same whatever the path.
+/// In AVX-512 that loop is written with intrinsics, two rows at a time (`first_x86`: P's
+/// layer 24.6 -> 19.6 µs). Each unit's operations are those of `dense_tanh_row_any`, in the
+/// same order, so the bits are the same whatever the path.
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_tanh_rows(
     x: &[f32],
@@ -503,8 +504,15 @@ pub fn dense_tanh_rows(
     // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
     const AVX512: bool = avx512!();
     match (n_in, AVX512) {
+        // SAFETY (both): AVX512 is true only in the version of this function compiled for
+        // AVX-512F, which runs only on a CPU that has it. (That version needs no `unsafe`.)
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unused_unsafe)]
+        (4, true) => unsafe { first_x86::rows::<4>(x, w_t, stride, bias, out, rows) },
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unused_unsafe)]
+        (8, true) => unsafe { first_x86::rows::<8>(x, w_t, stride, bias, out, rows) },
         (4, _) => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
-        (8, true) => dense_tanh_rows_fixed::<8, LANES>(x, w_t, stride, bias, out, rows),
         (8, false) => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
         _ => {
             for r in 0..rows {
@@ -812,6 +820,112 @@ impl BackwardPass<'_> {
     }
 }
 
+/// The AVX-512 version of [`dense_tanh_rows`] for four and eight inputs.
+#[cfg(target_arch = "x86_64")]
+mod first_x86 {
+    use std::arch::x86_64::*;
+
+    use super::{LANES, dense_tanh_row_any};
+    use crate::nn::tanh::tanh16;
+
+    /// Rows per step of [`rows`]: their chains (K multiply-adds, the tanh's Horner steps and
+    /// division) are independent and overlap where one row's alone waits on latency. Measured
+    /// (kernel_times, 64 rows): 8 inputs 20.5 µs with 1 row, 19.6 with 2, 19.5 with 3; 4 inputs
+    /// 16.6, 15.8, 15.9, and 15.7 with 4.
+    const ROWS: usize = 2;
+
+    /// [`super::dense_tanh_rows`] for `K` inputs: each 16-unit block of `W1ᵀ` and the bias in
+    /// registers while the rows pass [`ROWS`] at a time, the operations of
+    /// `dense_tanh_row_any` in its order (the same bits). Written with intrinsics and pointers
+    /// because the compiled slice version spends about a dozen scalar instructions per row and
+    /// block on bounds checks and reloads, which compete with the vector work for the two
+    /// AVX-512 ports: P's 64 rows took 24.6 µs that way, 19.6 µs here.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn rows<const K: usize>(
+        x: &[f32],
+        w_t: &[f32],
+        stride: usize,
+        bias: &[f32],
+        out: &mut [f32],
+        rows: usize,
+    ) {
+        let h = bias.len();
+        let blocks = h / LANES;
+        // Every access below is inside these bounds: rows `r < rows` of `x` (K values) and of
+        // `out` (units `< h`, `r * stride` apart), units `< h` of `K` rows of `W1ᵀ`.
+        assert!(x.len() >= rows * K, "x has a row per output row");
+        assert!(
+            rows == 0 || out.len() >= (rows - 1) * stride + h,
+            "out holds its rows"
+        );
+        assert!(
+            stride >= h && (K == 0 || w_t.len() >= (K - 1) * stride + h),
+            "W1ᵀ rows"
+        );
+        let (xp, wp, bp, op) = (x.as_ptr(), w_t.as_ptr(), bias.as_ptr(), out.as_mut_ptr());
+        for c in 0..blocks {
+            let o = c * LANES;
+            // SAFETY: unit `o + 15 < h` of rows `k < K` of `W1ᵀ`, and of the bias.
+            let (w, b) = unsafe {
+                let w: [__m512; K] =
+                    std::array::from_fn(|k| _mm512_loadu_ps(wp.add(k * stride + o)));
+                (w, _mm512_loadu_ps(bp.add(o)))
+            };
+            let mut r = 0;
+            while r + ROWS <= rows {
+                // SAFETY: rows r..r + ROWS <= rows of `x` and `out`, units o..o + 16 <= h.
+                unsafe {
+                    tanh_block::<K, ROWS>(xp.add(r * K), &w, b, op.add(r * stride + o), stride)
+                };
+                r += ROWS;
+            }
+            while r < rows {
+                // SAFETY: row r < rows, as above.
+                unsafe { tanh_block::<K, 1>(xp.add(r * K), &w, b, op.add(r * stride + o), stride) };
+                r += 1;
+            }
+        }
+        let done = blocks * LANES;
+        if done < h {
+            for r in 0..rows {
+                dense_tanh_row_any(
+                    &x[r * K..(r + 1) * K],
+                    &w_t[done..],
+                    stride,
+                    &bias[done..],
+                    &mut out[r * stride + done..r * stride + h],
+                );
+            }
+        }
+    }
+
+    /// `R` rows of one 16-unit block: `out[i * stride..][..16] = tanh(b + Σ_k x[i K + k] w[k])`.
+    ///
+    /// # Safety
+    /// `x` points to `R * K` values and `out` to `R` rows of 16, `stride` apart.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    unsafe fn tanh_block<const K: usize, const R: usize>(
+        x: *const f32,
+        w: &[__m512; K],
+        b: __m512,
+        out: *mut f32,
+        stride: usize,
+    ) {
+        let mut a = [b; R];
+        for (k, wk) in w.iter().enumerate() {
+            for (i, ai) in a.iter_mut().enumerate() {
+                // SAFETY: value k of row i < R of `x`.
+                *ai = _mm512_fmadd_ps(_mm512_set1_ps(unsafe { *x.add(i * K + k) }), *wk, *ai);
+            }
+        }
+        for (i, ai) in a.iter().enumerate() {
+            // SAFETY: row i < R of `out`.
+            unsafe { _mm512_storeu_ps(out.add(i * stride), tanh16(*ai)) };
+        }
+    }
+}
+
 /// The AVX-512 pass of [`backward_one_hot`] for five to eight inputs.
 #[cfg(target_arch = "x86_64")]
 mod backward_x86 {
@@ -984,13 +1098,19 @@ mod tests {
             dense_tanh_rows(&x, n_in, &w, stride, &b, &mut out);
             // The AVX2 version's 8-unit blocks (this CPU may run the AVX-512 version): the
             // same bits.
-            if n_in == 8 {
+            // So does the slice version of the AVX-512 one (AVX2's for 4 inputs; this CPU may
+            // take the intrinsics).
+            if n_in == 4 || n_in == 8 {
                 let mut out8 = vec![f32::NAN; rows * stride];
-                dense_tanh_rows_fixed::<8, 8>(&x, &w, stride, &b, &mut out8, rows);
+                if n_in == 8 {
+                    dense_tanh_rows_fixed::<8, 8>(&x, &w, stride, &b, &mut out8, rows);
+                } else {
+                    dense_tanh_rows_fixed::<4, LANES>(&x, &w, stride, &b, &mut out8, rows);
+                }
                 for r in 0..rows {
                     for j in 0..h {
                         let (a, c) = (out[r * stride + j], out8[r * stride + j]);
-                        assert_eq!(a.to_bits(), c.to_bits(), "8-unit blocks, row {r}, unit {j}");
+                        assert_eq!(a.to_bits(), c.to_bits(), "{n_in} inputs, row {r}, unit {j}");
                     }
                 }
             }

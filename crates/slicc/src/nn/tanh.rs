@@ -49,6 +49,28 @@ pub fn tanh(x: f32) -> f32 {
     p / q
 }
 
+/// [`tanh`] of 16 lanes in AVX-512: the same operations in the same order, so the same bits
+/// lane by lane (the clamp's operand order keeps NaN, as `f32::clamp` does).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+pub(crate) fn tanh16(x: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 {
+    use std::arch::x86_64::*;
+    let c = _mm512_set1_ps;
+    // max(-c, x) and min(c, x) return their second operand when either is NaN.
+    let x = _mm512_min_ps(c(CLAMP), _mm512_max_ps(c(-CLAMP), x));
+    let x2 = _mm512_mul_ps(x, x);
+    let mut p = _mm512_fmadd_ps(x2, c(ALPHA_13), c(ALPHA_11));
+    for a in [ALPHA_9, ALPHA_7, ALPHA_5, ALPHA_3, ALPHA_1] {
+        p = _mm512_fmadd_ps(p, x2, c(a));
+    }
+    p = _mm512_mul_ps(p, x);
+    let mut q = _mm512_fmadd_ps(x2, c(BETA_6), c(BETA_4));
+    q = _mm512_fmadd_ps(q, x2, c(BETA_2));
+    q = _mm512_fmadd_ps(q, x2, c(BETA_0));
+    _mm512_div_ps(p, q)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,6 +98,42 @@ mod tests {
             assert_eq!(tanh(-x), -tanh(x));
             assert!(tanh(x) >= last - MAX_ABS_ERROR, "not monotone at {x}");
             last = tanh(x);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn tanh16_gives_the_bits_of_tanh() {
+        use std::arch::x86_64::*;
+        if !is_x86_feature_detected!("avx512f") {
+            eprintln!("skipped: this CPU has no AVX-512F");
+            return;
+        }
+        // Every 251st bit pattern (2^24 of them, over every binade of both signs, NaNs
+        // included), then the edges: zeros, infinities, the clamp and its neighbours.
+        let mut inputs: Vec<f32> = (0..1u32 << 24)
+            .map(|i| f32::from_bits(i.wrapping_mul(251)))
+            .collect();
+        for x in [0.0, f32::INFINITY, f32::MIN_POSITIVE, CLAMP, 1.0, 8.0] {
+            inputs.extend([x, -x, f32::from_bits(x.to_bits() + 1)]);
+            inputs.extend([
+                -f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits() - 1),
+            ]);
+        }
+        inputs.resize(inputs.len().next_multiple_of(16), f32::NAN);
+        for chunk in inputs.chunks_exact(16) {
+            let mut got = [0.0f32; 16];
+            // SAFETY: the CPU has AVX-512F; 16 values each way.
+            unsafe { _mm512_storeu_ps(got.as_mut_ptr(), tanh16(_mm512_loadu_ps(chunk.as_ptr()))) };
+            for (&x, g) in chunk.iter().zip(got) {
+                let want = tanh(x);
+                assert!(
+                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                    "tanh16({x:e} = {:#010x}) = {g:e}, tanh gives {want:e}",
+                    x.to_bits()
+                );
+            }
         }
     }
 }
