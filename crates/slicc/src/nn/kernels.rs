@@ -621,11 +621,12 @@ pub fn backward_one_hot(
         gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
     );
     const AVX512: bool = avx512!();
-    // In AVX-512, five to eight inputs (P's 8) take one pass of explicit 32-unit blocks with all
-    // the sums in registers, instead of two passes that each recompute dz (LLVM does not keep
-    // eight inputs' sums in registers by itself: 190 µs for P). P's backward 19.3 -> 16.6 µs.
+    // In AVX-512, up to eight inputs (P's 8, I's 4) take one pass of explicit blocks with all
+    // the sums in registers: for five to eight, instead of two passes that each recompute dz
+    // (LLVM does not keep eight inputs' sums in registers by itself: 190 µs for P; P's
+    // backward 19.3 -> 16.6 µs), and for all, without the slice version's bounds checks.
     #[cfg(target_arch = "x86_64")]
-    if AVX512 && (5..=8).contains(&n_in) {
+    if AVX512 && (1..=8).contains(&n_in) {
         let pass = BackwardPass {
             x,
             n_in,
@@ -638,24 +639,36 @@ pub fn backward_one_hot(
             g,
             w2,
         };
-        let blocks = n / (2 * LANES) * (2 * LANES);
+        // Registers per block: 32 units for five to eight inputs (the sums of 64 would not fit
+        // the 32 registers), 64 for fewer.
+        let width = if n_in > 4 { 2 * LANES } else { 4 * LANES };
+        let done = n / width * width;
         // SAFETY: AVX512 is true only in the version of this function compiled for AVX-512F,
         // which runs only on a CPU that has it. (That version needs no `unsafe`; the others,
         // where this is dead code, do.)
         #[allow(unused_unsafe)]
         unsafe {
+            use backward_x86::blocks;
             match n_in {
-                5 => backward_x86::blocks32::<5>(&pass, blocks, gw2, gb1, gw1_t),
-                6 => backward_x86::blocks32::<6>(&pass, blocks, gw2, gb1, gw1_t),
-                7 => backward_x86::blocks32::<7>(&pass, blocks, gw2, gb1, gw1_t),
-                _ => backward_x86::blocks32::<8>(&pass, blocks, gw2, gb1, gw1_t),
+                1 => blocks::<1, 4>(&pass, done, gw2, gb1, gw1_t),
+                2 => blocks::<2, 4>(&pass, done, gw2, gb1, gw1_t),
+                3 => blocks::<3, 4>(&pass, done, gw2, gb1, gw1_t),
+                4 => blocks::<4, 4>(&pass, done, gw2, gb1, gw1_t),
+                5 => blocks::<5, 2>(&pass, done, gw2, gb1, gw1_t),
+                6 => blocks::<6, 2>(&pass, done, gw2, gb1, gw1_t),
+                7 => blocks::<7, 2>(&pass, done, gw2, gb1, gw1_t),
+                _ => blocks::<8, 2>(&pass, done, gw2, gb1, gw1_t),
             }
         }
         match n_in {
-            5 => pass.units::<5>(blocks..n, gw2, gb1, gw1_t),
-            6 => pass.units::<6>(blocks..n, gw2, gb1, gw1_t),
-            7 => pass.units::<7>(blocks..n, gw2, gb1, gw1_t),
-            _ => pass.units::<8>(blocks..n, gw2, gb1, gw1_t),
+            1 => pass.units::<1>(done..n, gw2, gb1, gw1_t),
+            2 => pass.units::<2>(done..n, gw2, gb1, gw1_t),
+            3 => pass.units::<3>(done..n, gw2, gb1, gw1_t),
+            4 => pass.units::<4>(done..n, gw2, gb1, gw1_t),
+            5 => pass.units::<5>(done..n, gw2, gb1, gw1_t),
+            6 => pass.units::<6>(done..n, gw2, gb1, gw1_t),
+            7 => pass.units::<7>(done..n, gw2, gb1, gw1_t),
+            _ => pass.units::<8>(done..n, gw2, gb1, gw1_t),
         }
         return;
     }
@@ -933,12 +946,17 @@ mod backward_x86 {
 
     use super::{BackwardPass, LANES};
 
-    /// [`BackwardPass::blocks`] for all `K` inputs in one pass, 32 units at a time over the
-    /// units `0..end` (a multiple of 32), with `dz`, the `K` sums of `dW1` and the sums of `db1`
-    /// in registers: the same operations in the same order, so the same bits. (16 at a time
-    /// waited on the sums' latency: P's backward 21 µs, against 16.6.)
+    /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`16 R` units)
+    /// at a time over the units `0..end` (a multiple of `16 R`), with `dz`, the `K` sums of
+    /// `dW1` and the sums of `db1` in registers: the same operations in the same order, so the
+    /// same bits. P's 8 inputs take `R = 2` (one register, 16 units, waited on the sums'
+    /// latency: 21 µs against 16.6), I's 4 take `R = 4`.
+    ///
+    /// Pointers, with every bound checked once before the loops: the slice version spent
+    /// about as many scalar instructions on bounds checks as vector ones on the gradient, and
+    /// they share the vector ports.
     #[target_feature(enable = "avx512f")]
-    pub(super) fn blocks32<const K: usize>(
+    pub(super) fn blocks<const K: usize, const R: usize>(
         pass: &BackwardPass,
         end: usize,
         gw2: &mut [f32],
@@ -946,46 +964,77 @@ mod backward_x86 {
         gw1_t: &mut [f32],
     ) {
         let (stride, batch) = (pass.stride, pass.g.len());
+        let width = R * LANES;
+        let last_row = |rows: usize| rows.saturating_sub(1) * stride + end;
+        let top = pass.cols.iter().copied().max().map_or(0, |a| a + 1);
+        assert!(
+            end.is_multiple_of(width) && end <= gb1.len() && end <= stride,
+            "whole blocks"
+        );
+        assert!(
+            pass.k0 == 0 && pass.n_in >= K && pass.with_outputs,
+            "one pass of all inputs"
+        );
+        assert!(
+            pass.cols.len() == batch && pass.fresh.len() == batch,
+            "a column per row"
+        );
+        assert!(pass.x.len() >= batch * pass.n_in, "x has the batch's rows");
+        assert!(pass.h.len() >= last_row(batch), "h has the batch's rows");
+        assert!(
+            top == 0 || pass.w2.len().min(gw2.len()) >= last_row(top),
+            "W2 has the rows"
+        );
+        assert!(K == 0 || gw1_t.len() >= last_row(K), "dW1ᵀ has K rows");
         let one = _mm512_set1_ps(1.0);
-        let load = |v: &[f32]| {
-            let v: &[f32; LANES] = v[..LANES].try_into().expect("LANES values");
-            // SAFETY: 16 values.
-            unsafe { _mm512_loadu_ps(v.as_ptr()) }
-        };
-        let store = |v: &mut [f32], x: __m512| {
-            let v: &mut [f32; LANES] = (&mut v[..LANES]).try_into().expect("LANES values");
-            // SAFETY: 16 values.
-            unsafe { _mm512_storeu_ps(v.as_mut_ptr(), x) }
-        };
-        // Two registers of units per block: 2K + 2 chains of sums in flight.
-        for j in (0..end).step_by(2 * LANES) {
-            let mut acc = [[_mm512_setzero_ps(); 2]; K];
-            let mut acc_b = [_mm512_setzero_ps(); 2];
-            for i in 0..batch {
-                let (a, gi) = (pass.cols[i], _mm512_set1_ps(pass.g[i]));
-                let fresh = pass.fresh[i];
-                let xi: &[f32; K] = pass.x[i * pass.n_in..][..K].try_into().expect("K inputs");
-                for half in 0..2 {
-                    let u = j + half * LANES;
-                    let hb = load(&pass.h[i * stride + u..]);
-                    let wb = load(&pass.w2[a * stride + u..]);
-                    // dz = (g_i W2[a_i]) ⊙ (1 - h²), with 1 - h² in one rounding.
-                    let dz = _mm512_mul_ps(_mm512_mul_ps(gi, wb), _mm512_fnmadd_ps(hb, hb, one));
-                    let gw = &mut gw2[a * stride + u..];
-                    let sum = if fresh { _mm512_setzero_ps() } else { load(gw) };
-                    store(gw, _mm512_fmadd_ps(gi, hb, sum));
-                    acc_b[half] = _mm512_add_ps(acc_b[half], dz);
-                    for k in 0..K {
-                        acc[k][half] = _mm512_fmadd_ps(_mm512_set1_ps(xi[k]), dz, acc[k][half]);
+        let (hp, wp, gwp) = (pass.h.as_ptr(), pass.w2.as_ptr(), gw2.as_mut_ptr());
+        for j in (0..end).step_by(width) {
+            let mut acc = [[_mm512_setzero_ps(); R]; K];
+            let mut acc_b = [_mm512_setzero_ps(); R];
+            let rows = pass
+                .cols
+                .iter()
+                .zip(pass.g)
+                .zip(pass.fresh)
+                .zip(pass.x.chunks_exact(pass.n_in));
+            for (i, (((&a, &g), &fresh), xi)) in rows.enumerate() {
+                let gi = _mm512_set1_ps(g);
+                let xi: &[f32; K] = xi[..K].try_into().expect("K inputs");
+                for r in 0..R {
+                    let u = j + r * LANES;
+                    // SAFETY: row i < batch of h and row a < top of W2 and dW2, units
+                    // u..u + 16 <= end, all checked above.
+                    unsafe {
+                        let hb = _mm512_loadu_ps(hp.add(i * stride + u));
+                        let wb = _mm512_loadu_ps(wp.add(a * stride + u));
+                        // dz = (g_i W2[a_i]) ⊙ (1 - h²), with 1 - h² in one rounding.
+                        let dz =
+                            _mm512_mul_ps(_mm512_mul_ps(gi, wb), _mm512_fnmadd_ps(hb, hb, one));
+                        let gw = gwp.add(a * stride + u);
+                        let sum = if fresh {
+                            _mm512_setzero_ps()
+                        } else {
+                            _mm512_loadu_ps(gw)
+                        };
+                        _mm512_storeu_ps(gw, _mm512_fmadd_ps(gi, hb, sum));
+                        acc_b[r] = _mm512_add_ps(acc_b[r], dz);
+                        for k in 0..K {
+                            acc[k][r] = _mm512_fmadd_ps(_mm512_set1_ps(xi[k]), dz, acc[k][r]);
+                        }
                     }
                 }
             }
-            for half in 0..2 {
-                let u = j + half * LANES;
+            for r in 0..R {
+                let u = j + r * LANES;
+                let store = |v: &mut [f32], x: __m512| {
+                    let v: &mut [f32; LANES] = (&mut v[..LANES]).try_into().expect("LANES");
+                    // SAFETY: 16 values.
+                    unsafe { _mm512_storeu_ps(v.as_mut_ptr(), x) }
+                };
                 for (k, sums) in acc.iter().enumerate() {
-                    store(&mut gw1_t[k * stride + u..], sums[half]);
+                    store(&mut gw1_t[k * stride + u..], sums[r]);
                 }
-                store(&mut gb1[u..], acc_b[half]);
+                store(&mut gb1[u..], acc_b[r]);
             }
         }
     }
@@ -1143,8 +1192,9 @@ mod tests {
         // 85 units: a block of 64 (AVX-512), one of 16 and five single units.
         // Output 3 is taken by no row: its dW2 row must be left as it was.
         let (batch, n, outputs) = (5, 85, 4);
-        // 6 and 8 inputs take AVX-512's one-pass version, the others two passes or one.
-        for n_in in [0usize, 1, 4, 6, 8, 9] {
+        // Up to 8 inputs take AVX-512's one-pass version (64-unit blocks for up to 4, 32 for
+        // more), 9 two passes of the slice version.
+        for n_in in [0usize, 1, 3, 4, 6, 8, 9] {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
                 .map(|i| (i as f32 * 0.3).sin() * 0.9)
@@ -1186,6 +1236,46 @@ mod tests {
             close(&gw2, &want_w2, "dW2");
             close(&gb1, &want_b1, "db1");
             close(&gw1, &want_w1, "dW1");
+            // The slice version of the blocks (AVX2's, 16 units per block; this CPU may take
+            // the intrinsics) gives the same bits.
+            if (1..=BACKWARD_INPUTS).contains(&n_in) {
+                let pass = BackwardPass {
+                    x: &x,
+                    n_in,
+                    k0: 0,
+                    with_outputs: true,
+                    h: &h,
+                    stride: n,
+                    cols: &cols,
+                    fresh: &fresh,
+                    g: &g,
+                    w2: &w2,
+                };
+                let mut s_w2 = vec![7.0f32; outputs * n];
+                let (mut s_b1, mut s_w1) = (vec![f32::NAN; n], vec![f32::NAN; n_in * n]);
+                match n_in {
+                    1 => pass.run::<1, LANES>(&mut s_w2, &mut s_b1, &mut s_w1),
+                    2 => pass.run::<2, LANES>(&mut s_w2, &mut s_b1, &mut s_w1),
+                    3 => pass.run::<3, LANES>(&mut s_w2, &mut s_b1, &mut s_w1),
+                    _ => pass.run::<4, LANES>(&mut s_w2, &mut s_b1, &mut s_w1),
+                }
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&s_w2),
+                    bits(&gw2),
+                    "{n_in} inputs: dW2 of the slice version"
+                );
+                assert_eq!(
+                    bits(&s_b1),
+                    bits(&gb1),
+                    "{n_in} inputs: db1 of the slice version"
+                );
+                assert_eq!(
+                    bits(&s_w1),
+                    bits(&gw1),
+                    "{n_in} inputs: dW1 of the slice version"
+                );
+            }
             // Each unit alone (a network of one hidden unit takes the single-unit path) gives
             // the same bits as the blocks did.
             for j in 0..n {
