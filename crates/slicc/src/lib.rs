@@ -9,7 +9,7 @@
 //!
 //! | module | paper |
 //! |---|---|
-//! | [`env`] | section III, eqs. 1-4 (dynamics) and section V-A (rewards, success) |
+//! | [`env`](mod@env) | section III, eqs. 1-4 (dynamics) and section V-A (rewards, success) |
 //! | [`game`] | section IV-C, eqs. 5-7 (the stage game) |
 //! | [`learn`] | section IV-D, Algorithm 1, eqs. 10-12: SLiCC; section V: centralized and independent DQN |
 //! | [`nn`] | Fig. 4: the Q-networks (one tanh hidden layer), Adam, the TD losses |

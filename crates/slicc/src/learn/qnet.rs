@@ -76,7 +76,12 @@ impl QNetwork {
             next_out: vec![0.0; b.max(2) * output],
             cols: vec![0; output],
             waiting: vec![None; output],
-            grad_rows: GradRows::new(output),
+            // Clipping needs the whole gradient's norm, so it keeps the gradient dense.
+            grad_rows: if config.grad_clip > 0.0 {
+                GradRows::new(output)
+            } else {
+                GradRows::sparse(output)
+            },
         }
     }
 
@@ -288,8 +293,14 @@ impl QNetwork {
         );
         if self.grad_clip > 0.0 {
             clip_grad_norm(&mut self.grads, self.grad_clip);
+            self.adam.step(self.online.params_mut(), &self.grads);
+        } else {
+            // Only the rows of `W2` the minibatch took have a gradient (the others' stale
+            // values are not read): the same bits as a step over the zeroed gradient.
+            let ranges = (self.online.shape()).ranges_with_gradient(self.grad_rows.written());
+            self.adam
+                .step_sparse(self.online.params_mut(), &self.grads, ranges);
         }
-        self.adam.step(self.online.params_mut(), &self.grads);
         self.updates += 1;
         if self.sync_every > 0 && self.updates.is_multiple_of(self.sync_every) {
             self.sync_target();

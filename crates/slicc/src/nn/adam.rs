@@ -73,6 +73,57 @@ impl Adam {
 
     /// One update of `params` by `grads`.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+        let s = self.next_step();
+        super::kernels::adam(params, grads, &mut self.m, &mut self.v, s);
+    }
+
+    /// One update by a gradient that is zero outside the ranges `with_grad` (sorted, disjoint
+    /// ranges of parameter indices), which is all of `grads` it reads: the same bits as
+    /// [`Adam::step`] with the rest of `grads` zero. A one-hot backward pass leaves most rows
+    /// of `W2` without gradient (`nn::GradRows::sparse`), and this skips reading them.
+    ///
+    /// # Panics
+    /// If the ranges are unsorted, overlap or reach past `params`.
+    pub fn step_sparse(
+        &mut self,
+        params: &mut [f32],
+        grads: &[f32],
+        with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
+    ) {
+        let s = self.next_step();
+        let n = params.len();
+        assert!(
+            grads.len() == n && self.m.len() == n,
+            "a gradient per parameter"
+        );
+        let (m, v) = (&mut self.m[..], &mut self.v[..]);
+        // Parameters `r`, by their gradient or, for `None`, by a zero one.
+        let mut update = |r: std::ops::Range<usize>, grad: Option<&[f32]>| {
+            let (p, m, v) = (&mut params[r.clone()], &mut m[r.clone()], &mut v[r.clone()]);
+            match grad {
+                Some(g) => super::kernels::adam(p, &g[r], m, v, s),
+                None => super::kernels::adam_no_grad(p, m, v, s),
+            }
+        };
+        let mut at = 0;
+        for r in with_grad {
+            assert!(
+                at <= r.start && r.start <= r.end && r.end <= n,
+                "sorted ranges in 0..{n}"
+            );
+            if at < r.start {
+                update(at..r.start, None);
+            }
+            at = r.end;
+            update(r, Some(grads));
+        }
+        if at < n {
+            update(at..n, None);
+        }
+    }
+
+    /// Advances the step count and returns this step's scalars.
+    fn next_step(&mut self) -> super::kernels::AdamStep {
         self.t += 1;
         let c = self.config;
         let t = self.t as i32;
@@ -80,14 +131,13 @@ impl Adam {
         // `sqrt(v) / sqrt(1 - β2^t)` as a multiplication by the reciprocal, computed once in
         // f64: one division per parameter instead of two.
         let inv_bias2_sqrt = (1.0 / (1.0 - c.beta2.powi(t)).sqrt()) as f32;
-        let s = super::kernels::AdamStep {
+        super::kernels::AdamStep {
             beta1: c.beta1 as f32,
             beta2: c.beta2 as f32,
             step_size,
             inv_bias2_sqrt,
             eps: c.eps as f32,
-        };
-        super::kernels::adam(params, grads, &mut self.m, &mut self.v, s);
+        }
     }
 }
 
@@ -141,5 +191,58 @@ mod tests {
         let mut small = [0.1f32, 0.1];
         clip_grad_norm(&mut small, 1.0);
         assert_eq!(small, [0.1, 0.1]);
+    }
+
+    #[test]
+    fn step_sparse_gives_the_bits_of_step_with_zeros_outside_its_ranges() {
+        // 203 parameters: ranges that start and end inside 16-value blocks, so the AVX-512
+        // blocks and the portable tails both take each kind of range.
+        let n = 203;
+        let ranges = [0..21, 40..41, 57..130, 200..203];
+        let config = AdamConfig {
+            learning_rate: 0.01,
+            ..AdamConfig::default()
+        };
+        let (mut a, mut b) = (Adam::new(config, n), Adam::new(config, n));
+        let mut p1: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut p2 = p1.clone();
+        for t in 0..5 {
+            // Gradients inside the ranges; stale garbage outside, which must not be read.
+            let stale: Vec<f32> = (0..n).map(|i| (i * t) as f32 + 1e6).collect();
+            let mut zeroed = vec![0.0f32; n];
+            let mut sparse = stale.clone();
+            for r in &ranges {
+                for i in r.clone() {
+                    let g = ((i + 3 * t) as f32 * 0.91).cos() * 10f32.powi(i as i32 % 5 - 2);
+                    zeroed[i] = g;
+                    sparse[i] = g;
+                }
+            }
+            a.step(&mut p1, &zeroed);
+            b.step_sparse(&mut p2, &sparse, ranges.iter().cloned());
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&p1), bits(&p2), "step {t}");
+            assert_eq!(bits(&a.m), bits(&b.m), "m, step {t}");
+            assert_eq!(bits(&a.v), bits(&b.v), "v, step {t}");
+        }
+        // The portable kernels agree too (this CPU may take AVX-512's).
+        let s = a.next_step();
+        let (mut q1, mut q2) = (p1.clone(), p1.clone());
+        let (mut m1, mut v1) = (a.m.to_vec(), a.v.to_vec());
+        let (mut m2, mut v2) = (m1.clone(), v1.clone());
+        super::super::kernels::adam_portable(&mut q1, &vec![0.0; n], &mut m1, &mut v1, s);
+        super::super::kernels::adam_no_grad_portable(&mut q2, &mut m2, &mut v2, s);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (bits(&q1), bits(&m1), bits(&v1)),
+            (bits(&q2), bits(&m2), bits(&v2))
+        );
+    }
+
+    #[test]
+    #[should_panic(expected = "sorted ranges")]
+    fn step_sparse_refuses_overlapping_ranges() {
+        let mut a = Adam::new(AdamConfig::default(), 10);
+        a.step_sparse(&mut [0.0; 10], &[0.0; 10], [0..5, 3..8]);
     }
 }

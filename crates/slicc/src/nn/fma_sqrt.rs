@@ -59,8 +59,43 @@ pub fn sqrt16(v: __m512) -> __m512 {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+    assert_eq!(grads.len(), params.len(), "a gradient per parameter");
+    adam16_any::<true>(params, grads, m, v, s);
+    let done = params.len() / 16 * 16;
+    super::kernels::adam_portable(
+        &mut params[done..],
+        &grads[done..],
+        &mut m[done..],
+        &mut v[done..],
+        s,
+    );
+}
+
+/// [`adam16`] for a zero gradient, which it does not read: `kernels::adam_no_grad`.
+///
+/// # Safety
+/// The CPU must have AVX-512F. All three slices must have the same length.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+pub unsafe fn adam16_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+    adam16_any::<false>(params, &[], m, v, s);
+    let done = params.len() / 16 * 16;
+    super::kernels::adam_no_grad_portable(&mut params[done..], &mut m[done..], &mut v[done..], s);
+}
+
+/// The whole 16-value blocks of [`adam16`] (`GRAD`) or [`adam16_no_grad`], where the
+/// gradient's terms `(1 - β1) g` and `(1 - β2) g g` are `+0` and `grads` is not read.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn adam16_any<const GRAD: bool>(
+    params: &mut [f32],
+    grads: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    s: AdamStep,
+) {
     let n = params.len();
-    assert!(grads.len() == n && m.len() == n && v.len() == n);
+    assert!(m.len() == n && v.len() == n && (!GRAD || grads.len() == n));
     let AdamStep {
         beta1,
         beta2,
@@ -84,13 +119,17 @@ pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [
     );
     for c in 0..blocks {
         let o = c * 16;
-        // SAFETY: o + 16 <= n, and each slice holds n values.
+        // SAFETY: o + 16 <= n, and each slice read holds n values (`grads` only if GRAD).
         unsafe {
-            let g = _mm512_loadu_ps(gp.add(o));
             // m ← β1 m + (1 - β1) g ;  v ← β2 v + ((1 - β2) g) g
-            let m1 = _mm512_fmadd_ps(b1, _mm512_loadu_ps(mp.add(o)), _mm512_mul_ps(c1, g));
-            let gg = _mm512_mul_ps(_mm512_mul_ps(c2, g), g);
-            let v1 = _mm512_fmadd_ps(b2, _mm512_loadu_ps(vp.add(o)), gg);
+            let (gm, gv) = if GRAD {
+                let g = _mm512_loadu_ps(gp.add(o));
+                (_mm512_mul_ps(c1, g), _mm512_mul_ps(_mm512_mul_ps(c2, g), g))
+            } else {
+                (_mm512_setzero_ps(), _mm512_setzero_ps())
+            };
+            let m1 = _mm512_fmadd_ps(b1, _mm512_loadu_ps(mp.add(o)), gm);
+            let v1 = _mm512_fmadd_ps(b2, _mm512_loadu_ps(vp.add(o)), gv);
             _mm512_storeu_ps(mp.add(o), m1);
             _mm512_storeu_ps(vp.add(o), v1);
             // p ← p - (step m) / (√v · inv + ε)
@@ -100,14 +139,6 @@ pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [
             _mm512_storeu_ps(pp.add(o), p);
         }
     }
-    let done = blocks * 16;
-    super::kernels::adam_portable(
-        &mut params[done..],
-        &grads[done..],
-        &mut m[done..],
-        &mut v[done..],
-        s,
-    );
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]

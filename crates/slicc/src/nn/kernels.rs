@@ -1074,25 +1074,49 @@ pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: 
     adam_portable(params, grads, m, v, s);
 }
 
+/// [`adam`] over parameters whose gradient is zero (`+0`), without reading a gradient: the
+/// same bits as [`adam`] over a zeroed one, since `(1 - β1) · 0` and `(1 - β2) · 0 · 0` are
+/// `+0`. The rows of `W2` no minibatch row took have such gradients (`nn::GradRows`).
+pub fn adam_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F; `adam16_no_grad` checks the slices' lengths.
+        unsafe { super::fma_sqrt::adam16_no_grad(params, m, v, s) };
+        return;
+    }
+    adam_no_grad_portable(params, m, v, s);
+}
+
+/// One parameter's Adam update; `g = None` is a zero gradient, added as `+0` directly.
+#[inline(always)]
+fn adam_one(p: &mut f32, g: Option<f32>, m: &mut f32, v: &mut f32, s: AdamStep) {
+    let (gm, gv) = match g {
+        Some(g) => ((1.0 - s.beta1) * g, (1.0 - s.beta2) * g * g),
+        None => (0.0, 0.0),
+    };
+    *m = s.beta1.mul_add(*m, gm);
+    *v = s.beta2.mul_add(*v, gv);
+    *p -= s.step_size * *m / v.sqrt().mul_add(s.inv_bias2_sqrt, s.eps);
+}
+
 /// [`adam`] as written, vectorised by the compiler (AVX2 or baseline x86-64).
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn adam_portable(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
-    let AdamStep {
-        beta1,
-        beta2,
-        step_size,
-        inv_bias2_sqrt,
-        eps,
-    } = s;
     for (((p, &g), m), v) in params
         .iter_mut()
         .zip(grads)
         .zip(m.iter_mut())
         .zip(v.iter_mut())
     {
-        *m = beta1.mul_add(*m, (1.0 - beta1) * g);
-        *v = beta2.mul_add(*v, (1.0 - beta2) * g * g);
-        *p -= step_size * *m / v.sqrt().mul_add(inv_bias2_sqrt, eps);
+        adam_one(p, Some(g), m, v, s);
+    }
+}
+
+/// [`adam_no_grad`] as written, vectorised by the compiler.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn adam_no_grad_portable(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+    for ((p, m), v) in params.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()) {
+        adam_one(p, None, m, v, s);
     }
 }
 

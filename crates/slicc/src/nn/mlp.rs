@@ -92,6 +92,28 @@ impl MlpShape {
         s..s + self.output
     }
 
+    /// The stored ranges, ascending, of the parameters a one-hot backward pass gives a
+    /// gradient when it writes the rows `w2_rows` (ascending) of `dW2`: `W1ᵀ` and `b1`, those
+    /// rows (adjacent ones merged), and `b2` (pads included: their gradient is zero).
+    pub fn ranges_with_gradient<'a>(
+        &self,
+        w2_rows: &'a [usize],
+    ) -> impl Iterator<Item = std::ops::Range<usize>> + use<'a> {
+        let (stride, w2, end) = (self.row_stride(), self.w2(), self.storage_len());
+        let row = move |r: usize| w2.start + r * stride..w2.start + (r + 1) * stride;
+        let mut rows = w2_rows.iter().map(move |&r| row(r)).peekable();
+        let merged = std::iter::from_fn(move || {
+            let mut r = rows.next()?;
+            while let Some(next) = rows.next_if(|n| n.start == r.end) {
+                r.end = next.end;
+            }
+            Some(r)
+        });
+        std::iter::once(0..w2.start)
+            .chain(merged)
+            .chain(std::iter::once(w2.end..end))
+    }
+
     /// The stored ranges of the parameters in their logical order `[W1ᵀ | b1 | W2 | b2]`:
     /// the rows of `W1ᵀ`, `b1`, the rows of `W2`, then `b2` (the pads between them left out).
     fn segments(&self) -> impl Iterator<Item = std::ops::Range<usize>> + use<> {
@@ -139,28 +161,49 @@ impl MlpShape {
 /// preallocated, so keeping it up to date never allocates after the first call.
 #[derive(Debug, Clone)]
 pub struct GradRows {
-    /// The rows of `dW2` the last call wrote.
+    /// The rows of `dW2` the last call wrote, ascending.
     rows: Vec<usize>,
     /// Scratch: the outputs this call's minibatch takes (all false between calls).
     taken: Vec<bool>,
     /// Per minibatch row: the first to take its output.
     fresh: Vec<bool>,
+    /// Whether the rows of `dW2` this call does not write are zero afterwards (a dense
+    /// gradient), or left as they were ([`GradRows::sparse`]).
+    dense: bool,
 }
 
 impl GradRows {
-    /// None yet, for a network with `outputs` outputs.
+    /// None yet, for a network with `outputs` outputs: the gradient stays dense, every row of
+    /// `dW2` the minibatch does not take is zero.
     pub fn new(outputs: usize) -> Self {
         Self {
             // The last call's rows and this one's, at most `outputs` each, while renewing.
             rows: Vec::with_capacity(2 * outputs),
             taken: vec![false; outputs],
             fresh: Vec::new(),
+            dense: true,
         }
     }
 
+    /// As [`GradRows::new`], but the rows of `dW2` a call does not write keep stale values
+    /// (nothing zeroes them): the gradient is only valid on the rows [`GradRows::written`]
+    /// lists and the parameters outside `W2`, as [`MlpShape::ranges_with_gradient`] gives them
+    /// to [`crate::nn::Adam::step_sparse`]. Saves zeroing rows and reading them back.
+    pub fn sparse(outputs: usize) -> Self {
+        Self {
+            dense: false,
+            ..Self::new(outputs)
+        }
+    }
+
+    /// The rows of `dW2` the last call wrote, ascending.
+    pub fn written(&self) -> &[usize] {
+        &self.rows
+    }
+
     /// Records this call's outputs `cols` and which minibatch row writes each first; zeroes
-    /// the rows of `gw2` (`stride` apart) the last call wrote and this one will not (the
-    /// others the backward pass overwrites).
+    /// (if dense) the rows of `gw2` (`stride` apart) the last call wrote and this one will
+    /// not (the others the backward pass overwrites).
     fn renew(&mut self, gw2: &mut [f32], stride: usize, cols: &[usize]) {
         let old = self.rows.len();
         self.fresh.clear();
@@ -172,12 +215,15 @@ impl GradRows {
                 self.rows.push(a);
             }
         }
-        for &r in &self.rows[..old] {
-            if !self.taken[r] {
-                gw2[r * stride..(r + 1) * stride].fill(0.0);
+        if self.dense {
+            for &r in &self.rows[..old] {
+                if !self.taken[r] {
+                    gw2[r * stride..(r + 1) * stride].fill(0.0);
+                }
             }
         }
         self.rows.drain(..old);
+        self.rows.sort_unstable();
         for &r in &self.rows {
             self.taken[r] = false;
         }
@@ -403,7 +449,8 @@ impl Mlp {
     /// `dW2`; `rows` then holds this call's. The same gradient. Start from a buffer of zeros
     /// and an empty [`GradRows`], and let nothing else write `dW2`'s other rows (scaling is
     /// fine). The DQN loss reaches only the actions in the minibatch: P's update zeroed all 81
-    /// rows (332 KB) every step, and then added into them.
+    /// rows (332 KB) every step, and then added into them. With [`GradRows::sparse`] nothing
+    /// is zeroed, and only the rows [`GradRows::written`] lists hold this call's gradient.
     #[allow(clippy::too_many_arguments)] // the forward pass's tensors, the result, its rows
     pub fn backward_one_hot_reusing(
         &self,
@@ -673,6 +720,90 @@ mod tests {
                 reused.iter_mut().for_each(|g| *g *= 0.5);
             }
         }
+    }
+
+    #[test]
+    fn a_sparse_gradient_with_step_sparse_updates_like_a_dense_one() {
+        use crate::nn::{Adam, AdamConfig};
+        for (input, hidden, output) in BACKWARD_SHAPES {
+            let (net, x, batch) = net_of(input, hidden, output);
+            let s = net.shape();
+            let (mut dense_net, mut sparse_net) = (net.clone(), net);
+            let mut h = vec![0.0; s.hidden_len(batch)];
+            let mut y = vec![0.0; batch * s.output];
+            let mut dense = (vec![0.0; s.storage_len()], GradRows::new(s.output));
+            let mut sparse = (vec![0.0; s.storage_len()], GradRows::sparse(s.output));
+            let config = AdamConfig {
+                learning_rate: 0.01,
+                ..AdamConfig::default()
+            };
+            let mut adam_d = Adam::new(config, s.storage_len());
+            let mut adam_s = adam_d.clone();
+            // Different actions each step (some rows taken once, then never), so stale rows
+            // in the sparse buffer would show if they were read.
+            for step in 0..6 {
+                let cols: Vec<usize> = (0..batch)
+                    .map(|i| (i * (step % 3 + 1) + step) % s.output)
+                    .collect();
+                let c: Vec<f32> = (0..batch)
+                    .map(|i| ((i + step) as f32 * 0.7).cos())
+                    .collect();
+                dense_net.forward(&x, batch, &mut h, &mut y);
+                dense_net.backward_one_hot_reusing(
+                    &x,
+                    &h,
+                    batch,
+                    &cols,
+                    &c,
+                    &mut dense.0,
+                    &mut dense.1,
+                );
+                adam_d.step(dense_net.params_mut(), &dense.0);
+                sparse_net.forward(&x, batch, &mut h, &mut y);
+                sparse_net.backward_one_hot_reusing(
+                    &x,
+                    &h,
+                    batch,
+                    &cols,
+                    &c,
+                    &mut sparse.0,
+                    &mut sparse.1,
+                );
+                let mut written = sparse.1.written().to_vec();
+                written.dedup();
+                assert!(written.is_sorted() && written.len() == sparse.1.written().len());
+                let ranges = s.ranges_with_gradient(sparse.1.written());
+                adam_s.step_sparse(sparse_net.params_mut(), &sparse.0, ranges);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(sparse_net.params_mut()),
+                    bits(dense_net.params_mut()),
+                    "{input}-{hidden}-{output}, step {step}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ranges_with_gradient_cover_w1_b1_the_written_rows_and_b2() {
+        let s = MlpShape {
+            input: 2,
+            hidden: 5,
+            output: 6,
+        };
+        let stride = s.row_stride();
+        let w2 = 3 * stride;
+        let ranges: Vec<_> = s.ranges_with_gradient(&[0, 2, 3, 5]).collect();
+        assert_eq!(
+            ranges,
+            [
+                0..w2,
+                w2..w2 + stride,
+                w2 + 2 * stride..w2 + 4 * stride,
+                w2 + 5 * stride..w2 + 6 * stride,
+                w2 + 6 * stride..s.storage_len(),
+            ]
+        );
     }
 
     #[test]
