@@ -83,19 +83,26 @@ impl Adam {
     /// of `W2` without gradient (`nn::GradRows::sparse`), and this skips reading them.
     ///
     /// # Panics
-    /// If the ranges are unsorted, overlap or reach past `params`.
+    /// If the ranges are unsorted, overlap or reach past `params`, or β1 or β2 is outside
+    /// `[0, 1]`. A panic on a range may leave the step half done.
     pub fn step_sparse(
         &mut self,
         params: &mut [f32],
         grads: &[f32],
         with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
     ) {
-        let s = self.next_step();
         let n = params.len();
         assert!(
             grads.len() == n && self.m.len() == n,
             "a gradient per parameter"
         );
+        // A zero gradient's terms `(1 - β) · 0` are +0 only for β <= 1 (and not NaN).
+        let c = self.config;
+        assert!(
+            (0.0..=1.0).contains(&c.beta1) && (0.0..=1.0).contains(&c.beta2),
+            "step_sparse needs 0 <= β1, β2 <= 1"
+        );
+        let s = self.next_step();
         let (m, v) = (&mut self.m[..], &mut self.v[..]);
         // Parameters `r`, by their gradient or, for `None`, by a zero one.
         let mut update = |r: std::ops::Range<usize>, grad: Option<&[f32]>| {
@@ -205,6 +212,12 @@ mod tests {
         };
         let (mut a, mut b) = (Adam::new(config, n), Adam::new(config, n));
         let mut p1: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin()).collect();
+        // Special values where no gradient comes: -0 moments, an infinite and a NaN weight.
+        a.m[41] = -0.0;
+        a.v[42] = -0.0;
+        (p1[50], p1[131]) = (f32::INFINITY, f32::NAN);
+        b.m.copy_from_slice(&a.m);
+        b.v.copy_from_slice(&a.v);
         let mut p2 = p1.clone();
         for t in 0..5 {
             // Gradients inside the ranges; stale garbage outside, which must not be read.

@@ -1,6 +1,8 @@
 //! The elementwise and row-wise loops of the network, each compiled for AVX-512, AVX2+FMA and
 //! baseline x86-64 (by `multiversion`, chosen once at run time). They are written so LLVM
-//! vectorises them: fixed blocks of [`LANES`] values with explicit accumulators.
+//! vectorises them: fixed blocks of [`LANES`] values with explicit accumulators. The hottest
+//! (the first layer, the backward pass, reductions; Adam in `fma_sqrt`) also have AVX-512
+//! versions in intrinsics, the same operations in the same order, tested for the same bits.
 //!
 //! Multiply-adds are written as `mul_add`, a fused multiply-add with one rounding: one
 //! instruction on AVX2+FMA and AVX-512. Rust never contracts a separate `a * b + c` into one,
@@ -588,8 +590,8 @@ const BACKWARD_INPUTS: usize = 4;
 /// needs no zeroing first (its other rows are left as they are). `gb1` and `gw1_t`
 /// (`n_in x H`) are written.
 ///
-/// One block of hidden units (64 in AVX-512, 32 for five to eight inputs, 16 in AVX2) is
-/// finished over every row before the next, with the sums of `db1` and `dW1` in registers: each
+/// One block of hidden units (in AVX-512 64 for up to four inputs and 32 for five to eight,
+/// then 16, in intrinsics; 16 in AVX2) is finished over every row before the next, with the sums of `db1` and `dW1` in registers: each
 /// gradient element is written once instead of once per row. Rows are added in order, so the
 /// result does not depend on the instruction set or the block size.
 #[allow(clippy::too_many_arguments)] // the forward pass's tensors and the gradient's, named
@@ -640,35 +642,31 @@ pub fn backward_one_hot(
             w2,
         };
         // Registers per block: 32 units for five to eight inputs (the sums of 64 would not fit
-        // the 32 registers), 64 for fewer.
+        // the 32 registers), 64 for fewer; then single registers (16 units), then single units.
         let width = if n_in > 4 { 2 * LANES } else { 4 * LANES };
-        let done = n / width * width;
+        let (wide, narrow) = (n / width * width, n / LANES * LANES);
+        macro_rules! one_pass {
+            ($k:literal, $r:literal) => {{
+                backward_x86::blocks::<$k, $r>(&pass, 0..wide, gw2, gb1, gw1_t);
+                backward_x86::blocks::<$k, 1>(&pass, wide..narrow, gw2, gb1, gw1_t);
+                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
+            }};
+        }
         // SAFETY: AVX512 is true only in the version of this function compiled for AVX-512F,
         // which runs only on a CPU that has it. (That version needs no `unsafe`; the others,
         // where this is dead code, do.)
         #[allow(unused_unsafe)]
         unsafe {
-            use backward_x86::blocks;
             match n_in {
-                1 => blocks::<1, 4>(&pass, done, gw2, gb1, gw1_t),
-                2 => blocks::<2, 4>(&pass, done, gw2, gb1, gw1_t),
-                3 => blocks::<3, 4>(&pass, done, gw2, gb1, gw1_t),
-                4 => blocks::<4, 4>(&pass, done, gw2, gb1, gw1_t),
-                5 => blocks::<5, 2>(&pass, done, gw2, gb1, gw1_t),
-                6 => blocks::<6, 2>(&pass, done, gw2, gb1, gw1_t),
-                7 => blocks::<7, 2>(&pass, done, gw2, gb1, gw1_t),
-                _ => blocks::<8, 2>(&pass, done, gw2, gb1, gw1_t),
+                1 => one_pass!(1, 4),
+                2 => one_pass!(2, 4),
+                3 => one_pass!(3, 4),
+                4 => one_pass!(4, 4),
+                5 => one_pass!(5, 2),
+                6 => one_pass!(6, 2),
+                7 => one_pass!(7, 2),
+                _ => one_pass!(8, 2),
             }
-        }
-        match n_in {
-            1 => pass.units::<1>(done..n, gw2, gb1, gw1_t),
-            2 => pass.units::<2>(done..n, gw2, gb1, gw1_t),
-            3 => pass.units::<3>(done..n, gw2, gb1, gw1_t),
-            4 => pass.units::<4>(done..n, gw2, gb1, gw1_t),
-            5 => pass.units::<5>(done..n, gw2, gb1, gw1_t),
-            6 => pass.units::<6>(done..n, gw2, gb1, gw1_t),
-            7 => pass.units::<7>(done..n, gw2, gb1, gw1_t),
-            _ => pass.units::<8>(done..n, gw2, gb1, gw1_t),
         }
         return;
     }
@@ -833,12 +831,24 @@ impl BackwardPass<'_> {
     }
 }
 
+/// How many rows of `width` values, `stride` apart, a buffer of `len` values holds (any
+/// number if `width` is 0), by division, so no product can wrap: the bound the pointer
+/// kernels check once before their loops.
+#[cfg(target_arch = "x86_64")]
+fn rows_of(len: usize, width: usize, stride: usize) -> usize {
+    match (width, len.checked_sub(width)) {
+        (0, _) => usize::MAX,
+        (_, None) => 0,
+        (_, Some(rest)) => rest / stride.max(1) + 1,
+    }
+}
+
 /// The AVX-512 version of [`dense_tanh_rows`] for four and eight inputs.
 #[cfg(target_arch = "x86_64")]
 mod first_x86 {
     use std::arch::x86_64::*;
 
-    use super::{LANES, dense_tanh_row_any};
+    use super::{LANES, dense_tanh_row_any, rows_of};
     use crate::nn::tanh::tanh16;
 
     /// Rows per step of [`rows`]: their chains (K multiply-adds, the tanh's Horner steps and
@@ -865,16 +875,14 @@ mod first_x86 {
         let h = bias.len();
         let blocks = h / LANES;
         // Every access below is inside these bounds: rows `r < rows` of `x` (K values) and of
-        // `out` (units `< h`, `r * stride` apart), units `< h` of `K` rows of `W1ᵀ`.
-        assert!(x.len() >= rows * K, "x has a row per output row");
+        // `out` (units `< h`, `r * stride` apart), units `< h` of `K` rows of `W1ᵀ`. Counted
+        // by division, so no product can wrap.
+        assert!(x.len() / K.max(1) >= rows, "x has a row per output row");
         assert!(
-            rows == 0 || out.len() >= (rows - 1) * stride + h,
+            stride >= h && rows_of(out.len(), h, stride) >= rows,
             "out holds its rows"
         );
-        assert!(
-            stride >= h && (K == 0 || w_t.len() >= (K - 1) * stride + h),
-            "W1ᵀ rows"
-        );
+        assert!(rows_of(w_t.len(), h, stride) >= K, "W1ᵀ has K rows");
         let (xp, wp, bp, op) = (x.as_ptr(), w_t.as_ptr(), bias.as_ptr(), out.as_mut_ptr());
         for c in 0..blocks {
             let o = c * LANES;
@@ -939,15 +947,15 @@ mod first_x86 {
     }
 }
 
-/// The AVX-512 pass of [`backward_one_hot`] for five to eight inputs.
+/// The AVX-512 pass of [`backward_one_hot`] for one to eight inputs.
 #[cfg(target_arch = "x86_64")]
 mod backward_x86 {
     use std::arch::x86_64::*;
 
-    use super::{BackwardPass, LANES};
+    use super::{BackwardPass, LANES, rows_of};
 
     /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`16 R` units)
-    /// at a time over the units `0..end` (a multiple of `16 R`), with `dz`, the `K` sums of
+    /// at a time over `units` (a multiple of `16 R` long), with `dz`, the `K` sums of
     /// `dW1` and the sums of `db1` in registers: the same operations in the same order, so the
     /// same bits. P's 8 inputs take `R = 2` (one register, 16 units, waited on the sums'
     /// latency: 21 µs against 16.6), I's 4 take `R = 4`.
@@ -958,17 +966,20 @@ mod backward_x86 {
     #[target_feature(enable = "avx512f")]
     pub(super) fn blocks<const K: usize, const R: usize>(
         pass: &BackwardPass,
-        end: usize,
+        units: std::ops::Range<usize>,
         gw2: &mut [f32],
         gb1: &mut [f32],
         gw1_t: &mut [f32],
     ) {
         let (stride, batch) = (pass.stride, pass.g.len());
         let width = R * LANES;
-        let last_row = |rows: usize| rows.saturating_sub(1) * stride + end;
-        let top = pass.cols.iter().copied().max().map_or(0, |a| a + 1);
+        let end = units.end;
+        // Every access below is inside these bounds, counted by division so no product wraps:
+        // rows `i < batch` of `h`, rows `a = cols[i]` of `W2` and `dW2`, `K` rows of `dW1ᵀ`,
+        // each at units `< end`.
+        let rows = |len: usize| rows_of(len, end, stride);
         assert!(
-            end.is_multiple_of(width) && end <= gb1.len() && end <= stride,
+            units.len().is_multiple_of(width) && end <= gb1.len() && end <= stride,
             "whole blocks"
         );
         assert!(
@@ -979,16 +990,20 @@ mod backward_x86 {
             pass.cols.len() == batch && pass.fresh.len() == batch,
             "a column per row"
         );
-        assert!(pass.x.len() >= batch * pass.n_in, "x has the batch's rows");
-        assert!(pass.h.len() >= last_row(batch), "h has the batch's rows");
         assert!(
-            top == 0 || pass.w2.len().min(gw2.len()) >= last_row(top),
-            "W2 has the rows"
+            pass.x.len() / pass.n_in.max(1) >= batch,
+            "x has the batch's rows"
         );
-        assert!(K == 0 || gw1_t.len() >= last_row(K), "dW1ᵀ has K rows");
+        assert!(rows(pass.h.len()) >= batch, "h has the batch's rows");
+        let w2_rows = rows(pass.w2.len().min(gw2.len()));
+        assert!(
+            pass.cols.iter().all(|&a| a < w2_rows),
+            "W2 has every row taken"
+        );
+        assert!(rows(gw1_t.len()) >= K, "dW1ᵀ has K rows");
         let one = _mm512_set1_ps(1.0);
         let (hp, wp, gwp) = (pass.h.as_ptr(), pass.w2.as_ptr(), gw2.as_mut_ptr());
-        for j in (0..end).step_by(width) {
+        for j in units.step_by(width) {
             let mut acc = [[_mm512_setzero_ps(); R]; K];
             let mut acc_b = [_mm512_setzero_ps(); R];
             let rows = pass
@@ -1076,7 +1091,7 @@ pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: 
 
 /// [`adam`] over parameters whose gradient is zero (`+0`), without reading a gradient: the
 /// same bits as [`adam`] over a zeroed one, since `(1 - β1) · 0` and `(1 - β2) · 0 · 0` are
-/// `+0`. The rows of `W2` no minibatch row took have such gradients (`nn::GradRows`).
+/// `+0` for `0 <= β <= 1` (what `Adam::step_sparse` checks). The rows of `W2` no minibatch row took have such gradients (`nn::GradRows`).
 pub fn adam_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
@@ -1155,11 +1170,13 @@ mod tests {
 
     #[test]
     fn dense_tanh_rows_matches_the_definition_with_tails() {
-        // Three rows of 101 units, rows 112 apart: six whole blocks and a tail. 4 and 8 inputs
-        // take the weights-in-registers version, 0 and 3 the general one (0: every unit is
-        // tanh of its bias); all must give the bits of the one-row definition.
-        let (rows, h, stride) = (3, 101, 112);
-        for n_in in [0usize, 3, 4, 8] {
+        // One to three rows (AVX-512 takes two at a time, then one) of 101 units, rows 112
+        // apart: six whole blocks and a tail. 4 and 8 inputs take the weights-in-registers
+        // version, 0 and 3 the general one (0: every unit is tanh of its bias); all must give
+        // the bits of the one-row definition.
+        let (h, stride) = (101, 112);
+        let cases = [1usize, 2, 3].map(|rows| [0usize, 3, 4, 8].map(|n_in| (rows, n_in)));
+        for (rows, n_in) in cases.into_iter().flatten() {
             let x: Vec<f32> = (0..rows * n_in)
                 .map(|k| (k as f32 * 1.3).sin() * 2.0)
                 .collect();
@@ -1213,12 +1230,13 @@ mod tests {
 
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
-        // 85 units: a block of 64 (AVX-512), one of 16 and five single units.
+        // 85 units: a block of 64 (AVX-512, up to four inputs) or two of 32 (more), one of
+        // 16 and five single units.
         // Output 3 is taken by no row: its dW2 row must be left as it was.
         let (batch, n, outputs) = (5, 85, 4);
         // Up to 8 inputs take AVX-512's one-pass version (64-unit blocks for up to 4, 32 for
         // more), 9 two passes of the slice version.
-        for n_in in [0usize, 1, 3, 4, 6, 8, 9] {
+        for n_in in [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9] {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
                 .map(|i| (i as f32 * 0.3).sin() * 0.9)
@@ -1322,6 +1340,65 @@ mod tests {
                     assert_eq!(gw1j[k].to_bits(), gw1[k * n + j].to_bits(), "dW1[{k}][{j}]");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn backward_one_hot_with_pads_gives_each_units_bits_for_every_block_size() {
+        // 150 units in rows 160 apart (NaN pads, which must not leak in): two 64-unit blocks
+        // (or four of 32), one of 16 and six single units; each unit must match a network of
+        // that one unit, which takes the single-unit path.
+        let (batch, n, stride, outputs) = (7, 150, 160, 5);
+        let value = |i: usize, scale: f32| {
+            if i % stride < n {
+                (i as f32 * scale).sin()
+            } else {
+                f32::NAN
+            }
+        };
+        for n_in in 1..=8usize {
+            let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
+            let h: Vec<f32> = (0..batch * stride).map(|i| value(i, 0.3) * 0.9).collect();
+            let w2: Vec<f32> = (0..outputs * stride).map(|i| value(i, 0.7)).collect();
+            let cols = [3usize, 0, 3, 1, 4, 0, 3];
+            let fresh = [true, true, false, true, true, false, false];
+            let g = [0.5f32, -1.5, 0.25, 2.0, -0.75, 1.25, -0.5];
+            let mut gw2 = vec![7.0f32; outputs * stride];
+            let mut gb1 = vec![f32::NAN; n];
+            let mut gw1 = vec![f32::NAN; (n_in - 1) * stride + n];
+            backward_one_hot(
+                &x, n_in, &h, stride, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+            );
+            for j in 0..n {
+                let hj: Vec<f32> = (0..batch).map(|i| h[i * stride + j]).collect();
+                let w2j: Vec<f32> = (0..outputs).map(|a| w2[a * stride + j]).collect();
+                let mut gw2j = vec![7.0f32; outputs];
+                let (mut gb1j, mut gw1j) = ([0.0f32], vec![0.0f32; n_in]);
+                backward_one_hot(
+                    &x, n_in, &hj, 1, &cols, &fresh, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
+                );
+                let what = format!("{n_in} inputs, unit {j}");
+                assert_eq!(gb1j[0].to_bits(), gb1[j].to_bits(), "{what}: db1");
+                for a in 0..outputs {
+                    let got = gw2[a * stride + j];
+                    assert_eq!(gw2j[a].to_bits(), got.to_bits(), "{what}: dW2[{a}]");
+                }
+                for k in 0..n_in {
+                    let got = gw1[k * stride + j];
+                    assert_eq!(gw1j[k].to_bits(), got.to_bits(), "{what}: dW1[{k}]");
+                }
+            }
+            // The pads of dW2 and dW1ᵀ are left as they were.
+            assert!(
+                gw2.iter()
+                    .enumerate()
+                    .all(|(i, &v)| i % stride < n || v == 7.0)
+            );
+            assert!(
+                gw1.iter()
+                    .enumerate()
+                    .all(|(i, &v)| i % stride < n || v.is_nan())
+            );
         }
     }
 

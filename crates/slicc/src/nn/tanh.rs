@@ -114,12 +114,11 @@ mod tests {
         let mut inputs: Vec<f32> = (0..1u32 << 24)
             .map(|i| f32::from_bits(i.wrapping_mul(251)))
             .collect();
-        for x in [0.0, f32::INFINITY, f32::MIN_POSITIVE, CLAMP, 1.0, 8.0] {
-            inputs.extend([x, -x, f32::from_bits(x.to_bits() + 1)]);
-            inputs.extend([
-                -f32::from_bits(x.to_bits() + 1),
-                f32::from_bits(x.to_bits() - 1),
-            ]);
+        for x in [0.0f32, f32::INFINITY, f32::MIN_POSITIVE, CLAMP, 1.0, 8.0] {
+            // The next value up (a NaN after infinity) and down (below 0: a NaN pattern).
+            let (up, down) = (x.to_bits() + 1, x.to_bits().wrapping_sub(1));
+            inputs.extend([x, -x, f32::from_bits(up), -f32::from_bits(up)]);
+            inputs.push(f32::from_bits(down));
         }
         inputs.resize(inputs.len().next_multiple_of(16), f32::NAN);
         for chunk in inputs.chunks_exact(16) {
