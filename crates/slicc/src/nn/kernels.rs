@@ -1497,4 +1497,29 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn dense_row_pair_at_gives_each_values_dot_bits() {
+        // Two rows of 200 values (three whole 64-value blocks and a tail) by 1 to 10 chosen
+        // outputs of 12: whole triples (AVX-512), then the rest row by row.
+        let (n, stride, outputs) = (200, 208, 12);
+        let h: Vec<f32> = (0..2 * stride).map(|i| (i as f32 * 0.37).sin()).collect();
+        let w: Vec<f32> = (0..outputs * stride)
+            .map(|i| (i as f32 * 0.11).cos())
+            .collect();
+        let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
+        let (h0, h1) = (&h[..n], &h[stride..stride + n]);
+        for count in 1..=10 {
+            let cols: Vec<usize> = (0..count).map(|k| (k * 5 + 3) % outputs).collect();
+            let (mut out0, mut out1) = (vec![f32::NAN; count], vec![f32::NAN; count]);
+            dense_row_pair_at(h0, h1, &w, stride, &bias, &cols, &mut out0, &mut out1);
+            for (k, &c) in cols.iter().enumerate() {
+                let row = &w[c * stride..c * stride + n];
+                for (got, hr) in [(out0[k], h0), (out1[k], h1)] {
+                    let want = bias[c] + dot(row, hr);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{count} outputs, output {c}");
+                }
+            }
+        }
+    }
 }
