@@ -22,6 +22,7 @@ V_T, TH_T = 0.15, math.pi / 4
 ZETA, MU_UP, MU_LO = 0.03, 0.05, 0.02
 T_MAX, BREAK = 200, 0.2
 GAMMA, BATCH, CAPACITY, LR, SYNC = 0.95, 64, 100_000, 2.5e-4, 2000
+EPS_START, EPS_DECAY, EPS_MIN = 1.0, 0.99, 0.05  # epsilon of episode e: max(min, start decay^e)
 N = 9
 INCREMENTS = [(0.0, 0.0), (-2 * DV, 0.0), (-DV, 0.0), (DV, 0.0), (2 * DV, 0.0),
               (0.0, -2 * DW), (0.0, -DW), (0.0, DW), (0.0, 2 * DW)]
@@ -100,8 +101,8 @@ def main():
         "ap": torch.zeros(CAPACITY, dtype=torch.long), "ai": torch.zeros(CAPACITY, dtype=torch.long),
         "rp": torch.zeros(CAPACITY), "ri": torch.zeros(CAPACITY), "done": torch.zeros(CAPACITY),
     }
-    size = cursor = updates = 0
-    eps = 0.05
+    size = cursor = updates = episode = 0
+    eps = EPS_START
     steps = 0
     start = None
     o_p, o_i = env.reset()
@@ -127,7 +128,12 @@ def main():
         buf["rp"][c], buf["ri"][c], buf["done"][c] = r_p, r_i, float(term)
         cursor = (cursor + 1) % CAPACITY
         size = min(size + 1, CAPACITY)
-        o_p, o_i = (env.reset() if term or trunc else (n_p, n_i))
+        if term or trunc:
+            episode += 1
+            eps = max(EPS_MIN, EPS_START * EPS_DECAY ** episode)
+            o_p, o_i = env.reset()
+        else:
+            o_p, o_i = n_p, n_i
         steps += 1
         if size < BATCH:
             continue
