@@ -516,12 +516,7 @@ pub fn dense_tanh_rows(
         (8, true) => unsafe { first_x86::rows::<8>(x, w_t, stride, bias, out, rows) },
         (4, _) => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
         (8, false) => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
-        _ => {
-            for r in 0..rows {
-                let o = &mut out[r * stride..r * stride + h];
-                dense_tanh_row_any(&x[r * n_in..(r + 1) * n_in], w_t, stride, bias, o);
-            }
-        }
+        _ => dense_tanh_rows_from(0, x, n_in, w_t, stride, bias, out, rows),
     }
 }
 
@@ -559,11 +554,27 @@ fn dense_tanh_rows_fixed<const K: usize, const W: usize>(
             }
         }
     }
-    let done = blocks * W;
+    dense_tanh_rows_from(blocks * W, x, K, w_t, stride, bias, out, rows);
+}
+
+/// The units `done..` of [`dense_tanh_rows`] (what whole blocks left), row by row by the
+/// definition.
+#[allow(clippy::too_many_arguments)] // dense_tanh_rows' tensors and where to start
+fn dense_tanh_rows_from(
+    done: usize,
+    x: &[f32],
+    n_in: usize,
+    w_t: &[f32],
+    stride: usize,
+    bias: &[f32],
+    out: &mut [f32],
+    rows: usize,
+) {
+    let h = bias.len();
     if done < h {
         for r in 0..rows {
             dense_tanh_row_any(
-                &x[r * K..(r + 1) * K],
+                &x[r * n_in..(r + 1) * n_in],
                 &w_t[done..],
                 stride,
                 &bias[done..],
@@ -848,7 +859,7 @@ fn rows_of(len: usize, width: usize, stride: usize) -> usize {
 mod first_x86 {
     use std::arch::x86_64::*;
 
-    use super::{LANES, dense_tanh_row_any, rows_of};
+    use super::{LANES, dense_tanh_rows_from, rows_of};
     use crate::nn::tanh::tanh16;
 
     /// Rows per step of [`rows`]: their chains (K multiply-adds, the tanh's Horner steps and
@@ -906,18 +917,7 @@ mod first_x86 {
                 r += 1;
             }
         }
-        let done = blocks * LANES;
-        if done < h {
-            for r in 0..rows {
-                dense_tanh_row_any(
-                    &x[r * K..(r + 1) * K],
-                    &w_t[done..],
-                    stride,
-                    &bias[done..],
-                    &mut out[r * stride + done..r * stride + h],
-                );
-            }
-        }
+        dense_tanh_rows_from(blocks * LANES, x, K, w_t, stride, bias, out, rows);
     }
 
     /// `R` rows of one 16-unit block: `out[i * stride..][..16] = tanh(b + Σ_k x[i K + k] w[k])`.
