@@ -297,7 +297,10 @@ impl QNetwork {
         } else {
             // Only the rows of `W2` the minibatch took have a gradient (the others' stale
             // values are not read): the same bits as a step over the zeroed gradient.
-            let ranges = (self.online.shape()).ranges_with_gradient(self.grad_rows.written());
+            let ranges = self
+                .online
+                .shape()
+                .ranges_with_gradient(self.grad_rows.written());
             self.adam
                 .step_sparse(self.online.params_mut(), &self.grads, ranges);
         }
