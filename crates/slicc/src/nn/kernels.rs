@@ -602,9 +602,10 @@ const BACKWARD_INPUTS: usize = 4;
 /// (`n_in x H`) are written.
 ///
 /// One block of hidden units (in AVX-512 64 for up to four inputs and 32 for five to eight,
-/// then 16, in intrinsics; 16 in AVX2) is finished over every row before the next, with the sums of `db1` and `dW1` in registers: each
-/// gradient element is written once instead of once per row. Rows are added in order, so the
-/// result does not depend on the instruction set or the block size.
+/// then 16, in intrinsics; 16 in AVX2) is finished over every row before the next, with the
+/// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
+/// per row. Rows are added in order, so the result does not depend on the instruction set or
+/// the block size.
 #[allow(clippy::too_many_arguments)] // the forward pass's tensors and the gradient's, named
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn backward_one_hot(
@@ -1091,7 +1092,8 @@ pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: 
 
 /// [`adam`] over parameters whose gradient is zero (`+0`), without reading a gradient: the
 /// same bits as [`adam`] over a zeroed one, since `(1 - β1) · 0` and `(1 - β2) · 0 · 0` are
-/// `+0` for `0 <= β <= 1` (what `Adam::step_sparse` checks). The rows of `W2` no minibatch row took have such gradients (`nn::GradRows`).
+/// `+0` for `0 <= β <= 1` (what `Adam::step_sparse` checks). The rows of `W2` no minibatch row
+/// took have such gradients (`nn::GradRows`).
 pub fn adam_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
