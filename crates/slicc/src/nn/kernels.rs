@@ -558,7 +558,9 @@ fn dense_tanh_rows_fixed<const K: usize, const W: usize>(
 }
 
 /// The units `done..` of [`dense_tanh_rows`] (what whole blocks left), row by row by the
-/// definition.
+/// definition. Inlined into each instruction-set version of its callers: compiled on its own
+/// it would be baseline x86-64, where `mul_add` is a call to `fmaf` (100x slower).
+#[inline(always)]
 #[allow(clippy::too_many_arguments)] // dense_tanh_rows' tensors and where to start
 fn dense_tanh_rows_from(
     done: usize,
