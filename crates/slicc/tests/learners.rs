@@ -236,12 +236,6 @@ fn independent_learners_each_find_their_own_best_action() {
 }
 
 fn transport_run(kind: LearnerKind, seed: u64) -> Vec<Vec<f32>> {
-    let mut env_config = TransportConfig::default();
-    env_config.episode.max_steps = 20;
-    if kind == LearnerKind::Centralized {
-        env_config.reward = slicc::env::RewardPrototype::Global;
-    }
-    let mut env = TransportEnv::new(env_config, seed).unwrap();
     let config = LearnConfig {
         hidden: 32,
         batch_size: 16,
@@ -249,17 +243,76 @@ fn transport_run(kind: LearnerKind, seed: u64) -> Vec<Vec<f32>> {
         target_sync: 50,
         ..LearnConfig::default()
     };
-    let mut l = build(kind, &config, env.agents(), seed);
+    transport_run_with(kind, seed, &config).0
+}
+
+/// 15 short episodes of the transport task: the online weights and the learner's bootstrap
+/// cache `(hits, lookups)`.
+fn transport_run_with(
+    kind: LearnerKind,
+    seed: u64,
+    config: &LearnConfig,
+) -> (Vec<Vec<f32>>, (u64, u64)) {
+    let mut env_config = TransportConfig::default();
+    env_config.episode.max_steps = 20;
+    if kind == LearnerKind::Centralized {
+        env_config.reward = slicc::env::RewardPrototype::Global;
+    }
+    let mut env = TransportEnv::new(env_config, seed).unwrap();
+    let mut l = build(kind, config, env.agents(), seed);
     let mut runner = EpisodeRunner::new(&env);
     for e in 0..15 {
         runner
             .run(&mut env, l.as_mut(), 0.99f64.powi(e), true, |_, _, _| {})
             .unwrap();
     }
-    l.networks()
+    let weights = l
+        .networks()
         .iter()
         .map(|(_, n)| n.params().to_vec())
-        .collect()
+        .collect();
+    (weights, l.bootstrap_cache_hits())
+}
+
+#[test]
+fn remembered_bootstrap_values_give_the_same_weights_as_recomputed_ones() {
+    // 300 steps through a 120-transition buffer (overwritten twice and a half), the target
+    // synced every 40 updates: values go stale both ways.
+    let config = LearnConfig {
+        hidden: 32,
+        batch_size: 16,
+        replay_capacity: 120,
+        target_sync: 40,
+        ..LearnConfig::default()
+    };
+    let bits = |w: &Vec<Vec<f32>>| -> Vec<u32> { w.concat().iter().map(|x| x.to_bits()).collect() };
+    for (kind, follower_source) in [
+        (LearnerKind::Slicc, FollowerSource::Online),
+        (LearnerKind::Slicc, FollowerSource::Target),
+        (LearnerKind::Centralized, FollowerSource::Online),
+        (LearnerKind::Independent, FollowerSource::Online),
+    ] {
+        let on = LearnConfig {
+            follower_source,
+            ..config.clone()
+        };
+        let off = LearnConfig {
+            bootstrap_cache: false,
+            ..on.clone()
+        };
+        let (cached, (hits, lookups)) = transport_run_with(kind, 5, &on);
+        let (recomputed, (no_hits, _)) = transport_run_with(kind, 5, &off);
+        assert_eq!(
+            bits(&cached),
+            bits(&recomputed),
+            "{kind:?} {follower_source:?}"
+        );
+        assert!(
+            hits > lookups / 10 && hits < lookups,
+            "{kind:?}: {hits} hits of {lookups}"
+        );
+        assert_eq!(no_hits, 0);
+    }
 }
 
 #[test]

@@ -2,6 +2,7 @@
 //! 9x9 output is a Q-table over joint actions; both robots play its joint argmax, and it learns
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
+use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -24,6 +25,8 @@ pub struct Centralized {
     next_max: Vec<f32>,
     targets: Vec<f32>,
     joint_cols: Vec<usize>,
+    /// Bootstrap values remembered per transition.
+    cache: BootstrapCache,
 }
 
 impl Centralized {
@@ -43,6 +46,7 @@ impl Centralized {
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
             joint_cols: vec![0; b],
+            cache: config.bootstrap_cache_for(obs[0]),
         }
     }
 
@@ -58,8 +62,16 @@ impl Centralized {
     /// `ℓ = r^g + γ max_{u^P, u^I} Q(o^P', u^P, u^I)`, the reward alone on a terminal
     /// transition; `r^g` is agent 0's reward (both agents get `r^g` under `reward = "global"`).
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
-        self.c
-            .bootstrap_max(&batch.next_obs[0], batch.len, &mut self.next_max, None)?;
+        let (version, net) = (self.c.bootstrap_version(), &mut self.c);
+        self.cache.fill(
+            batch,
+            0,
+            version,
+            |_| 0,
+            &mut self.next_max,
+            None,
+            |next_obs, rows, _, max, _| net.bootstrap_max(next_obs, rows, max, None),
+        )?;
         td_targets(
             &batch.rewards[0],
             &batch.terminated,
@@ -135,6 +147,10 @@ impl Learner for Centralized {
 
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
         vec![("C", self.c.online_mut())]
+    }
+
+    fn bootstrap_cache_hits(&self) -> (u64, u64) {
+        self.cache.hits()
     }
 
     fn sync_targets(&mut self) {

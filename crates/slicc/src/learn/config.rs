@@ -50,6 +50,10 @@ pub struct LearnConfig {
     pub target_sync: usize,
     /// Which of I's networks gives `F^I` in P's target.
     pub follower_source: FollowerSource,
+    /// Remember each replay transition's bootstrap value until the target network changes,
+    /// and evaluate only the minibatch rows without one (`learn::BootstrapCache`). The same
+    /// numbers either way; off saves its memory (28 bytes per replay slot and network).
+    pub bootstrap_cache: bool,
 }
 
 impl Default for LearnConfig {
@@ -69,11 +73,23 @@ impl Default for LearnConfig {
             grad_clip: 0.0,
             target_sync: 2000,
             follower_source: FollowerSource::Online,
+            bootstrap_cache: true,
         }
     }
 }
 
 impl LearnConfig {
+    /// A [`BootstrapCache`](super::BootstrapCache) for one network with `obs_dim` inputs:
+    /// one slot per replay slot, or none when `bootstrap_cache` is off.
+    pub fn bootstrap_cache_for(&self, obs_dim: usize) -> super::BootstrapCache {
+        let slots = if self.bootstrap_cache {
+            self.replay_capacity
+        } else {
+            0
+        };
+        super::BootstrapCache::new(slots, self.batch_size, obs_dim)
+    }
+
     /// Adam's settings.
     pub fn adam(&self) -> AdamConfig {
         AdamConfig {

@@ -1,6 +1,7 @@
 //! Independent DQN (paper section V-B-1): P and I each learn `Q^k(o^k, a^k)` over their own
 //! actions from their own reward, each treating the other robot as part of the environment.
 
+use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -21,6 +22,8 @@ pub struct Independent {
     experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
+    /// Bootstrap values remembered per transition, one cache per network.
+    cache: [BootstrapCache; 2],
 }
 
 impl Independent {
@@ -39,6 +42,7 @@ impl Independent {
             experience: Experience::new(config.replay_capacity, b, obs, actions, seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
+            cache: obs.map(|d| config.bootstrap_cache_for(d)),
         }
     }
 
@@ -100,11 +104,15 @@ impl Learner for Independent {
             let mut stats = LearnStats::default();
             for k in 0..2 {
                 // ℓ^k = r^k + γ max_u Q^k(o^k', u)
-                self.nets[k].bootstrap_max(
-                    &batch.next_obs[k],
-                    batch.len,
+                let net = &mut self.nets[k];
+                self.cache[k].fill(
+                    batch,
+                    k,
+                    net.bootstrap_version(),
+                    |_| 0,
                     &mut self.next_max,
                     None,
+                    |next_obs, rows, _, max, _| net.bootstrap_max(next_obs, rows, max, None),
                 )?;
                 td_targets(
                     &batch.rewards[k],
@@ -130,6 +138,11 @@ impl Learner for Independent {
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
         let [p, i] = &mut self.nets;
         vec![("P", p.online_mut()), ("I", i.online_mut())]
+    }
+
+    fn bootstrap_cache_hits(&self) -> (u64, u64) {
+        let [(h0, n0), (h1, n1)] = self.cache.each_ref().map(|c| c.hits());
+        (h0 + h1, n0 + n1)
     }
 
     fn sync_targets(&mut self) {

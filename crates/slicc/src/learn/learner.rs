@@ -132,6 +132,10 @@ pub trait Learner: Send {
     /// Makes every target network equal to its online network (after loading weights).
     fn sync_targets(&mut self);
 
+    /// `(hits, lookups)` over the learner's bootstrap caches (`learn::BootstrapCache`): how
+    /// many minibatch rows so far took a remembered bootstrap value, of how many.
+    fn bootstrap_cache_hits(&self) -> (u64, u64);
+
     /// Saves everything needed to continue exactly: networks, optimiser states, replay
     /// buffer, generator states.
     fn save_state(&self, w: &mut StateWriter);

@@ -1,6 +1,7 @@
 //! The learners of paper section IV-D (SLiCC, Algorithm 1) and section V (the centralized
 //! baseline, and independent learners), behind one [`Learner`] trait.
 
+pub mod bootstrap_cache;
 pub mod centralized;
 pub mod config;
 pub mod experience;
@@ -10,6 +11,7 @@ pub mod qnet;
 pub mod replay;
 pub mod slicc;
 
+pub use bootstrap_cache::BootstrapCache;
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LearnConfig};
 pub use experience::Experience;

@@ -21,6 +21,8 @@ pub struct QNetwork {
     grad_clip: f64,
     sync_every: u64,
     updates: u64,
+    /// Counts the target network's changes (syncs and loads), for [`QNetwork::bootstrap_version`].
+    target_version: u64,
     // Scratch, sized once for the minibatch.
     act_hidden: AlignedVec,
     act_out: Vec<f32>,
@@ -66,6 +68,7 @@ impl QNetwork {
             grad_clip: config.grad_clip,
             sync_every: config.target_sync as u64,
             updates: 0,
+            target_version: 0,
             act_hidden: buffer::zeros(shape.hidden_len(1)),
             act_out: vec![0.0; output],
             hidden: buffer::zeros(shape.hidden_len(b)),
@@ -119,7 +122,16 @@ impl QNetwork {
     pub fn sync_target(&mut self) {
         if let Some(t) = &mut self.target {
             t.copy_from(&self.online);
+            self.target_version += 1;
         }
+    }
+
+    /// Which weights the bootstrap values come from: the same number means the same target
+    /// network, so a bootstrap value computed under it still holds. `None` without a target
+    /// network: bootstrap values then come from the online network, which every update
+    /// changes.
+    pub fn bootstrap_version(&self) -> Option<u64> {
+        self.target.as_ref().map(|_| self.target_version)
     }
 
     /// Exchanges this network's minibatch activation buffer with `other`'s: a learner whose
@@ -330,6 +342,8 @@ impl QNetwork {
 
     /// Restores what [`QNetwork::save_state`] saved; sizes must match this network's.
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        // Whatever is loaded (or half-loaded, on an error) is a new target network.
+        self.target_version += 1;
         let n = self.name;
         let s = self.online.shape();
         // Read into the logical layout, then scatter into storage (whose pads stay zero).

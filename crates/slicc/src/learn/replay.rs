@@ -36,6 +36,12 @@ pub struct Batch {
     pub rewards: [Vec<f32>; 2],
     /// `len` flags.
     pub terminated: Vec<bool>,
+    /// Per row, the replay slot it was drawn from.
+    pub slots: Vec<usize>,
+    /// Per row, which transition that slot held: a number no other transition stored in this
+    /// buffer since it was built or loaded shares, so a value computed for a row can be
+    /// recognised when the same transition is drawn again ([`super::BootstrapCache`]).
+    pub ids: Vec<u64>,
 }
 
 impl Batch {
@@ -48,6 +54,8 @@ impl Batch {
             actions: [vec![0; len], vec![0; len]],
             rewards: [vec![0.0; len], vec![0.0; len]],
             terminated: vec![false; len],
+            slots: vec![0; len],
+            ids: vec![0; len],
         }
     }
 }
@@ -64,6 +72,10 @@ pub struct ReplayBuffer {
     actions: [Vec<u16>; 2],
     rewards: [Vec<f32>; 2],
     terminated: Vec<bool>,
+    /// Per slot, the number of the transition it holds (see [`Batch::ids`]).
+    ids: Vec<u64>,
+    /// Transitions pushed since the buffer was built or loaded: the next one's number.
+    pushes: u64,
 }
 
 impl ReplayBuffer {
@@ -79,6 +91,8 @@ impl ReplayBuffer {
             actions: [vec![0; capacity], vec![0; capacity]],
             rewards: [vec![0.0; capacity], vec![0.0; capacity]],
             terminated: vec![false; capacity],
+            ids: vec![0; capacity],
+            pushes: 0,
         }
     }
 
@@ -113,6 +127,8 @@ impl ReplayBuffer {
             self.rewards[k][c] = t.rewards[k] as f32;
         }
         self.terminated[c] = t.terminated;
+        self.ids[c] = self.pushes;
+        self.pushes += 1;
         self.cursor = (c + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
     }
@@ -186,6 +202,11 @@ impl ReplayBuffer {
         }
         self.len = n;
         self.cursor = cursor;
+        // Fresh numbers: no value cached before the load can match a loaded transition's.
+        for (j, id) in self.ids[..n].iter_mut().enumerate() {
+            *id = j as u64;
+        }
+        self.pushes = n as u64;
         Ok(())
     }
 
@@ -204,6 +225,8 @@ impl ReplayBuffer {
                 batch.rewards[k][row] = self.rewards[k][j];
             }
             batch.terminated[row] = self.terminated[j];
+            batch.slots[row] = j;
+            batch.ids[row] = self.ids[j];
         }
     }
 }

@@ -2,6 +2,7 @@
 //! `n_I * u^P + u^I`), I a payoff vector `Q^I(o^I, u^I)`; every step is the Stackelberg stage
 //! game of eqs. 5-7, and each network is fitted to its own target (eqs. 10-12).
 
+use super::bootstrap_cache::BootstrapCache;
 use super::config::{FollowerSource, LearnConfig};
 use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -28,6 +29,8 @@ pub struct Slicc {
     targets_p: Vec<f32>,
     targets_i: Vec<f32>,
     joint_cols: Vec<usize>,
+    /// Bootstrap values remembered per transition: P's (keyed by `F^I`) and I's.
+    cache: [BootstrapCache; 2],
 }
 
 impl Slicc {
@@ -53,6 +56,7 @@ impl Slicc {
             targets_p: vec![0.0; b],
             targets_i: vec![0.0; b],
             joint_cols: vec![0; b],
+            cache: obs.map(|d| config.bootstrap_cache_for(d)),
         }
     }
 
@@ -85,13 +89,17 @@ impl Slicc {
         // P's activation buffer serves I's passes too (handed over and back, errors or not),
         // so one 266 KB buffer stays in cache through the step.
         self.i.swap_scratch(&mut self.p);
-        let follower = self
-            .i
-            .bootstrap_max(
-                &batch.next_obs[1],
-                bsz,
+        let i_version = self.i.bootstrap_version();
+        let i_net = &mut self.i;
+        let follower = self.cache[1]
+            .fill(
+                batch,
+                1,
+                i_version,
+                |_| 0,
                 &mut self.next_max_i,
                 follower_from_target.then_some(&mut self.follower_next[..]),
+                |next_obs, rows, _, max, arg| i_net.bootstrap_max(next_obs, rows, max, arg),
             )
             .and_then(|()| {
                 // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
@@ -104,15 +112,23 @@ impl Slicc {
             });
         self.i.swap_scratch(&mut self.p);
         follower?;
-        // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated.
-        let n_i = self.n_i;
+        // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated,
+        // and a remembered value holds only for the same F^I.
+        let (n_p, n_i) = (self.n_p, self.n_i);
         let follower = &self.follower_next;
-        self.p.bootstrap_max_over(
-            &batch.next_obs[0],
-            bsz,
-            self.n_p,
-            |row, u| n_i * u + follower[row],
+        let p_version = self.p.bootstrap_version();
+        let p_net = &mut self.p;
+        self.cache[0].fill(
+            batch,
+            0,
+            p_version,
+            |row| follower[row] as u32,
             &mut self.next_max_p,
+            None,
+            |next_obs, rows, original, max, _| {
+                let column = |row: usize, u: usize| n_i * u + follower[original[row]];
+                p_net.bootstrap_max_over(next_obs, rows, n_p, column, max)
+            },
         )?;
         td_targets(
             &batch.rewards[0],
@@ -220,6 +236,11 @@ impl Learner for Slicc {
 
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
         vec![("P", self.p.online_mut()), ("I", self.i.online_mut())]
+    }
+
+    fn bootstrap_cache_hits(&self) -> (u64, u64) {
+        let [(h0, n0), (h1, n1)] = self.cache.each_ref().map(|c| c.hits());
+        (h0 + h1, n0 + n1)
     }
 
     fn sync_targets(&mut self) {
