@@ -126,12 +126,20 @@ fn row(name: &str, seconds: f64, floor: Option<f64>) {
     }
 }
 
-fn loop_rate(kind: LearnerKind, steps: usize) -> Result<f64, Box<dyn std::error::Error>> {
+/// A learner's whole training loop from step 500 on: environment steps per second over
+/// `steps` steps and the share of bootstrap rows its cache answered in that window
+/// (`learn.bootstrap_cache` set to `cache`).
+fn loop_rate(
+    kind: LearnerKind,
+    steps: usize,
+    cache: bool,
+) -> Result<(f64, f64), Box<dyn std::error::Error>> {
     let mut config = RunConfig {
         learner: kind,
         episodes: usize::MAX / 2,
         ..RunConfig::default()
     };
+    config.learn.bootstrap_cache = cache;
     if kind == LearnerKind::Centralized {
         config.env.reward = RewardPrototype::Global;
     }
@@ -140,12 +148,16 @@ fn loop_rate(kind: LearnerKind, steps: usize) -> Result<f64, Box<dyn std::error:
     while trainer.total_steps() < 500 {
         trainer.train_episode()?;
     }
+    let (hits0, lookups0) = trainer.learner().bootstrap_cache_hits();
     let start = Instant::now();
     let first = trainer.total_steps();
     while trainer.total_steps() - first < steps as u64 {
         trainer.train_episode()?;
     }
-    Ok((trainer.total_steps() - first) as f64 / start.elapsed().as_secs_f64())
+    let rate = (trainer.total_steps() - first) as f64 / start.elapsed().as_secs_f64();
+    let (hits, lookups) = trainer.learner().bootstrap_cache_hits();
+    let cached = (hits - hits0) as f64 / ((lookups - lookups0) as f64).max(1.0);
+    Ok((rate, cached))
 }
 
 pub fn run(a: BenchArgs) -> CliResult {
@@ -263,8 +275,13 @@ pub fn run(a: BenchArgs) -> CliResult {
     });
     row("replay insert + sample 64", t_push + t_sample, None);
 
-    // Action selection: two batch-1 forwards and the stage game.
-    let mut learner = Slicc::new(&learn, &agents, 0);
+    // Action selection: two batch-1 forwards and the stage game. The components evaluate
+    // every row (no bootstrap cache): the work the floor counts.
+    let uncached = LearnConfig {
+        bootstrap_cache: false,
+        ..learn.clone()
+    };
+    let mut learner = Slicc::new(&uncached, &agents, 0);
     let t_act = time(a.samples, || {
         black_box(learner.act([&op, &oi], 0.0).ok());
     });
@@ -310,39 +327,58 @@ pub fn run(a: BenchArgs) -> CliResult {
     row("centralized update (8-1024-81)", t_c, Some(f_p));
 
     println!(
-        "\n{:<34} {:>13}",
-        "whole training loop (one thread)", "env steps/s"
+        "\n{:<34} {:>13} {:>13} {:>11}",
+        "whole training loop (one thread)", "env steps/s", "no cache", "rows cached"
     );
-    let mut slicc_rate = 0.0;
+    let (mut slicc_rate, mut slicc_uncached) = (0.0, 0.0);
     for kind in [
         LearnerKind::Slicc,
         LearnerKind::Centralized,
         LearnerKind::Independent,
     ] {
-        let rate = loop_rate(kind, a.steps)?;
+        let (rate, cached) = loop_rate(kind, a.steps, true)?;
+        let (uncached, _) = loop_rate(kind, a.steps, false)?;
         if kind == LearnerKind::Slicc {
-            slicc_rate = rate;
+            (slicc_rate, slicc_uncached) = (rate, uncached);
         }
-        println!("{:<34} {:>13.0}", kind.name(), rate);
+        println!(
+            "{:<34} {:>13.0} {:>13.0} {:>10.0}%",
+            kind.name(),
+            rate,
+            uncached,
+            100.0 * cached
+        );
     }
-    // The loop's time per step also carries episode bookkeeping and colder caches.
+    // The loop's time per step also carries episode bookkeeping and colder caches. Without
+    // the cache it does the work the floor counts; with it, less.
     println!(
         "{:<34} {:>10.1} us {:>10.1} us {:>7.2}x   (1 / steps/s, against the step's floor)",
+        "slicc, one loop step, no cache",
+        1e6 / slicc_uncached,
+        step_floor * 1e6,
+        1.0 / slicc_uncached / step_floor
+    );
+    println!(
+        "{:<34} {:>10.1} us {:>13} {:>8}   (with the cache: fewer bootstrap rows evaluated)",
         "slicc, one loop step",
         1e6 / slicc_rate,
-        step_floor * 1e6,
-        1.0 / slicc_rate / step_floor
+        "-",
+        "-"
     );
     // Two seeds at once, one per core: the second core is for a second run. Each round times
     // one run alone and then two together, and the median round's ratio is reported, so a slow
     // spell of a shared machine skews one round, not the result.
     let mut rounds = Vec::new();
     for _ in 0..a.rounds {
-        let one = loop_rate(LearnerKind::Slicc, a.steps)?;
+        let (one, _) = loop_rate(LearnerKind::Slicc, a.steps, true)?;
         let rates: Vec<Result<f64, String>> = std::thread::scope(|s| {
             let handles: Vec<_> = (0..2)
                 .map(|_| {
-                    s.spawn(|| loop_rate(LearnerKind::Slicc, a.steps).map_err(|e| e.to_string()))
+                    s.spawn(|| {
+                        loop_rate(LearnerKind::Slicc, a.steps, true)
+                            .map(|r| r.0)
+                            .map_err(|e| e.to_string())
+                    })
                 })
                 .collect();
             handles
@@ -379,36 +415,44 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     if a.peer {
         println!("\nPyTorch peer ({}):", a.peer_script.display());
+        // The peer recomputes every bootstrap row, as a DQN usually does; each round also
+        // times slicc without its cache, the same work as the peer's.
         println!(
-            "{:<34} {:>13} {:>13} {:>8}",
-            "round (slicc loop, then peer)", "slicc", "pytorch", "ratio"
+            "{:<24} {:>8} {:>10} {:>8} {:>8} {:>10}",
+            "round (slicc, then peer)", "slicc", "no cache", "pytorch", "ratio", "no cache"
         );
         let mut rounds = Vec::new();
         for r in 1..=a.rounds {
-            let ours = loop_rate(LearnerKind::Slicc, a.steps)?;
+            let (ours, _) = loop_rate(LearnerKind::Slicc, a.steps, true)?;
+            let (plain, _) = loop_rate(LearnerKind::Slicc, a.steps, false)?;
             let (theirs, versions) = peer_rate(&a.peer_script, a.steps)?;
             if r == 1 {
                 for l in &versions {
                     println!("  {l}");
                 }
             }
-            println!(
-                "{:<34} {:>13.0} {:>13.0} {:>7.2}x",
-                format!("round {r}"),
-                ours,
-                theirs,
-                ours / theirs
-            );
-            rounds.push((ours / theirs, ours, theirs));
+            let round = (ours / theirs, plain / theirs, ours, plain, theirs);
+            print_round(&format!("round {r}"), round);
+            rounds.push(round);
         }
-        let (ratio, ours, theirs) = median_by(rounds, |r| r.0);
+        let plain_ratios: Vec<f64> = rounds.iter().map(|r| r.1).collect();
+        let plain_median = median_by(plain_ratios, |&r| r);
+        let median = median_by(rounds, |r| r.0);
+        print_round("median round", median);
         println!(
-            "{:<34} {:>13.0} {:>13.0} {:>7.2}x",
-            "median round", ours, theirs, ratio
+            "{:<24} {:>7.2}x (without the cache: {:.2}x, the median of its rounds)",
+            "slicc / pytorch", median.0, plain_median
         );
-        println!("{:<34} {:>12.2}x", "slicc / pytorch", ratio);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One row of the peer table: `(ratio, ratio without the cache, slicc, slicc without the
+/// cache, pytorch)`.
+fn print_round(name: &str, (ratio, plain_ratio, ours, plain, theirs): (f64, f64, f64, f64, f64)) {
+    println!(
+        "{name:<24} {ours:>8.0} {plain:>10.0} {theirs:>8.0} {ratio:>7.2}x {plain_ratio:>9.2}x"
+    );
 }
 
 /// The peer's environment steps per second for `steps` steps, and its version lines.

@@ -203,5 +203,12 @@ pub fn run(a: TrainArgs) -> CliResult {
         run.steps_per_second(),
         run.dir().display()
     );
+    let (hits, lookups) = run.trainer().learner().bootstrap_cache_hits();
+    if lookups > 0 {
+        println!(
+            "bootstrap values: {:.0}% of this session's {lookups} minibatch rows were remembered, not recomputed (learn.bootstrap_cache)",
+            100.0 * hits as f64 / lookups as f64
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

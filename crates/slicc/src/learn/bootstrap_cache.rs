@@ -28,8 +28,9 @@ const NO_ARG: u32 = u32::MAX;
 pub struct BootstrapCache {
     /// Per slot: the transition the value belongs to (`Batch::ids`), or [`EMPTY`].
     ids: Vec<u64>,
-    /// Per slot: the target version it was computed under.
-    versions: Vec<u64>,
+    /// The target version every remembered value was computed under: a new one empties
+    /// every slot.
+    version: u64,
     /// Per slot: the caller's key it was computed for.
     keys: Vec<u32>,
     /// Per slot: the value and its argmax.
@@ -51,7 +52,7 @@ impl BootstrapCache {
     pub fn new(capacity: usize, batch: usize, obs_dim: usize) -> Self {
         Self {
             ids: vec![EMPTY; capacity],
-            versions: vec![0; capacity],
+            version: 0,
             keys: vec![0; capacity],
             max: vec![0.0; capacity],
             arg: vec![0; capacity],
@@ -105,12 +106,15 @@ impl BootstrapCache {
             }
             return compute(next_obs, n, &self.rows[..n], max, arg);
         };
+        if version != self.version {
+            self.ids.fill(EMPTY);
+            self.version = version;
+        }
         let mut misses = 0;
         for r in 0..n {
             let slot = batch.slots[r];
             let k = key(r);
             let hit = self.ids[slot] == batch.ids[r]
-                && self.versions[slot] == version
                 && self.keys[slot] == k
                 && (arg.is_none() || self.arg[slot] != NO_ARG);
             if hit {
@@ -148,7 +152,6 @@ impl BootstrapCache {
                 self.arg[slot] = self.miss_arg[i] as u32;
             }
             self.ids[slot] = batch.ids[r];
-            self.versions[slot] = version;
             self.keys[slot] = key(r);
         }
         Ok(())

@@ -52,7 +52,7 @@ pub struct LearnConfig {
     pub follower_source: FollowerSource,
     /// Remember each replay transition's bootstrap value until the target network changes,
     /// and evaluate only the minibatch rows without one (`learn::BootstrapCache`). The same
-    /// numbers either way; off saves its memory (28 bytes per replay slot and network).
+    /// numbers either way; off saves its memory (20 bytes per replay slot and network).
     pub bootstrap_cache: bool,
 }
 
