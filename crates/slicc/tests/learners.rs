@@ -253,38 +253,56 @@ fn transport_run_with(
     seed: u64,
     config: &LearnConfig,
 ) -> (Vec<Vec<f32>>, (u64, u64)) {
+    let agents = transport_env(kind, seed).agents().to_vec();
+    let mut l = build(kind, config, &agents, seed);
+    train_episodes(l.as_mut(), kind, seed, 15);
+    (weights(l.as_ref()), l.bootstrap_cache_hits())
+}
+
+/// The transport task with 20-step episodes (the global reward for the centralized learner).
+fn transport_env(kind: LearnerKind, seed: u64) -> TransportEnv {
     let mut env_config = TransportConfig::default();
     env_config.episode.max_steps = 20;
     if kind == LearnerKind::Centralized {
         env_config.reward = slicc::env::RewardPrototype::Global;
     }
-    let mut env = TransportEnv::new(env_config, seed).unwrap();
-    let mut l = build(kind, config, env.agents(), seed);
-    let mut runner = EpisodeRunner::new(&env);
-    for e in 0..15 {
-        runner
-            .run(&mut env, l.as_mut(), 0.99f64.powi(e), true, |_, _, _| {})
-            .unwrap();
-    }
-    let weights = l
-        .networks()
-        .iter()
-        .map(|(_, n)| n.params().to_vec())
-        .collect();
-    (weights, l.bootstrap_cache_hits())
+    TransportEnv::new(env_config, seed).unwrap()
 }
 
-#[test]
-fn remembered_bootstrap_values_give_the_same_weights_as_recomputed_ones() {
-    // 300 steps through a 120-transition buffer (overwritten twice and a half), the target
-    // synced every 40 updates: values go stale both ways.
-    let config = LearnConfig {
-        hidden: 32,
+/// `episodes` episodes of [`transport_env`] with environment seed `env_seed`.
+fn train_episodes(l: &mut dyn Learner, kind: LearnerKind, env_seed: u64, episodes: i32) {
+    let mut env = transport_env(kind, env_seed);
+    let mut runner = EpisodeRunner::new(&env);
+    for e in 0..episodes {
+        runner
+            .run(&mut env, l, 0.99f64.powi(e), true, |_, _, _| {})
+            .unwrap();
+    }
+}
+
+fn weights(l: &dyn Learner) -> Vec<Vec<f32>> {
+    l.networks()
+        .iter()
+        .map(|(_, n)| n.params().to_vec())
+        .collect()
+}
+
+/// A learning config small enough for tests whose values go stale both ways: a 120-transition
+/// buffer that 300 steps overwrite, the target synced every 40 updates; 100 hidden units
+/// (a whole 64-wide block and a tail in the kernels).
+fn stale_config() -> LearnConfig {
+    LearnConfig {
+        hidden: 100,
         batch_size: 16,
         replay_capacity: 120,
         target_sync: 40,
         ..LearnConfig::default()
-    };
+    }
+}
+
+#[test]
+fn remembered_bootstrap_values_give_the_same_weights_as_recomputed_ones() {
+    let config = stale_config();
     let bits = |w: &Vec<Vec<f32>>| -> Vec<u32> { w.concat().iter().map(|x| x.to_bits()).collect() };
     for (kind, follower_source) in [
         (LearnerKind::Slicc, FollowerSource::Online),
@@ -328,5 +346,40 @@ fn seeded_runs_give_bit_identical_weights() {
             |w: &Vec<Vec<f32>>| -> Vec<u32> { w.concat().iter().map(|x| x.to_bits()).collect() };
         assert_eq!(bits(&a), bits(&b), "{kind:?}");
         assert_ne!(bits(&a), bits(&transport_run(kind, 12)), "{kind:?}");
+    }
+}
+
+#[test]
+fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
+    // The warm learner's caches hold values of its own transitions and targets when the
+    // checkpoint replaces both; none may be taken for the loaded ones.
+    use slicc::state::{StateReader, StateWriter};
+    let config = stale_config();
+    for kind in [
+        LearnerKind::Slicc,
+        LearnerKind::Centralized,
+        LearnerKind::Independent,
+    ] {
+        let agents = transport_env(kind, 0).agents().to_vec();
+        let mut source = build(kind, &config, &agents, 5);
+        train_episodes(source.as_mut(), kind, 5, 6);
+        let mut w = StateWriter::new();
+        source.save_state(&mut w);
+        let state = StateReader::from_bytes(&w.to_bytes(), "checkpoint").unwrap();
+        let mut warm = build(kind, &config, &agents, 9);
+        train_episodes(warm.as_mut(), kind, 9, 6);
+        assert!(
+            warm.bootstrap_cache_hits().0 > 0,
+            "{kind:?}: the warm cache is used"
+        );
+        let mut fresh = build(kind, &config, &agents, 9);
+        for l in [&mut warm, &mut fresh] {
+            l.load_state(&state).unwrap();
+            train_episodes(l.as_mut(), kind, 77, 6);
+        }
+        let bits = |l: &dyn Learner| -> Vec<u32> {
+            weights(l).concat().iter().map(|x| x.to_bits()).collect()
+        };
+        assert_eq!(bits(warm.as_ref()), bits(fresh.as_ref()), "{kind:?}");
     }
 }

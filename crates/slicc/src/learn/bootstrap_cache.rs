@@ -5,9 +5,10 @@
 //! every time the transition is drawn in between: a minibatch samples with replacement from a
 //! buffer that, early in training, holds fewer transitions than the 128 000 rows 2000 updates
 //! draw. The cache keeps, per replay slot, the last value computed with the transition it
-//! came from, the target version it was computed under, and a key for anything else it
-//! depends on (P's target: the column `F^I(o^I')`, which comes from I's online network).
-//! Only rows that miss are evaluated, gathered into a smaller minibatch.
+//! came from and a key for anything else it depends on (P's target: the column `F^I(o^I')`,
+//! which comes from I's online network by default, `learn.follower_source`); a new target
+//! version (a sync or a load, `QNetwork::bootstrap_version`) empties it. Only rows that miss
+//! are evaluated, gathered into a smaller minibatch.
 //!
 //! A row's value does not depend on the other rows evaluated with it (every kernel computes
 //! each row by the same operations, tested in `nn::kernels`), so training gives the same bits
@@ -15,31 +16,45 @@
 //! cache is not checkpointed: after a resume it starts empty and refills.
 
 use super::learner::LearnError;
-use super::replay::Batch;
+use super::replay::{Batch, UNKNOWN_TRANSITION};
 
-/// Marks a slot that holds no value.
-const EMPTY: u64 = u64::MAX;
+/// One replay slot's remembered value: 16 bytes, so a lookup touches one cache line.
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    /// The transition the value belongs to (`Batch::ids`), or [`UNKNOWN_TRANSITION`]: none.
+    id: u64,
+    /// `max_u Q_boot(o', u)`.
+    max: f32,
+    /// The caller's key it was computed for.
+    key: u16,
+    /// Its argmax, or [`NO_ARG`] when it was computed without one.
+    arg: u16,
+}
+
 /// Marks a value remembered without its argmax.
-const NO_ARG: u32 = u32::MAX;
+const NO_ARG: u16 = u16::MAX;
+
+const EMPTY: Slot = Slot {
+    id: UNKNOWN_TRANSITION,
+    max: 0.0,
+    key: 0,
+    arg: NO_ARG,
+};
 
 /// Remembered bootstrap values of one network, one per replay slot, and scratch for a
 /// minibatch's misses. Everything is allocated at construction.
 #[derive(Debug, Clone)]
 pub struct BootstrapCache {
-    /// Per slot: the transition the value belongs to (`Batch::ids`), or [`EMPTY`].
-    ids: Vec<u64>,
-    /// The target version every remembered value was computed under: a new one empties
-    /// every slot.
+    slots: Vec<Slot>,
+    /// The target version every remembered value was computed under.
     version: u64,
-    /// Per slot: the caller's key it was computed for.
-    keys: Vec<u32>,
-    /// Per slot: the value and its argmax.
-    max: Vec<f32>,
-    arg: Vec<u32>,
-    /// The minibatch rows that missed, their next observations and computed values.
+    /// The minibatch rows that missed (`0..batch` when every row is evaluated).
     rows: Vec<usize>,
+    /// Their next observations, one after another.
     obs: Vec<f32>,
+    /// Their computed values.
     miss_max: Vec<f32>,
+    /// Their computed argmaxes.
     miss_arg: Vec<usize>,
     obs_dim: usize,
     lookups: u64,
@@ -51,11 +66,8 @@ impl BootstrapCache {
     /// of `obs_dim` values. `capacity = 0` gives a cache that remembers nothing.
     pub fn new(capacity: usize, batch: usize, obs_dim: usize) -> Self {
         Self {
-            ids: vec![EMPTY; capacity],
+            slots: vec![EMPTY; capacity],
             version: 0,
-            keys: vec![0; capacity],
-            max: vec![0.0; capacity],
-            arg: vec![0; capacity],
             rows: (0..batch).collect(),
             obs: vec![0.0; batch * obs_dim],
             miss_max: vec![0.0; batch],
@@ -66,17 +78,18 @@ impl BootstrapCache {
         }
     }
 
-    /// `(hits, lookups)` so far: how many minibatch rows took a remembered value.
+    /// `(hits, lookups)` so far: how many rows took a remembered value, of how many looked up.
     pub fn hits(&self) -> (u64, u64) {
         (self.hits, self.lookups)
     }
 
     /// Fills `max` (and `arg`, when given) for every row of `batch`, agent `agent`'s next
     /// observations: rows whose transition has a value remembered under `version` and
-    /// `key(row)` take it, the others are evaluated by
-    /// `compute(next_obs, rows, original_rows, max, arg)` as one smaller minibatch (in the
-    /// original order; `original_rows[i]` is the batch row of its row `i`) and remembered.
-    /// `version = None` (no target network) evaluates every row and remembers nothing.
+    /// `key(row)` take it, the others are evaluated by `compute(next_obs, n, original, max,
+    /// arg)` as one smaller minibatch of `n` rows (in the original order; `original[i]` is the
+    /// batch row of its row `i`) and remembered. `version = None` (no target network)
+    /// evaluates every row and remembers nothing, and so does a row whose id is
+    /// [`UNKNOWN_TRANSITION`] (a batch not sampled from a replay buffer).
     #[allow(clippy::too_many_arguments)] // the batch, what the values depend on, and outputs
     pub fn fill<C>(
         &mut self,
@@ -99,28 +112,33 @@ impl BootstrapCache {
     {
         let (n, d) = (batch.len, self.obs_dim);
         let next_obs = &batch.next_obs[agent];
-        let Some(version) = version.filter(|_| !self.ids.is_empty()) else {
-            // Every row, in place: `rows` is `0..batch` until a lookup reorders it.
+        debug_assert!(
+            next_obs.len() >= n * d,
+            "next observations of {d} values per row"
+        );
+        let Some(version) = version.filter(|_| !self.slots.is_empty()) else {
+            // Every row, in place.
             for (i, r) in self.rows.iter_mut().enumerate() {
                 *r = i;
             }
             return compute(next_obs, n, &self.rows[..n], max, arg);
         };
         if version != self.version {
-            self.ids.fill(EMPTY);
+            self.slots.fill(EMPTY);
             self.version = version;
         }
         let mut misses = 0;
         for r in 0..n {
-            let slot = batch.slots[r];
-            let k = key(r);
-            let hit = self.ids[slot] == batch.ids[r]
-                && self.keys[slot] == k
-                && (arg.is_none() || self.arg[slot] != NO_ARG);
+            let id = batch.ids[r];
+            let slot = self.slots[batch.slots[r]];
+            let hit = id != UNKNOWN_TRANSITION
+                && slot.id == id
+                && u32::from(slot.key) == key(r)
+                && (arg.is_none() || slot.arg != NO_ARG);
             if hit {
-                max[r] = self.max[slot];
+                max[r] = slot.max;
                 if let Some(arg) = arg.as_deref_mut() {
-                    arg[r] = self.arg[slot] as usize;
+                    arg[r] = usize::from(slot.arg);
                 }
             } else {
                 self.rows[misses] = r;
@@ -143,16 +161,29 @@ impl BootstrapCache {
             want_arg.then_some(&mut self.miss_arg[..misses]),
         )?;
         for (i, &r) in self.rows[..misses].iter().enumerate() {
-            let slot = batch.slots[r];
             max[r] = self.miss_max[i];
-            self.max[slot] = self.miss_max[i];
-            self.arg[slot] = NO_ARG;
             if let Some(arg) = arg.as_deref_mut() {
                 arg[r] = self.miss_arg[i];
-                self.arg[slot] = self.miss_arg[i] as u32;
             }
-            self.ids[slot] = batch.ids[r];
-            self.keys[slot] = key(r);
+            // A key or argmax too large for the slot's fields is not remembered (never the
+            // case for the paper's 9 and 81 actions), nor is a row of no known transition.
+            let key = u16::try_from(key(r)).ok();
+            let arg = match want_arg {
+                true => u16::try_from(self.miss_arg[i])
+                    .ok()
+                    .filter(|&a| a != NO_ARG),
+                false => Some(NO_ARG),
+            };
+            if let (Some(key), Some(arg)) = (key, arg)
+                && batch.ids[r] != UNKNOWN_TRANSITION
+            {
+                self.slots[batch.slots[r]] = Slot {
+                    id: batch.ids[r],
+                    max: self.miss_max[i],
+                    key,
+                    arg,
+                };
+            }
         }
         Ok(())
     }
@@ -282,6 +313,18 @@ mod tests {
             }
             assert_eq!(c.hits().0, 0);
         }
+    }
+
+    #[test]
+    fn rows_of_no_known_transition_are_always_computed() {
+        // `Batch::new`'s rows: every slot 0, every id unknown.
+        let mut c = BootstrapCache::new(4, 2, 1);
+        let mut b = Batch::new(2, [1, 1]);
+        b.next_obs[0] = vec![1.0, 2.0];
+        for _ in 0..2 {
+            assert_eq!(fill(&mut c, &b, Some(0), 0, false).computed, [1.0, 2.0]);
+        }
+        assert_eq!(c.hits(), (0, 4));
     }
 
     #[test]

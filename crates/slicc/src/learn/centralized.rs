@@ -70,7 +70,7 @@ impl Centralized {
             |_| 0,
             &mut self.next_max,
             None,
-            |next_obs, rows, _, max, _| net.bootstrap_max(next_obs, rows, max, None),
+            |next_obs, n, _, max, _| net.bootstrap_max(next_obs, n, max, None),
         )?;
         td_targets(
             &batch.rewards[0],

@@ -80,9 +80,10 @@ impl Default for LearnConfig {
 
 impl LearnConfig {
     /// A [`BootstrapCache`](super::BootstrapCache) for one network with `obs_dim` inputs:
-    /// one slot per replay slot, or none when `bootstrap_cache` is off.
+    /// one slot per replay slot, or none when `bootstrap_cache` is off or there is no target
+    /// network (then every update changes the network the values come from).
     pub fn bootstrap_cache_for(&self, obs_dim: usize) -> super::BootstrapCache {
-        let slots = if self.bootstrap_cache {
+        let slots = if self.bootstrap_cache && self.target_sync > 0 {
             self.replay_capacity
         } else {
             0

@@ -112,7 +112,7 @@ impl Learner for Independent {
                     |_| 0,
                     &mut self.next_max,
                     None,
-                    |next_obs, rows, _, max, _| net.bootstrap_max(next_obs, rows, max, None),
+                    |next_obs, n, _, max, _| net.bootstrap_max(next_obs, n, max, None),
                 )?;
                 td_targets(
                     &batch.rewards[k],

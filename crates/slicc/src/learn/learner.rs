@@ -132,9 +132,12 @@ pub trait Learner: Send {
     /// Makes every target network equal to its online network (after loading weights).
     fn sync_targets(&mut self);
 
-    /// `(hits, lookups)` over the learner's bootstrap caches (`learn::BootstrapCache`): how
-    /// many minibatch rows so far took a remembered bootstrap value, of how many.
-    fn bootstrap_cache_hits(&self) -> (u64, u64);
+    /// `(hits, lookups)` over the learner's bootstrap caches (`learn::BootstrapCache`; one
+    /// lookup per minibatch row and network): how many took a remembered bootstrap value, of
+    /// how many. A learner without a cache reports `(0, 0)`.
+    fn bootstrap_cache_hits(&self) -> (u64, u64) {
+        (0, 0)
+    }
 
     /// Saves everything needed to continue exactly: networks, optimiser states, replay
     /// buffer, generator states.

@@ -213,18 +213,18 @@ impl QNetwork {
         net.forward_hidden(next_obs, batch, &mut self.hidden);
         let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..2 * count]);
         let (v0, v1) = values.split_at_mut(count);
-        let best = |i: usize, values: &[f32]| {
+        // A NaN output makes its row's maximum NaN; the first such row in order is reported
+        // once all are done, so the error does not depend on how rows were paired (nor on
+        // which rows a `BootstrapCache` left to evaluate).
+        let best = |values: &[f32]| {
             let mut best = f32::NEG_INFINITY;
-            for (u, &v) in values.iter().enumerate() {
+            for &v in values {
                 if v.is_nan() {
-                    return Err(LearnError::Diverged {
-                        network: self.name,
-                        what: format!("Q(o', {}) in a target", column(i, u)),
-                    });
+                    return f32::NAN;
                 }
                 best = best.max(v);
             }
-            Ok(best)
+            best
         };
         let same_columns = |i: usize, j: usize| (0..count).all(|u| column(i, u) == column(j, u));
         // A row waits, under its first output, for a later row with the same outputs.
@@ -239,7 +239,7 @@ impl QNetwork {
         let single = |i: usize, cols: &mut [usize], out: &mut [f32]| {
             columns_of(i, cols);
             net.outputs_at(net.hidden_row(&self.hidden, i), cols, out);
-            best(i, out)
+            best(out)
         };
         for i in 0..batch {
             let key = column(i, 0);
@@ -249,18 +249,26 @@ impl QNetwork {
                     columns_of(i, cols);
                     let rows = [j, i].map(|r| net.hidden_row(&self.hidden, r));
                     net.outputs_at_pair(rows, cols, v0, v1);
-                    max[j] = best(j, v0)?;
-                    max[i] = best(i, v1)?;
+                    max[j] = best(v0);
+                    max[i] = best(v1);
                 }
                 Some(j) => {
-                    max[j] = single(j, cols, v0)?;
+                    max[j] = single(j, cols, v0);
                     waiting[key] = Some(i);
                 }
                 None => waiting[key] = Some(i),
             }
         }
         for &j in waiting.iter().flatten() {
-            max[j] = single(j, cols, v0)?;
+            max[j] = single(j, cols, v0);
+        }
+        if let Some(i) = (0..batch).find(|&i| max[i].is_nan()) {
+            single(i, cols, v0);
+            let u = v0.iter().position(|v| v.is_nan()).unwrap_or(0);
+            return Err(LearnError::Diverged {
+                network: self.name,
+                what: format!("Q(o', {}) in a target", column(i, u)),
+            });
         }
         Ok(())
     }
@@ -380,6 +388,34 @@ pub fn td_targets(rewards: &[f32], terminated: &[bool], next: &[f32], gamma: f32
 mod tests {
     use super::*;
     use rand_xoshiro::rand_core::SeedableRng;
+
+    #[test]
+    fn a_nan_target_names_the_first_row_in_order_whatever_the_pairing() {
+        // Rows 0 and 2 share F^I = 2 and are paired when row 2 comes; rows 1 and 3 (F^I = 5)
+        // when row 3 does. Rows 1 and 2 diverge: row 1 is reported, though row 2's pair was
+        // evaluated first, so dropping row 0 (as a bootstrap cache hit would) changes nothing.
+        let config = LearnConfig {
+            hidden: 16,
+            batch_size: 4,
+            ..LearnConfig::default()
+        };
+        let mut net = QNetwork::new("P", 8, 81, &config, &mut Rng64::seed_from_u64(3));
+        let follower = [2usize, 5, 2, 5];
+        let mut obs = vec![0.1f32; 4 * 8];
+        obs[8] = f32::NAN;
+        obs[16] = f32::NAN;
+        let mut max = vec![0.0; 4];
+        let e = net
+            .bootstrap_max_over(&obs, 4, 9, |i, u| 9 * u + follower[i], &mut max)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Q(o', 5) in a target"), "{e}");
+        let e = net
+            .bootstrap_max_over(&obs[8..], 3, 9, |i, u| 9 * u + follower[i + 1], &mut max)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Q(o', 5) in a target"), "{e}");
+    }
 
     #[test]
     fn paired_rows_get_the_same_target_values_as_single_rows() {

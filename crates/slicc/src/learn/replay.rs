@@ -21,6 +21,10 @@ pub struct Transition<'a> {
     pub terminated: bool,
 }
 
+/// The id of a batch row that is no known stored transition (`Batch::new`'s rows, until a
+/// buffer samples into them): its bootstrap value is never remembered.
+pub const UNKNOWN_TRANSITION: u64 = u64::MAX;
+
 /// A sampled minibatch, laid out row-major per agent for the networks.
 #[derive(Debug, Clone, Default)]
 pub struct Batch {
@@ -39,8 +43,9 @@ pub struct Batch {
     /// Per row, the replay slot it was drawn from.
     pub slots: Vec<usize>,
     /// Per row, which transition that slot held: a number no other transition stored in this
-    /// buffer since it was built or loaded shares, so a value computed for a row can be
-    /// recognised when the same transition is drawn again ([`super::BootstrapCache`]).
+    /// buffer shares, so a value computed for a row can be recognised when the same
+    /// transition is drawn again ([`super::BootstrapCache`]); [`UNKNOWN_TRANSITION`] for a
+    /// row not sampled from a buffer.
     pub ids: Vec<u64>,
 }
 
@@ -55,7 +60,7 @@ impl Batch {
             rewards: [vec![0.0; len], vec![0.0; len]],
             terminated: vec![false; len],
             slots: vec![0; len],
-            ids: vec![0; len],
+            ids: vec![UNKNOWN_TRANSITION; len],
         }
     }
 }
@@ -74,7 +79,7 @@ pub struct ReplayBuffer {
     terminated: Vec<bool>,
     /// Per slot, the number of the transition it holds (see [`Batch::ids`]).
     ids: Vec<u64>,
-    /// Transitions pushed since the buffer was built or loaded: the next one's number.
+    /// The next transition's number: pushes so far, plus the transitions each load brought.
     pushes: u64,
 }
 
@@ -202,11 +207,12 @@ impl ReplayBuffer {
         }
         self.len = n;
         self.cursor = cursor;
-        // Fresh numbers: no value cached before the load can match a loaded transition's.
+        // Numbers not used before, so no value remembered for a transition this buffer held
+        // before the load can be taken for a loaded one.
         for (j, id) in self.ids[..n].iter_mut().enumerate() {
-            *id = j as u64;
+            *id = self.pushes + j as u64;
         }
-        self.pushes = n as u64;
+        self.pushes += n as u64;
         Ok(())
     }
 

@@ -99,7 +99,7 @@ impl Slicc {
                 |_| 0,
                 &mut self.next_max_i,
                 follower_from_target.then_some(&mut self.follower_next[..]),
-                |next_obs, rows, _, max, arg| i_net.bootstrap_max(next_obs, rows, max, arg),
+                |next_obs, n, _, max, arg| i_net.bootstrap_max(next_obs, n, max, arg),
             )
             .and_then(|()| {
                 // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
@@ -125,9 +125,9 @@ impl Slicc {
             |row| follower[row] as u32,
             &mut self.next_max_p,
             None,
-            |next_obs, rows, original, max, _| {
+            |next_obs, n, original, max, _| {
                 let column = |row: usize, u: usize| n_i * u + follower[original[row]];
-                p_net.bootstrap_max_over(next_obs, rows, n_p, column, max)
+                p_net.bootstrap_max_over(next_obs, n, n_p, column, max)
             },
         )?;
         td_targets(
