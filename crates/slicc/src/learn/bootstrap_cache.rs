@@ -83,6 +83,14 @@ impl BootstrapCache {
         (self.hits, self.lookups)
     }
 
+    /// [`BootstrapCache::hits`] summed over several caches (a learner's networks).
+    pub fn hits_of(caches: &[BootstrapCache]) -> (u64, u64) {
+        caches
+            .iter()
+            .map(Self::hits)
+            .fold((0, 0), |(h, n), (dh, dn)| (h + dh, n + dn))
+    }
+
     /// Fills `max` (and `arg`, when given) for every row of `batch`, agent `agent`'s next
     /// observations: rows whose transition has a value remembered under `version` and
     /// `key(row)` take it, the others are evaluated by `compute(next_obs, n, original, max,

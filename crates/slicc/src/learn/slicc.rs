@@ -239,8 +239,7 @@ impl Learner for Slicc {
     }
 
     fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        let [(h0, n0), (h1, n1)] = self.cache.each_ref().map(|c| c.hits());
-        (h0 + h1, n0 + n1)
+        BootstrapCache::hits_of(&self.cache)
     }
 
     fn sync_targets(&mut self) {
