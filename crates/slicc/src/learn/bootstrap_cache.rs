@@ -176,11 +176,12 @@ impl BootstrapCache {
             // A key or argmax too large for the slot's fields is not remembered (never the
             // case for the paper's 9 and 81 actions), nor is a row of no known transition.
             let key = u16::try_from(key(r)).ok();
-            let arg = match want_arg {
-                true => u16::try_from(self.miss_arg[i])
+            let arg = if want_arg {
+                u16::try_from(self.miss_arg[i])
                     .ok()
-                    .filter(|&a| a != NO_ARG),
-                false => Some(NO_ARG),
+                    .filter(|&a| a != NO_ARG)
+            } else {
+                Some(NO_ARG)
             };
             if let (Some(key), Some(arg)) = (key, arg)
                 && batch.ids[r] != UNKNOWN_TRANSITION
