@@ -182,6 +182,41 @@ fn a_crash_in_the_middle_of_a_checkpoint_write_then_resume_equals_an_uninterrupt
     std::fs::remove_dir_all(victim).unwrap();
 }
 
+#[test]
+fn a_crash_while_writing_the_last_weights_then_resume_equals_an_uninterrupted_run() {
+    // The weights are written before each checkpoint. Were it the other way round, the last
+    // checkpoint would be on disk here, the run would look finished, and `weights.safetensors`
+    // would keep the checkpoint before.
+    let episodes = 12;
+    let reference = scratch("lastweights-ref");
+    let out = run(&train_args(&reference, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let victim = scratch("lastweights");
+    // One weights write per checkpoint (every 2 episodes): the 6th is the last.
+    let out = bin()
+        .args(train_args(&victim, episodes))
+        .env("SLICC_CRASH_DURING_WRITE", "weights:6")
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "the injected crash must kill the process"
+    );
+    assert!(
+        !crate_complete(&victim, episodes),
+        "the last checkpoint must not exist before its weights"
+    );
+    let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_same_run(&reference, &victim);
+    std::fs::remove_dir_all(reference).unwrap();
+    std::fs::remove_dir_all(victim).unwrap();
+}
+
 fn crate_complete(dir: &Path, episodes: usize) -> bool {
     dir.join("checkpoints")
         .join(format!("ckpt-{episodes:06}.safetensors"))

@@ -7,7 +7,7 @@
 //! eval.csv                     periodic greedy evaluation (deterministic)
 //! tb/events.out.tfevents.*     TensorBoard scalars
 //! checkpoints/ckpt-NNNNNN.safetensors   full state after episode NNNNNN (last K kept)
-//! weights.safetensors          the online networks at the last checkpoint (PyTorch names)
+//! weights.safetensors          the online networks, written just before each checkpoint
 //! ```
 //! Every file a later step depends on is written atomically; `metrics.csv` is synced before a
 //! checkpoint that counts its rows, so a run killed at any point resumes from its last
@@ -399,7 +399,7 @@ impl Run {
         Ok(rec)
     }
 
-    /// Writes a checkpoint now (and `weights.safetensors`), then prunes old checkpoints. A
+    /// Writes `weights.safetensors` and then a checkpoint, and prunes old checkpoints. A
     /// network with a non-finite weight is refused: a checkpoint is always a usable state.
     pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
         for (name, net) in self.trainer.learner().networks() {
@@ -432,9 +432,12 @@ impl Run {
         let dir = self.dir.join(files::CHECKPOINTS);
         std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
         let path = dir.join(format!("ckpt-{:06}.safetensors", self.trainer.episode()));
+        // The weights go first: a checkpoint on disk then always has its weights written, so
+        // a run whose last checkpoint exists is finished in every file. A kill between the two
+        // writes resumes from the checkpoint before, and retraining rewrites the same weights.
+        save_weights(&self.dir.join(files::WEIGHTS), self.trainer.learner())?;
         let bytes = self.trainer.save_state().to_bytes();
         crate::fsio::write_atomic(&path, &bytes).map_err(io_error(&path))?;
-        save_weights(&self.dir.join(files::WEIGHTS), self.trainer.learner())?;
         let keep = self.trainer.config().output.keep_checkpoints;
         for old in checkpoints(&self.dir).into_iter().skip(keep) {
             let _ = std::fs::remove_file(old);
