@@ -36,7 +36,14 @@ pub fn run(a: EvalArgs) -> CliResult {
     }
     let (config, mut learner) = load_trained(&a.run)?;
     let seed = a.seed.unwrap_or(config.seed);
-    let (report, trajectory) = evaluate(&config.env, learner.as_mut(), a.episodes, seed)?;
+    // The weights are the finished run's, so the robots are as they are after all of it.
+    let (report, trajectory) = evaluate(
+        &config.env,
+        learner.as_mut(),
+        a.episodes,
+        seed,
+        config.episodes,
+    )?;
     if let Some(path) = &a.trajectory {
         let text = trajectory_csv(&trajectory, &config.env.actions);
         slicc::fsio::write_atomic(path, text.as_bytes())

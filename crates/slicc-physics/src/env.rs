@@ -13,7 +13,9 @@
 use slicc::ConfigError;
 use slicc::env::dynamics::{RobotState, wrap_angle};
 use slicc::env::task::{self, EnvRngs, StepInfo, TaskScorer, sample_start};
-use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TransportConfig, TransportTask};
+use slicc::env::{
+    AgentSpec, EnvError, Malfunction, MultiAgentEnv, StepStatus, TransportConfig, TransportTask,
+};
 
 use slicc::state::{StateError, StateReader, StateWriter};
 
@@ -34,6 +36,8 @@ pub struct PhysicsEnv {
     scorer: TaskScorer,
     done: bool,
     rngs: EnvRngs,
+    /// The config's malfunction, switched on by the trainer (as in the kinematic task).
+    malfunction: Malfunction,
 }
 
 impl std::fmt::Debug for PhysicsEnv {
@@ -52,6 +56,7 @@ impl PhysicsEnv {
         config.validate()?;
         let world = RobotWorld::new(&config.physics, &[RobotState::default(); 2], None);
         Ok(Self {
+            malfunction: Malfunction::new(&config.malfunction, &config.actions)?,
             agents: task::agent_specs(&config),
             config,
             world,
@@ -113,7 +118,7 @@ impl MultiAgentEnv for PhysicsEnv {
         if self.done {
             return Err(EnvError::EpisodeOver);
         }
-        let increments = task::decode_joint_action(&self.config, actions)?;
+        let increments = task::decode_joint_action(&self.config, &self.malfunction, actions)?;
         let scaling = self.config.physics.scaling;
         let v_max = self.config.v_max;
         for (k, inc) in increments.iter().enumerate() {
@@ -150,6 +155,14 @@ impl TransportTask for PhysicsEnv {
 
     fn robots(&self) -> [RobotState; 2] {
         self.robots
+    }
+
+    fn set_malfunctioning(&mut self, on: bool) {
+        self.malfunction.set_active(on);
+    }
+
+    fn malfunctioning(&self) -> bool {
+        self.malfunction.is_active()
     }
 
     fn object_pose(&self) -> Option<[f64; 3]> {

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::actions::ActionSet;
+use super::malfunction::MalfunctionConfig;
 use super::physics_config::{PhysicsConfig, Simulator};
 use super::reward::RewardPrototype;
 use crate::error::{ConfigError, check};
@@ -37,6 +38,8 @@ pub struct TransportConfig {
     pub reward: RewardPrototype,
     /// The physics simulator (used when `simulator = "physics"`).
     pub physics: PhysicsConfig,
+    /// A robot's malfunction from an episode on (none by default).
+    pub malfunction: MalfunctionConfig,
 }
 
 /// Noise standard deviations (0 disables a term).
@@ -119,6 +122,7 @@ impl Default for TransportConfig {
             episode: EpisodeConfig::default(),
             reward: RewardPrototype::RpAlpha,
             physics: PhysicsConfig::default(),
+            malfunction: MalfunctionConfig::default(),
         }
     }
 }
@@ -210,6 +214,9 @@ impl TransportConfig {
         )
         .map_err(|e| e.within("start"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
+        self.malfunction
+            .validate(&self.actions)
+            .map_err(|e| e.within("malfunction"))?;
         check::count("actions.linear_levels", self.actions.linear_levels, 0, 1000)?;
         check::count(
             "actions.angular_levels",

@@ -12,6 +12,7 @@ use super::config::NoiseConfig;
 use super::config::TransportConfig;
 use super::dynamics::Noise;
 use super::dynamics::{RobotState, distance, wrap_angle};
+use super::malfunction::Malfunction;
 use super::reward::{self, RewardTerms};
 use crate::rng::{self, Rng64, Stream};
 use crate::state::{StateError, StateReader, StateWriter};
@@ -187,9 +188,11 @@ pub fn agent_specs(config: &TransportConfig) -> [AgentSpec; 2] {
     ]
 }
 
-/// Checks a joint action and decodes each agent's action into its increment `(a^v, a^w)`.
+/// Checks a joint action and decodes each agent's action into its increment `(a^v, a^w)`, the
+/// one a broken robot performs instead where `malfunction` is on.
 pub fn decode_joint_action(
     config: &TransportConfig,
+    malfunction: &Malfunction,
     actions: &[usize],
 ) -> Result<[Increment; 2], EnvError> {
     if actions.len() != 2 {
@@ -201,11 +204,14 @@ pub fn decode_joint_action(
     let set = config.actions;
     let mut increments = [Increment::default(); 2];
     for (k, &a) in actions.iter().enumerate() {
-        increments[k] = set.decode(a).ok_or(EnvError::InvalidAction {
-            agent: k,
-            action: a,
-            count: set.count(),
-        })?;
+        // A broken robot performs another action than the one chosen (section IV-B).
+        increments[k] = set
+            .decode(malfunction.performed(k, a))
+            .ok_or(EnvError::InvalidAction {
+                agent: k,
+                action: a,
+                count: set.count(),
+            })?;
     }
     Ok(increments)
 }

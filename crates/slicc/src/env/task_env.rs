@@ -21,6 +21,11 @@ pub trait TransportTask: MultiAgentEnv<Info = StepInfo> + Send {
     fn config(&self) -> &TransportConfig;
     /// The two robots' states `[P, I]`, in the policy's space (as observed, before noise).
     fn robots(&self) -> [RobotState; 2];
+    /// Switches the config's `malfunction` on or off; the trainer does so before each
+    /// episode, by episode number.
+    fn set_malfunctioning(&mut self, on: bool);
+    /// Whether the config's `malfunction` is on.
+    fn malfunctioning(&self) -> bool;
     /// Pose `(x, y, θ)` of the carried object, where the simulator has one as a body.
     fn object_pose(&self) -> Option<[f64; 3]> {
         None
@@ -37,6 +42,12 @@ impl TransportTask for TransportEnv {
     }
     fn robots(&self) -> [RobotState; 2] {
         *TransportEnv::robots(self)
+    }
+    fn set_malfunctioning(&mut self, on: bool) {
+        TransportEnv::set_malfunctioning(self, on)
+    }
+    fn malfunctioning(&self) -> bool {
+        TransportEnv::malfunctioning(self)
     }
     fn save_state(&self, w: &mut StateWriter) {
         TransportEnv::save_state(self, w)

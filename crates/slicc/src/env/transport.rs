@@ -4,6 +4,7 @@
 use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
 use super::config::TransportConfig;
 use super::dynamics::{Noise, RobotState};
+use super::malfunction::Malfunction;
 use super::task::{EnvRngs, TaskScorer};
 use crate::error::ConfigError;
 use crate::state::{StateError, StateReader, StateWriter};
@@ -19,6 +20,7 @@ pub struct TransportEnv {
     scorer: TaskScorer,
     done: bool,
     rngs: EnvRngs,
+    malfunction: Malfunction,
 }
 
 impl TransportEnv {
@@ -27,6 +29,7 @@ impl TransportEnv {
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(Self {
+            malfunction: Malfunction::new(&config.malfunction, &config.actions)?,
             agents: super::task::agent_specs(&config),
             config,
             robots: [RobotState::default(); 2],
@@ -49,6 +52,16 @@ impl TransportEnv {
     /// The task's configuration.
     pub fn config(&self) -> &TransportConfig {
         &self.config
+    }
+
+    /// Switches the configured malfunction on or off (the trainer does, by episode).
+    pub fn set_malfunctioning(&mut self, on: bool) {
+        self.malfunction.set_active(on);
+    }
+
+    /// Whether the configured malfunction is on.
+    pub fn malfunctioning(&self) -> bool {
+        self.malfunction.is_active()
     }
 
     /// The two robots' states, `[P, I]`.
@@ -96,7 +109,8 @@ impl MultiAgentEnv for TransportEnv {
         if self.done {
             return Err(EnvError::EpisodeOver);
         }
-        let increments = super::task::decode_joint_action(&self.config, actions)?;
+        let increments =
+            super::task::decode_joint_action(&self.config, &self.malfunction, actions)?;
         let (dt, v_max) = (self.config.dt, self.config.v_max);
         for (k, increment) in increments.iter().enumerate() {
             let noise = self.sample_noise();

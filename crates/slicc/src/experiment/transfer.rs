@@ -104,7 +104,9 @@ pub fn evaluate_target(
     episodes: usize,
     seed: u64,
 ) -> Result<(TransferRow, Vec<TrajectoryStep>), EvalError> {
-    let (report, trajectory) = evaluate(&target.env, learner, episodes, seed)?;
+    // A trained policy meets the target robots as they are after all training: a malfunction
+    // the target's config names is on.
+    let (report, trajectory) = evaluate(&target.env, learner, episodes, seed, usize::MAX)?;
     let (success_low, success_high) = wilson_interval(report.successes, report.episodes);
     let env = &target.env;
     let (robot, scaling) = match env.simulator {

@@ -60,15 +60,18 @@ pub const TRAJECTORY_HEADER: &str = "t,time,x_p,y_p,theta_p,v_p,x_i,y_i,theta_i,
 action_p_name,action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error,object_x,object_y,object_theta";
 
 /// Runs `episodes` greedy episodes with environment randomness from `seed`'s evaluation
-/// stream, recording the first episode's trajectory.
+/// stream, recording the first episode's trajectory. The robots are as they are after
+/// `trained` training episodes: broken if `env_config.malfunction` has started by then.
 pub fn evaluate(
     env_config: &TransportConfig,
     learner: &mut dyn Learner,
     episodes: usize,
     seed: u64,
+    trained: usize,
 ) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
     let eval_seed = rand::Rng::next_u64(&mut rng::stream(seed, Stream::Evaluation));
     let mut env = crate::env::build_task(env_config, eval_seed)?;
+    env.set_malfunctioning(env_config.malfunction.active_after(trained));
     let mut runner = EpisodeRunner::new(env.as_ref());
     let prototype: RewardPrototype = env_config.reward;
     let dt = env_config.dt;

@@ -64,6 +64,8 @@ impl Trainer {
     /// Runs the next training episode.
     pub fn train_episode(&mut self) -> Result<EpisodeRecord, EpisodeError> {
         let epsilon = self.config.explore.epsilon(self.episode);
+        let broken = self.config.env.malfunction.active_after(self.episode);
+        self.env.set_malfunctioning(broken);
         let s = self.runner.run(
             self.env.as_mut(),
             self.learner.as_mut(),
@@ -114,6 +116,7 @@ impl Trainer {
             self.learner.as_mut(),
             episodes,
             self.config.seed,
+            self.episode,
         )?;
         Ok(report)
     }
