@@ -16,7 +16,7 @@ use slicc::train::RunConfig;
 use crate::CliResult;
 
 /// The paper's configs, built in so `slicc experiment paper` runs from any directory.
-const PAPER: [(&str, &str); 4] = [
+pub(crate) const PAPER: [(&str, &str); 4] = [
     (
         "slicc-rp-alpha",
         include_str!("../../../configs/paper/slicc-rp-alpha.toml"),
@@ -48,6 +48,12 @@ enum Experiment {
     /// centralized Q-learning and independent DQN, over several seeds; then the report.
     /// Finished runs are skipped and partial ones resumed, so re-running continues.
     Paper(PaperArgs),
+    /// A robot breaks half-way through training (paper section IV-B, claimed there without a
+    /// measurement): SLiCC, centralized Q-learning and independent DQN, over several seeds,
+    /// each scored by its reward drop and the episodes it takes to win back its pre-failure
+    /// reward. By default the introspective robot's turns are swapped (`w+k` turns as `w-k`).
+    /// Finished runs are skipped and partial ones resumed, so re-running continues.
+    Malfunction(crate::malfunction_cmd::MalfunctionArgs),
 }
 
 #[derive(Debug, Args)]
@@ -99,7 +105,7 @@ enum SweepAction {
     },
 }
 
-fn bar(total: u64, quiet: bool) -> ProgressBar {
+pub(crate) fn bar(total: u64, quiet: bool) -> ProgressBar {
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -117,7 +123,10 @@ fn bar(total: u64, quiet: bool) -> ProgressBar {
 }
 
 pub fn run_experiment(a: ExperimentArgs) -> CliResult {
-    let Experiment::Paper(p) = a.which;
+    let p = match a.which {
+        Experiment::Paper(p) => p,
+        Experiment::Malfunction(m) => return crate::malfunction_cmd::run(m),
+    };
     let mut configs = Vec::new();
     for (name, text) in PAPER {
         let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
@@ -128,12 +137,38 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
     }
     let seeds: Vec<u64> = (0..p.seeds).collect();
     let sweep = Sweep::grid(&p.out, configs, &seeds, Some(p.episodes))?;
-    let jobs = p.jobs.unwrap_or_else(|| {
+    let what = format!(
+        "{} runs ({} algorithms x {} seeds, {} episodes each)",
+        sweep.runs.len(),
+        PAPER.len(),
+        p.seeds,
+        p.episodes,
+    );
+    execute_with_progress(&sweep, p.jobs, p.quiet, &what, &p.out)?;
+    let path = crate::report_cmd::write_report(
+        std::slice::from_ref(&p.out),
+        &p.out.join("report"),
+        ReportConfig::default(),
+    )?;
+    println!("report: {}", path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Executes every run of `sweep` on `jobs` threads (default: the cores) behind one progress
+/// bar, then prints how each run stood; an error if any failed (re-running resumes them).
+pub(crate) fn execute_with_progress(
+    sweep: &Sweep,
+    jobs: Option<usize>,
+    quiet: bool,
+    what: &str,
+    out: &std::path::Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let jobs = jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
     });
-    let progress = bar(sweep.total_episodes(), p.quiet);
+    let progress = bar(sweep.total_episodes(), quiet);
     // Count episodes already done so the bar starts where the experiment stands.
     for r in &sweep.runs {
         let done = std::fs::read_to_string(r.out.join("metrics.csv"))
@@ -143,15 +178,8 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
     }
     let steps = AtomicU64::new(0);
     let started = std::time::Instant::now();
-    progress.println(format!(
-        "{} runs ({} algorithms x {} seeds, {} episodes each) on {jobs} threads into {}",
-        sweep.runs.len(),
-        PAPER.len(),
-        p.seeds,
-        p.episodes,
-        p.out.display()
-    ));
-    let results = execute(&sweep, jobs, &|_, rec| {
+    progress.println(format!("{what} on {jobs} threads into {}", out.display()));
+    let results = execute(sweep, jobs, &|_, rec| {
         progress.inc(1);
         let s = steps.fetch_add(rec.length as u64, Ordering::Relaxed) + rec.length as u64;
         progress.set_message(format!(
@@ -181,13 +209,7 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
         )
         .into());
     }
-    let path = crate::report_cmd::write_report(
-        std::slice::from_ref(&p.out),
-        &p.out.join("report"),
-        ReportConfig::default(),
-    )?;
-    println!("report: {}", path.display());
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 pub fn run_sweep(a: SweepArgs) -> CliResult {

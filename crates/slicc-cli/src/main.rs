@@ -6,6 +6,7 @@ mod config_cmd;
 mod eval_cmd;
 mod experiment_cmd;
 mod inspect_cmd;
+mod malfunction_cmd;
 mod plots;
 mod render_cmd;
 mod report_cmd;

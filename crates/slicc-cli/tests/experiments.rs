@@ -187,3 +187,89 @@ fn report_numbers_match_hand_made_metrics() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_malfunction_experiment_breaks_the_robot_at_the_episode_and_reports_the_recovery() {
+    let dir = scratch("malfunction");
+    let mut args = vec![
+        "experiment",
+        "malfunction",
+        "--seeds",
+        "2",
+        "--episodes",
+        "12",
+        "--after",
+        "6",
+        "--window",
+        "3",
+        "--controls",
+        "--out",
+        "exp",
+        "-q",
+    ];
+    for s in [
+        "learn.hidden=32",
+        "env.episode.max_steps=30",
+        "env.episode.success_min_steps=20",
+    ] {
+        args.extend(["--set", s]);
+    }
+    let report = ok(&args, &dir);
+    for row in [
+        "| slicc-rp-alpha | 2 |",
+        "| centralized | 2 |",
+        "| independent | 2 |",
+    ] {
+        assert!(report.contains(row), "{report}");
+    }
+    assert!(
+        report.contains("SLiCC adapts faster than centralized"),
+        "{report}"
+    );
+    let exp = dir.join("exp");
+    let config = std::fs::read_to_string(exp.join("slicc-rp-alpha/seed0/config.toml")).unwrap();
+    assert!(config.contains("after_episode = 6") && config.contains("\"w+1\" = \"w-1\""));
+    let healthy =
+        std::fs::read_to_string(exp.join("slicc-rp-alpha-healthy/seed0/config.toml")).unwrap();
+    assert!(!healthy.contains("\"w+1\""), "the control is healthy: {healthy}");
+    // The same seed with and without the malfunction: identical until episode 6, not after
+    // (ε is still near 1, so the random policy turns, and I's turns now go the other way).
+    let rows = |p: &str| -> Vec<String> {
+        let t = std::fs::read_to_string(exp.join(p).join("metrics.csv")).unwrap();
+        t.lines().skip(1).map(|l| l.to_owned()).collect()
+    };
+    let (broken, control) = (
+        rows("slicc-rp-alpha/seed0"),
+        rows("slicc-rp-alpha-healthy/seed0"),
+    );
+    assert_eq!(broken[..6], control[..6]);
+    assert_ne!(broken[6..], control[6..]);
+    assert!(exp.join("report/malfunction.md").exists());
+    let svg = std::fs::read_to_string(exp.join("report/malfunction-reward.svg")).unwrap();
+    assert!(svg.contains("centralized-healthy"));
+
+    // Bad input is named, with what to do.
+    let out = slicc(
+        &["experiment", "malfunction", "--after", "2", "--window", "3"],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--window 3"), "{err}");
+    let out = slicc(
+        &[
+            "experiment",
+            "malfunction",
+            "--remap",
+            "w+3=none",
+            "--out",
+            "x",
+        ],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("\"w+3\"") && err.contains("w+2"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -51,8 +51,10 @@ fn a_broken_introspective_robot_turns_right_when_it_chooses_left() {
 }
 
 fn trainer(malfunction: Option<usize>) -> Trainer {
-    let mut c = RunConfig::default();
-    c.episodes = 8;
+    let mut c = RunConfig {
+        episodes: 8,
+        ..RunConfig::default()
+    };
     c.learn.hidden = 16;
     c.env.episode.max_steps = 40;
     if let Some(after) = malfunction {

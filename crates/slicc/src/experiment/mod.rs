@@ -1,6 +1,8 @@
 //! Experiments: grids of runs (configs x seeds) that any scheduler can execute one index at a
-//! time, and the aggregation of finished runs into the paper's comparisons (section V-C).
+//! time, the aggregation of finished runs into the paper's comparisons (section V-C), and the
+//! measurements of what the paper claims without showing (a malfunction, section IV-B).
 
+pub mod malfunction;
 pub mod report;
 pub mod stats;
 pub mod sweep;

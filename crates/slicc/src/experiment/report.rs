@@ -255,7 +255,8 @@ impl Default for ReportConfig {
     }
 }
 
-fn estimate(samples: &[f64], resamples: usize, rng: &mut crate::rng::Rng64) -> Estimate {
+/// The mean of `samples` with its percentile-bootstrap 95% interval.
+pub(crate) fn estimate(samples: &[f64], resamples: usize, rng: &mut crate::rng::Rng64) -> Estimate {
     let (lo, hi) = bootstrap_ci(samples, resamples, rng);
     Estimate {
         mean: mean(samples),

@@ -1,0 +1,195 @@
+//! `slicc experiment malfunction`: a robot breaks half-way through training (paper section
+//! IV-B); each learner's reward drop and recovery, over seeds, with a report and figures.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use slicc::env::{MalfunctionConfig, Robot};
+use slicc::experiment::malfunction;
+use slicc::experiment::report::{self, ReportConfig};
+use slicc::train::RunConfig;
+
+use crate::CliResult;
+use crate::experiment_cmd::{PAPER, execute_with_progress};
+use crate::plots::{Curve, figure};
+
+/// The learners compared: SLiCC with RP_alpha (whose `r^P + r^I` is the centralized `r^g`),
+/// centralized Q-learning and independent DQN. RP_beta is left out: it learns to drop the
+/// object early (docs/results/paper), so it has no level to fall from.
+const LEARNERS: [&str; 3] = ["slicc-rp-alpha", "centralized", "independent"];
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum RobotArg {
+    /// I, the robot that observes only itself.
+    Introspective,
+    /// P, the robot that observes both.
+    Prosocial,
+}
+
+#[derive(Debug, Args)]
+pub struct MalfunctionArgs {
+    /// Seeds per algorithm (0, 1, ..., N-1).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Training episodes per run, healthy and broken together.
+    #[arg(long, default_value_t = 3000)]
+    episodes: usize,
+    /// Healthy episodes before the robot breaks.
+    #[arg(long, default_value_t = 1500)]
+    after: usize,
+    /// The robot that breaks.
+    #[arg(long, value_enum, default_value_t = RobotArg::Introspective)]
+    robot: RobotArg,
+    /// What breaks: a chosen action and the one the robot now performs, by name (`none`,
+    /// `v-2` ... `v+2`, `w-2` ... `w+2`); repeatable [default: the turns swapped, w+1=w-1,
+    /// w-1=w+1, w+2=w-2, w-2=w+2].
+    #[arg(long, value_name = "FROM=TO")]
+    remap: Vec<String>,
+    /// Also run every algorithm without the malfunction (`<name>-healthy`), for the figures.
+    #[arg(long)]
+    controls: bool,
+    /// Window (episodes) of the before/drop/recovery means and of the curves.
+    #[arg(long, default_value_t = 100)]
+    window: usize,
+    /// Runs in parallel [default: the number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output root: <out>/<algorithm>/seed<k>/, report in <out>/report/.
+    #[arg(long, default_value = "runs/malfunction")]
+    out: PathBuf,
+    /// Override a field of every config, e.g. `--set learn.hidden=256` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(a: MalfunctionArgs) -> CliResult {
+    if a.window == 0 || a.after < a.window || a.episodes < a.after + a.window {
+        return Err(format!(
+            "--after {} and --episodes {} must leave at least --window {} episodes on each \
+             side of the failure (e.g. --after 1500 --episodes 3000 --window 100)",
+            a.after, a.episodes, a.window
+        )
+        .into());
+    }
+    let mut configs = Vec::new();
+    for (name, text) in PAPER.iter().filter(|(n, _)| LEARNERS.contains(n)) {
+        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
+        for s in &a.set {
+            c = c.with_override(s)?;
+        }
+        configs.push(((*name).to_owned(), c));
+    }
+    let robot = match a.robot {
+        RobotArg::Introspective => Robot::Introspective,
+        RobotArg::Prosocial => Robot::Prosocial,
+    };
+    let actions = configs[0].1.env.actions;
+    let mut broken = MalfunctionConfig::swapped_turns(robot, a.after, &actions);
+    if !a.remap.is_empty() {
+        broken.remap.clear();
+        for r in &a.remap {
+            let (from, to) = r
+                .split_once('=')
+                .ok_or_else(|| format!("--remap {r}: expected FROM=TO, e.g. --remap w+1=w-1"))?;
+            broken.remap.insert(from.trim().into(), to.trim().into());
+        }
+    }
+    broken
+        .validate(&actions)
+        .map_err(|e| format!("--remap: {}", e.within("env.malfunction")))?;
+    let seeds: Vec<u64> = (0..a.seeds).collect();
+    let sweep = malfunction::sweep(&a.out, configs, &seeds, a.episodes, &broken, a.controls)?;
+    let what = format!(
+        "{} runs ({} algorithms{} x {} seeds, {} episodes, broken after {})",
+        sweep.runs.len(),
+        LEARNERS.len(),
+        if a.controls {
+            " with healthy controls"
+        } else {
+            ""
+        },
+        a.seeds,
+        a.episodes,
+        a.after
+    );
+    execute_with_progress(&sweep, a.jobs, a.quiet, &what, &a.out)?;
+    let path = write_report(&a.out, &a.out.join("report"), a.window)?;
+    print!("{}", std::fs::read_to_string(&path)?);
+    eprintln!("report: {} (figures beside it)", path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Scores the runs under `root` and writes `malfunction.md` and its figures into `out`.
+pub fn write_report(
+    root: &Path,
+    out: &Path,
+    window: usize,
+) -> Result<PathBuf, Box<dyn std::error::Error>> {
+    let dirs = report::find_runs(&[root.to_path_buf()]);
+    let data = dirs
+        .iter()
+        .map(|d| report::load_run(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let resamples = 1000;
+    let groups = malfunction::summarize(&data, window, resamples);
+    if groups.is_empty() {
+        return Err(format!("no finished malfunction runs under {}", root.display()).into());
+    }
+    let after = groups[0].malfunction.after_episode as f64;
+    let curves = report::summarize(&data, ReportConfig { window, resamples });
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    // One colour per algorithm; its healthy control is the same colour, dashed.
+    let base = |label: &str| label.trim_end_matches("-healthy").to_owned();
+    let mut names: Vec<String> = curves.iter().map(|g| base(&g.label)).collect();
+    names.dedup();
+    let plot = |band: fn(&report::GroupSummary) -> &slicc::experiment::stats::Band| {
+        curves
+            .iter()
+            .map(|g| Curve {
+                label: g.label.clone(),
+                x: (1..=band(g).mean.len()).map(|e| e as f64 - after).collect(),
+                band: band(g),
+                color: names.iter().position(|n| *n == base(&g.label)).unwrap_or(0),
+                dashed: g.label.ends_with("-healthy"),
+            })
+            .collect::<Vec<_>>()
+    };
+    figure(
+        out,
+        "malfunction-reward",
+        &format!("Episode reward around the malfunction at 0 ({window}-episode moving average)"),
+        "episode reward (r^P + r^I, or r^g)",
+        None,
+        &plot(|g| &g.reward),
+    )?;
+    figure(
+        out,
+        "malfunction-success",
+        &format!("Success ratio around the malfunction at 0 ({window}-episode moving average)"),
+        "success ratio (training)",
+        Some((-0.02, 1.02)),
+        &plot(|g| &g.success),
+    )?;
+    let md = malfunction::markdown(
+        &groups,
+        window,
+        &[
+            (
+                "Episode reward around the malfunction",
+                "malfunction-reward.svg",
+            ),
+            (
+                "Success ratio around the malfunction",
+                "malfunction-success.svg",
+            ),
+        ],
+    );
+    let path = out.join("malfunction.md");
+    slicc::fsio::write_atomic(&path, md.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
