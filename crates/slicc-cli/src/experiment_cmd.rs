@@ -54,6 +54,12 @@ enum Experiment {
     /// reward. By default the introspective robot's turns are swapped (`w+k` turns as `w-k`).
     /// Finished runs are skipped and partial ones resumed, so re-running continues.
     Malfunction(crate::malfunction_cmd::MalfunctionArgs),
+    /// One-way communication (paper section IV-A): trained SLiCC runs evaluated greedily as
+    /// two robots joined by one link from I to P that drops each message with a given
+    /// probability (P then acts on the last message it heard). Prints success, reward and the
+    /// bytes sent each way per loss rate, and checks that a perfect link gives exactly the
+    /// joint policy's evaluation.
+    Communication(crate::communication_cmd::CommunicationArgs),
 }
 
 #[derive(Debug, Args)]
@@ -126,6 +132,7 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
     let p = match a.which {
         Experiment::Paper(p) => p,
         Experiment::Malfunction(m) => return crate::malfunction_cmd::run(m),
+        Experiment::Communication(c) => return crate::communication_cmd::run(c),
     };
     let mut configs = Vec::new();
     for (name, text) in PAPER {

@@ -231,7 +231,10 @@ fn a_malfunction_experiment_breaks_the_robot_at_the_episode_and_reports_the_reco
     assert!(config.contains("after_episode = 6") && config.contains("\"w+1\" = \"w-1\""));
     let healthy =
         std::fs::read_to_string(exp.join("slicc-rp-alpha-healthy/seed0/config.toml")).unwrap();
-    assert!(!healthy.contains("\"w+1\""), "the control is healthy: {healthy}");
+    assert!(
+        !healthy.contains("\"w+1\""),
+        "the control is healthy: {healthy}"
+    );
     // The same seed with and without the malfunction: identical until episode 6, not after
     // (ε is still near 1, so the random policy turns, and I's turns now go the other way).
     let rows = |p: &str| -> Vec<String> {
@@ -271,5 +274,65 @@ fn a_malfunction_experiment_breaks_the_robot_at_the_episode_and_reports_the_reco
         !out.status.success() && err.contains("\"w+3\"") && err.contains("w+2"),
         "{err}"
     );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_trained_slicc_run_evaluated_over_a_one_way_link_matches_the_joint_policy_without_loss() {
+    let dir = scratch("oneway");
+    let r = root();
+    for (config, out) in [
+        ("configs/paper/slicc-rp-alpha.toml", "slicc"),
+        ("configs/paper/centralized.toml", "central"),
+    ] {
+        let config = r.join(config).display().to_string();
+        ok(
+            &[
+                "train",
+                "--config",
+                &config,
+                "--out",
+                out,
+                "--episodes",
+                "6",
+                "-q",
+                "--set",
+                "learn.hidden=32",
+                "--set",
+                "env.episode.max_steps=40",
+            ],
+            &dir,
+        );
+    }
+    let table = ok(
+        &[
+            "experiment",
+            "communication",
+            "slicc",
+            "--episodes",
+            "5",
+            "--loss",
+            "0,1",
+            "--out",
+            "oneway.md",
+        ],
+        &dir,
+    );
+    assert!(table.contains("give exactly this"), "{table}");
+    assert!(
+        table.contains("| 1.00 | 5 |") && table.contains("| 0 of "),
+        "{table}"
+    );
+    assert!(
+        table.contains("| 17 | 0 |"),
+        "17 bytes I->P per step, none back: {table}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("oneway.md")).unwrap(),
+        table
+    );
+    let out = slicc(&["experiment", "communication", "central"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("SLiCC's"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }

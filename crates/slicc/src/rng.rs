@@ -28,6 +28,8 @@ pub enum Stream {
     NetworkInit = 4,
     /// Greedy evaluation episodes (their own initial states and noise).
     Evaluation = 5,
+    /// Which messages a lossy link drops (`experiment::communication`).
+    Link = 6,
 }
 
 /// The generator for `stream` of a run seeded with `seed`.

@@ -1,7 +1,9 @@
 //! Experiments: grids of runs (configs x seeds) that any scheduler can execute one index at a
 //! time, the aggregation of finished runs into the paper's comparisons (section V-C), and the
-//! measurements of what the paper claims without showing (a malfunction, section IV-B).
+//! measurements of what the paper claims without showing (a malfunction, section IV-B; one-way
+//! communication, section IV-A).
 
+pub mod communication;
 pub mod malfunction;
 pub mod report;
 pub mod stats;

@@ -7,6 +7,7 @@ pub mod config;
 pub mod experience;
 pub mod independent;
 pub mod learner;
+pub mod one_way;
 pub mod qnet;
 pub mod replay;
 pub mod slicc;
