@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::Args;
 use slicc::experiment::communication::{OneWayReport, evaluate_one_way, markdown};
 use slicc::train::eval::evaluate;
-use slicc::train::run::load_trained;
+use slicc::train::run::{load_trained, trained_episodes};
 
 use crate::CliResult;
 
@@ -30,61 +30,71 @@ pub struct CommunicationArgs {
     out: Option<PathBuf>,
 }
 
+/// More greedy episodes than this are refused (a typo, not an experiment).
+const MAX_EPISODES: usize = 10_000_000;
+
 pub fn run(a: CommunicationArgs) -> CliResult {
-    if a.episodes == 0 {
-        return Err("--episodes must be at least 1".into());
+    if a.episodes == 0 || a.episodes > MAX_EPISODES {
+        return Err(format!("--episodes {}: allowed is 1 to {MAX_EPISODES}", a.episodes).into());
+    }
+    if let Some(bad) = a.loss.iter().find(|l| !(0.0..=1.0).contains(*l)) {
+        return Err(format!(
+            "--loss {bad}: a loss rate is a probability, allowed is 0 to 1 (e.g. --loss 0,0.1,0.5)"
+        )
+        .into());
     }
     let mut text = String::new();
     for dir in &a.runs {
         let (config, mut learner) = load_trained(dir)?;
+        let trained = trained_episodes(dir, &config)?;
         let seed = a.seed.unwrap_or(config.seed);
-        let (joint, _) = evaluate(
-            &config.env,
-            learner.as_mut(),
-            a.episodes,
-            seed,
-            config.episodes,
-        )?;
+        let (joint, _) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;
+        let apart = |loss: f64| {
+            evaluate_one_way(
+                &config.env,
+                learner.as_ref(),
+                a.episodes,
+                seed,
+                trained,
+                loss,
+            )
+            .map_err(|e| format!("{}: {e}", dir.display()))
+        };
+        // The check: with a perfect link the robots apart are the joint policy, bit for bit.
+        let perfect = apart(0.0)?;
+        if perfect.successes != joint.successes
+            || perfect.reward_mean.to_bits() != joint.reward_mean.to_bits()
+            || perfect.length_mean.to_bits() != joint.length_mean.to_bits()
+        {
+            return Err(format!(
+                "{}: the robots apart over a perfect link differ from the joint policy \
+                 (success {} vs {}, reward {} vs {}): a bug, please report it",
+                dir.display(),
+                perfect.successes,
+                joint.successes,
+                perfect.reward_mean,
+                joint.reward_mean
+            )
+            .into());
+        }
         let mut reports: Vec<OneWayReport> = Vec::new();
         for &loss in &a.loss {
-            reports.push(
-                evaluate_one_way(
-                    &config.env,
-                    learner.as_ref(),
-                    a.episodes,
-                    seed,
-                    config.episodes,
-                    loss,
-                )
-                .map_err(|e| format!("{}: {e}", dir.display()))?,
-            );
+            reports.push(if loss == 0.0 {
+                perfect.clone()
+            } else {
+                apart(loss)?
+            });
         }
-        let same = reports.iter().find(|r| r.loss == 0.0).map(|r| {
-            r.successes == joint.successes && r.reward_mean.to_bits() == joint.reward_mean.to_bits()
-        });
         text.push_str(&format!(
-            "## {} (evaluation seed {seed})\n\nJoint policy (both robots in one process): \
-             success {:.3}, reward {:.2} ± {:.2}.{}\n\n{}\n",
+            "## {} (evaluation seed {seed}, weights after {trained} episodes)\n\nJoint policy \
+             (both robots in one process): success {:.3}, reward {:.2} ± {:.2}. With a perfect \
+             link the robots apart give exactly this (checked).\n\n{}\n",
             dir.display(),
             joint.success_ratio,
             joint.reward_mean,
             joint.reward_ci95,
-            match same {
-                Some(true) => " With a perfect link the robots apart give exactly this.",
-                Some(false) => " WARNING: with a perfect link the robots apart differ from it.",
-                None => "",
-            },
             markdown(&reports)
         ));
-        if same == Some(false) {
-            print!("{text}");
-            return Err(format!(
-                "{}: the one-way execution with no loss differs from the joint policy (a bug: \
-                 please report it)",
-                dir.display()
-            )
-            .into());
-        }
     }
     print!("{text}");
     if let Some(path) = &a.out {

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use slicc::train::eval::{evaluate, trajectory_csv};
-use slicc::train::run::load_trained;
+use slicc::train::run::{load_trained, trained_episodes};
 
 use crate::CliResult;
 
@@ -31,19 +31,14 @@ pub struct EvalArgs {
 }
 
 pub fn run(a: EvalArgs) -> CliResult {
-    if a.episodes == 0 {
-        return Err("--episodes must be at least 1".into());
+    if a.episodes == 0 || a.episodes > 10_000_000 {
+        return Err(format!("--episodes {}: allowed is 1 to 10000000", a.episodes).into());
     }
     let (config, mut learner) = load_trained(&a.run)?;
     let seed = a.seed.unwrap_or(config.seed);
-    // The weights are the finished run's, so the robots are as they are after all of it.
-    let (report, trajectory) = evaluate(
-        &config.env,
-        learner.as_mut(),
-        a.episodes,
-        seed,
-        config.episodes,
-    )?;
+    // The robots as they were when these weights were saved (a malfunction may have begun).
+    let trained = trained_episodes(&a.run, &config)?;
+    let (report, trajectory) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;
     if let Some(path) = &a.trajectory {
         let text = trajectory_csv(&trajectory, &config.env.actions);
         slicc::fsio::write_atomic(path, text.as_bytes())

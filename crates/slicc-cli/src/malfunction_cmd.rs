@@ -67,7 +67,26 @@ pub struct MalfunctionArgs {
 }
 
 pub fn run(a: MalfunctionArgs) -> CliResult {
-    if a.window == 0 || a.after < a.window || a.episodes < a.after + a.window {
+    if a.seeds == 0 {
+        return Err("--seeds must be at least 1 (5 or more to decide the verdict)".into());
+    }
+    if let Some(s) = a
+        .set
+        .iter()
+        .find(|s| s.trim_start().starts_with("env.malfunction"))
+    {
+        return Err(format!(
+            "--set {s}: the experiment sets env.malfunction itself; use --after, --robot and \
+             --remap"
+        )
+        .into());
+    }
+    if a.window == 0
+        || a.after < a.window
+        || a.after
+            .checked_add(a.window)
+            .is_none_or(|end| a.episodes < end)
+    {
         return Err(format!(
             "--after {} and --episodes {} must leave at least --window {} episodes on each \
              side of the failure (e.g. --after 1500 --episodes 3000 --window 100)",
@@ -117,19 +136,20 @@ pub fn run(a: MalfunctionArgs) -> CliResult {
         a.after
     );
     execute_with_progress(&sweep, a.jobs, a.quiet, &what, &a.out)?;
-    let path = write_report(&a.out, &a.out.join("report"), a.window)?;
+    // Only this sweep's runs: others under --out (an earlier --seeds 10) would skew it.
+    let dirs: Vec<PathBuf> = sweep.runs.iter().map(|r| r.out.clone()).collect();
+    let path = write_report(&dirs, &a.out.join("report"), a.window)?;
     print!("{}", std::fs::read_to_string(&path)?);
     eprintln!("report: {} (figures beside it)", path.display());
     Ok(ExitCode::SUCCESS)
 }
 
-/// Scores the runs under `root` and writes `malfunction.md` and its figures into `out`.
+/// Scores the run directories `dirs` and writes `malfunction.md` and its figures into `out`.
 pub fn write_report(
-    root: &Path,
+    dirs: &[PathBuf],
     out: &Path,
     window: usize,
 ) -> Result<PathBuf, Box<dyn std::error::Error>> {
-    let dirs = report::find_runs(&[root.to_path_buf()]);
     let data = dirs
         .iter()
         .map(|d| report::load_run(d))
@@ -137,7 +157,7 @@ pub fn write_report(
     let resamples = 1000;
     let groups = malfunction::summarize(&data, window, resamples);
     if groups.is_empty() {
-        return Err(format!("no finished malfunction runs under {}", root.display()).into());
+        return Err("none of the runs had enough episodes on both sides of the failure".into());
     }
     let after = groups[0].malfunction.after_episode as f64;
     let curves = report::summarize(&data, ReportConfig { window, resamples });

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use slicc::experiment::transfer::{self, TransferRow};
 use slicc::fsio::write_atomic;
 use slicc::train::eval::trajectory_csv;
-use slicc::train::run::load_trained;
+use slicc::train::run::{load_trained, trained_episodes};
 
 use crate::CliResult;
 
@@ -155,6 +155,7 @@ fn transfer_one(
     bar: &ProgressBar,
 ) -> Result<(Vec<TransferRow>, String), Box<dyn std::error::Error>> {
     let (config, mut learner) = load_trained(run_dir)?;
+    let trained = trained_episodes(run_dir, &config)?;
     let seed = a.seed.unwrap_or(config.seed);
     let mut varied = config.clone();
     for expr in &a.set {
@@ -179,8 +180,14 @@ fn transfer_one(
     let mut rows: Vec<TransferRow> = Vec::new();
     for target in &targets {
         bar.set_message(format!("{}: {}", run_dir.display(), target.name));
-        let (row, trajectory) =
-            transfer::evaluate_target(target, &config.env, learner.as_mut(), a.episodes, seed)?;
+        let (row, trajectory) = transfer::evaluate_target(
+            target,
+            &config.env,
+            learner.as_mut(),
+            a.episodes,
+            seed,
+            trained,
+        )?;
         let text = trajectory_csv(&trajectory, &config.env.actions);
         let path = out.join(format!("trajectory-{}.csv", target.name));
         write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;

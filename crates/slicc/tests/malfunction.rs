@@ -121,3 +121,34 @@ fn a_greedy_evaluation_meets_the_robot_as_it_is_after_the_trained_episodes() {
         "healthy after 9: v = {v}, chose {chosen}"
     );
 }
+
+#[test]
+fn the_weights_file_records_the_episodes_behind_it() {
+    // So `slicc eval` of a run stopped early meets the robots as they were then, not as they
+    // are at the end of the configured run.
+    use slicc::train::Run;
+    use slicc::train::run::{files, save_weights, trained_episodes};
+    let dir = std::env::temp_dir().join(format!("slicc-weights-episodes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut c = trainer(Some(2)).config().clone();
+    c.output.checkpoint_every = 2;
+    c.output.tensorboard = false;
+    let mut run = Run::create(&dir, c.clone(), false).unwrap();
+    for _ in 0..3 {
+        run.train_episode().unwrap();
+    }
+    assert_eq!(
+        trained_episodes(&dir, &c).unwrap(),
+        2,
+        "the checkpoint after episode 2"
+    );
+    // A file from before the count was recorded counts as the whole run.
+    let mut nets = std::collections::HashMap::new();
+    nets.insert("slicc".to_owned(), "{\"learner\":\"slicc\"}".to_owned());
+    let learner = run.trainer().learner();
+    slicc::nn::safetensors_io::save(&dir.join(files::WEIGHTS), &learner.networks(), nets).unwrap();
+    assert_eq!(trained_episodes(&dir, &c).unwrap(), c.episodes);
+    save_weights(&dir.join(files::WEIGHTS), learner, 3).unwrap();
+    assert_eq!(trained_episodes(&dir, &c).unwrap(), 3);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -214,9 +214,6 @@ impl TransportConfig {
         )
         .map_err(|e| e.within("start"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
-        self.malfunction
-            .validate(&self.actions)
-            .map_err(|e| e.within("malfunction"))?;
         check::count("actions.linear_levels", self.actions.linear_levels, 0, 1000)?;
         check::count(
             "actions.angular_levels",
@@ -224,6 +221,10 @@ impl TransportConfig {
             0,
             1000,
         )?;
+        // After the action counts are known to be sane: it names every action.
+        self.malfunction
+            .validate(&self.actions)
+            .map_err(|e| e.within("malfunction"))?;
         check::within("v", self.target.v, -self.v_max, self.v_max)
             .map_err(|e| e.within("target"))?;
         check::finite("theta", self.target.theta).map_err(|e| e.within("target"))?;

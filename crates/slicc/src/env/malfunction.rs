@@ -101,8 +101,11 @@ impl MalfunctionConfig {
         Ok(table)
     }
 
-    /// Checks the action names against `actions`.
+    /// Checks the action names against `actions` (nothing to check without a malfunction).
     pub fn validate(&self, actions: &ActionSet) -> Result<(), ConfigError> {
+        if self.is_none() {
+            return Ok(());
+        }
         self.table(actions).map(|_| ())
     }
 }

@@ -8,13 +8,17 @@
 //! - **before**: mean reward of episodes `A-w+1..=A`;
 //! - **drop**: mean reward of the first `w` broken episodes minus `before`;
 //! - **recovery**: the fewest broken episodes `k >= w` after which the mean of the last `w`
-//!   episodes is back at `before` (`None`: not within the run).
+//!   episodes is back at `before` (`None`: not within the run);
+//! - **recovery to the control**, when the same config and seed also ran healthy: the fewest
+//!   `k >= w` after which the broken run's last `w` episodes average at least the healthy
+//!   run's same `w` episodes. Unlike `before`, this allows for the learning a healthy run
+//!   would have done meanwhile.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::report::{Estimate, RunData, Verdict, estimate};
-use super::stats::{bootstrap_difference_ci, mean};
+use super::stats::mean;
 use super::sweep::Sweep;
 use crate::env::{MalfunctionConfig, Robot};
 use crate::learn::LearnerKind;
@@ -30,6 +34,9 @@ pub struct RunRecovery {
     pub drop: f64,
     /// Broken episodes until the trailing `w`-episode mean is back at `before`.
     pub recovered_after: Option<usize>,
+    /// Broken episodes until the trailing mean reaches the healthy control's over the same
+    /// episodes (`None` without a control or if never; see [`GroupRecovery::controlled`]).
+    pub recovered_to_control: Option<usize>,
     /// Mean reward of the run's last `w` episodes.
     pub last: f64,
     /// Success ratio of the `w` episodes before the failure.
@@ -47,7 +54,7 @@ pub fn recovery(
     window: usize,
 ) -> Option<RunRecovery> {
     let (a, w, n) = (after_episode, window, reward.len().min(success.len()));
-    if w == 0 || a < w || n < a + w {
+    if w == 0 || a < w || a.checked_add(w).is_none_or(|end| n < end) {
         return None;
     }
     let before = mean(&reward[a - w..a]);
@@ -68,10 +75,38 @@ pub fn recovery(
         before,
         drop: first - before,
         recovered_after,
+        recovered_to_control: None,
         last: mean(&reward[n - w..n]),
         success_before: mean(&success[a - w..a]),
         success_last: mean(&success[n - w..n]),
     })
+}
+
+/// The fewest broken episodes `k >= window` after which the mean of `reward`'s last `window`
+/// episodes is at least `control`'s over the same episodes (the runs are the same config and
+/// seed, healthy in `control`); `None` if never within both runs.
+pub fn recovery_to_control(
+    reward: &[f64],
+    control: &[f64],
+    after_episode: usize,
+    window: usize,
+) -> Option<usize> {
+    let (a, w, n) = (after_episode, window, reward.len().min(control.len()));
+    if w == 0 || a.checked_add(w).is_none_or(|end| n < end) {
+        return None;
+    }
+    // Running sums of the difference over the window.
+    let mut gap: f64 = (a..a + w).map(|e| reward[e] - control[e]).sum();
+    for k in w..=n - a {
+        if k > w {
+            let (enter, leave) = (a + k - 1, a + k - 1 - w);
+            gap += (reward[enter] - control[enter]) - (reward[leave] - control[leave]);
+        }
+        if gap >= 0.0 {
+            return Some(k);
+        }
+    }
+    None
 }
 
 /// One learner's recovery over its seeds.
@@ -87,6 +122,8 @@ pub struct GroupRecovery {
     pub runs: Vec<(u64, RunRecovery)>,
     /// Broken episodes each run had (the censoring point of `recovered_after`).
     pub broken_episodes: usize,
+    /// Every run had its healthy control, so `recovered_to_control` is measured.
+    pub controlled: bool,
     /// Mean `before` with its 95% interval.
     pub before: Estimate,
     /// Mean `drop` with its 95% interval.
@@ -96,55 +133,100 @@ pub struct GroupRecovery {
 }
 
 impl GroupRecovery {
-    /// The median of `recovered_after` over seeds, a run that never recovered counting as
-    /// later than any that did (`None`: the median run never recovered).
-    pub fn median_recovery(&self) -> Option<usize> {
-        let mut r: Vec<usize> = self
-            .runs
-            .iter()
-            .map(|(_, x)| x.recovered_after.unwrap_or(usize::MAX))
-            .collect();
-        r.sort();
-        r.get(r.len().saturating_sub(1) / 2)
-            .copied()
-            .filter(|&m| m != usize::MAX)
-    }
-
-    /// Per seed, the episodes to recover, a run that never did counting as one more than it
-    /// had (a lower bound on its true time).
-    pub fn censored_recoveries(&self) -> Vec<f64> {
+    /// Per seed, the recovery the verdict uses: to the healthy control when every run has
+    /// one, else to the run's own level before; a run that never recovered is `+∞`, slower
+    /// than any that did.
+    pub fn recoveries(&self) -> Vec<f64> {
         self.runs
             .iter()
-            .map(|(_, x)| x.recovered_after.unwrap_or(self.broken_episodes + 1) as f64)
+            .map(|(_, x)| {
+                let r = if self.controlled {
+                    x.recovered_to_control
+                } else {
+                    x.recovered_after
+                };
+                r.map_or(f64::INFINITY, |k| k as f64)
+            })
             .collect()
     }
 
-    /// Seeds that recovered.
+    /// The lower median of [`GroupRecovery::recoveries`] (`None`: the median run never
+    /// recovered).
+    pub fn median_recovery(&self) -> Option<usize> {
+        let m = lower_median(&self.recoveries());
+        m.is_finite().then_some(m as usize)
+    }
+
+    /// Seeds that recovered (by the measure of [`GroupRecovery::recoveries`]).
     pub fn recovered(&self) -> usize {
-        self.runs
-            .iter()
-            .filter(|(_, x)| x.recovered_after.is_some())
-            .count()
+        self.recoveries().iter().filter(|r| r.is_finite()).count()
     }
 }
 
-/// Groups the runs that had a malfunction by label and scores each group; runs without one
-/// (healthy controls) are left out. `resamples` sizes the bootstrap intervals.
+/// The lower median (`+∞` sorts last; NaN for an empty slice).
+fn lower_median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len().saturating_sub(1) / 2)
+        .copied()
+        .unwrap_or(f64::NAN)
+}
+
+/// In what share of `resamples` bootstrap resamples of the seeds (each group resampled on its
+/// own) `a`'s lower median is below `b`'s, and in what share above.
+fn median_order(a: &[f64], b: &[f64], resamples: usize, rng: &mut rng::Rng64) -> (f64, f64) {
+    let (mut below, mut above) = (0usize, 0usize);
+    let draw = |xs: &[f64], rng: &mut rng::Rng64| {
+        let s: Vec<f64> = (0..xs.len())
+            .map(|_| xs[rng::index(rng, xs.len())])
+            .collect();
+        lower_median(&s)
+    };
+    for _ in 0..resamples {
+        let (ma, mb) = (draw(a, rng), draw(b, rng));
+        if ma < mb {
+            below += 1;
+        } else if ma > mb {
+            above += 1;
+        }
+    }
+    let n = resamples.max(1) as f64;
+    (below as f64 / n, above as f64 / n)
+}
+
+/// Groups the runs that had a malfunction by label and scores each group. A run without one
+/// labelled `<label>-healthy` with the same seed is that run's control. `resamples` sizes the
+/// bootstrap intervals.
 pub fn summarize(runs: &[RunData], window: usize, resamples: usize) -> Vec<GroupRecovery> {
     let mut groups: BTreeMap<&str, Vec<&RunData>> = BTreeMap::new();
     for r in runs.iter().filter(|r| !r.config.env.malfunction.is_none()) {
         groups.entry(&r.label).or_default().push(r);
     }
+    let control_of = |r: &RunData| {
+        let label = format!("{}-healthy", r.label);
+        runs.iter().find(|c| {
+            c.label == label && c.config.seed == r.config.seed && c.config.env.malfunction.is_none()
+        })
+    };
     let mut rng = rng::stream(0, Stream::Evaluation);
     let mut out = Vec::new();
     for (label, mut rs) in groups {
         rs.sort_by_key(|r| r.config.seed);
         let malfunction = rs[0].config.env.malfunction.clone();
+        let after = malfunction.after_episode;
+        let mut controlled = true;
         let scored: Vec<(u64, RunRecovery)> = rs
             .iter()
             .filter_map(|r| {
-                recovery(&r.reward, &r.success, malfunction.after_episode, window)
-                    .map(|x| (r.config.seed, x))
+                let mut x = recovery(&r.reward, &r.success, after, window)?;
+                match control_of(r) {
+                    Some(c) => {
+                        x.recovered_to_control =
+                            recovery_to_control(&r.reward, &c.reward, after, window)
+                    }
+                    None => controlled = false,
+                }
+                Some((r.config.seed, x))
             })
             .collect();
         if scored.is_empty() {
@@ -166,27 +248,42 @@ pub fn summarize(runs: &[RunData], window: usize, resamples: usize) -> Vec<Group
             malfunction,
             runs: scored,
             broken_episodes,
+            controlled,
         });
     }
     out
 }
 
-fn recovery_text(g: &GroupRecovery) -> String {
-    match g.median_recovery() {
-        Some(m) => format!("{m} ({}/{} seeds)", g.recovered(), g.runs.len()),
-        None => format!(
-            "not within {} ({}/{} seeds)",
-            g.broken_episodes,
-            g.recovered(),
-            g.runs.len()
-        ),
+/// "median (recovered/seeds)" of per-seed recoveries (`None`: never).
+fn median_text(r: &[Option<usize>], broken: usize) -> String {
+    let v: Vec<f64> = r
+        .iter()
+        .map(|k| k.map_or(f64::INFINITY, |k| k as f64))
+        .collect();
+    let got = r.iter().flatten().count();
+    let m = lower_median(&v);
+    if m.is_finite() {
+        format!("{m} ({got}/{} seeds)", r.len())
+    } else {
+        format!("not within {broken} ({got}/{} seeds)", r.len())
     }
 }
 
-/// The paper's claim that SLiCC adapts to a malfunction faster than centralized learning:
-/// it holds if the 95% bootstrap interval of the difference of mean recovery times
-/// (centralized minus the first SLiCC group, [`GroupRecovery::censored_recoveries`]) lies
-/// above 0, fails if it lies below, and is undecided if it contains 0.
+/// The recovery the verdict uses, as text.
+fn recovery_text(g: &GroupRecovery) -> String {
+    let r: Vec<Option<usize>> = g
+        .recoveries()
+        .iter()
+        .map(|k| k.is_finite().then_some(*k as usize))
+        .collect();
+    median_text(&r, g.broken_episodes)
+}
+
+/// The paper's claim that SLiCC adapts to a malfunction faster than centralized learning,
+/// tested on the seeds' recovery times ([`GroupRecovery::recoveries`], a never-recovered
+/// seed slower than any): it holds if SLiCC's median is below centralized's in at least 97.5%
+/// of bootstrap resamples of the seeds, fails if above in 97.5%, and is undecided otherwise
+/// or with fewer than 2 seeds in either group.
 pub fn verdict(groups: &[GroupRecovery], resamples: usize) -> Verdict {
     let claim = "After a robot's malfunction, SLiCC adapts faster than centralized learning \
                  (section IV-B)"
@@ -199,30 +296,41 @@ pub fn verdict(groups: &[GroupRecovery], resamples: usize) -> Verdict {
             evidence: "needs a SLiCC and a centralized group".into(),
         };
     };
-    let (rs, rc) = (s.censored_recoveries(), c.censored_recoveries());
-    let mut rng = rng::stream(1, Stream::Evaluation);
-    let (lo, hi) = bootstrap_difference_ci(&rc, &rs, resamples, &mut rng);
-    let evidence = format!(
-        "Episodes to win back the pre-failure reward, median over seeds: {} {}, {} {}. Mean \
-         recovery, centralized minus SLiCC: {:.0} [{lo:.0}, {hi:.0}] episodes (a seed that \
-         never recovered counts as {} episodes). Reward drop {:.2} vs {:.2}",
+    let measure = if s.controlled && c.controlled {
+        "to the healthy control's reward"
+    } else {
+        "to its own pre-failure reward"
+    };
+    let mut evidence = format!(
+        "Episodes to recover {measure}, median over seeds: {} {}, {} {}. Reward drop {:.2} vs \
+         {:.2}",
         s.label,
         recovery_text(s),
         c.label,
         recovery_text(c),
-        mean(&rc) - mean(&rs),
-        s.broken_episodes.max(c.broken_episodes) + 1,
         s.drop,
         c.drop
     );
-    let evidence = if lo <= 0.0 && hi >= 0.0 {
-        format!("{evidence}. The interval contains 0, so these runs do not separate them")
-    } else {
-        evidence
-    };
-    let holds = if lo > 0.0 {
+    let (rs, rc) = (s.recoveries(), c.recoveries());
+    if rs.len() < 2 || rc.len() < 2 {
+        evidence.push_str(". One seed per group cannot decide it: run --seeds 5 or more");
+        return Verdict {
+            claim,
+            holds: None,
+            evidence,
+        };
+    }
+    let mut rng = rng::stream(1, Stream::Evaluation);
+    let (faster, slower) = median_order(&rs, &rc, resamples, &mut rng);
+    evidence.push_str(&format!(
+        ". Over {resamples} bootstrap resamples of the seeds SLiCC's median is lower in {:.1}% \
+         and higher in {:.1}% (a seed that never recovered counts as slower than any)",
+        100.0 * faster,
+        100.0 * slower
+    ));
+    let holds = if faster >= 0.975 {
         Some(true)
-    } else if hi < 0.0 {
+    } else if slower >= 0.975 {
         Some(false)
     } else {
         None
@@ -242,12 +350,16 @@ pub fn markdown(groups: &[GroupRecovery], window: usize, figures: &[(&str, &str)
         let remap: Vec<String> = m.remap.iter().map(|(a, b)| format!("{a} → {b}")).collect();
         s.push_str(&format!(
             "After {} healthy episodes the {} robot breaks: its actions {}. Each run then \
-             trains on for {} episodes with the broken robot. \"Before\" is the mean episode \
-             reward of the {window} episodes before the failure; \"drop\" is the mean of the \
-             first {window} broken episodes minus it; \"recovery\" is the number of broken \
-             episodes until the mean of the last {window} is back at \"before\" (the median \
-             over seeds; a seed that never gets there counts as slower than any that does). \
-             Means have 95% percentile-bootstrap intervals.\n\n",
+             trains on for {} episodes with the broken robot.\n\n\
+             - *before*: the mean episode reward of the {window} episodes before the failure;\n\
+             - *drop*: the mean of the first {window} broken episodes, minus *before*;\n\
+             - *recovery, own level*: broken episodes until the mean of the last {window} is \
+             back at *before*;\n\
+             - *recovery, control*: broken episodes until the mean of the last {window} is at \
+             least that of the same seed's healthy run over the same episodes (it allows for \
+             the learning a healthy run does meanwhile; `-` without `--controls`).\n\n\
+             Recoveries are medians over seeds, a seed that never recovers counting as slower \
+             than any that does; means have 95% percentile-bootstrap intervals.\n\n",
             m.after_episode,
             match m.robot {
                 Robot::Introspective => "introspective",
@@ -257,34 +369,53 @@ pub fn markdown(groups: &[GroupRecovery], window: usize, figures: &[(&str, &str)
             g.broken_episodes,
         ));
     }
-    s.push_str("| algorithm | seeds | before | drop | recovery (episodes) | last reward |\n");
-    s.push_str("|---|---|---|---|---|---|\n");
+    let own = |g: &GroupRecovery| -> Vec<Option<usize>> {
+        g.runs.iter().map(|(_, x)| x.recovered_after).collect()
+    };
+    let control = |g: &GroupRecovery| -> String {
+        if g.controlled {
+            let r: Vec<Option<usize>> =
+                g.runs.iter().map(|(_, x)| x.recovered_to_control).collect();
+            median_text(&r, g.broken_episodes)
+        } else {
+            "-".into()
+        }
+    };
+    s.push_str(
+        "| algorithm | seeds | before | drop | recovery, own level | recovery, control | last reward |\n",
+    );
+    s.push_str("|---|---|---|---|---|---|---|\n");
     for g in groups {
         s.push_str(&format!(
-            "| {} | {} | {:.2} | {:.2} | {} | {:.2} |\n",
+            "| {} | {} | {:.2} | {:.2} | {} | {} | {:.2} |\n",
             g.label,
             g.runs.len(),
             g.before,
             g.drop,
-            recovery_text(g),
+            median_text(&own(g), g.broken_episodes),
+            control(g),
             g.last
         ));
     }
+    let k = |r: Option<usize>| r.map_or_else(|| "never".into(), |k| k.to_string());
     s.push_str("\n### Per seed\n\n");
     s.push_str(
-        "| algorithm | seed | before | drop | recovery | last reward | success before | last |\n",
+        "| algorithm | seed | before | drop | recovery, own level | recovery, control | last reward | success before | last |\n",
     );
-    s.push_str("|---|---|---|---|---|---|---|---|\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for g in groups {
         for (seed, x) in &g.runs {
             s.push_str(&format!(
-                "| {} | {seed} | {:.2} | {:.2} | {} | {:.2} | {:.2} | {:.2} |\n",
+                "| {} | {seed} | {:.2} | {:.2} | {} | {} | {:.2} | {:.2} | {:.2} |\n",
                 g.label,
                 x.before,
                 x.drop,
-                x.recovered_after
-                    .map(|k| k.to_string())
-                    .unwrap_or_else(|| "never".into()),
+                k(x.recovered_after),
+                if g.controlled {
+                    k(x.recovered_to_control)
+                } else {
+                    "-".into()
+                },
                 x.last,
                 x.success_before,
                 x.success_last
@@ -372,6 +503,7 @@ mod tests {
             before: 0.0,
             drop: -1.0,
             recovered_after: r,
+            recovered_to_control: None,
             last: 0.0,
             success_before: 0.0,
             success_last: 0.0,
@@ -386,6 +518,7 @@ mod tests {
                 .map(|(s, &r)| (s as u64, run(r)))
                 .collect(),
             broken_episodes: 1000,
+            controlled: false,
             before: e,
             drop: e,
             last: e,
@@ -411,15 +544,45 @@ mod tests {
             None,
             "overlapping seeds decide nothing"
         );
+        assert_eq!(
+            verdict_of(&fast[..1], &slow[..1]),
+            None,
+            "one seed decides nothing"
+        );
+        // Never-recovered seeds are slower than any: one fast seed of four is not enough to
+        // call SLiCC faster (nor slower), and never recovering is slower than always.
+        let stuck = [Some(10), None, None, None];
+        assert_eq!(verdict_of(&stuck, &slow), None);
+        assert_eq!(verdict_of(&[None; 4], &fast), Some(false));
         let g = group("slicc", LearnerKind::Slicc, &slow);
         assert_eq!(g.median_recovery(), Some(450));
-        assert_eq!(g.censored_recoveries()[1], 1001.0);
+        assert!(g.recoveries()[1].is_infinite());
         let none = group("c", LearnerKind::Centralized, &[None, None, Some(5)]);
         assert_eq!(
             none.median_recovery(),
             None,
             "the median seed never recovered"
         );
+    }
+
+    #[test]
+    fn recovery_to_the_control_allows_for_what_a_healthy_run_learns_meanwhile() {
+        // The healthy run climbs by 1 an episode; the broken one falls 5 below it at the
+        // failure (after episode 5), then climbs by 2 until it is back on the healthy curve.
+        let control: Vec<f64> = (0..20).map(|e| e as f64).collect();
+        let mut broken = control.clone();
+        for e in 5..20 {
+            broken[e] = (control[e] - 5.0 + (e - 5) as f64).min(control[e]);
+        }
+        // broken[5..] = 0, 2, 4, 6, 8, 10, 11, ...: back on the control from index 10, so a
+        // window of 2 is level from k = 7 (indices 10 and 11).
+        assert_eq!(recovery_to_control(&broken, &control, 5, 2), Some(7));
+        // Its own level before (indices 3 and 4, mean 3.5) is passed sooner: at k = 4 the
+        // window (indices 7, 8) averages 5.
+        let r = recovery(&broken, &[0.0; 20], 5, 2).unwrap();
+        assert_eq!(r.recovered_after, Some(4));
+        assert_eq!(recovery_to_control(&broken, &control, 25, 2), None);
+        assert_eq!(recovery_to_control(&broken, &control, usize::MAX, 2), None);
     }
 
     #[test]

@@ -38,33 +38,6 @@ pub fn bootstrap_ci(samples: &[f64], resamples: usize, rng: &mut Rng64) -> (f64,
     (at(0.025), at(0.975))
 }
 
-/// The 95% percentile-bootstrap interval of `mean(a) - mean(b)`, each sample resampled on its
-/// own (two independent groups of seeds). Degenerate (the point difference) if either has
-/// fewer than 2 values.
-pub fn bootstrap_difference_ci(
-    a: &[f64],
-    b: &[f64],
-    resamples: usize,
-    rng: &mut Rng64,
-) -> (f64, f64) {
-    let d = mean(a) - mean(b);
-    if a.len() < 2 || b.len() < 2 || resamples == 0 {
-        return (d, d);
-    }
-    let resampled_mean = |xs: &[f64], rng: &mut Rng64| {
-        (0..xs.len())
-            .map(|_| xs[rng::index(rng, xs.len())])
-            .sum::<f64>()
-            / xs.len() as f64
-    };
-    let mut diffs: Vec<f64> = (0..resamples)
-        .map(|_| resampled_mean(a, rng) - resampled_mean(b, rng))
-        .collect();
-    diffs.sort_by(f64::total_cmp);
-    let at = |q: f64| diffs[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
-    (at(0.025), at(0.975))
-}
-
 /// A per-episode mean across seeds with its 95% bootstrap band.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Band {

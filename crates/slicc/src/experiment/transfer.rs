@@ -96,17 +96,17 @@ pub struct TransferRow {
 }
 
 /// Evaluates `learner` greedily on `target` for `episodes` episodes from the evaluation stream
-/// of `seed`, returning the row and the first episode's trajectory.
+/// of `seed`, returning the row and the first episode's trajectory. The robots are as they
+/// were after `trained_episodes` (a malfunction in the target's config may have started).
 pub fn evaluate_target(
     target: &TransferTarget,
     trained: &TransportConfig,
     learner: &mut dyn Learner,
     episodes: usize,
     seed: u64,
+    trained_episodes: usize,
 ) -> Result<(TransferRow, Vec<TrajectoryStep>), EvalError> {
-    // A trained policy meets the target robots as they are after all training: a malfunction
-    // the target's config names is on.
-    let (report, trajectory) = evaluate(&target.env, learner, episodes, seed, usize::MAX)?;
+    let (report, trajectory) = evaluate(&target.env, learner, episodes, seed, trained_episodes)?;
     let (success_low, success_high) = wilson_interval(report.successes, report.episodes);
     let env = &target.env;
     let (robot, scaling) = match env.simulator {

@@ -177,6 +177,20 @@ pub fn from_bytes(
     Ok(())
 }
 
+/// The string metadata of the safetensors file at `path` (empty if it has none).
+pub fn read_metadata(path: &Path) -> Result<HashMap<String, String>, WeightsError> {
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| WeightsError::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    let (_, metadata) = SafeTensors::read_metadata(&bytes).map_err(|e| WeightsError::Format {
+        path: shown,
+        reason: e.to_string(),
+    })?;
+    Ok(metadata.metadata().clone().unwrap_or_default())
+}
+
 /// Loads named networks from the safetensors file at `path`.
 pub fn load(path: &Path, nets: &mut [(&str, &mut Mlp)]) -> Result<(), WeightsError> {
     let shown = path.display().to_string();

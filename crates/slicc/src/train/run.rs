@@ -435,7 +435,11 @@ impl Run {
         // The weights go first: a checkpoint on disk then always has its weights written, so
         // a run whose last checkpoint exists is finished in every file. A kill between the two
         // writes resumes from the checkpoint before, and retraining rewrites the same weights.
-        save_weights(&self.dir.join(files::WEIGHTS), self.trainer.learner())?;
+        save_weights(
+            &self.dir.join(files::WEIGHTS),
+            self.trainer.learner(),
+            self.trainer.episode(),
+        )?;
         let bytes = self.trainer.save_state().to_bytes();
         crate::fsio::write_atomic(&path, &bytes).map_err(io_error(&path))?;
         let keep = self.trainer.config().output.keep_checkpoints;
@@ -476,18 +480,35 @@ pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// Writes a learner's online networks as `weights.safetensors`.
-pub fn save_weights(path: &Path, learner: &dyn Learner) -> Result<(), WeightsError> {
+/// Writes a learner's online networks as `weights.safetensors`, with the number of training
+/// episodes behind them in the metadata (read back by [`trained_episodes`]).
+pub fn save_weights(
+    path: &Path,
+    learner: &dyn Learner,
+    episodes: usize,
+) -> Result<(), WeightsError> {
     let nets = learner.networks();
     let meta = HashMap::from([(
         "slicc".to_owned(),
         format!(
-            "{{\"learner\":\"{}\",\"version\":\"{}\"}}",
+            "{{\"learner\":\"{}\",\"version\":\"{}\",\"episodes\":{episodes}}}",
             learner.kind().name(),
             env!("CARGO_PKG_VERSION")
         ),
     )]);
     safetensors_io::save(path, &nets, meta)
+}
+
+/// How many training episodes the weights of the run in `dir` have behind them, so an
+/// evaluation meets the robots as they were then (a malfunction may have started). Weights
+/// written before this was recorded count as the whole run.
+pub fn trained_episodes(dir: &Path, config: &RunConfig) -> Result<usize, RunError> {
+    let meta = safetensors_io::read_metadata(&dir.join(files::WEIGHTS))?;
+    Ok(meta
+        .get("slicc")
+        .and_then(|json| serde_json::from_str::<serde_json::Value>(json).ok())
+        .and_then(|v| v.get("episodes").and_then(|e| e.as_u64()))
+        .map_or(config.episodes, |e| e as usize))
 }
 
 /// A trained run loaded for evaluation: its config and its learner with the saved weights.

@@ -106,7 +106,8 @@ impl Trainer {
 
     /// Greedy evaluation of the current learner on the run's fixed evaluation set (the
     /// evaluation stream of the run's seed). Uses no training randomness: training continues
-    /// exactly as if it had not happened.
+    /// exactly as if it had not happened. The robots are as the next training episode will
+    /// meet them: broken from the episode a configured malfunction starts after.
     pub fn evaluate(
         &mut self,
         episodes: usize,
