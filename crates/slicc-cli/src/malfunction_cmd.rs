@@ -8,6 +8,7 @@ use clap::{Args, ValueEnum};
 use slicc::env::{MalfunctionConfig, Robot};
 use slicc::experiment::malfunction;
 use slicc::experiment::report::{self, ReportConfig};
+use slicc::experiment::stats::Band;
 use slicc::train::RunConfig;
 
 use crate::CliResult;
@@ -162,37 +163,30 @@ pub fn write_report(
     let after = groups[0].malfunction.after_episode as f64;
     let curves = report::summarize(&data, ReportConfig { window, resamples });
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    // One colour per algorithm; its healthy control is the same colour, dashed.
-    let base = |label: &str| label.trim_end_matches("-healthy").to_owned();
-    let mut names: Vec<String> = curves.iter().map(|g| base(&g.label)).collect();
-    names.dedup();
-    let plot = |band: fn(&report::GroupSummary) -> &slicc::experiment::stats::Band| {
-        curves
-            .iter()
-            .map(|g| Curve {
-                label: g.label.clone(),
-                x: (1..=band(g).mean.len()).map(|e| e as f64 - after).collect(),
-                band: band(g),
-                color: names.iter().position(|n| *n == base(&g.label)).unwrap_or(0),
-                dashed: g.label.ends_with("-healthy"),
-            })
-            .collect::<Vec<_>>()
+    // From 500 episodes before the failure: early training would squash the scale.
+    let first = (after as usize).saturating_sub(500);
+    let crop = |b: &Band| Band {
+        mean: b.mean.get(first..).unwrap_or_default().to_vec(),
+        lo: b.lo.get(first..).unwrap_or_default().to_vec(),
+        hi: b.hi.get(first..).unwrap_or_default().to_vec(),
     };
+    let rewards: Vec<Band> = curves.iter().map(|g| crop(&g.reward)).collect();
+    let successes: Vec<Band> = curves.iter().map(|g| crop(&g.success)).collect();
     figure(
         out,
         "malfunction-reward",
         &format!("Episode reward around the malfunction at 0 ({window}-episode moving average)"),
-        "episode reward (r^P + r^I, or r^g)",
+        "episode reward (r^P + r^I, or r^g); dashed: healthy",
         None,
-        &plot(|g| &g.reward),
+        &around(&curves, &rewards, first, after),
     )?;
     figure(
         out,
         "malfunction-success",
         &format!("Success ratio around the malfunction at 0 ({window}-episode moving average)"),
-        "success ratio (training)",
+        "success ratio (training); dashed: healthy",
         Some((-0.02, 1.02)),
-        &plot(|g| &g.success),
+        &around(&curves, &successes, first, after),
     )?;
     let md = malfunction::markdown(
         &groups,
@@ -212,4 +206,30 @@ pub fn write_report(
     slicc::fsio::write_atomic(&path, md.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)
+}
+
+/// The groups' curves from episode `first` on, with x counted from the failure after episode
+/// `after`. One colour per algorithm; its healthy control is the same colour, dashed.
+fn around<'a>(
+    groups: &[report::GroupSummary],
+    bands: &'a [Band],
+    first: usize,
+    after: f64,
+) -> Vec<Curve<'a>> {
+    let base = |label: &str| label.trim_end_matches("-healthy").to_owned();
+    let mut names: Vec<String> = groups.iter().map(|g| base(&g.label)).collect();
+    names.dedup();
+    groups
+        .iter()
+        .zip(bands)
+        .map(|(g, band)| Curve {
+            label: g.label.clone(),
+            x: (1..=band.mean.len())
+                .map(|e| (first + e) as f64 - after)
+                .collect(),
+            band,
+            color: names.iter().position(|n| *n == base(&g.label)).unwrap_or(0),
+            dashed: g.label.ends_with("-healthy"),
+        })
+        .collect()
 }

@@ -112,7 +112,12 @@ fn draw<DB: DrawingBackend>(
                 .draw_series(DashedLineSeries::new(points, 6, 4, style))
                 .map_err(e)?
                 .label(c.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+                .legend(move |(x, y)| {
+                    // Dashed in the legend too, so a dashed curve can be told from its twin.
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (7, 0)], color)
+                        + PathElement::new(vec![(11, 0), (18, 0)], color)
+                });
         } else {
             chart
                 .draw_series(LineSeries::new(points, style))
