@@ -160,6 +160,16 @@ pub fn run(a: TrainArgs) -> CliResult {
         run.dir().display(),
         total
     ));
+    let m = &run.trainer().config().env.malfunction;
+    if !m.is_none() {
+        let remap: Vec<String> = m.remap.iter().map(|(a, b)| format!("{a}->{b}")).collect();
+        bar.println(format!(
+            "malfunction: the {} robot performs {} from episode {} on",
+            m.robot.name(),
+            remap.join(" "),
+            m.after_episode + 1
+        ));
+    }
     while !run.is_done() {
         if stop.load(Ordering::SeqCst) {
             let path = run.checkpoint()?;

@@ -31,6 +31,14 @@ pub enum Robot {
 }
 
 impl Robot {
+    /// Its name in configs and reports: `introspective` or `prosocial`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Robot::Prosocial => "prosocial",
+            Robot::Introspective => "introspective",
+        }
+    }
+
     /// The robot's index in joint actions and observations.
     pub fn index(self) -> usize {
         match self {

@@ -20,7 +20,7 @@ use std::path::Path;
 use super::report::{Estimate, RunData, Verdict, estimate};
 use super::stats::mean;
 use super::sweep::Sweep;
-use crate::env::{MalfunctionConfig, Robot};
+use crate::env::MalfunctionConfig;
 use crate::learn::LearnerKind;
 use crate::rng::{self, Stream};
 use crate::train::{ConfigFileError, RunConfig};
@@ -361,10 +361,7 @@ pub fn markdown(groups: &[GroupRecovery], window: usize, figures: &[(&str, &str)
              Recoveries are medians over seeds, a seed that never recovers counting as slower \
              than any that does; means have 95% percentile-bootstrap intervals.\n\n",
             m.after_episode,
-            match m.robot {
-                Robot::Introspective => "introspective",
-                Robot::Prosocial => "prosocial",
-            },
+            m.robot.name(),
             remap.join(", "),
             g.broken_episodes,
         ));
