@@ -47,7 +47,9 @@ pub struct MalfunctionArgs {
     /// w-1=w+1, w+2=w-2, w-2=w+2].
     #[arg(long, value_name = "FROM=TO")]
     remap: Vec<String>,
-    /// Also run every algorithm without the malfunction (`<name>-healthy`), for the figures.
+    /// Also run every algorithm healthy (`<name>-healthy`, same seeds): dashed in the figures,
+    /// and the reference of the recovery the verdict uses (without, each run's own level
+    /// before the failure is).
     #[arg(long)]
     controls: bool,
     /// Window (episodes) of the before/drop/recovery means and of the curves.
