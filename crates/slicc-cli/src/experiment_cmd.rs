@@ -51,7 +51,8 @@ enum Experiment {
     /// A robot breaks half-way through training (paper section IV-B, claimed there without a
     /// measurement): SLiCC, centralized Q-learning and independent DQN, over several seeds,
     /// each scored by its reward drop and the episodes it takes to win back its pre-failure
-    /// reward. By default the introspective robot's turns are swapped (`w+k` turns as `w-k`).
+    /// reward (or its healthy control's, with `--controls`). By default the introspective
+    /// robot's turns are swapped (`w+k` turns as `w-k`).
     /// Finished runs are skipped and partial ones resumed, so re-running continues.
     Malfunction(crate::malfunction_cmd::MalfunctionArgs),
     /// One-way communication (paper section IV-A): trained SLiCC runs evaluated greedily as
