@@ -150,17 +150,7 @@ pub fn evaluate_one_way(
         rewards.push(env_config.reward.reported(summed));
     }
     let n = episodes.max(1) as f64;
-    let reward_mean = rewards.iter().sum::<f64>() / n;
-    let reward_ci95 = if episodes > 1 {
-        let var = rewards
-            .iter()
-            .map(|r| (r - reward_mean).powi(2))
-            .sum::<f64>()
-            / (n - 1.0);
-        1.96 * var.sqrt() / n.sqrt()
-    } else {
-        0.0
-    };
+    let (reward_mean, _, reward_ci95) = crate::train::eval::reward_summary(&rewards);
     Ok(OneWayReport {
         loss,
         episodes,

@@ -130,17 +130,21 @@ pub fn evaluate(
     let n = episodes.max(1) as f64;
     report.success_ratio = report.successes as f64 / n;
     report.length_mean = lengths as f64 / n;
-    report.reward_mean = rewards.iter().sum::<f64>() / n;
-    if episodes > 1 {
-        let var = rewards
-            .iter()
-            .map(|r| (r - report.reward_mean).powi(2))
-            .sum::<f64>()
-            / (n - 1.0);
-        report.reward_std = var.sqrt();
-        report.reward_ci95 = 1.96 * report.reward_std / n.sqrt();
-    }
+    (report.reward_mean, report.reward_std, report.reward_ci95) = reward_summary(&rewards);
     Ok((report, trajectory))
+}
+
+/// Mean, sample standard deviation and the half-width of the normal 95% interval of the mean
+/// of episode rewards (deviation and half-width 0 for fewer than two; mean 0 for none).
+pub fn reward_summary(rewards: &[f64]) -> (f64, f64, f64) {
+    let n = rewards.len().max(1) as f64;
+    let mean = rewards.iter().sum::<f64>() / n;
+    if rewards.len() < 2 {
+        return (mean, 0.0, 0.0);
+    }
+    let var = rewards.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let std = var.sqrt();
+    (mean, std, 1.96 * std / n.sqrt())
 }
 
 /// Evaluation failed.
