@@ -58,23 +58,10 @@ pub fn recovery(
         return None;
     }
     let before = mean(&reward[a - w..a]);
-    // A running sum over the window: the trailing mean after `k` broken episodes.
-    let mut sum: f64 = reward[a..a + w].iter().sum();
-    let first = sum / w as f64;
-    let mut recovered_after = None;
-    for k in w..=n - a {
-        if k > w {
-            sum += reward[a + k - 1] - reward[a + k - 1 - w];
-        }
-        if sum / w as f64 >= before {
-            recovered_after = Some(k);
-            break;
-        }
-    }
     Some(RunRecovery {
         before,
-        drop: first - before,
-        recovered_after,
+        drop: mean(&reward[a..a + w]) - before,
+        recovered_after: first_level_window(a, w, n, |e| reward[e] - before),
         recovered_to_control: None,
         last: mean(&reward[n - w..n]),
         success_before: mean(&success[a - w..a]),
@@ -95,14 +82,19 @@ pub fn recovery_to_control(
     if w == 0 || a.checked_add(w).is_none_or(|end| n < end) {
         return None;
     }
-    // Running sums of the difference over the window.
-    let mut gap: f64 = (a..a + w).map(|e| reward[e] - control[e]).sum();
+    first_level_window(a, w, n, |e| reward[e] - control[e])
+}
+
+/// The fewest episodes `k >= w` after the failure (after episode `a`, of `n`) at which the
+/// last `w` episodes' `gap` (reward minus its reference) sums to at least 0, with a running
+/// sum over the window. The caller checks `a + w <= n`.
+fn first_level_window(a: usize, w: usize, n: usize, gap: impl Fn(usize) -> f64) -> Option<usize> {
+    let mut sum: f64 = (a..a + w).map(&gap).sum();
     for k in w..=n - a {
         if k > w {
-            let (enter, leave) = (a + k - 1, a + k - 1 - w);
-            gap += (reward[enter] - control[enter]) - (reward[leave] - control[leave]);
+            sum += gap(a + k - 1) - gap(a + k - 1 - w);
         }
-        if gap >= 0.0 {
+        if sum >= 0.0 {
             return Some(k);
         }
     }
