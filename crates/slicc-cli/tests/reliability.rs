@@ -144,36 +144,30 @@ fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
     std::fs::remove_dir_all(victim).unwrap();
 }
 
-#[test]
-fn a_crash_in_the_middle_of_a_checkpoint_write_then_resume_equals_an_uninterrupted_run() {
-    let episodes = 12;
-    let reference = scratch("midwrite-ref");
-    let out = run(&train_args(&reference, episodes)
+/// An uninterrupted 12-episode run, and the same run aborted by `SLICC_CRASH_DURING_WRITE =
+/// crash` (checked to have died); `(reference, victim)`.
+fn crashed_run(name: &str, crash: &str) -> (PathBuf, PathBuf) {
+    let reference = scratch(&format!("{name}-ref"));
+    let out = run(&train_args(&reference, 12)
         .iter()
         .map(String::as_str)
         .collect::<Vec<_>>());
     assert!(out.status.success());
-    let victim = scratch("midwrite");
-    // Abort half-way through writing the third checkpoint (after episode 6).
-    let args = train_args(&victim, episodes);
+    let victim = scratch(name);
     let out = bin()
-        .args(&args)
-        .env("SLICC_CRASH_DURING_WRITE", "ckpt-:3")
+        .args(train_args(&victim, 12))
+        .env("SLICC_CRASH_DURING_WRITE", crash)
         .output()
         .unwrap();
     assert!(
         !out.status.success(),
         "the injected crash must kill the process"
     );
-    let ckpts = victim.join("checkpoints");
-    assert!(
-        ckpts.join(".ckpt-000006.safetensors.tmp").exists(),
-        "a half-written temporary file is left"
-    );
-    assert!(
-        !ckpts.join("ckpt-000006.safetensors").exists(),
-        "the checkpoint never appeared"
-    );
+    (reference, victim)
+}
+
+/// Resumes `victim` and checks it ends as `reference`; removes both.
+fn resume_equals(reference: PathBuf, victim: PathBuf) {
     let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
@@ -183,38 +177,33 @@ fn a_crash_in_the_middle_of_a_checkpoint_write_then_resume_equals_an_uninterrupt
 }
 
 #[test]
+fn a_crash_in_the_middle_of_a_checkpoint_write_then_resume_equals_an_uninterrupted_run() {
+    // Abort half-way through writing the third checkpoint (after episode 6).
+    let (reference, victim) = crashed_run("midwrite", "ckpt-:3");
+    let ckpts = victim.join("checkpoints");
+    assert!(
+        ckpts.join(".ckpt-000006.safetensors.tmp").exists(),
+        "a half-written temporary file is left"
+    );
+    assert!(
+        !ckpts.join("ckpt-000006.safetensors").exists(),
+        "the checkpoint never appeared"
+    );
+    resume_equals(reference, victim);
+}
+
+#[test]
 fn a_crash_while_writing_the_last_weights_then_resume_equals_an_uninterrupted_run() {
     // The weights are written before each checkpoint. Were it the other way round, the last
     // checkpoint would be on disk here, the run would look finished, and `weights.safetensors`
-    // would keep the checkpoint before.
-    let episodes = 12;
-    let reference = scratch("lastweights-ref");
-    let out = run(&train_args(&reference, episodes)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
-    assert!(out.status.success());
-    let victim = scratch("lastweights");
-    // One weights write per checkpoint (every 2 episodes): the 6th is the last.
-    let out = bin()
-        .args(train_args(&victim, episodes))
-        .env("SLICC_CRASH_DURING_WRITE", "weights:6")
-        .output()
-        .unwrap();
+    // would keep the checkpoint before. One weights write per checkpoint (every 2 of the 12
+    // episodes): the 6th is the last.
+    let (reference, victim) = crashed_run("lastweights", "weights:6");
     assert!(
-        !out.status.success(),
-        "the injected crash must kill the process"
-    );
-    assert!(
-        !crate_complete(&victim, episodes),
+        !crate_complete(&victim, 12),
         "the last checkpoint must not exist before its weights"
     );
-    let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    assert_same_run(&reference, &victim);
-    std::fs::remove_dir_all(reference).unwrap();
-    std::fs::remove_dir_all(victim).unwrap();
+    resume_equals(reference, victim);
 }
 
 fn crate_complete(dir: &Path, episodes: usize) -> bool {
