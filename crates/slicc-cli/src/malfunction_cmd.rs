@@ -52,6 +52,10 @@ pub struct MalfunctionArgs {
     /// before the failure is).
     #[arg(long)]
     controls: bool,
+    /// Put (or find) the healthy runs under this root instead of --out, e.g. another
+    /// malfunction experiment's, so several share one set of controls (implies --controls).
+    #[arg(long, value_name = "DIR")]
+    controls_in: Option<PathBuf>,
     /// Window (episodes) of the before/drop/recovery means and of the curves.
     #[arg(long, default_value_t = 100)]
     window: usize,
@@ -124,12 +128,17 @@ pub fn run(a: MalfunctionArgs) -> CliResult {
         .validate(&actions)
         .map_err(|e| format!("--remap: {}", e.within("env.malfunction")))?;
     let seeds: Vec<u64> = (0..a.seeds).collect();
-    let sweep = malfunction::sweep(&a.out, configs, &seeds, a.episodes, &broken, a.controls)?;
+    let controls = match (&a.controls_in, a.controls) {
+        (Some(root), _) => Some(root.as_path()),
+        (None, true) => Some(a.out.as_path()),
+        (None, false) => None,
+    };
+    let sweep = malfunction::sweep(&a.out, configs, &seeds, a.episodes, &broken, controls)?;
     let what = format!(
         "{} runs ({} algorithms{} x {} seeds, {} episodes, broken after {})",
         sweep.runs.len(),
         LEARNERS.len(),
-        if a.controls {
+        if controls.is_some() {
             " with healthy controls"
         } else {
             ""

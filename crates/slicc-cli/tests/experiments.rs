@@ -251,6 +251,36 @@ fn a_malfunction_experiment_breaks_the_robot_at_the_episode_and_reports_the_reco
     let svg = std::fs::read_to_string(exp.join("report/malfunction-reward.svg")).unwrap();
     assert!(svg.contains("centralized-healthy"));
 
+    // Another malfunction shares the healthy runs: they are found, not run again.
+    let healthy_metrics = exp.join("centralized-healthy/seed1/metrics.csv");
+    let stamp = std::fs::metadata(&healthy_metrics)
+        .unwrap()
+        .modified()
+        .unwrap();
+    let mut again: Vec<&str> = args
+        .iter()
+        .map(|a| if *a == "exp" { "exp-p" } else { a })
+        .filter(|a| *a != "--controls")
+        .collect();
+    again.extend(["--robot", "prosocial", "--controls-in", "exp"]);
+    let report = ok(&again, &dir);
+    let modified = std::fs::metadata(&healthy_metrics)
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert_eq!(modified, stamp, "the shared control was not retrained");
+    assert!(!dir.join("exp-p/centralized-healthy").exists());
+    assert!(report.contains("the prosocial robot breaks"), "{report}");
+    let row = report
+        .lines()
+        .find(|l| l.starts_with("| centralized | 2 |"))
+        .unwrap();
+    assert_ne!(
+        row.split('|').nth(6).unwrap().trim(),
+        "-",
+        "recovery to the shared control is measured: {row}"
+    );
+
     // Bad input is named, with what to do.
     let out = slicc(
         &["experiment", "malfunction", "--after", "2", "--window", "3"],

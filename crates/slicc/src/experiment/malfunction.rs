@@ -428,25 +428,33 @@ pub fn markdown(groups: &[GroupRecovery], window: usize, figures: &[(&str, &str)
     s
 }
 
-/// The experiment's grid: every config with `malfunction` applied, and with `controls` the
-/// same config healthy as `<name>-healthy`, crossed with `seeds`, under `out`.
+/// The experiment's grid: every config with `malfunction` applied, crossed with `seeds`,
+/// under `out`; with `controls = Some(root)` also the same configs healthy, as
+/// `<root>/<name>-healthy/seed<k>`. A healthy run does not depend on the malfunction, so
+/// experiments breaking different things can share one `root` (finished runs are skipped).
 pub fn sweep(
     out: &Path,
     configs: Vec<(String, RunConfig)>,
     seeds: &[u64],
     episodes: usize,
     malfunction: &MalfunctionConfig,
-    controls: bool,
+    controls: Option<&Path>,
 ) -> Result<Sweep, ConfigFileError> {
-    let mut grid = Vec::new();
+    let mut healthy = Vec::new();
+    let mut broken = Vec::new();
     for (name, mut c) in configs {
-        if controls {
-            grid.push((format!("{name}-healthy"), c.clone()));
-        }
+        healthy.push((format!("{name}-healthy"), c.clone()));
         c.env.malfunction = malfunction.clone();
-        grid.push((name, c));
+        broken.push((name, c));
     }
-    Sweep::grid(out, grid, seeds, Some(episodes))
+    let mut runs = Sweep::grid(out, broken, seeds, Some(episodes))?.runs;
+    if let Some(root) = controls {
+        runs.extend(Sweep::grid(root, healthy, seeds, Some(episodes))?.runs);
+    }
+    for (i, r) in runs.iter_mut().enumerate() {
+        r.index = i;
+    }
+    Ok(Sweep { runs })
 }
 
 #[cfg(test)]
