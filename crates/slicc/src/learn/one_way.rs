@@ -79,7 +79,8 @@ pub struct IntrospectiveAgent {
 }
 
 impl IntrospectiveAgent {
-    /// The greedy action for its observation `o^I`, which is also the message's `b`.
+    /// The greedy action for its observation `o^I` (4 values), which is also the message's
+    /// `b`.
     pub fn act(&mut self, own: &[f32]) -> Result<(usize, IntrospectiveMessage), LearnError> {
         let b = best_response(self.q.q_values(own)).map_err(|e| LearnError::from_game("I", e))?; // eq. 7
         let mut state = [0.0; 4];
@@ -102,7 +103,8 @@ pub struct ProsocialAgent {
 }
 
 impl ProsocialAgent {
-    /// Its action (eqs. 5-6) for its own state `s^P` and I's message: `o^P = (s^P, s^I)`.
+    /// Its action (eqs. 5-6) for its own state `s^P` (the first 4 values of `own`) and I's
+    /// message: `o^P = (s^P, s^I)`.
     pub fn act(&mut self, own: &[f32], heard: &IntrospectiveMessage) -> Result<usize, LearnError> {
         self.obs[..4].copy_from_slice(&own[..4]);
         self.obs[4..].copy_from_slice(&heard.state);
