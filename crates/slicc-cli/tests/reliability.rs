@@ -73,66 +73,90 @@ fn assert_same_run(a: &Path, b: &Path) {
     }
 }
 
+/// `(length, total_steps)` of each episode of a finished run's metrics.csv.
+fn episode_lengths(dir: &Path) -> Vec<(u64, u64)> {
+    let text = String::from_utf8(read(&dir.join("metrics.csv"))).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect()
+}
+
 #[test]
-fn sigkill_at_any_moment_then_resume_equals_an_uninterrupted_run() {
+fn killed_at_any_moment_then_resume_equals_an_uninterrupted_run() {
+    // Deaths are placed by progress, not by the clock, so the test means the same on any
+    // machine: `SLICC_KILL_AT_STEP` aborts in the middle of a given environment step (the
+    // transition not yet stored or learned from), `SLICC_CRASH_DURING_WRITE` half-way through a
+    // given file write. Each process but the last dies; each resume starts from whatever the
+    // death before left on disk.
     let episodes = 40;
     let reference = scratch("kill-ref");
-    let started = std::time::Instant::now();
     let out = run(&train_args(&reference, episodes)
         .iter()
         .map(String::as_str)
         .collect::<Vec<_>>());
-    // Kill moments are fractions of the uninterrupted run's time, so the test interrupts the
-    // run however fast this machine and build are.
-    let full = started.elapsed().as_secs_f64();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-
+    let lengths = episode_lengths(&reference);
+    assert_eq!(lengths.len(), episodes);
+    // The middle step of episode `e` (1-based), the step in the episode it is, and the global
+    // step number.
+    let middle = |e: usize| {
+        let (len, end) = lengths[e - 1];
+        assert!(len >= 3, "episode {e} is too short to die in its middle");
+        (len / 2, end - len + len / 2)
+    };
+    enum Death {
+        /// In the middle of this episode (1-based).
+        MidEpisode(usize),
+        /// Half-way through this write (`NAME:N`, counted within the process).
+        MidWrite(&'static str),
+    }
+    let deaths = [
+        Death::MidEpisode(3),
+        Death::MidWrite("ckpt-:2"),
+        Death::MidEpisode(9),
+        Death::MidWrite("weights:1"),
+        Death::MidEpisode(10),
+        Death::MidWrite("metrics:1"),
+        Death::MidEpisode(23),
+        Death::MidWrite("ckpt-:3"),
+        Death::MidEpisode(40),
+    ];
     let victim = scratch("kill-victim");
-    // Kill the first process early, then keep resuming and killing at staggered moments
-    // (some land during checkpoint writes), until a resume runs to the end.
-    let mut first = true;
-    let mut kills = 0;
-    for fraction in [
-        0.3, 0.25, 0.15, 0.35, 0.2, 0.1, 0.45, 0.3, 0.4, 0.2, 0.6, 0.5,
-    ] {
-        let args: Vec<String> = if first {
+    for (i, death) in deaths.iter().enumerate() {
+        let args: Vec<String> = if i == 0 {
             train_args(&victim, episodes)
         } else {
-            vec![
-                "train".into(),
-                "--resume".into(),
-                victim.display().to_string(),
-                "-q".into(),
-            ]
+            ["train", "--resume", &victim.display().to_string(), "-q"]
+                .map(String::from)
+                .to_vec()
         };
-        first = false;
-        let mut child = bin()
-            .args(&args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_secs_f64(full * fraction));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap(); // SIGKILL
-            kills += 1;
-        }
-        child.wait().unwrap();
-        let done = std::fs::read_to_string(victim.join("metrics.csv"))
-            .map(|t| t.lines().count() > episodes)
-            .unwrap_or(false);
-        if done && crate_complete(&victim, episodes) {
-            break;
-        }
+        let (var, value, expected) = match *death {
+            Death::MidEpisode(e) => {
+                let (t, step) = middle(e);
+                let line = format!("killed at environment step {step}, step {t} of episode {e}");
+                ("SLICC_KILL_AT_STEP", step.to_string(), line)
+            }
+            Death::MidWrite(spec) => (
+                "SLICC_CRASH_DURING_WRITE",
+                spec.to_string(),
+                "aborted half-way through writing".to_string(),
+            ),
+        };
+        let out = bin().args(&args).env(var, &value).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(&expected),
+            "death {i} ({var}={value}) must kill the process with {expected:?}; it printed:\n{err}"
+        );
     }
-    assert!(
-        kills >= 3,
-        "the test must actually interrupt the run ({kills} kills)"
-    );
     let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
     assert!(
         out.status.success(),

@@ -17,11 +17,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
     {
         let mut f = fs::File::create(&tmp)?;
-        if crash_requested(&name.to_string_lossy()) {
+        if crate::fault::crash_during_write(&name.to_string_lossy()) {
             // Fault injection for tests: die half-way through the write, as a power cut would.
             f.write_all(&bytes[..bytes.len() / 2])?;
             f.sync_all()?;
-            std::process::abort();
+            crate::fault::die(&format!(
+                "aborted half-way through writing {}",
+                path.display()
+            ));
         }
         f.write_all(bytes)?;
         f.sync_all()?;
@@ -31,25 +34,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
         let _ = d.sync_all();
     }
     Ok(())
-}
-
-/// Fault injection for crash tests: with `SLICC_CRASH_DURING_WRITE=NAME:N` in the environment,
-/// the process aborts half-way through its `N`-th atomic write of a file whose name contains
-/// `NAME` (counting from 1). Unset, this costs one environment lookup per write.
-fn crash_requested(file_name: &str) -> bool {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static WRITES: AtomicU64 = AtomicU64::new(0);
-    let Ok(spec) = std::env::var("SLICC_CRASH_DURING_WRITE") else {
-        return false;
-    };
-    let Some((pattern, n)) = spec.rsplit_once(':') else {
-        return false;
-    };
-    if !file_name.contains(pattern) {
-        return false;
-    }
-    let count = WRITES.fetch_add(1, Ordering::SeqCst) + 1;
-    n.parse::<u64>().is_ok_and(|n| n == count)
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 pub mod env;
 pub mod error;
 pub mod experiment;
+mod fault;
 pub mod fsio;
 pub mod fuzzing;
 pub mod game;

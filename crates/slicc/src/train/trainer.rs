@@ -17,6 +17,8 @@ pub struct Trainer {
     runner: EpisodeRunner,
     episode: usize,
     total_steps: u64,
+    /// `SLICC_KILL_AT_STEP` (crash tests only; see [`crate::fault`]).
+    kill_at_step: Option<u64>,
 }
 
 impl Trainer {
@@ -33,6 +35,7 @@ impl Trainer {
             runner,
             episode: 0,
             total_steps: 0,
+            kill_at_step: crate::fault::kill_at_step(),
         })
     }
 
@@ -66,12 +69,23 @@ impl Trainer {
         let epsilon = self.config.explore.epsilon(self.episode);
         let broken = self.config.env.malfunction.active_after(self.episode);
         self.env.set_malfunctioning(broken);
+        let (kill_at, steps_before, episode) = (self.kill_at_step, self.total_steps, self.episode);
+        let mut t = 0;
         let s = self.runner.run(
             self.env.as_mut(),
             self.learner.as_mut(),
             epsilon,
             true,
-            |_, _, _| {},
+            |_, _, _| {
+                t += 1;
+                if kill_at == Some(steps_before + t) {
+                    crate::fault::die(&format!(
+                        "killed at environment step {}, step {t} of episode {}",
+                        steps_before + t,
+                        episode + 1
+                    ));
+                }
+            },
         )?;
         self.episode += 1;
         self.total_steps += s.length as u64;
