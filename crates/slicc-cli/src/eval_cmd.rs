@@ -3,19 +3,39 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
+use slicc::learn::{Learner, Scripted};
+use slicc::train::RunConfig;
 use slicc::train::eval::{evaluate, trajectory_csv};
 use slicc::train::run::{load_trained, trained_episodes};
 
 use crate::CliResult;
 
+/// What acts in the evaluated episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Policy {
+    /// The run's trained networks (`--run`).
+    Learned,
+    /// The reference controller a learner must beat: each robot turns to θ*, then holds v*,
+    /// from its own state, with no formation feedback (`learn::Scripted`). On the task of
+    /// `--config`, of `--run`, or the default task.
+    Scripted,
+}
+
 /// Evaluate a trained run greedily (epsilon = 0): success ratio, episode reward, and how
-/// episodes failed.
+/// episodes failed. `--policy scripted` evaluates the reference controller instead.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// The run directory (as written by `slicc train`).
-    #[arg(long, value_name = "DIR")]
-    run: PathBuf,
+    /// The run directory (as written by `slicc train`); needed for the learned policy.
+    #[arg(long, value_name = "DIR", required_if_eq("policy", "learned"))]
+    run: Option<PathBuf>,
+    /// What acts: the run's trained networks, or the scripted reference controller.
+    #[arg(long, value_enum, default_value_t = Policy::Learned)]
+    policy: Policy,
+    /// The task (a run config, TOML) for `--policy scripted` [default: the run's, else the
+    /// default task].
+    #[arg(long, value_name = "FILE", conflicts_with = "run")]
+    config: Option<PathBuf>,
     /// Evaluation episodes.
     #[arg(long, default_value_t = 100)]
     episodes: usize,
@@ -34,10 +54,38 @@ pub fn run(a: EvalArgs) -> CliResult {
     if a.episodes == 0 || a.episodes > 10_000_000 {
         return Err(format!("--episodes {}: allowed is 1 to 10000000", a.episodes).into());
     }
-    let (config, mut learner) = load_trained(&a.run)?;
+    let (config, mut learner, trained, shown): (RunConfig, Box<dyn Learner>, usize, String) =
+        match (a.policy, &a.run) {
+            (Policy::Learned, None) => {
+                return Err("--run DIR is needed to evaluate a learned policy".into());
+            }
+            (Policy::Learned, Some(run)) => {
+                let (config, learner) = load_trained(run)?;
+                // The robots as they were when these weights were saved (a malfunction may
+                // have begun).
+                let trained = trained_episodes(run, &config)?;
+                let shown = format!("{} ({})", run.display(), config.learner.name());
+                (config, learner, trained, shown)
+            }
+            (Policy::Scripted, run) => {
+                let config = match run {
+                    Some(run) => load_trained(run)?.0,
+                    None => RunConfig::resolve(a.config.as_deref(), &[])?,
+                };
+                let scripted: Box<dyn Learner> = Box::new(Scripted::new(&config.env));
+                let shown = match (run, &a.config) {
+                    (Some(run), _) => {
+                        format!("the scripted controller on the task of {}", run.display())
+                    }
+                    (None, Some(c)) => {
+                        format!("the scripted controller on the task of {}", c.display())
+                    }
+                    (None, None) => "the scripted controller on the default task".to_owned(),
+                };
+                (config, scripted, 0, shown)
+            }
+        };
     let seed = a.seed.unwrap_or(config.seed);
-    // The robots as they were when these weights were saved (a malfunction may have begun).
-    let trained = trained_episodes(&a.run, &config)?;
     let (report, trajectory) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;
     if let Some(path) = &a.trajectory {
         let text = trajectory_csv(&trajectory, &config.env.actions);
@@ -48,9 +96,7 @@ pub fn run(a: EvalArgs) -> CliResult {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "{} ({}), {} greedy episodes, evaluation seed {seed}",
-            a.run.display(),
-            config.learner.name(),
+            "{shown}, {} greedy episodes, evaluation seed {seed}",
             report.episodes
         );
         println!(

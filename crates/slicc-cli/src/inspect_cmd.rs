@@ -117,6 +117,11 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "joint_action": [joint.0, joint.1],
                 "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
+            Decision::Scripted { joint } => json!({
+                "learner": "scripted",
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
         };
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
@@ -188,6 +193,11 @@ pub fn run(a: InspectArgs) -> CliResult {
                 name(joint.1)
             );
         }
+        Decision::Scripted { joint } => println!(
+            "scripted: (a^P, a^I) = ({}, {})",
+            name(joint.0),
+            name(joint.1)
+        ),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -6,7 +6,7 @@
 use thiserror::Error;
 
 /// What one agent sees and can do.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct AgentSpec {
     /// Short name used in logs (`"P"`, `"I"`).
     pub name: &'static str,
@@ -14,6 +14,10 @@ pub struct AgentSpec {
     pub observation_size: usize,
     /// Number of discrete actions.
     pub action_count: usize,
+    /// A typical magnitude of each observed value, in its units (for the task: 1 m for `x`
+    /// and `y`, π for `θ`, `v_max` for `v`). A network with `learn.scale_inputs` divides its
+    /// inputs by these, so that every input spans about one unit.
+    pub observation_scale: Vec<f32>,
 }
 
 /// How a step ended the episode, if it did.

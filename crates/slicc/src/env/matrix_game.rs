@@ -25,11 +25,13 @@ impl MatrixGame {
                     name: "P",
                     observation_size: 2,
                     action_count: n_p,
+                    observation_scale: vec![1.0; 2],
                 },
                 AgentSpec {
                     name: "I",
                     observation_size: 1,
                     action_count: n_i,
+                    observation_scale: vec![1.0],
                 },
             ],
             reward_p,

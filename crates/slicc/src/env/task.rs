@@ -174,16 +174,20 @@ pub fn sample_start(config: &TransportConfig, rng: &mut Rng64) -> [RobotState; 2
 /// The two agents of the task: P observes both robots (8 values), I itself (4).
 pub fn agent_specs(config: &TransportConfig) -> [AgentSpec; 2] {
     let n = config.actions.count();
+    // A robot's state (x, y, θ, v): metres, radians within (-π, π], |v| <= v_max.
+    let robot = [1.0, 1.0, std::f32::consts::PI, config.v_max as f32];
     [
         AgentSpec {
             name: "P",
             observation_size: 8,
             action_count: n,
+            observation_scale: [robot, robot].concat(),
         },
         AgentSpec {
             name: "I",
             observation_size: 4,
             action_count: n,
+            observation_scale: robot.to_vec(),
         },
     ]
 }

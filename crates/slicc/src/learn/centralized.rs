@@ -35,7 +35,8 @@ impl Centralized {
         let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
         let obs = [agents[0].observation_size, agents[1].observation_size];
         let mut init = rng::stream(seed, Stream::NetworkInit);
-        let c = QNetwork::new("C", obs[0], n_p * n_i, config, &mut init);
+        let c = QNetwork::new("C", obs[0], n_p * n_i, config, &mut init)
+            .with_input_scale(config.input_scale(&agents[0]).as_deref());
         let b = config.batch_size;
         Self {
             config: config.clone(),

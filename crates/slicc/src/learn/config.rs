@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::env::AgentSpec;
 use crate::error::{ConfigError, check};
 use crate::nn::{AdamConfig, Init, LossKind};
 
@@ -31,6 +32,10 @@ pub struct LearnConfig {
     pub hidden: usize,
     /// Weight initialisation.
     pub init: Init,
+    /// Divide each observed value by its typical magnitude (`AgentSpec::observation_scale`:
+    /// 1 m, π, `v_max`) inside every network, so that all inputs span about one unit. The
+    /// factors are part of the network (saved as `{net}.input_scale`); observations stay raw.
+    pub scale_inputs: bool,
     /// Adam's learning rate.
     pub learning_rate: f64,
     /// Adam's `β1`.
@@ -64,6 +69,7 @@ impl Default for LearnConfig {
             replay_capacity: 100_000,
             hidden: 1024,
             init: Init::default(),
+            scale_inputs: false,
             learning_rate: 2.5e-4,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -89,6 +95,13 @@ impl LearnConfig {
             0
         };
         super::BootstrapCache::new(slots, self.batch_size, obs_dim)
+    }
+
+    /// The factor per input of `agent`'s network: `1 / observation_scale` with
+    /// `scale_inputs`, else none.
+    pub fn input_scale(&self, agent: &AgentSpec) -> Option<Vec<f32>> {
+        self.scale_inputs
+            .then(|| agent.observation_scale.iter().map(|m| 1.0 / m).collect())
     }
 
     /// Adam's settings.

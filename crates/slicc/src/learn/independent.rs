@@ -32,8 +32,10 @@ impl Independent {
         let obs = [agents[0].observation_size, agents[1].observation_size];
         let actions = [agents[0].action_count, agents[1].action_count];
         let mut init = rng::stream(seed, Stream::NetworkInit);
-        let p = QNetwork::new("P", obs[0], actions[0], config, &mut init);
-        let i = QNetwork::new("I", obs[1], actions[1], config, &mut init);
+        let p = QNetwork::new("P", obs[0], actions[0], config, &mut init)
+            .with_input_scale(config.input_scale(&agents[0]).as_deref());
+        let i = QNetwork::new("I", obs[1], actions[1], config, &mut init)
+            .with_input_scale(config.input_scale(&agents[1]).as_deref());
         let b = config.batch_size;
         Self {
             config: config.clone(),

@@ -85,6 +85,11 @@ pub enum Decision {
         /// `(a^P, a^I)`.
         joint: (usize, usize),
     },
+    /// The scripted reference controller's actions (`learn::Scripted`).
+    Scripted {
+        /// `(a^P, a^I)`.
+        joint: (usize, usize),
+    },
 }
 
 impl Decision {
@@ -92,7 +97,9 @@ impl Decision {
     pub fn joint(&self) -> (usize, usize) {
         match self {
             Self::Slicc { decision, .. } => decision.joint(),
-            Self::Centralized { joint, .. } | Self::Independent { joint, .. } => *joint,
+            Self::Centralized { joint, .. }
+            | Self::Independent { joint, .. }
+            | Self::Scripted { joint } => *joint,
         }
     }
 }

@@ -10,6 +10,7 @@ pub mod learner;
 pub mod one_way;
 pub mod qnet;
 pub mod replay;
+pub mod scripted;
 pub mod slicc;
 
 pub use bootstrap_cache::BootstrapCache;
@@ -20,6 +21,7 @@ pub use independent::Independent;
 pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 pub use qnet::QNetwork;
 pub use replay::{Batch, ReplayBuffer, Transition};
+pub use scripted::Scripted;
 pub use slicc::Slicc;
 
 use crate::env::AgentSpec;

@@ -54,6 +54,7 @@ struct Forward {
     net: Mlp,
     hidden: AlignedVec,
     out: Vec<f32>,
+    scaled: Vec<f32>,
 }
 
 impl Forward {
@@ -62,12 +63,14 @@ impl Forward {
         Self {
             hidden: buffer::zeros(shape.hidden_len(1)),
             out: vec![0.0; shape.output],
+            scaled: vec![0.0; shape.input],
             net,
         }
     }
 
     fn q_values(&mut self, obs: &[f32]) -> &[f32] {
-        self.net.forward(obs, 1, &mut self.hidden, &mut self.out);
+        let x = self.net.scaled_inputs(obs, &mut self.scaled);
+        self.net.forward(x, 1, &mut self.hidden, &mut self.out);
         &self.out
     }
 }

@@ -34,6 +34,8 @@ pub struct QNetwork {
     grad_out: Vec<f32>,
     next_out: Vec<f32>,
     cols: Vec<usize>,
+    /// Observations times the networks' input scale (unused without one).
+    scaled: Vec<f32>,
     /// Per output, a minibatch row of `bootstrap_max_over` waiting for a partner.
     waiting: Vec<Option<usize>>,
     grad_rows: GradRows,
@@ -78,6 +80,7 @@ impl QNetwork {
             // A minibatch's outputs, or two rows' chosen ones (`bootstrap_max_over`).
             next_out: vec![0.0; b.max(2) * output],
             cols: vec![0; output],
+            scaled: Vec::new(),
             waiting: vec![None; output],
             // Clipping needs the whole gradient's norm, so it keeps the gradient dense.
             grad_rows: if config.grad_clip > 0.0 {
@@ -86,6 +89,25 @@ impl QNetwork {
                 GradRows::sparse(output)
             },
         }
+    }
+
+    /// Gives the online and target networks a fixed factor per input (`learn.scale_inputs`);
+    /// see [`Mlp::set_input_scale`].
+    pub fn with_input_scale(mut self, scale: Option<&[f32]>) -> Self {
+        self.online.set_input_scale(scale);
+        if let Some(t) = &mut self.target {
+            t.set_input_scale(scale);
+        }
+        let rows = self.q.len().max(1);
+        self.scaled = vec![
+            0.0;
+            if scale.is_some() {
+                rows * self.online.shape().input
+            } else {
+                0
+            }
+        ];
+        self
     }
 
     /// The network's name in logs and files.
@@ -148,8 +170,9 @@ impl QNetwork {
 
     /// All outputs of the online network for one observation.
     pub fn q_values(&mut self, obs: &[f32]) -> &[f32] {
+        let x = self.online.scaled_inputs(obs, &mut self.scaled);
         self.online
-            .forward(obs, 1, &mut self.act_hidden, &mut self.act_out);
+            .forward(x, 1, &mut self.act_hidden, &mut self.act_out);
         &self.act_out
     }
 
@@ -166,7 +189,8 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward(next_obs, batch, &mut self.hidden, &mut self.next_out);
+        let x = net.scaled_inputs(next_obs, &mut self.scaled);
+        net.forward(x, batch, &mut self.hidden, &mut self.next_out);
         for i in 0..batch {
             let row = &self.next_out[i * o..(i + 1) * o];
             let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -186,8 +210,9 @@ impl QNetwork {
         arg: &mut [usize],
     ) -> Result<(), LearnError> {
         let o = self.online.shape().output;
+        let x = self.online.scaled_inputs(next_obs, &mut self.scaled);
         self.online
-            .forward(next_obs, batch, &mut self.hidden, &mut self.next_out);
+            .forward(x, batch, &mut self.hidden, &mut self.next_out);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
             let row = &self.next_out[i * o..(i + 1) * o];
             *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -210,7 +235,8 @@ impl QNetwork {
         // Bootstrap values come from the target network, or from the online one when there is
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
-        net.forward_hidden(next_obs, batch, &mut self.hidden);
+        let x = net.scaled_inputs(next_obs, &mut self.scaled);
+        net.forward_hidden(x, batch, &mut self.hidden);
         let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..2 * count]);
         let (v0, v1) = values.split_at_mut(count);
         // A NaN output makes its row's maximum NaN; the first such row in order is reported
@@ -282,6 +308,7 @@ impl QNetwork {
         cols: &[usize],
         targets: &[f32],
     ) -> Result<f32, LearnError> {
+        let obs = self.online.scaled_inputs(obs, &mut self.scaled);
         self.online.forward_hidden(obs, batch, &mut self.hidden);
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
             // The one output per row the loss needs.
@@ -444,5 +471,64 @@ mod tests {
                 .fold(f32::NEG_INFINITY, f32::max);
             assert_eq!(max[i].to_bits(), want.to_bits(), "row {i}");
         }
+    }
+
+    #[test]
+    fn an_input_scale_is_the_unscaled_network_on_scaled_observations() {
+        // Acting, every bootstrap path and a fit of a network with a scale give the bits of
+        // the same network without one fed `s ⊙ x`; and they differ from it fed `x`.
+        let config = LearnConfig {
+            hidden: 40,
+            batch_size: 5,
+            target_sync: 1,
+            ..LearnConfig::default()
+        };
+        let scale = [1.0f32, 1.0, 0.318, 4.5, 1.0, 1.0, 0.318, 4.5];
+        let build = || QNetwork::new("P", 8, 81, &config, &mut Rng64::seed_from_u64(11));
+        let mut scaled = build().with_input_scale(Some(&scale));
+        let mut plain = build();
+        let obs: Vec<f32> = (0..5 * 8).map(|i| (i as f32 * 0.41).cos()).collect();
+        let pre: Vec<f32> = obs
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * scale[i % 8])
+            .collect();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(scaled.q_values(&obs[..8])),
+            bits(plain.q_values(&pre[..8]))
+        );
+        assert_ne!(
+            bits(scaled.q_values(&obs[..8])),
+            bits(plain.q_values(&obs[..8]))
+        );
+        let cols = [3usize, 80, 0, 41, 9];
+        let targets = [0.5f32, -1.0, 0.25, 0.0, 2.0];
+        for _ in 0..3 {
+            let a = scaled.fit(&obs, 5, &cols, &targets).unwrap();
+            let b = plain.fit(&pre, 5, &cols, &targets).unwrap();
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+        let (mut m1, mut m2) = (vec![0.0; 5], vec![0.0; 5]);
+        let (mut a1, mut a2) = (vec![0; 5], vec![0; 5]);
+        scaled
+            .bootstrap_max(&obs, 5, &mut m1, Some(&mut a1))
+            .unwrap();
+        plain
+            .bootstrap_max(&pre, 5, &mut m2, Some(&mut a2))
+            .unwrap();
+        assert_eq!((bits(&m1), &a1), (bits(&m2), &a2));
+        scaled.online_argmax(&obs, 5, &mut a1).unwrap();
+        plain.online_argmax(&pre, 5, &mut a2).unwrap();
+        assert_eq!(a1, a2);
+        let column = |i: usize, u: usize| 9 * u + cols[i] % 9;
+        scaled
+            .bootstrap_max_over(&obs, 5, 9, column, &mut m1)
+            .unwrap();
+        plain
+            .bootstrap_max_over(&pre, 5, 9, column, &mut m2)
+            .unwrap();
+        assert_eq!(bits(&m1), bits(&m2));
+        assert_eq!(scaled.target().unwrap().input_scale(), Some(&scale[..]));
     }
 }

@@ -40,8 +40,10 @@ impl Slicc {
         let obs = [agents[0].observation_size, agents[1].observation_size];
         let mut init = rng::stream(seed, Stream::NetworkInit);
         // Algorithm 1, line 1: P outputs |A^P| x |A^I|, I outputs |A^I|.
-        let p = QNetwork::new("P", obs[0], n_p * n_i, config, &mut init);
-        let i = QNetwork::new("I", obs[1], n_i, config, &mut init);
+        let p = QNetwork::new("P", obs[0], n_p * n_i, config, &mut init)
+            .with_input_scale(config.input_scale(&agents[0]).as_deref());
+        let i = QNetwork::new("I", obs[1], n_i, config, &mut init)
+            .with_input_scale(config.input_scale(&agents[1]).as_deref());
         let b = config.batch_size;
         Self {
             config: config.clone(),

@@ -235,6 +235,9 @@ impl GradRows {
 pub struct Mlp {
     shape: MlpShape,
     params: AlignedVec,
+    /// A fixed factor per input (`learn.scale_inputs`), part of the network: it computes
+    /// `W2 tanh(W1 (s ⊙ x) + b1) + b2` of the raw observation `x`. Not learned.
+    input_scale: Option<Box<[f32]>>,
 }
 
 /// The four parameter tensors of an [`Mlp`] (or of its gradient), borrowed from one vector in
@@ -281,7 +284,11 @@ impl Mlp {
                 fill(b2_row, shape.output, 1.0 / h.sqrt());
             }
         }
-        Self { shape, params }
+        Self {
+            shape,
+            params,
+            input_scale: None,
+        }
     }
 
     /// A network with the given parameters, in the logical layout `[W1ᵀ | b1 | W2 | b2]`
@@ -291,7 +298,49 @@ impl Mlp {
         shape.scatter(params, &mut stored).then_some(Self {
             shape,
             params: stored,
+            input_scale: None,
         })
+    }
+
+    /// Gives the network a fixed factor per input (or none). Panics unless there is one
+    /// factor per input, each finite and non-zero.
+    pub fn set_input_scale(&mut self, scale: Option<&[f32]>) {
+        if let Some(s) = scale {
+            assert!(
+                s.len() == self.shape.input && s.iter().all(|v| v.is_finite() && *v != 0.0),
+                "an input scale needs {} finite non-zero factors, got {s:?}",
+                self.shape.input
+            );
+        }
+        self.input_scale = scale.map(Into::into);
+    }
+
+    /// The fixed factor per input, if the network has one.
+    pub fn input_scale(&self) -> Option<&[f32]> {
+        self.input_scale.as_deref()
+    }
+
+    /// The network's actual inputs for raw observations `x` (rows of `input` values): `x`
+    /// itself without an input scale, else `s ⊙ x` written into `scratch` (grown if needed).
+    /// Every forward and backward pass of a caller that holds raw observations goes through
+    /// this.
+    pub fn scaled_inputs<'a>(&self, x: &'a [f32], scratch: &'a mut Vec<f32>) -> &'a [f32] {
+        let Some(scale) = &self.input_scale else {
+            return x;
+        };
+        if scratch.len() < x.len() {
+            scratch.resize(x.len(), 0.0);
+        }
+        let out = &mut scratch[..x.len()];
+        for (row_out, row) in out
+            .chunks_exact_mut(scale.len())
+            .zip(x.chunks_exact(scale.len()))
+        {
+            for ((o, &v), &s) in row_out.iter_mut().zip(row).zip(scale.iter()) {
+                *o = v * s;
+            }
+        }
+        out
     }
 
     /// Layer sizes.
@@ -315,10 +364,14 @@ impl Mlp {
         self.shape.gather(&self.params)
     }
 
-    /// Copies another network's parameters (a target-network sync). Shapes must match.
+    /// Copies another network's parameters and input scale (a target-network sync). Shapes
+    /// must match.
     pub fn copy_from(&mut self, other: &Mlp) {
         assert_eq!(self.shape, other.shape, "copy_from: shape mismatch");
         self.params.copy_from_slice(&other.params);
+        if self.input_scale != other.input_scale {
+            self.input_scale.clone_from(&other.input_scale);
+        }
     }
 
     /// The four tensors of a vector in the storage layout (the parameters or a gradient).
@@ -339,7 +392,8 @@ impl Mlp {
     }
 
     /// `hidden = tanh(x W1^T + b1)` for `x` of `batch x input`, one row of `hidden` per row
-    /// of `x` (`hidden` holds [`MlpShape::hidden_len`] values).
+    /// of `x` (`hidden` holds [`MlpShape::hidden_len`] values). `x` is the network's input:
+    /// raw observations go through [`Mlp::scaled_inputs`] first.
     pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);

@@ -1,11 +1,13 @@
 //! Weights as safetensors, named so a PyTorch user can load them into
 //! `nn.Sequential(OrderedDict(fc1=nn.Linear(i, h), act=nn.Tanh(), fc2=nn.Linear(h, o)))`
 //! with the prefix stripped: `{net}.fc1.weight` (`h x i`), `{net}.fc1.bias`, `{net}.fc2.weight`
-//! (`o x h`), `{net}.fc2.bias`, all `F32`.
+//! (`o x h`), `{net}.fc2.bias`, all `F32`. A network trained with `learn.scale_inputs` also has
+//! `{net}.input_scale` (`i`): it takes the raw observation times this, element by element.
 //!
 //! ```python
 //! from safetensors.torch import load_file
 //! w = load_file("weights.safetensors")   # keys such as "P.fc1.weight"
+//! x = obs * w["P.input_scale"] if "P.input_scale" in w else obs
 //! ```
 
 use std::collections::HashMap;
@@ -98,6 +100,13 @@ pub fn to_bytes(
         for ((name, shape), data) in tensor_specs(prefix, net.shape()).into_iter().zip(parts) {
             buffers.push((name, shape, to_le_bytes(data)));
         }
+        if let Some(scale) = net.input_scale() {
+            buffers.push((
+                format!("{prefix}.input_scale"),
+                vec![s.input],
+                to_le_bytes(scale),
+            ));
+        }
     }
     let views = buffers
         .iter()
@@ -136,7 +145,7 @@ pub fn from_bytes(
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
-    let mut loaded: Vec<Vec<f32>> = Vec::new();
+    let mut loaded: Vec<(Vec<f32>, Option<Vec<f32>>)> = Vec::new();
     for (prefix, net) in nets.iter() {
         let mut params = Vec::with_capacity(net.shape().parameter_count());
         for (name, shape) in tensor_specs(prefix, net.shape()) {
@@ -167,12 +176,42 @@ pub fn from_bytes(
         let s = net.shape();
         let w1 = transpose(&params[..s.hidden * s.input], s.hidden, s.input);
         params[..s.hidden * s.input].copy_from_slice(&w1);
-        loaded.push(params);
+        // Optional: only networks trained with `learn.scale_inputs` have one.
+        let name = format!("{prefix}.input_scale");
+        let scale = match st.tensor(&name) {
+            Err(_) => None,
+            Ok(view) => {
+                if view.dtype() != Dtype::F32 || view.shape() != [s.input] {
+                    return Err(WeightsError::Mismatch {
+                        path: path.to_owned(),
+                        name,
+                        found: format!("{:?} {:?}", view.dtype(), view.shape()),
+                        expected: vec![s.input],
+                    });
+                }
+                let scale: Vec<f32> = view
+                    .data()
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect();
+                if let Some(bad) = scale.iter().find(|v| !v.is_finite() || **v == 0.0) {
+                    return Err(WeightsError::Format {
+                        path: path.to_owned(),
+                        reason: format!(
+                            "tensor `{name}` holds {bad}; every input factor must be finite and non-zero"
+                        ),
+                    });
+                }
+                Some(scale)
+            }
+        };
+        loaded.push((params, scale));
     }
-    for ((_, net), params) in nets.iter_mut().zip(loaded) {
+    for ((_, net), (params, scale)) in nets.iter_mut().zip(loaded) {
         let s = net.shape();
         let scattered = s.scatter(&params, net.params_mut());
         debug_assert!(scattered, "every tensor's shape was checked above");
+        net.set_input_scale(scale.as_deref());
     }
     Ok(())
 }
@@ -277,6 +316,15 @@ mod tests {
             "{msg}"
         );
         assert_eq!(wrong, before, "a failed load must not change the network");
+
+        // An input scale travels with its network, and a load without one clears it.
+        let mut scaled = net(4, 9, 6);
+        scaled.set_input_scale(Some(&[1.0, 1.0, 0.5, 4.0]));
+        let with_scale = to_bytes(&[("I", &scaled)], HashMap::new()).unwrap();
+        from_bytes(&with_scale, "w", &mut [("I", &mut i2)]).unwrap();
+        assert_eq!(i2, scaled);
+        from_bytes(&bytes, "w", &mut [("I", &mut i2)]).unwrap();
+        assert_eq!(i2, i);
 
         let e = from_bytes(&bytes, "w", &mut [("C", &mut wrong)]).unwrap_err();
         assert!(e.to_string().contains("missing"), "{e}");

@@ -1,0 +1,121 @@
+//! A reference policy that does not learn: each robot turns to `θ*`, then holds `v*`, from its
+//! own state alone, with no formation feedback. It is the line a learner must beat: a learned
+//! controller that sees both robots should keep the formation better than one that ignores it.
+//! It is a [`Learner`] whose `learn` never updates anything, so every evaluation path (the
+//! greedy evaluation, trajectories, transfer) runs it as it runs a trained policy.
+
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
+use super::replay::Transition;
+use crate::env::TransportConfig;
+use crate::env::dynamics::wrap_angle;
+use crate::nn::Mlp;
+use crate::state::{StateError, StateReader, StateWriter};
+
+/// Turn to the target heading, then hold the target speed (per robot, from `(x, y, θ, v)`).
+#[derive(Debug, Clone)]
+pub struct Scripted {
+    config: TransportConfig,
+}
+
+impl Scripted {
+    /// The controller for the task `config` (its actions, `dt`, `v*` and `θ*`).
+    pub fn new(config: &TransportConfig) -> Self {
+        Self {
+            config: config.clone(),
+        }
+    }
+
+    /// One robot's action from its state `s = (x, y, θ, v)`: while the heading is off by more
+    /// than half the smallest turn (`dw Δt / 2`), the turn that brings `θ` closest to `θ*`;
+    /// then the speed increment (or none) that brings `v` closest to `v*`. Ties go to the
+    /// lower action index, so "nothing" wins when it is as good.
+    pub fn robot_action(&self, s: &[f32]) -> usize {
+        let c = &self.config;
+        let heading_error = wrap_angle(c.target.theta - s[2] as f64);
+        let speed_error = c.target.v - s[3] as f64;
+        let turning = heading_error.abs() > c.actions.dw * c.dt / 2.0;
+        let cost = |a: usize| {
+            let inc = c.actions.decode(a).expect("a is below count()");
+            match (turning, inc.linear == 0.0, inc.angular == 0.0) {
+                (true, true, _) => (heading_error - inc.angular * c.dt).abs(),
+                (false, _, true) => (speed_error - inc.linear).abs(),
+                _ => f64::INFINITY,
+            }
+        };
+        (0..c.actions.count())
+            .min_by(|&a, &b| cost(a).total_cmp(&cost(b)))
+            .unwrap_or(0)
+    }
+}
+
+impl Learner for Scripted {
+    /// Each robot decides for itself, from its own state, as independent learners do (it has
+    /// no networks; front ends call it "scripted").
+    fn kind(&self) -> LearnerKind {
+        LearnerKind::Independent
+    }
+
+    /// Each robot's own action; `epsilon` is ignored (the controller does not explore).
+    fn act(&mut self, obs: [&[f32]; 2], _epsilon: f64) -> Result<[usize; 2], LearnError> {
+        // P's observation starts with its own state; I's is its own state.
+        Ok([self.robot_action(&obs[0][..4]), self.robot_action(obs[1])])
+    }
+
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+        let [p, i] = self.act(obs, 0.0)?;
+        Ok(Decision::Scripted { joint: (p, i) })
+    }
+
+    fn remember(&mut self, _transition: &Transition) {}
+
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
+        Ok(None)
+    }
+
+    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
+        Vec::new()
+    }
+
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
+        Vec::new()
+    }
+
+    fn sync_targets(&mut self) {}
+
+    fn save_state(&self, _w: &mut StateWriter) {}
+
+    fn load_state(&mut self, _r: &StateReader) -> Result<(), StateError> {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(theta: f64, v: f64) -> [f32; 4] {
+        [0.0, 0.0, theta as f32, v as f32]
+    }
+
+    #[test]
+    fn turns_first_then_holds_the_target_speed() {
+        let c = TransportConfig::default();
+        let s = Scripted::new(&c);
+        let name = |a| c.actions.name(a);
+        // Heading 0, θ* = π/4: the largest left turn (2 dw Δt = 0.04 rad a step).
+        assert_eq!(name(s.robot_action(&state(0.0, 0.0))), "w+2");
+        // 0.025 rad short: +dw (0.02 rad a step) comes closest.
+        assert_eq!(
+            name(s.robot_action(&state(c.target.theta - 0.025, 0.0))),
+            "w+1"
+        );
+        // Past the target heading: turn right.
+        assert_eq!(name(s.robot_action(&state(1.2, 0.15))), "w-2");
+        // On heading, at rest: the largest speed-up; near v*: nothing.
+        assert_eq!(name(s.robot_action(&state(c.target.theta, 0.0))), "v+2");
+        assert_eq!(name(s.robot_action(&state(c.target.theta, 0.145))), "none");
+        assert_eq!(name(s.robot_action(&state(c.target.theta, 0.17))), "v-1");
+        // Headings wrap: -3 rad is 2.36 rad right of θ*, so turn left.
+        assert_eq!(name(s.robot_action(&state(-3.0, 0.15))), "w+2");
+    }
+}
