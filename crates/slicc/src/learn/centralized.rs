@@ -158,6 +158,10 @@ impl Learner for Centralized {
         self.c.sync_target();
     }
 
+    fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.c.set_learning_rate(learning_rate);
+    }
+
     fn save_state(&self, w: &mut StateWriter) {
         self.c.save_state(w);
         self.experience.save_state(w);

@@ -36,8 +36,13 @@ pub struct LearnConfig {
     /// 1 m, π, `v_max`) inside every network, so that all inputs span about one unit. The
     /// factors are part of the network (saved as `{net}.input_scale`); observations stay raw.
     pub scale_inputs: bool,
-    /// Adam's learning rate.
+    /// Adam's learning rate (of the first episode, with a decay).
     pub learning_rate: f64,
+    /// The learning rate falls linearly from `learning_rate` to `learning_rate_final` over
+    /// this many episodes, then stays there; 0 = constant (`learning_rate` throughout).
+    pub learning_rate_decay_episodes: usize,
+    /// Where the decay ends (used only with `learning_rate_decay_episodes > 0`).
+    pub learning_rate_final: f64,
     /// Adam's `β1`.
     pub adam_beta1: f64,
     /// Adam's `β2`.
@@ -71,6 +76,8 @@ impl Default for LearnConfig {
             init: Init::default(),
             scale_inputs: false,
             learning_rate: 2.5e-4,
+            learning_rate_decay_episodes: 0,
+            learning_rate_final: 0.0,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
@@ -102,6 +109,17 @@ impl LearnConfig {
     pub fn input_scale(&self, agent: &AgentSpec) -> Option<Vec<f32>> {
         self.scale_inputs
             .then(|| agent.observation_scale.iter().map(|m| 1.0 / m).collect())
+    }
+
+    /// The learning rate of episode `episode` (0-based): linear from `learning_rate` to
+    /// `learning_rate_final` over `learning_rate_decay_episodes`, constant without a decay.
+    pub fn learning_rate_at(&self, episode: usize) -> f64 {
+        if self.learning_rate_decay_episodes == 0 {
+            return self.learning_rate;
+        }
+        let f = episode.min(self.learning_rate_decay_episodes) as f64
+            / self.learning_rate_decay_episodes as f64;
+        self.learning_rate + (self.learning_rate_final - self.learning_rate) * f
     }
 
     /// Adam's settings.
@@ -142,6 +160,14 @@ impl LearnConfig {
                 "a number in [0, 1)",
             ));
         }
+        check::non_negative("learning_rate_final", self.learning_rate_final)?;
+        if self.learning_rate_final > self.learning_rate {
+            return Err(ConfigError::out_of_range(
+                "learning_rate_final",
+                self.learning_rate_final,
+                &format!("a number in [0, learning_rate = {}]", self.learning_rate),
+            ));
+        }
         check::positive("adam_eps", self.adam_eps)?;
         check::positive("huber_delta", self.huber_delta)?;
         check::non_negative("grad_clip", self.grad_clip)?;
@@ -175,6 +201,23 @@ mod tests {
             msg.contains("replay_capacity") && msg.contains(">= batch_size (64)"),
             "{msg}"
         );
+        let decaying = LearnConfig {
+            learning_rate: 1e-3,
+            learning_rate_decay_episodes: 100,
+            learning_rate_final: 1e-4,
+            ..LearnConfig::default()
+        };
+        decaying.validate().unwrap();
+        assert_eq!(decaying.learning_rate_at(0), 1e-3);
+        assert!((decaying.learning_rate_at(50) - 5.5e-4).abs() < 1e-15);
+        assert_eq!(decaying.learning_rate_at(100), 1e-4);
+        assert_eq!(decaying.learning_rate_at(5000), 1e-4);
+        let rising = LearnConfig {
+            learning_rate_final: 1.0,
+            ..decaying
+        };
+        let msg = rising.validate().unwrap_err().to_string();
+        assert!(msg.contains("learning_rate_final"), "{msg}");
         let bad = LearnConfig {
             learning_rate: f64::NAN,
             ..LearnConfig::default()

@@ -152,6 +152,12 @@ impl Learner for Independent {
         }
     }
 
+    fn set_learning_rate(&mut self, learning_rate: f64) {
+        for n in &mut self.nets {
+            n.set_learning_rate(learning_rate);
+        }
+    }
+
     fn save_state(&self, w: &mut StateWriter) {
         for n in &self.nets {
             n.save_state(w);

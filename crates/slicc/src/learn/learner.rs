@@ -139,6 +139,10 @@ pub trait Learner: Send {
     /// Makes every target network equal to its online network (after loading weights).
     fn sync_targets(&mut self);
 
+    /// Sets every network's step size for the updates that follow (the trainer calls it
+    /// before each episode with `LearnConfig::learning_rate_at`).
+    fn set_learning_rate(&mut self, learning_rate: f64);
+
     /// `(hits, lookups)` over the learner's bootstrap caches (`learn::BootstrapCache`; one
     /// lookup per minibatch row and network): how many took a remembered bootstrap value, of
     /// how many. A learner without a cache reports `(0, 0)`.

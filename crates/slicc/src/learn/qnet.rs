@@ -140,6 +140,11 @@ impl QNetwork {
         self.updates
     }
 
+    /// Adam's step size from the next update on (`LearnConfig::learning_rate_at`).
+    pub fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.adam.set_learning_rate(learning_rate);
+    }
+
     /// Copies the online weights into the target network.
     pub fn sync_target(&mut self) {
         if let Some(t) = &mut self.target {

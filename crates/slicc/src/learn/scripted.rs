@@ -82,6 +82,8 @@ impl Learner for Scripted {
 
     fn sync_targets(&mut self) {}
 
+    fn set_learning_rate(&mut self, _learning_rate: f64) {}
+
     fn save_state(&self, _w: &mut StateWriter) {}
 
     fn load_state(&mut self, _r: &StateReader) -> Result<(), StateError> {

@@ -249,6 +249,11 @@ impl Learner for Slicc {
         self.i.sync_target();
     }
 
+    fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.p.set_learning_rate(learning_rate);
+        self.i.set_learning_rate(learning_rate);
+    }
+
     fn save_state(&self, w: &mut StateWriter) {
         self.p.save_state(w);
         self.i.save_state(w);

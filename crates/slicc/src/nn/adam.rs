@@ -54,6 +54,11 @@ impl Adam {
         }
     }
 
+    /// Changes the step size from the next step on (a learning-rate schedule).
+    pub fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.config.learning_rate = learning_rate;
+    }
+
     /// Steps taken so far.
     pub fn steps(&self) -> u64 {
         self.t

@@ -69,6 +69,8 @@ impl Trainer {
         let epsilon = self.config.explore.epsilon(self.episode);
         let broken = self.config.env.malfunction.active_after(self.episode);
         self.env.set_malfunctioning(broken);
+        self.learner
+            .set_learning_rate(self.config.learn.learning_rate_at(self.episode));
         let (kill_at, steps_before, episode) = (self.kill_at_step, self.total_steps, self.episode);
         let mut t = 0;
         let s = self.runner.run(
