@@ -114,12 +114,15 @@ impl LearnConfig {
     /// The learning rate of episode `episode` (0-based): linear from `learning_rate` to
     /// `learning_rate_final` over `learning_rate_decay_episodes`, constant without a decay.
     pub fn learning_rate_at(&self, episode: usize) -> f64 {
-        if self.learning_rate_decay_episodes == 0 {
+        let n = self.learning_rate_decay_episodes;
+        if n == 0 {
             return self.learning_rate;
         }
-        let f = episode.min(self.learning_rate_decay_episodes) as f64
-            / self.learning_rate_decay_episodes as f64;
-        self.learning_rate + (self.learning_rate_final - self.learning_rate) * f
+        if episode >= n {
+            return self.learning_rate_final;
+        }
+        self.learning_rate
+            + (self.learning_rate_final - self.learning_rate) * (episode as f64 / n as f64)
     }
 
     /// Adam's settings.

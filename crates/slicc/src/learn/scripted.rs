@@ -117,7 +117,9 @@ mod tests {
         assert_eq!(name(s.robot_action(&state(c.target.theta, 0.0))), "v+2");
         assert_eq!(name(s.robot_action(&state(c.target.theta, 0.145))), "none");
         assert_eq!(name(s.robot_action(&state(c.target.theta, 0.17))), "v-1");
-        // Headings wrap: -3 rad is 2.36 rad right of θ*, so turn left.
-        assert_eq!(name(s.robot_action(&state(-3.0, 0.15))), "w+2");
+        // Headings wrap: from -3 rad the shorter way to π/4 is right, through ±π (2.50 rad
+        // against 3.79 left); from -2 rad it is left.
+        assert_eq!(name(s.robot_action(&state(-3.0, 0.15))), "w-2");
+        assert_eq!(name(s.robot_action(&state(-2.0, 0.15))), "w+2");
     }
 }
