@@ -52,7 +52,9 @@ pub fn write_report(
     let verdicts = report::verdicts(&groups, cfg.window);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let figures = crate::plots::report_figures(out, &groups, cfg.window)?;
-    let md = report::markdown(&groups, &verdicts, cfg, &figures);
+    // The line to beat, on the first run's task (500 episodes of its evaluation stream's seed 0).
+    let reference = report::scripted_reference(&data[0].config.env, 500, 0)?;
+    let md = report::markdown(&groups, &verdicts, cfg, Some(&reference), &figures);
     let path = out.join("report.md");
     slicc::fsio::write_atomic(&path, md.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;

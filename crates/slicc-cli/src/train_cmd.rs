@@ -75,6 +75,9 @@ impl Window {
     }
 }
 
+/// Greedy episodes of the evaluation printed when training ends.
+const FINAL_EVAL_EPISODES: usize = 100;
+
 pub fn run(a: TrainArgs) -> CliResult {
     let (mut run, resumed_from) = match &a.resume {
         Some(dir) => {
@@ -211,6 +214,26 @@ pub fn run(a: TrainArgs) -> CliResult {
         window.reward(),
         window.success(),
         run.steps_per_second(),
+        run.dir().display()
+    );
+    // What the user wants to know first: do the final weights, acting greedily, succeed?
+    // The same numbers as `slicc eval --run DIR --episodes 100`.
+    let (config, mut learner) = slicc::train::run::load_trained(run.dir())?;
+    let trained = slicc::train::run::trained_episodes(run.dir(), &config)?;
+    let (greedy, _) = slicc::train::eval::evaluate(
+        &config.env,
+        learner.as_mut(),
+        FINAL_EVAL_EPISODES,
+        config.seed,
+        trained,
+    )?;
+    println!(
+        "greedy evaluation of the final weights: success ratio {:.2} ({} of {} episodes), reward {:.2} ± {:.2}; more with: slicc eval --run {} --episodes 500",
+        greedy.success_ratio,
+        greedy.successes,
+        greedy.episodes,
+        greedy.reward_mean,
+        greedy.reward_ci95,
         run.dir().display()
     );
     let (hits, lookups) = run.trainer().learner().bootstrap_cache_hits();

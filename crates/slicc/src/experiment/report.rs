@@ -497,11 +497,38 @@ pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
     out
 }
 
-/// The report as Markdown: the table, the verdicts and the figures.
+/// The scripted reference controller's greedy evaluation on a task (`learn::Scripted`: each
+/// robot turns to `θ*`, then holds `v*`, with no formation feedback): the line a learner
+/// must beat.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// Greedy episodes evaluated.
+    pub episodes: usize,
+    /// Share of them that succeeded.
+    pub success_ratio: f64,
+}
+
+/// [`Reference`] on `env`, over `episodes` greedy episodes of `seed`'s evaluation stream.
+pub fn scripted_reference(
+    env: &crate::env::TransportConfig,
+    episodes: usize,
+    seed: u64,
+) -> Result<Reference, crate::train::eval::EvalError> {
+    let mut scripted = crate::learn::Scripted::new(env);
+    let (report, _) = crate::train::eval::evaluate(env, &mut scripted, episodes, seed, 0)?;
+    Ok(Reference {
+        episodes,
+        success_ratio: report.success_ratio,
+    })
+}
+
+/// The report as Markdown: the table, the line to beat (the scripted controller's success on
+/// the runs' task, when given), the verdicts and the figures.
 pub fn markdown(
     groups: &[GroupSummary],
     verdicts: &[Verdict],
     cfg: ReportConfig,
+    reference: Option<&Reference>,
     figures: &[(&str, &str)],
 ) -> String {
     let w = cfg.window;
@@ -535,6 +562,15 @@ pub fn markdown(
     s.push_str(
         "\n\"Episodes to success\": the median over the seeds that got there (how many did).\n\n",
     );
+    if let Some(r) = reference {
+        s.push_str(&format!(
+            "**The line to beat**: the scripted reference controller (each robot turns to θ*, then \
+             holds v*, from its own state, with no formation feedback; `slicc eval --policy \
+             scripted`) succeeds in {:.3} of {} greedy episodes on the first run's task. A learned \
+             policy that sees both robots should do better.\n\n",
+            r.success_ratio, r.episodes
+        ));
+    }
     s.push_str("### Per run\n\n| algorithm | seed | env steps | wall (min) | steps/s |\n|---|---|---|---|---|\n");
     for g in groups {
         for k in 0..g.seeds.len() {
@@ -677,7 +713,15 @@ mod tests {
         assert_eq!(v[0].holds, Some(true), "{}", v[0].evidence); // flat at -50 at the end
         assert_eq!(v[1].holds, Some(true), "{}", v[1].evidence); // -50 > -70 from episode ~600
         assert_eq!(v[2].holds, Some(true));
-        let md = markdown(&g, &v, cfg, &[("Reward", "reward.svg")]);
+        let reference = Reference {
+            episodes: 500,
+            success_ratio: 0.75,
+        };
+        let md = markdown(&g, &v, cfg, Some(&reference), &[("Reward", "reward.svg")]);
+        assert!(
+            md.contains("succeeds in 0.750 of 500 greedy episodes"),
+            "{md}"
+        );
         assert!(
             md.contains("| slicc | 2 | 1600 |")
                 && md.contains("holds")
