@@ -46,7 +46,32 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
+/// Whether `message` is the standard library's panic on printing into a closed pipe.
+fn is_broken_pipe(message: &str) -> bool {
+    message.starts_with("failed printing to std") && message.contains("Broken pipe")
+}
+
+/// `slicc ... | head -1` closes the pipe early: stop quietly, as Unix tools do, instead of
+/// panicking with a backtrace. Every command writes its files (`--out`, trajectories, reports)
+/// before printing them, so nothing is lost.
+fn exit_quietly_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if is_broken_pipe(message) {
+            std::process::exit(0);
+        }
+        default(info)
+    }));
+}
+
 fn main() -> ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     // `env.simulator = "physics"` configs (training, evaluation, transfer) build on it.
     slicc_physics::install();
@@ -64,6 +89,13 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        // A write into a closed pipe that came back as an error rather than a panic.
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)

@@ -321,3 +321,42 @@ fn config_defaults_print_every_field() {
     let help = ok(&["train", "--help"]);
     assert!(help.contains("--resume") && help.contains("--set"));
 }
+
+#[test]
+fn printing_into_a_closed_pipe_exits_quietly_and_still_writes_files() {
+    // `slicc ... | head -1`: the reader is gone before the first write (its end of the pipe
+    // is closed before slicc starts), so every print meets a broken pipe.
+    let dir = scratch("pipe");
+    std::fs::create_dir_all(&dir).unwrap();
+    let trajectory = dir.join("episode.csv");
+    let t = trajectory.display().to_string();
+    for args in [
+        vec!["config", "--defaults"],
+        vec![
+            "eval",
+            "--policy",
+            "scripted",
+            "--episodes",
+            "2",
+            "--trajectory",
+            &t,
+        ],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_slicc"))
+            .args(&args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success() && !err.contains("panicked"),
+            "slicc {args:?} into a closed pipe: {:?}\n{err}",
+            out.status
+        );
+    }
+    let text = String::from_utf8(read(&trajectory)).unwrap();
+    assert!(text.lines().count() > 2, "the trajectory is written: {text}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
