@@ -100,25 +100,37 @@ fn load(path: &Path) -> Result<Vec<Step>, String> {
     let mut steps = Vec::new();
     for (n, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
-        let v = |k: usize| -> Result<f64, String> {
-            f.get(idx[k]).and_then(|s| s.parse().ok()).ok_or_else(|| {
-                format!(
-                    "{}: line {}: `{}` is not a number",
-                    path.display(),
-                    n + 2,
-                    names[k]
-                )
-            })
+        // Every drawn value must be a finite number: an `inf` would make the picture's
+        // bounds infinite, a `NaN` would be drawn nowhere without a word.
+        let finite = |column: usize, name: &str| -> Result<f64, String> {
+            f.get(column)
+                .and_then(|s| s.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    format!(
+                        "{}: line {}, column {} (`{name}`): `{}` is not a finite number",
+                        path.display(),
+                        n + 2,
+                        column + 1,
+                        f.get(column).unwrap_or(&"")
+                    )
+                })
         };
+        let v = |k: usize| finite(idx[k], names[k]);
         steps.push(Step {
             t: v(0)?,
             p: [v(1)?, v(2)?, v(3)?, v(4)?],
             i: [v(5)?, v(6)?, v(7)?, v(8)?],
             distance_error: v(9)?,
-            object: object_cols.as_ref().and_then(|c| {
-                let get = |k: usize| f.get(c[k]).and_then(|s| s.parse::<f64>().ok());
-                Some([get(0)?, get(1)?, get(2)?])
-            }),
+            // The kinematic task has no object body: its object columns are empty.
+            object: match &object_cols {
+                Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => Some([
+                    finite(c[0], "object_x")?,
+                    finite(c[1], "object_y")?,
+                    finite(c[2], "object_theta")?,
+                ]),
+                _ => None,
+            },
         });
     }
     if steps.is_empty() {
@@ -286,6 +298,13 @@ pub fn run(a: RenderArgs) -> CliResult {
     crate::plots::register_font();
     let robot = slicc::env::RobotProfile::named(&a.robot).expect("clap checked the name");
     slicc::error::check::positive("--sigma", a.sigma)?;
+    if !a.target_heading.is_finite() {
+        return Err(format!(
+            "--target-heading {}: a finite angle in radians is needed",
+            a.target_heading
+        )
+        .into());
+    }
     let style = Style {
         target: a.target_heading,
         footprint: (robot.length, robot.width, robot.round),

@@ -189,11 +189,11 @@ pub fn run(a: TrainArgs) -> CliResult {
             Ok(r) => r,
             Err(e) => {
                 bar.abandon();
-                return Err(format!(
-                    "{e}\nthe run stopped; its last checkpoint in {} is intact",
-                    run.dir().display()
-                )
-                .into());
+                let kept = match slicc::train::run::checkpoints(run.dir()).first() {
+                    Some(c) => format!("its last checkpoint, {}, is intact", c.display()),
+                    None => "it had written no checkpoint yet".to_owned(),
+                };
+                return Err(format!("{e}\nthe run stopped; {kept}").into());
             }
         };
         window.push(rec.reward, rec.success);

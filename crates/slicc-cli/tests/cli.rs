@@ -357,6 +357,60 @@ fn printing_into_a_closed_pipe_exits_quietly_and_still_writes_files() {
         );
     }
     let text = String::from_utf8(read(&trajectory)).unwrap();
-    assert!(text.lines().count() > 2, "the trajectory is written: {text}");
+    assert!(
+        text.lines().count() > 2,
+        "the trajectory is written: {text}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn render_refuses_non_finite_values_naming_line_and_column() {
+    let dir = scratch("render-inf");
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("episode.csv");
+    let g = good.display().to_string();
+    ok(&[
+        "eval",
+        "--policy",
+        "scripted",
+        "--episodes",
+        "1",
+        "--trajectory",
+        &g,
+    ]);
+    let text = String::from_utf8(read(&good)).unwrap();
+    let out = dir.join("x.svg").display().to_string();
+    // `x_p` is column 3; line 4 is the third step.
+    for bad in ["inf", "NaN", "-inf"] {
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        let mut f: Vec<&str> = lines[3].split(',').collect();
+        f[2] = bad;
+        lines[3] = f.join(",");
+        let p = dir.join(format!("bad-{bad}.csv"));
+        std::fs::write(&p, lines.join("\n")).unwrap();
+        let err = fails(&[
+            "render",
+            "--trajectory",
+            &p.display().to_string(),
+            "--out",
+            &out,
+        ]);
+        assert!(
+            err.contains("line 4, column 3 (`x_p`)") && err.contains("not a finite number"),
+            "{bad}: {err}"
+        );
+    }
+    let err = fails(&[
+        "render",
+        "--trajectory",
+        &g,
+        "--out",
+        &out,
+        "--target-heading",
+        "nan",
+    ]);
+    assert!(err.contains("--target-heading"), "{err}");
+    ok(&["render", "--trajectory", &g, "--out", &out]);
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -366,3 +366,45 @@ fn a_trained_slicc_run_evaluated_over_a_one_way_link_matches_the_joint_policy_wi
     assert!(!out.status.success() && err.contains("SLiCC's"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn sweeps_listing_a_seed_or_a_config_twice_are_refused() {
+    let dir = scratch("sweep-dup");
+    let alpha = root().join("configs/paper/slicc-rp-alpha.toml");
+    let a = alpha.display();
+    for (name, configs, seeds, want) in [
+        (
+            "seeds",
+            format!("[\"{a}\"]"),
+            "[0, 1, 0]",
+            "seed 0 is listed twice",
+        ),
+        (
+            "configs",
+            format!("[\"{a}\", \"{a}\"]"),
+            "[0]",
+            "config `slicc-rp-alpha` is listed twice",
+        ),
+    ] {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &p,
+            format!("out = \"out\"\nconfigs = {configs}\nseeds = {seeds}\nepisodes = 2\n"),
+        )
+        .unwrap();
+        let s = p.display().to_string();
+        for args in [
+            vec!["sweep", "list", &s],
+            vec!["sweep", "run", &s, "--index", "0"],
+        ] {
+            let out = slicc(&args, &dir);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                !out.status.success() && err.contains(want) && err.contains(&s),
+                "{args:?}: {err}"
+            );
+        }
+    }
+    assert!(!dir.join("out").exists(), "nothing was run");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -358,6 +358,7 @@ fn resume_refuses_to_erase_a_run_whose_checkpoints_are_all_damaged() {
         std::fs::write(entry.unwrap().path(), b"damaged").unwrap();
     }
     let metrics = read(&dir.join("metrics.csv"));
+    let config = read(&dir.join("config.toml"));
     let out = run(&[
         "train",
         "--resume",
@@ -372,11 +373,56 @@ fn resume_refuses_to_erase_a_run_whose_checkpoints_are_all_damaged() {
         err.contains("no checkpoint could be used") && err.contains("--force"),
         "{err}"
     );
+    // Each checkpoint's path once, then why it was refused.
+    let ckpt = dir.join("checkpoints").join("ckpt-000004.safetensors");
+    let shown = ckpt.display().to_string();
+    assert_eq!(err.matches(&shown).count(), 1, "{err}");
+    assert!(
+        err.contains(&format!("{shown}: not a readable checkpoint")),
+        "{err}"
+    );
     assert_eq!(
         read(&dir.join("metrics.csv")),
         metrics,
         "the metrics must be untouched"
     );
+    assert_eq!(
+        read(&dir.join("config.toml")),
+        config,
+        "a refused resume leaves the episode budget as it was"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_resume_can_extend_a_run_but_never_shrink_it() {
+    let dir = scratch("shrink");
+    let out = run(&train_args(&dir, 4)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let config = read(&dir.join("config.toml"));
+    let d = dir.display().to_string();
+    let out = run(&["train", "--resume", &d, "--episodes", "2", "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("has 4 episodes") && err.contains("--episodes 2"),
+        "{err}"
+    );
+    assert_eq!(
+        read(&dir.join("config.toml")),
+        config,
+        "config.toml unchanged"
+    );
+    let out = run(&["train", "--resume", &d, "--episodes", "6", "-q"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(read(&dir.join("config.toml"))).unwrap();
+    assert!(text.contains("episodes = 6"), "{text}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 

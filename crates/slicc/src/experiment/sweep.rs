@@ -78,7 +78,13 @@ impl Sweep {
                 .unwrap_or_else(|| "run".into());
             named.push((name, RunConfig::load(c, &file.set)?));
         }
-        Self::grid(&file.out, named, &file.seeds, file.episodes)
+        Self::grid(&file.out, named, &file.seeds, file.episodes).map_err(|e| match e {
+            ConfigFileError::Sweep { message, .. } => ConfigFileError::Sweep {
+                source_name: shown,
+                message,
+            },
+            e => e,
+        })
     }
 
     /// The grid `configs x seeds` under `out`, each config named.
@@ -88,6 +94,23 @@ impl Sweep {
         seeds: &[u64],
         episodes: Option<usize>,
     ) -> Result<Self, ConfigFileError> {
+        // Two runs with one output directory would write into each other.
+        let duplicate = |what: &str, value: String| ConfigFileError::Sweep {
+            source_name: "sweep".into(),
+            message: format!(
+                "{what} {value} is listed twice: its runs would share one output directory; list each once"
+            ),
+        };
+        for (k, s) in seeds.iter().enumerate() {
+            if seeds[..k].contains(s) {
+                return Err(duplicate("seed", s.to_string()));
+            }
+        }
+        for (k, (name, _)) in configs.iter().enumerate() {
+            if configs[..k].iter().any(|(n, _)| n == name) {
+                return Err(duplicate("config", format!("`{name}`")));
+            }
+        }
         let mut runs = Vec::new();
         for (name, base) in configs {
             for &seed in seeds {

@@ -50,10 +50,12 @@ pub enum LearnError {
 
 impl LearnError {
     pub(crate) fn from_game(network: &'static str, e: GameError) -> Self {
-        Self::Diverged {
-            network,
-            what: e.to_string(),
-        }
+        // Phrased to complete "... diverged: {what} is not finite".
+        let what = match e {
+            GameError::NotANumber { which, index } => format!("{which} at index {index}"),
+            e => e.to_string(),
+        };
+        Self::Diverged { network, what }
     }
 }
 

@@ -147,6 +147,15 @@ pub enum ConfigFileError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// A sweep whose runs would share an output directory (a seed or a config name listed
+    /// twice).
+    #[error("{source_name}: {message}")]
+    Sweep {
+        /// The sweep file, or `sweep` for one built in code.
+        source_name: String,
+        /// What is listed twice and what to do.
+        message: String,
+    },
     /// A value outside its range.
     #[error("{source_name}: {error}")]
     Invalid {

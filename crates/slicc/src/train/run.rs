@@ -99,10 +99,22 @@ pub enum RunError {
     /// A checkpoint could not be used.
     #[error(transparent)]
     State(#[from] StateError),
+    /// `--resume --episodes N` with fewer episodes than the run already has.
+    #[error(
+        "{dir}: the run has {done} episodes, so --episodes {asked} would shrink it; a resume can only extend a run (give at least {done})"
+    )]
+    Shrink {
+        /// The run directory.
+        dir: String,
+        /// Episodes already trained (at the checkpoint resumed from).
+        done: usize,
+        /// The budget asked for.
+        asked: usize,
+    },
     /// The run has checkpoints but none of them loads: resuming would start over and erase
     /// its metrics, so it is refused.
     #[error(
-        "{dir}: no checkpoint could be used, so resuming would start the run over and erase its          metrics:\n{reasons}\nto start over deliberately: slicc train --config {dir}/config.toml --out {dir} --force"
+        "{dir}: no checkpoint could be used, so resuming would start the run over and erase its metrics:\n{reasons}\nto start over deliberately: slicc train --config {dir}/config.toml --out {dir} --force"
     )]
     NoUsableCheckpoint {
         /// The run directory.
@@ -201,10 +213,10 @@ impl Run {
             });
         }
         let mut config = RunConfig::load(&cfg_path, &[])?;
+        // A new budget is checked against the checkpoint and written only once the resume is
+        // sure to go ahead: a refused resume leaves config.toml as it was.
         if let Some(n) = episodes {
             config.episodes = n;
-            crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
-                .map_err(io_error(&cfg_path))?;
         }
         let mut info = ResumeInfo::default();
         let mut resumed = None;
@@ -231,12 +243,32 @@ impl Run {
             let reasons: Vec<String> = info
                 .skipped
                 .iter()
-                .map(|(p, why)| format!("  {}: {why}", p.display()))
+                .map(|(p, why)| {
+                    // Messages from the checkpoint reader already start with its path.
+                    let shown = format!("{}: ", p.display());
+                    format!("  {shown}{}", why.strip_prefix(&shown).unwrap_or(why))
+                })
                 .collect();
             return Err(RunError::NoUsableCheckpoint {
                 dir: dir.display().to_string(),
                 reasons: reasons.join("\n"),
             });
+        }
+        // No checkpoint at all (killed before the first one): the run starts from episode 0.
+        let trainer = match resumed {
+            Some(t) => t,
+            None => Trainer::new(config)?,
+        };
+        if let Some(n) = episodes {
+            if n < trainer.episode() {
+                return Err(RunError::Shrink {
+                    dir: dir.display().to_string(),
+                    done: trainer.episode(),
+                    asked: n,
+                });
+            }
+            crate::fsio::write_atomic(&cfg_path, trainer.config().to_toml().as_bytes())
+                .map_err(io_error(&cfg_path))?;
         }
         // Damaged checkpoints are set aside (kept for inspection, no longer counted or used).
         for (path, _) in &info.skipped {
@@ -244,11 +276,6 @@ impl Run {
             aside.push(".damaged");
             let _ = std::fs::rename(path, aside);
         }
-        // No checkpoint at all (killed before the first one): the run starts from episode 0.
-        let trainer = match resumed {
-            Some(t) => t,
-            None => Trainer::new(config)?,
-        };
         let keep = trainer.episode();
         let run = Self::open(dir, trainer, Some(keep))?;
         Ok((run, info))
