@@ -36,18 +36,42 @@ fn trained(config: &str, overrides: &[&str]) -> Trainer {
     trainer
 }
 
+/// The learning settings that were the defaults until the learning study of docs/learning.md
+/// (Glorot weights, `F^I` from I's online network, Adam at 2.5e-4, MSE). The kernels' pins
+/// below keep them, so those checksums still say the same thing: the build before the
+/// memory-layout and kernel changes gave the same ones (computed from its weights file).
+const EARLIER_LEARNING: [&str; 4] = [
+    "learn.init=glorot",
+    "learn.follower_source=online",
+    "learn.learning_rate=0.00025",
+    "learn.loss=mse",
+];
+
 /// SLiCC RP_alpha with 37 hidden units (rows padded to 48, a tail in every kernel) for 30
-/// episodes: the values `slicc train --config configs/paper/slicc-rp-alpha.toml --episodes 30
-/// --set learn.hidden=37` writes to `weights.safetensors`: the build before session 4's
-/// memory-layout and kernel changes gave the same checksums (computed from its weights file).
+/// episodes with [`EARLIER_LEARNING`]: the values `slicc train --config
+/// configs/paper/slicc-rp-alpha.toml --episodes 30 --set learn.hidden=37` (and those settings)
+/// writes to `weights.safetensors`.
 #[test]
 fn slicc_training_numbers_are_pinned() {
+    let mut overrides = vec!["episodes=30", "learn.hidden=37"];
+    overrides.extend(EARLIER_LEARNING);
+    let t = trained("configs/paper/slicc-rp-alpha.toml", &overrides);
+    assert_eq!(
+        weights_crc(&t),
+        vec![("P", 379_333_247), ("I", 3_493_022_487)]
+    );
+}
+
+/// The same with today's defaults (PyTorch's initialisation, `F^I` from I's target network,
+/// Adam at 2e-3, the Huber loss).
+#[test]
+fn slicc_training_numbers_with_the_defaults_are_pinned() {
     let t = trained(
         "configs/paper/slicc-rp-alpha.toml",
         &["episodes=30", "learn.hidden=37"],
     );
     assert_eq!(
         weights_crc(&t),
-        vec![("P", 379_333_247), ("I", 3_493_022_487)]
+        vec![("P", 1_989_727_597), ("I", 2_613_767_177)]
     );
 }

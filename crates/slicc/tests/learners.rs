@@ -383,3 +383,32 @@ fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
         assert_eq!(bits(warm.as_ref()), bits(fresh.as_ref()), "{kind:?}");
     }
 }
+
+/// The default learner must keep learning what it learns now. SLiCC RP_alpha with the default
+/// settings and 256 hidden units (for CI's time), 1000 episodes on seeds 0, 1 and 2, then 100
+/// greedy episodes each: measured here, greedy episode rewards of -21.9, -28.7 and -18.4 (mean
+/// -23.0; success 0.06, 0.02, 0.47), where the settings before docs/learning.md's study reach
+/// -38.7 on seed 0 and never succeed. The bar sits between the two.
+#[test]
+fn the_default_slicc_learns_the_transport_task() {
+    let mut rewards = Vec::new();
+    for seed in 0..3 {
+        let mut config = slicc::train::RunConfig {
+            seed,
+            episodes: 1000,
+            ..slicc::train::RunConfig::default()
+        };
+        config.learn.hidden = 256;
+        let mut trainer = slicc::train::Trainer::new(config.clone()).unwrap();
+        while !trainer.is_done() {
+            trainer.train_episode().unwrap();
+        }
+        let report = trainer.evaluate(100).unwrap();
+        rewards.push(report.reward_mean);
+    }
+    let mean = rewards.iter().sum::<f64>() / rewards.len() as f64;
+    assert!(
+        mean > -32.0,
+        "mean greedy episode reward {mean:.2} over seeds 0-2 ({rewards:?}): the default learner stopped learning"
+    );
+}

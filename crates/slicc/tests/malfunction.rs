@@ -99,6 +99,8 @@ fn a_greedy_evaluation_meets_the_robot_as_it_is_after_the_trained_episodes() {
         slicc::learn::LearnerKind::Slicc,
         &slicc::learn::LearnConfig {
             hidden: 16,
+            // Any untrained network whose first greedy action is not v+2 (checked below).
+            init: slicc::nn::Init::Glorot,
             ..Default::default()
         },
         &agents,

@@ -1,4 +1,6 @@
-//! Learning hyperparameters shared by every learner, with the defaults of `SPEC.md`.
+//! Learning hyperparameters shared by every learner. The defaults and why each is what it is:
+//! docs/task.md and docs/learning.md (PyTorch's initialisation, `F^I` from I's target network,
+//! a learning rate of 2e-3 and the Huber loss: together they make SLiCC learn the task).
 
 use serde::{Deserialize, Serialize};
 
@@ -11,10 +13,13 @@ use crate::nn::{AdamConfig, Init, LossKind};
 #[serde(rename_all = "snake_case")]
 pub enum FollowerSource {
     /// I's online network: the one I acts with, so `F^I` predicts I's actual next action, as
-    /// eq. 12's `Q^I_t` (the current estimate) reads. The default.
-    #[default]
+    /// eq. 12's `Q^I_t` (the current estimate) reads. With a target network, P's bootstrap
+    /// values then mix two snapshots (P's target, I's online); without one (`target_sync =
+    /// 0`, the paper's literal algorithm) both are the current networks.
     Online,
-    /// I's target network (the same network that supplies I's own bootstrap values).
+    /// I's target network: the same snapshot as P's target values and I's own bootstrap
+    /// values, so P's target is one consistent function. The default (docs/learning.md).
+    #[default]
     Target,
 }
 
@@ -73,19 +78,19 @@ impl Default for LearnConfig {
             batch_size: 64,
             replay_capacity: 100_000,
             hidden: 1024,
-            init: Init::default(),
+            init: Init::Pytorch,
             scale_inputs: false,
-            learning_rate: 2.5e-4,
+            learning_rate: 2e-3,
             learning_rate_decay_episodes: 0,
             learning_rate_final: 0.0,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
-            loss: LossKind::Mse,
+            loss: LossKind::Huber,
             huber_delta: 1.0,
             grad_clip: 0.0,
             target_sync: 2000,
-            follower_source: FollowerSource::Online,
+            follower_source: FollowerSource::Target,
             bootstrap_cache: true,
         }
     }

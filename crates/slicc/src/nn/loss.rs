@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum LossKind {
-    /// `mean (ℓ - Q)²`: the paper's choice and the default.
-    #[default]
+    /// `mean (ℓ - Q)²`: the paper's choice.
     Mse,
     /// `mean huber_δ(ℓ - Q)`: quadratic within `δ`, linear beyond (PyTorch `smooth_l1` with
-    /// `beta = δ`, times `δ`, i.e. `HuberLoss(delta)`).
+    /// `beta = δ`, times `δ`, i.e. `HuberLoss(delta)`). The default: it bounds each row's
+    /// gradient, which the larger default learning rate needs (docs/learning.md).
+    #[default]
     Huber,
 }
 

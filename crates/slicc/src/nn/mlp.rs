@@ -31,9 +31,11 @@ use crate::rng::{self, Rng64};
 #[serde(rename_all = "snake_case")]
 pub enum Init {
     /// Glorot/Xavier uniform weights, zero biases (Keras' `Dense` default).
-    #[default]
     Glorot,
     /// PyTorch's `nn.Linear` default: weights and biases `U(-1/sqrt(fan_in), 1/sqrt(fan_in))`.
+    /// The default: larger first-layer weights and random biases, so the small inputs (a speed
+    /// step is 0.02 m/s) move the hidden units (docs/learning.md).
+    #[default]
     Pytorch,
 }
 
