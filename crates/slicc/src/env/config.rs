@@ -1,4 +1,4 @@
-//! Every number of the transport task, with the defaults of `SPEC.md`. Deserialises from TOML
+//! Every number of the transport task, with the defaults of docs/task.md. Deserialises from TOML
 //! (unknown keys rejected) and is checked by [`TransportConfig::validate`] before use.
 
 use serde::{Deserialize, Serialize};

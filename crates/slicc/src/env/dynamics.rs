@@ -46,7 +46,7 @@ impl RobotState {
     /// θ' = θ + a^w Δt + ε_θ             (eq. 3)
     /// v' = v + a^v + ε_v                (eq. 4)
     /// ```
-    /// then `θ'` is wrapped to `(-π, π]` and `v'` clamped to `[-v_max, v_max]` (SPEC.md).
+    /// then `θ'` is wrapped to `(-π, π]` and `v'` clamped to `[-v_max, v_max]` (docs/task.md).
     pub fn step(&self, action: Increment, noise: Noise, dt: f64, v_max: f64) -> RobotState {
         let x = self.x + self.v * self.theta.cos() * dt + noise.x; // eq. 1
         let y = self.y + self.v * self.theta.sin() * dt + noise.y; // eq. 2

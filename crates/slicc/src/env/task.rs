@@ -153,7 +153,7 @@ pub fn reached_target(config: &TransportConfig, s: &RobotState) -> bool {
         && wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
 }
 
-/// The start of an episode (SPEC.md): side by side, heading 0, at rest, P at `(0, +σ/2)` and I
+/// The start of an episode (docs/task.md): side by side, heading 0, at rest, P at `(0, +σ/2)` and I
 /// at `(0, -σ/2)`, each coordinate and heading jittered uniformly, drawn from `rng`.
 pub fn sample_start(config: &TransportConfig, rng: &mut Rng64) -> [RobotState; 2] {
     let half = config.sigma / 2.0;
