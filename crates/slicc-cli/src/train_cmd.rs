@@ -1,6 +1,7 @@
 //! `slicc train`: run Algorithm 1 from a config, with progress, logs and checkpoints.
 
 use std::collections::VecDeque;
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -75,6 +76,9 @@ impl Window {
     }
 }
 
+/// Episodes between progress lines when stderr is not a terminal.
+const LOG_EVERY: usize = 100;
+
 /// Greedy episodes of the evaluation printed when training ends.
 const FINAL_EVAL_EPISODES: usize = 100;
 
@@ -129,7 +133,8 @@ pub fn run(a: TrainArgs) -> CliResult {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
-        // A second Ctrl-C while checkpointing falls through to the default (kill).
+        // Ctrl-C, SIGTERM (Slurm's scancel and preemption) and SIGHUP: finish the episode,
+        // checkpoint and exit 130. A second one while checkpointing exits at once.
         let _ = ctrlc::set_handler(move || {
             if stop.swap(true, Ordering::SeqCst) {
                 std::process::exit(130);
@@ -158,20 +163,33 @@ pub fn run(a: TrainArgs) -> CliResult {
         size: 100,
     };
     let learner = run.trainer().config().learner.name();
-    bar.println(format!(
+    // Off a terminal (a Slurm log, `2>log`) the bar draws nothing: say so in plain lines
+    // instead, a start line and one every LOG_EVERY episodes.
+    let plain_log = !a.quiet && !std::io::stderr().is_terminal();
+    let start = format!(
         "training {learner} in {} ({} episodes)",
         run.dir().display(),
         total
-    ));
+    );
+    if plain_log {
+        eprintln!("{start}");
+    } else {
+        bar.println(start);
+    }
     let m = &run.trainer().config().env.malfunction;
     if !m.is_none() {
         let remap: Vec<String> = m.remap.iter().map(|(a, b)| format!("{a}->{b}")).collect();
-        bar.println(format!(
+        let line = format!(
             "malfunction: the {} robot performs {} from episode {} on",
             m.robot.name(),
             remap.join(" "),
             m.after_episode + 1
-        ));
+        );
+        if plain_log {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
     }
     while !run.is_done() {
         if stop.load(Ordering::SeqCst) {
@@ -197,6 +215,16 @@ pub fn run(a: TrainArgs) -> CliResult {
             }
         };
         window.push(rec.reward, rec.success);
+        if plain_log && rec.episode % LOG_EVERY == 0 {
+            eprintln!(
+                "episode {}/{total} | reward(100) {:.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",
+                rec.episode,
+                window.reward(),
+                window.success(),
+                rec.epsilon,
+                run.steps_per_second()
+            );
+        }
         bar.set_position(rec.episode as u64);
         bar.set_message(format!(
             "| reward(100) {:8.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",

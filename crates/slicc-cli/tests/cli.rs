@@ -414,3 +414,37 @@ fn render_refuses_non_finite_values_naming_line_and_column() {
     ok(&["render", "--trajectory", &g, "--out", &out]);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn training_off_a_terminal_logs_plain_progress_lines() {
+    // stderr is a pipe here, as in a Slurm log: no progress bar, but a start line and one line
+    // every 100 episodes.
+    let dir = scratch("plain-log");
+    let d = dir.display().to_string();
+    let mut args = vec![
+        "train",
+        "--config",
+        &paper_alpha(),
+        "--episodes",
+        "200",
+        "--out",
+        &d,
+    ];
+    args.extend(SMALL);
+    let out = slicc(&args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("training slicc in {d} (200 episodes)")),
+        "{err}"
+    );
+    assert!(
+        err.contains("episode 100/200 |") && err.contains("episode 200/200 |"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn paper_alpha() -> String {
+    paper("slicc-rp-alpha.toml")
+}

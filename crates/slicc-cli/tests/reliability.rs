@@ -236,49 +236,73 @@ fn crate_complete(dir: &Path, episodes: usize) -> bool {
         .exists()
 }
 
+/// Waits (by polling the run directory, with no deadline) until `path` exists or `child` has
+/// exited; whether it exists.
+fn wait_for(path: &Path, child: &mut std::process::Child) -> bool {
+    loop {
+        if path.exists() {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() {
+            return path.exists();
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 #[test]
-fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
-    let episodes = 40;
+fn ctrl_c_sigterm_and_sighup_write_a_checkpoint_and_exit_cleanly() {
+    // The signal is sent at observed progress (the first checkpoint has appeared, after
+    // episode 2 of 200), never after a fixed time, so it lands mid-run on any machine.
+    let episodes = 200;
     let reference = scratch("int-ref");
     let out = run(&train_args(&reference, episodes)
         .iter()
         .map(String::as_str)
         .collect::<Vec<_>>());
     assert!(out.status.success());
-    let victim = scratch("int-victim");
-    let args = train_args(&victim, episodes);
-    let child = bin()
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(400));
-    let pid = child.id().to_string();
-    assert!(
-        Command::new("kill")
-            .args(["-INT", &pid])
-            .status()
-            .unwrap()
-            .success()
-    );
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    if out.status.code() == Some(0) {
-        // The run finished before the signal arrived: nothing to check but equality.
-        assert_same_run(&reference, &victim);
-    } else {
-        assert_eq!(out.status.code(), Some(130), "{err}");
+    for signal in ["INT", "TERM", "HUP"] {
+        let victim = scratch(&format!("int-victim-{signal}"));
+        let mut child = bin()
+            .args(train_args(&victim, episodes))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let first = victim.join("checkpoints").join("ckpt-000002.safetensors");
+        assert!(
+            wait_for(&first, &mut child),
+            "SIG{signal}: no first checkpoint"
+        );
+        let pid = child.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args([format!("-{signal}"), pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "SIG{signal}: {err}");
         assert!(
             err.contains("interrupted after episode") && err.contains("--resume"),
-            "{err}"
+            "SIG{signal}: {err}"
+        );
+        assert!(
+            !crate_complete(&victim, episodes),
+            "SIG{signal} must land before the end"
         );
         let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
-        assert!(out.status.success());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         assert_same_run(&reference, &victim);
+        std::fs::remove_dir_all(victim).unwrap();
     }
     std::fs::remove_dir_all(reference).unwrap();
-    std::fs::remove_dir_all(victim).unwrap();
 }
 
 #[test]

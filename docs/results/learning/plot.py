@@ -36,7 +36,8 @@ def rolling(x, w=100):
 
 def runs_of(study, name):
     return sorted(
-        (p for p in (study / name).iterdir() if p.is_dir() and (p / "metrics.csv").exists()),
+        # Finished runs only: those with their 500-episode evaluation.
+        (p for p in (study / name).iterdir() if p.is_dir() and (p / "eval500.json").exists()),
         key=lambda p: int(p.name[1:]),
     )
 

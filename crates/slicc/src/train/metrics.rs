@@ -145,6 +145,11 @@ impl CsvAppender {
         self.out.write_all(b"\n")
     }
 
+    /// Hands the buffered rows to the OS, so a reader (`tail -f`, a dashboard) sees them.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+
     /// Flushes and syncs to disk (before a checkpoint refers to these rows).
     pub fn sync(&mut self) -> io::Result<()> {
         self.out.flush()?;

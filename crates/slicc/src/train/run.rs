@@ -52,6 +52,9 @@ const TIMING_HEADER: &str = "episode,wall_seconds,steps_per_second";
 pub const EVAL_HEADER: &str =
     "episode,episodes,success_ratio,reward_mean,reward_ci95,length_mean,dropped";
 
+/// Seconds between flushes of the CSV files.
+const FLUSH_SECONDS: f64 = 2.0;
+
 /// A run could not be started, continued or written.
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -152,6 +155,8 @@ pub struct Run {
     evals: CsvAppender,
     tensorboard: Option<EventWriter>,
     started: Instant,
+    /// When the CSV files were last handed to the OS (they are flushed every few seconds).
+    flushed: Instant,
     steps_at_start: u64,
     /// Wall-clock seconds spent in earlier processes of this run (from `timing.csv`).
     wall_before: f64,
@@ -326,6 +331,7 @@ impl Run {
             evals,
             tensorboard,
             started: Instant::now(),
+            flushed: Instant::now(),
             steps_at_start,
             wall_before,
         })
@@ -422,8 +428,26 @@ impl Run {
         let every = self.trainer.config().output.checkpoint_every;
         if self.is_done() || (every > 0 && rec.episode % every == 0) {
             self.checkpoint()?;
+        } else if self.flushed.elapsed().as_secs_f64() >= FLUSH_SECONDS {
+            // Rows a reader can see between checkpoints (a resume still keeps only those a
+            // checkpoint covers); wall-clock based, so it changes no number.
+            self.flush()?;
         }
         Ok(rec)
+    }
+
+    /// Hands every CSV file's buffered rows to the OS.
+    fn flush(&mut self) -> Result<(), RunError> {
+        for (appender, name) in [
+            (&mut self.metrics, files::METRICS),
+            (&mut self.timing, files::TIMING),
+            (&mut self.evals, files::EVAL),
+        ] {
+            let path = self.dir.join(name);
+            appender.flush().map_err(io_error(&path))?;
+        }
+        self.flushed = Instant::now();
+        Ok(())
     }
 
     /// Writes `weights.safetensors` and then a checkpoint, and prunes old checkpoints. A
@@ -453,6 +477,7 @@ impl Run {
         self.timing.sync().map_err(io_error(&t))?;
         let e = self.dir.join(files::EVAL);
         self.evals.sync().map_err(io_error(&e))?;
+        self.flushed = Instant::now();
         if let Some(tb) = &mut self.tensorboard {
             let _ = tb.flush();
         }
