@@ -23,11 +23,11 @@ use crate::CliResult;
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Environment steps timed per learner for the whole-loop figure.
-    #[arg(long, default_value_t = 3000)]
-    steps: usize,
+    #[arg(long, default_value_t = 3000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
     /// Timing samples per component (the median is reported).
-    #[arg(long, default_value_t = 21)]
-    samples: usize,
+    #[arg(long, default_value_t = 21, value_parser = clap::value_parser!(u64).range(1..))]
+    samples: u64,
     /// Also run the PyTorch peer (bench/peer_pytorch.py via bench/run_peer.sh, which installs
     /// PyTorch into a venv on first use) for the same number of steps, and print the ratio.
     #[arg(long)]
@@ -39,8 +39,8 @@ pub struct BenchArgs {
     /// not the result.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=99))]
     rounds: u32,
-    /// The peer's launcher script.
-    #[arg(long, value_name = "FILE", default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/run_peer.sh"))]
+    /// The peer's launcher script (relative to the directory the command runs in).
+    #[arg(long, value_name = "FILE", default_value = "bench/run_peer.sh")]
     peer_script: std::path::PathBuf,
 }
 
@@ -161,6 +161,7 @@ fn loop_rate(
 }
 
 pub fn run(a: BenchArgs) -> CliResult {
+    let (steps, samples) = (a.steps as usize, a.samples as usize);
     let learn = LearnConfig::default();
     let (b, h) = (learn.batch_size, learn.hidden);
     let env_config = TransportConfig::default();
@@ -179,7 +180,7 @@ pub fn run(a: BenchArgs) -> CliResult {
         output: n,
     }
     .parameter_count();
-    let rates = measure_rates(a.samples, p_params);
+    let rates = measure_rates(samples, p_params);
     println!("slicc bench: batch {b}, hidden {h}, one thread");
     println!(
         "measured: GEMM 64x1024x1024 {:.1} GFLOP/s, streaming {:.1} GB/s",
@@ -198,7 +199,7 @@ pub fn run(a: BenchArgs) -> CliResult {
     env.reset(None);
     let mut r = [0.0; 2];
     let mut k = 0usize;
-    let t_env = time(a.samples, || {
+    let t_env = time(samples, || {
         if env
             .step(&[k % 9, (k / 9) % 9], &mut r)
             .map(|s| s.done())
@@ -219,7 +220,7 @@ pub fn run(a: BenchArgs) -> CliResult {
     let mut physics = slicc::env::build_task(&physics_config, 0)?;
     physics.reset(None);
     let mut k = 0usize;
-    let t_physics = time(a.samples.min(200), || {
+    let t_physics = time(samples.min(200), || {
         if physics
             .step(&[k % 9, (k / 9) % 9], &mut r)
             .map(|s| s.done())
@@ -263,8 +264,8 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     let mut batch = Batch::new(b, [8, 4]);
     let mut sampler = rng::stream(2, Stream::Replay);
-    let t_sample = time(a.samples, || replay.sample(&mut sampler, &mut batch));
-    let t_push = time(a.samples, || {
+    let t_sample = time(samples, || replay.sample(&mut sampler, &mut batch));
+    let t_push = time(samples, || {
         replay.push(&Transition {
             obs: [&op, &oi],
             actions: [1, 2],
@@ -282,14 +283,14 @@ pub fn run(a: BenchArgs) -> CliResult {
         ..learn.clone()
     };
     let mut learner = Slicc::new(&uncached, &agents, 0);
-    let t_act = time(a.samples, || {
+    let t_act = time(samples, || {
         black_box(learner.act([&op, &oi], 0.0).ok());
     });
     let f_act = floor(8 * h + h * n * n + 4 * h + h * n, 0);
     row("SLiCC action (eqs. 5-7)", t_act, Some(f_act));
 
     // Targets: P's hidden layer + 9 of 81 outputs; I's bootstrap and F^I forwards.
-    let t_targets = time(a.samples, || {
+    let t_targets = time(samples, || {
         black_box(learner.compute_targets(&batch).ok());
     });
     let target_macs = b * 8 * h + b * n * h + 2 * (b * 4 * h + b * h * n);
@@ -304,13 +305,13 @@ pub fn run(a: BenchArgs) -> CliResult {
     let cols: Vec<usize> = (0..b).map(|r| (r * 7) % (n * n)).collect();
     let targets = vec![0.1f32; b];
     let update_macs = |input: usize| 2 * b * input * h + 3 * b * h;
-    let t_p = time(a.samples, || {
+    let t_p = time(samples, || {
         black_box(p.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
     let f_p = floor(update_macs(8), p_params);
     row("P update (8-1024-81)", t_p, Some(f_p));
     let cols_i: Vec<usize> = cols.iter().map(|c| c % n).collect();
-    let t_i = time(a.samples, || {
+    let t_i = time(samples, || {
         black_box(i.fit(&batch.obs[1], b, &cols_i, &targets).ok());
     });
     let f_i = floor(update_macs(4), i_params);
@@ -321,7 +322,7 @@ pub fn run(a: BenchArgs) -> CliResult {
     let step = t_env + t_push + t_sample + t_act + t_targets + t_p + t_i;
     let step_floor = f_act + f_targets + f_p + f_i;
     row("full SLiCC step (sum of its parts)", step, Some(step_floor));
-    let t_c = time(a.samples, || {
+    let t_c = time(samples, || {
         black_box(c.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
     row("centralized update (8-1024-81)", t_c, Some(f_p));
@@ -336,8 +337,8 @@ pub fn run(a: BenchArgs) -> CliResult {
         LearnerKind::Centralized,
         LearnerKind::Independent,
     ] {
-        let (rate, cached) = loop_rate(kind, a.steps, true)?;
-        let (uncached, _) = loop_rate(kind, a.steps, false)?;
+        let (rate, cached) = loop_rate(kind, steps, true)?;
+        let (uncached, _) = loop_rate(kind, steps, false)?;
         if kind == LearnerKind::Slicc {
             (slicc_rate, slicc_uncached) = (rate, uncached);
         }
@@ -370,12 +371,12 @@ pub fn run(a: BenchArgs) -> CliResult {
     // spell of a shared machine skews one round, not the result.
     let mut rounds = Vec::new();
     for _ in 0..a.rounds {
-        let (one, _) = loop_rate(LearnerKind::Slicc, a.steps, true)?;
+        let (one, _) = loop_rate(LearnerKind::Slicc, steps, true)?;
         let rates: Vec<Result<f64, String>> = std::thread::scope(|s| {
             let handles: Vec<_> = (0..2)
                 .map(|_| {
                     s.spawn(|| {
-                        loop_rate(LearnerKind::Slicc, a.steps, true)
+                        loop_rate(LearnerKind::Slicc, steps, true)
                             .map(|r| r.0)
                             .map_err(|e| e.to_string())
                     })
@@ -423,9 +424,9 @@ pub fn run(a: BenchArgs) -> CliResult {
         );
         let mut rounds = Vec::new();
         for r in 1..=a.rounds {
-            let (ours, _) = loop_rate(LearnerKind::Slicc, a.steps, true)?;
-            let (plain, _) = loop_rate(LearnerKind::Slicc, a.steps, false)?;
-            let (theirs, versions) = peer_rate(&a.peer_script, a.steps)?;
+            let (ours, _) = loop_rate(LearnerKind::Slicc, steps, true)?;
+            let (plain, _) = loop_rate(LearnerKind::Slicc, steps, false)?;
+            let (theirs, versions) = peer_rate(&a.peer_script, steps)?;
             if r == 1 {
                 for l in &versions {
                     println!("  {l}");

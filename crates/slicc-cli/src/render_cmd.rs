@@ -24,7 +24,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
     /// Target heading θ* (rad) to draw [default: π/4, the paper's].
-    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_4, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_4, allow_hyphen_values = true, hide_default_value = true)]
     target_heading: f64,
     /// Draw every Nth step (footprints in the still, frames in the animation).
     #[arg(long, default_value_t = 10)]

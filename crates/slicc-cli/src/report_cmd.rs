@@ -63,9 +63,19 @@ pub fn write_report(
 
 pub fn run(a: ReportArgs) -> CliResult {
     let out = a.out.clone().unwrap_or_else(|| a.runs[0].join("report"));
+    if a.window == 0 {
+        return Err("--window 0: the moving-average window must be at least 1 episode".into());
+    }
+    if a.resamples < 10 {
+        return Err(format!(
+            "--resamples {}: at least 10 bootstrap resamples are needed (1000 is the default)",
+            a.resamples
+        )
+        .into());
+    }
     let cfg = ReportConfig {
-        window: a.window.max(1),
-        resamples: a.resamples.max(10),
+        window: a.window,
+        resamples: a.resamples,
     };
     let path = write_report(&a.runs, &out, cfg)?;
     print!("{}", std::fs::read_to_string(&path)?);

@@ -33,7 +33,7 @@ pub struct TrainArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// Training episodes (overrides the config's `episodes`; with --resume, the new total).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = episode_count)]
     episodes: Option<usize>,
     /// Output directory [default: runs/<config name>-seed<seed>].
     #[arg(long, value_name = "DIR")]
@@ -42,7 +42,7 @@ pub struct TrainArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Continue the run in DIR (or in --out) from its newest valid checkpoint.
-    #[arg(long, value_name = "DIR", num_args = 0..=1, conflicts_with_all = ["config", "seed", "set", "force"])]
+    #[arg(long, value_name = "DIR", num_args = 0..=1, conflicts_with_all = ["config", "seed", "set", "force", "out"])]
     resume: Option<Option<PathBuf>>,
     /// Start over in a directory that already holds a run, deleting that run's files.
     #[arg(long)]
@@ -74,6 +74,16 @@ impl Window {
     fn success(&self) -> f64 {
         self.successes.iter().filter(|&&s| s).count() as f64 / self.successes.len().max(1) as f64
     }
+}
+
+/// `--episodes`: a whole number, 1 or more, with a message that says so (`-5` included).
+fn episode_count(text: &str) -> Result<usize, String> {
+    text.parse::<usize>()
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| {
+            format!("`{text}` is not a number of episodes: give a whole number, 1 or more")
+        })
 }
 
 /// Episodes between progress lines when stderr is not a terminal.

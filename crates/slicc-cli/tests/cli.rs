@@ -448,3 +448,29 @@ fn training_off_a_terminal_logs_plain_progress_lines() {
 fn paper_alpha() -> String {
     paper("slicc-rp-alpha.toml")
 }
+
+#[test]
+fn out_of_range_flags_are_refused_with_what_is_allowed() {
+    let dir = scratch("flags");
+    let d = dir.display().to_string();
+    for (args, want) in [
+        (
+            vec!["train", "--episodes", "-5"],
+            "give a whole number, 1 or more",
+        ),
+        (
+            vec!["train", "--episodes", "0"],
+            "give a whole number, 1 or more",
+        ),
+        (
+            vec!["train", "--resume", &d, "--out", "elsewhere"],
+            "cannot be used with '--out",
+        ),
+        (vec!["report", &d, "--window", "0"], "--window 0"),
+        (vec!["report", &d, "--resamples", "0"], "--resamples 0"),
+        (vec!["bench", "--steps", "0"], "--steps"),
+    ] {
+        let err = fails(&args);
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
