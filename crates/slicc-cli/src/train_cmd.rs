@@ -42,7 +42,7 @@ pub struct TrainArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Continue the run in DIR (or in --out) from its newest valid checkpoint.
-    #[arg(long, value_name = "DIR", num_args = 0..=1, conflicts_with_all = ["config", "seed", "set", "force", "out"])]
+    #[arg(long, value_name = "DIR", num_args = 0..=1, conflicts_with_all = ["config", "seed", "set", "force"])]
     resume: Option<Option<PathBuf>>,
     /// Start over in a directory that already holds a run, deleting that run's files.
     #[arg(long)]
@@ -76,6 +76,25 @@ impl Window {
     }
 }
 
+/// `(reward, success)` of each row of a metrics.csv (none if it cannot be read).
+fn earlier_episodes(path: &std::path::Path) -> Vec<(f64, bool)> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let (Some(r), Some(s)) = (
+        header.iter().position(|h| *h == "reward"),
+        header.iter().position(|h| *h == "success"),
+    ) else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((f.get(r)?.parse().ok()?, *f.get(s)? == "1"))
+        })
+        .collect()
+}
+
 /// `--episodes`: a whole number, 1 or more, with a message that says so (`-5` included).
 fn episode_count(text: &str) -> Result<usize, String> {
     text.parse::<usize>()
@@ -95,6 +114,16 @@ const FINAL_EVAL_EPISODES: usize = 100;
 pub fn run(a: TrainArgs) -> CliResult {
     let (mut run, resumed_from) = match &a.resume {
         Some(dir) => {
+            if let (Some(d), Some(o)) = (dir, &a.out) {
+                if d != o {
+                    return Err(format!(
+                        "--resume {} --out {}: a resumed run stays in its directory; give one of them",
+                        d.display(),
+                        o.display()
+                    )
+                    .into());
+                }
+            }
             let dir = dir
                 .clone()
                 .or(a.out.clone())
@@ -153,6 +182,7 @@ pub fn run(a: TrainArgs) -> CliResult {
     }
 
     let total = run.trainer().config().episodes as u64;
+    let trained_before = run.trainer().total_steps();
     let bar = if a.quiet {
         ProgressBar::hidden()
     } else {
@@ -172,6 +202,11 @@ pub fn run(a: TrainArgs) -> CliResult {
         successes: VecDeque::new(),
         size: 100,
     };
+    // A resumed run's summary covers its episodes before this process too: the rows
+    // metrics.csv keeps (those its checkpoint covers).
+    for (reward, success) in earlier_episodes(&run.dir().join(slicc::train::run::files::METRICS)) {
+        window.push(reward, success);
+    }
     let learner = run.trainer().config().learner.name();
     // Off a terminal (a Slurm log, `2>log`) the bar draws nothing: say so in plain lines
     // instead, a start line and one every LOG_EVERY episodes.
@@ -245,13 +280,17 @@ pub fn run(a: TrainArgs) -> CliResult {
         ));
     }
     bar.finish_and_clear();
+    let rate = if run.trainer().total_steps() == trained_before {
+        "already finished: nothing left to train".to_owned()
+    } else {
+        format!("{:.0} steps/s", run.steps_per_second())
+    };
     println!(
-        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}, success ratio {:.2}, {:.0} steps/s\nrun directory: {}",
+        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}, success ratio {:.2}, {rate}\nrun directory: {}",
         run.trainer().episode(),
         run.trainer().total_steps(),
         window.reward(),
         window.success(),
-        run.steps_per_second(),
         run.dir().display()
     );
     // What the user wants to know first: do the final weights, acting greedily, succeed?

@@ -464,7 +464,7 @@ fn out_of_range_flags_are_refused_with_what_is_allowed() {
         ),
         (
             vec!["train", "--resume", &d, "--out", "elsewhere"],
-            "cannot be used with '--out",
+            "a resumed run stays in its directory",
         ),
         (vec!["report", &d, "--window", "0"], "--window 0"),
         (vec!["report", &d, "--resamples", "0"], "--resamples 0"),

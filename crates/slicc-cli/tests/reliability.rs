@@ -477,3 +477,35 @@ fn a_diverging_run_stops_with_the_network_and_episode_and_keeps_its_checkpoint()
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_resumed_runs_summary_covers_its_earlier_episodes() {
+    let dir = scratch("summary");
+    let out = run(&train_args(&dir, 4)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let first = String::from_utf8_lossy(&out.stdout).to_string();
+    let d = dir.display().to_string();
+    let tb_files = || std::fs::read_dir(dir.join("tb")).unwrap().count();
+    let before = tb_files();
+    // Resuming the finished run: the same summary, no rate, no new TensorBoard file.
+    let out = run(&["train", "--resume", &d, "-q"]);
+    let again = String::from_utf8_lossy(&out.stdout).to_string();
+    let summary = |s: &str| {
+        let line = s
+            .lines()
+            .find(|l| l.starts_with("done:"))
+            .unwrap()
+            .to_owned();
+        line[..line.find("success ratio").unwrap() + 19].to_owned()
+    };
+    assert_eq!(summary(&first), summary(&again), "{first}\n{again}");
+    assert!(
+        again.contains("already finished: nothing left to train"),
+        "{again}"
+    );
+    assert_eq!(tb_files(), before);
+    std::fs::remove_dir_all(dir).unwrap();
+}

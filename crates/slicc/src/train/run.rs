@@ -316,7 +316,8 @@ impl Run {
         let every = trainer.config().eval.every;
         let eval_rows = keep_rows.map(|n| n.checked_div(every).unwrap_or(0));
         let evals = CsvAppender::open(&e, EVAL_HEADER, eval_rows).map_err(io_error(&e))?;
-        let tensorboard = if trainer.config().output.tensorboard {
+        // A finished run resumed has nothing to log: no empty event file.
+        let tensorboard = if trainer.config().output.tensorboard && !trainer.is_done() {
             let tb = dir.join(files::TENSORBOARD);
             Some(EventWriter::create(&tb).map_err(io_error(&tb))?)
         } else {
