@@ -509,3 +509,64 @@ fn a_resumed_runs_summary_covers_its_earlier_episodes() {
     assert_eq!(tb_files(), before);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_second_process_on_a_run_directory_is_refused_and_nothing_is_lost() {
+    let episodes = 200;
+    let reference = scratch("lock-ref");
+    let out = run(&train_args(&reference, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let dir = scratch("lock");
+    let mut first = bin()
+        .args(train_args(&dir, episodes))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // While the first process is writing (its first checkpoint is there, the run is not
+    // done), a resume and a fresh train on the same directory are both refused.
+    let ckpt = dir.join("checkpoints").join("ckpt-000002.safetensors");
+    assert!(wait_for(&ckpt, &mut first), "no first checkpoint");
+    let d = dir.display().to_string();
+    let pid = format!("pid {}", first.id());
+    let mut fresh = train_args(&dir, episodes);
+    fresh.push("--force".into());
+    for args in [
+        vec![
+            "train".to_string(),
+            "--resume".into(),
+            d.clone(),
+            "-q".into(),
+        ],
+        fresh,
+    ] {
+        let out = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success()
+                && err.contains("being written by another slicc process")
+                && err.contains(&pid),
+            "{args:?}: {err}"
+        );
+    }
+    let out = first.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The first process wrote every episode, exactly as a run alone would.
+    assert_same_run(&reference, &dir);
+    // Its lock ended with it: a resume now goes ahead.
+    let out = run(&["train", "--resume", &d, "-q"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(reference).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}

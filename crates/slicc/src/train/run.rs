@@ -35,6 +35,8 @@ pub mod files {
     pub const CONFIG: &str = "config.toml";
     /// Per-episode metrics.
     pub const METRICS: &str = "metrics.csv";
+    /// The lock file a writing process holds (`flock`), with its pid and host.
+    pub const LOCK: &str = ".lock";
     /// Per-episode wall-clock figures.
     pub const TIMING: &str = "timing.csv";
     /// Periodic greedy evaluations.
@@ -74,6 +76,16 @@ pub enum RunError {
         dir: String,
         /// What was found there.
         found: String,
+    },
+    /// Another process is writing this run directory.
+    #[error(
+        "{dir} is being written by another slicc process ({owner}): wait for it to finish, or stop it (its Ctrl-C checkpoints) and then --resume"
+    )]
+    Locked {
+        /// The run directory.
+        dir: String,
+        /// Who holds the lock, as it wrote itself into the lock file.
+        owner: String,
     },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
@@ -148,6 +160,8 @@ pub struct ResumeInfo {
 
 /// A run in progress, writing into its directory.
 pub struct Run {
+    /// Held for as long as this `Run` writes the directory.
+    _lock: DirLock,
     dir: PathBuf,
     trainer: Trainer,
     metrics: CsvAppender,
@@ -162,11 +176,65 @@ pub struct Run {
     wall_before: f64,
 }
 
+/// An exclusive advisory lock (`flock`) on a run directory's `.lock` file: one writer per
+/// run. The operating system releases it when the process ends, however it ends, so a lock is
+/// never stale; the file keeps the last owner's pid and host for the message a second writer
+/// gets.
+#[derive(Debug)]
+struct DirLock {
+    _file: std::fs::File,
+}
+
+impl DirLock {
+    fn take(dir: &Path) -> Result<Self, RunError> {
+        use std::io::{Read, Seek, Write};
+        std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+        let path = dir.join(files::LOCK);
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(io_error(&path))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut owner = String::new();
+                let _ = file.read_to_string(&mut owner);
+                let owner = owner.trim();
+                return Err(RunError::Locked {
+                    dir: dir.display().to_string(),
+                    owner: if owner.is_empty() {
+                        "unknown".into()
+                    } else {
+                        owner.into()
+                    },
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io_error(&path)(e)),
+        }
+        let host = std::fs::read_to_string("/etc/hostname")
+            .ok()
+            .or_else(|| std::env::var("HOSTNAME").ok())
+            .map(|h| h.trim().to_owned())
+            .filter(|h| !h.is_empty())
+            .unwrap_or_else(|| "an unknown host".into());
+        let me = format!("pid {} on {host}\n", std::process::id());
+        file.set_len(0)
+            .and_then(|()| file.rewind())
+            .and_then(|()| file.write_all(me.as_bytes()))
+            .map_err(io_error(&path))?;
+        Ok(Self { _file: file })
+    }
+}
+
 impl Run {
     /// Starts a new run in `dir` (created if needed). Refuses a directory that holds a run,
     /// unless `force`, which removes that run's files (and nothing else).
     pub fn create(dir: &Path, config: RunConfig, force: bool) -> Result<Self, RunError> {
         config.validate()?;
+        let lock = DirLock::take(dir)?;
         let existing: Vec<&str> = [
             files::CONFIG,
             files::METRICS,
@@ -201,7 +269,7 @@ impl Run {
         crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
             .map_err(io_error(&cfg_path))?;
         let trainer = Trainer::new(config)?;
-        Self::open(dir, trainer, None)
+        Self::open(lock, dir, trainer, None)
     }
 
     /// Continues the run in `dir` from its newest valid checkpoint, falling back to older ones
@@ -217,6 +285,7 @@ impl Run {
                 ),
             });
         }
+        let lock = DirLock::take(dir)?;
         let mut config = RunConfig::load(&cfg_path, &[])?;
         // A new budget is checked against the checkpoint and written only once the resume is
         // sure to go ahead: a refused resume leaves config.toml as it was.
@@ -282,11 +351,16 @@ impl Run {
             let _ = std::fs::rename(path, aside);
         }
         let keep = trainer.episode();
-        let run = Self::open(dir, trainer, Some(keep))?;
+        let run = Self::open(lock, dir, trainer, Some(keep))?;
         Ok((run, info))
     }
 
-    fn open(dir: &Path, trainer: Trainer, keep_rows: Option<usize>) -> Result<Self, RunError> {
+    fn open(
+        lock: DirLock,
+        dir: &Path,
+        trainer: Trainer,
+        keep_rows: Option<usize>,
+    ) -> Result<Self, RunError> {
         let m = dir.join(files::METRICS);
         let metrics = CsvAppender::open(&m, HEADER, keep_rows).map_err(io_error(&m))?;
         let t = dir.join(files::TIMING);
@@ -325,6 +399,7 @@ impl Run {
         };
         let steps_at_start = trainer.total_steps();
         Ok(Self {
+            _lock: lock,
             dir: dir.to_path_buf(),
             trainer,
             metrics,
