@@ -9,6 +9,41 @@ use crate::error::ConfigError;
 use crate::learn::{self, Learner, LearnerKind};
 use crate::state::{StateError, StateReader, StateWriter};
 
+/// Refuses a replay buffer larger than the memory this machine has available, before
+/// allocating it (an allocation that fails aborts the process). Where the available memory
+/// cannot be read (not Linux), nothing is checked.
+fn check_memory(config: &RunConfig, agents: &[crate::env::AgentSpec]) -> Result<(), ConfigError> {
+    let obs = [agents[0].observation_size, agents[1].observation_size];
+    // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network.
+    let per_slot = learn::ReplayBuffer::bytes_per_transition(obs) + 2 * 16;
+    let needed = config.learn.replay_capacity as f64 * per_slot as f64;
+    let Some(available) = available_memory_bytes() else {
+        return Ok(());
+    };
+    if needed > available {
+        let gb = |b: f64| b / 1e9;
+        return Err(ConfigError::out_of_range(
+            "learn.replay_capacity",
+            config.learn.replay_capacity,
+            &format!(
+                "at most {} on this machine: the replay buffer would need {:.1} GB and {:.1} GB are available",
+                (available / per_slot as f64) as u64,
+                gb(needed),
+                gb(available)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `MemAvailable` of /proc/meminfo, in bytes.
+fn available_memory_bytes() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
 /// A training run in memory: a pure function of its [`RunConfig`].
 pub struct Trainer {
     config: RunConfig,
@@ -26,6 +61,7 @@ impl Trainer {
     pub fn new(config: RunConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         let env = env::build_task(&config.env, config.seed)?;
+        check_memory(&config, env.agents())?;
         let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
         let runner = EpisodeRunner::new(env.as_ref());
         Ok(Self {
