@@ -421,10 +421,11 @@ fn training_off_a_terminal_logs_plain_progress_lines() {
     // every 100 episodes.
     let dir = scratch("plain-log");
     let d = dir.display().to_string();
+    let config = paper("slicc-rp-alpha.toml");
     let mut args = vec![
         "train",
         "--config",
-        &paper_alpha(),
+        &config,
         "--episodes",
         "200",
         "--out",
@@ -443,10 +444,6 @@ fn training_off_a_terminal_logs_plain_progress_lines() {
         "{err}"
     );
     std::fs::remove_dir_all(dir).unwrap();
-}
-
-fn paper_alpha() -> String {
-    paper("slicc-rp-alpha.toml")
 }
 
 #[test]

@@ -229,6 +229,9 @@ pub struct GroupSummary {
     pub reach_half: Vec<Option<usize>>,
     /// Per seed, the first episode whose smoothed training success reaches 0.8.
     pub reach_080: Vec<Option<usize>>,
+    /// Per seed, the first evaluation episode at which the greedy success, averaged over that
+    /// evaluation and the two before it (60 greedy episodes at the defaults), reaches 0.5.
+    pub greedy_reach_half: Vec<Option<usize>>,
     /// Per run, environment steps per second.
     pub steps_per_second: Vec<f64>,
     /// Per run, wall-clock seconds.
@@ -315,6 +318,15 @@ pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
                 &mut rng,
             )
         });
+        let greedy_reach_half = eval_series
+            .iter()
+            .map(|s| {
+                trailing_mean(s, GREEDY_REACH_EVALS)
+                    .iter()
+                    .position(|&v| v >= 0.5)
+                    .map(|i| eval_episodes[i])
+            })
+            .collect();
         let reach = |level: f64| -> Vec<Option<usize>> {
             successes
                 .iter()
@@ -336,6 +348,7 @@ pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
             final_eval_success,
             reach_half: reach(0.5),
             reach_080: reach(0.8),
+            greedy_reach_half,
             steps_per_second: rs
                 .iter()
                 .map(|r| r.total_steps as f64 / r.wall_seconds.max(1e-9))
@@ -357,6 +370,26 @@ pub struct Verdict {
     pub holds: Option<bool>,
     /// The numbers behind the verdict.
     pub evidence: String,
+}
+
+/// Evaluations averaged for "episodes to greedy success 0.5".
+const GREEDY_REACH_EVALS: usize = 3;
+
+/// The mean over the seeds that got there, its 95% bootstrap interval, and how many did.
+fn reach_interval_text(r: &[Option<usize>], resamples: usize) -> String {
+    let hit: Vec<f64> = r.iter().flatten().map(|&e| e as f64).collect();
+    if hit.is_empty() {
+        return format!("never (0/{})", r.len());
+    }
+    // A stream of its own, so this column leaves every other interval's draws as they were.
+    let mut rng = rng::stream(1, Stream::Evaluation);
+    let (lo, hi) = bootstrap_ci(&hit, resamples, &mut rng);
+    format!(
+        "{:.0} [{lo:.0}, {hi:.0}] ({}/{})",
+        mean(&hit),
+        hit.len(),
+        r.len()
+    )
 }
 
 fn reach_text(r: &[Option<usize>]) -> String {
@@ -540,11 +573,11 @@ pub fn markdown(
          periodic evaluation with ε = 0.\n\n",
         cfg.resamples
     ));
-    s.push_str("| algorithm | seeds | episodes | final reward | final success (training) | final success (greedy) | episodes to success 0.5 | to 0.8 | steps/s | wall (min) |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| algorithm | seeds | episodes | final reward | final success (training) | final success (greedy) | episodes to success 0.5 | to 0.8 | to greedy 0.5 | steps/s | wall (min) |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for g in groups {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} | {:.0} | {:.1} |\n",
+            "| {} | {} | {} | {:.2} | {:.3} | {} | {} | {} | {} | {:.0} | {:.1} |\n",
             g.label,
             g.seeds.len(),
             g.episodes,
@@ -555,12 +588,16 @@ pub fn markdown(
                 .unwrap_or_else(|| "-".into()),
             reach_text(&g.reach_half),
             reach_text(&g.reach_080),
+            reach_interval_text(&g.greedy_reach_half, cfg.resamples),
             mean(&g.steps_per_second),
             mean(&g.wall_seconds) / 60.0,
         ));
     }
     s.push_str(
-        "\n\"Episodes to success\": the median over the seeds that got there (how many did).\n\n",
+        "\n\"Episodes to success\": of the smoothed training success, the median over the seeds that \
+         got there (how many did). \"To greedy 0.5\": the first evaluation at which the greedy success \
+         of it and the two evaluations before reaches 0.5; the mean over the seeds that got there, its \
+         95% bootstrap interval, and how many did.\n\n",
     );
     if let Some(r) = reference {
         s.push_str(&format!(
