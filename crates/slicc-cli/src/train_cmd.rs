@@ -114,15 +114,15 @@ const FINAL_EVAL_EPISODES: usize = 100;
 pub fn run(a: TrainArgs) -> CliResult {
     let (mut run, resumed_from) = match &a.resume {
         Some(dir) => {
-            if let (Some(d), Some(o)) = (dir, &a.out) {
-                if d != o {
-                    return Err(format!(
-                        "--resume {} --out {}: a resumed run stays in its directory; give one of them",
-                        d.display(),
-                        o.display()
-                    )
-                    .into());
-                }
+            if let (Some(d), Some(o)) = (dir, &a.out)
+                && d != o
+            {
+                return Err(format!(
+                    "--resume {} --out {}: a resumed run stays in its directory; give one of them",
+                    d.display(),
+                    o.display()
+                )
+                .into());
             }
             let dir = dir
                 .clone()

@@ -488,7 +488,7 @@ mod tests {
             target_sync: 1,
             ..LearnConfig::default()
         };
-        let scale = [1.0f32, 1.0, 0.318, 4.5, 1.0, 1.0, 0.318, 4.5];
+        let scale = [1.0f32, 1.0, 0.3, 4.5, 1.0, 1.0, 0.3, 4.5];
         let build = || QNetwork::new("P", 8, 81, &config, &mut Rng64::seed_from_u64(11));
         let mut scaled = build().with_input_scale(Some(&scale));
         let mut plain = build();
