@@ -332,6 +332,16 @@ pub fn run(a: RenderArgs) -> CliResult {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(format!(
+            "--out {}: the directory {} does not exist (create it first)",
+            a.out.display(),
+            dir.display()
+        )
+        .into());
+    }
     let size = (960, 600);
     match ext.as_str() {
         "svg" => still(

@@ -411,6 +411,12 @@ fn render_refuses_non_finite_values_naming_line_and_column() {
         "nan",
     ]);
     assert!(err.contains("--target-heading"), "{err}");
+    let missing = dir.join("no-such-dir").join("x.png").display().to_string();
+    let err = fails(&["render", "--trajectory", &g, "--out", &missing]);
+    assert!(
+        err.contains("does not exist") && err.contains("no-such-dir"),
+        "{err}"
+    );
     ok(&["render", "--trajectory", &g, "--out", &out]);
     std::fs::remove_dir_all(dir).unwrap();
 }
