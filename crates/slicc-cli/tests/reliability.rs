@@ -570,3 +570,26 @@ fn a_second_process_on_a_run_directory_is_refused_and_nothing_is_lost() {
     std::fs::remove_dir_all(reference).unwrap();
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_damaged_metrics_row_is_refused_at_resume() {
+    let dir = scratch("garbage-row");
+    let out = run(&train_args(&dir, 4)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(out.status.success());
+    let metrics = dir.join("metrics.csv");
+    let text = String::from_utf8(read(&metrics)).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[2] = "2,garbage,,";
+    std::fs::write(&metrics, lines.join("\n") + "\n").unwrap();
+    let d = dir.display().to_string();
+    let out = run(&["train", "--resume", &d, "--episodes", "6", "-q"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("line 3 is damaged") && err.contains("metrics.csv"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

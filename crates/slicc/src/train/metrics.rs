@@ -115,6 +115,25 @@ impl CsvAppender {
                     }
                 }
                 let rows: Vec<&str> = lines.take(n).collect();
+                // Every kept row must be whole: as many fields as the header, each a number
+                // (or empty). A damaged row would otherwise survive the resume into the run.
+                let fields = header.split(',').count();
+                for (k, row) in rows.iter().enumerate() {
+                    let f: Vec<&str> = row.split(',').collect();
+                    let bad = f.len() != fields
+                        || f.iter().any(|v| !v.is_empty() && v.parse::<f64>().is_err());
+                    if bad {
+                        return Err(io::Error::new(
+                            io::ErrorKind::InvalidData,
+                            format!(
+                                "{}: line {} is damaged (`{row}`: {} fields, the header has {fields}, each a number); the checkpoint needs its first {n} rows intact",
+                                path.display(),
+                                k + 2,
+                                f.len()
+                            ),
+                        ));
+                    }
+                }
                 if rows.len() < n {
                     return Err(io::Error::new(
                         io::ErrorKind::InvalidData,

@@ -333,16 +333,14 @@ impl Run {
             Some(t) => t,
             None => Trainer::new(config)?,
         };
-        if let Some(n) = episodes {
-            if n < trainer.episode() {
-                return Err(RunError::Shrink {
-                    dir: dir.display().to_string(),
-                    done: trainer.episode(),
-                    asked: n,
-                });
-            }
-            crate::fsio::write_atomic(&cfg_path, trainer.config().to_toml().as_bytes())
-                .map_err(io_error(&cfg_path))?;
+        if let Some(n) = episodes
+            && n < trainer.episode()
+        {
+            return Err(RunError::Shrink {
+                dir: dir.display().to_string(),
+                done: trainer.episode(),
+                asked: n,
+            });
         }
         // Damaged checkpoints are set aside (kept for inspection, no longer counted or used).
         for (path, _) in &info.skipped {
@@ -352,6 +350,11 @@ impl Run {
         }
         let keep = trainer.episode();
         let run = Self::open(lock, dir, trainer, Some(keep))?;
+        // The new budget last, once the files the checkpoint covers have been checked.
+        if episodes.is_some() {
+            crate::fsio::write_atomic(&cfg_path, run.trainer.config().to_toml().as_bytes())
+                .map_err(io_error(&cfg_path))?;
+        }
         Ok((run, info))
     }
 
