@@ -85,10 +85,24 @@ fn to_le_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-/// Serialises named networks (and string metadata) to safetensors bytes.
+/// The metadata key of the file's checksum.
+const CHECKSUM_KEY: &str = "crc32c";
+
+/// CRC-32C over every tensor's name and bytes, in name order: what a flipped bit changes.
+/// (Readers other than slicc ignore metadata, so PyTorch still loads the file.)
+fn checksum<'a>(tensors: impl Iterator<Item = (&'a str, &'a [u8])>) -> u32 {
+    let mut sorted: Vec<(&str, &[u8])> = tensors.collect();
+    sorted.sort_by(|a, b| a.0.cmp(b.0));
+    sorted.iter().fold(0, |crc, (name, bytes)| {
+        crc32c::crc32c_append(crc32c::crc32c_append(crc, name.as_bytes()), bytes)
+    })
+}
+
+/// Serialises named networks (and string metadata) to safetensors bytes, with a checksum of
+/// the tensors in the metadata.
 pub fn to_bytes(
     nets: &[(&str, &Mlp)],
-    metadata: HashMap<String, String>,
+    mut metadata: HashMap<String, String>,
 ) -> Result<Vec<u8>, safetensors::SafeTensorError> {
     let mut buffers: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (prefix, net) in nets {
@@ -108,6 +122,8 @@ pub fn to_bytes(
             ));
         }
     }
+    let crc = checksum(buffers.iter().map(|(n, _, b)| (n.as_str(), b.as_slice())));
+    metadata.insert(CHECKSUM_KEY.to_owned(), crc.to_string());
     let views = buffers
         .iter()
         .map(|(name, shape, bytes)| {
@@ -145,6 +161,22 @@ pub fn from_bytes(
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
+    // Files written since the checksum was added carry one: a damaged file is refused.
+    let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| WeightsError::Format {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
+    if let Some(want) = meta.metadata().as_ref().and_then(|m| m.get(CHECKSUM_KEY)) {
+        let got = checksum(st.tensors().iter().map(|(n, v)| (n.as_str(), v.data())));
+        if want.parse::<u32>().ok() != Some(got) {
+            return Err(WeightsError::Format {
+                path: path.to_owned(),
+                reason: format!(
+                    "checksum mismatch (metadata {want}, tensors {got}): the file is damaged"
+                ),
+            });
+        }
+    }
     let mut loaded: Vec<(Vec<f32>, Option<Vec<f32>>)> = Vec::new();
     for (prefix, net) in nets.iter() {
         let mut params = Vec::with_capacity(net.shape().parameter_count());
@@ -330,5 +362,18 @@ mod tests {
         assert!(e.to_string().contains("missing"), "{e}");
         let e = from_bytes(&bytes[..bytes.len() / 2], "w", &mut [("P", &mut p2)]).unwrap_err();
         assert!(matches!(e, WeightsError::Format { .. }), "{e}");
+        // A flipped bit in a weight is caught by the checksum, and nothing is changed.
+        let mut flipped = bytes.clone();
+        let last = flipped.len() - 3;
+        flipped[last] ^= 0x10;
+        let before = p2.clone();
+        let e = from_bytes(
+            &flipped,
+            "w.safetensors",
+            &mut [("P", &mut p2), ("I", &mut i2)],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("checksum mismatch"), "{e}");
+        assert_eq!(p2, before);
     }
 }
