@@ -18,7 +18,7 @@ enum Policy {
     Learned,
     /// The reference controller a learner must beat: each robot turns to θ*, then holds v*,
     /// from its own state, with no formation feedback (`learn::Scripted`). On the task of
-    /// `--config`, of `--run`, or the default task.
+    /// `--config`, of `--run`, or the default task, with healthy robots.
     Scripted,
 }
 
@@ -68,8 +68,9 @@ pub fn run(a: EvalArgs) -> CliResult {
                 (config, learner, trained, shown)
             }
             (Policy::Scripted, run) => {
+                // Only the task is used: no weights are needed, and the robots are healthy.
                 let config = match run {
-                    Some(run) => load_trained(run)?.0,
+                    Some(run) => RunConfig::load(&run.join(slicc::train::run::files::CONFIG), &[])?,
                     None => RunConfig::resolve(a.config.as_deref(), &[])?,
                 };
                 let scripted: Box<dyn Learner> = Box::new(Scripted::new(&config.env));

@@ -46,9 +46,11 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// Whether `message` is the standard library's panic on printing into a closed pipe.
+/// Whether `message` is the standard library's panic on printing to stdout when it is a closed
+/// pipe. (Only stdout: a closed stderr must not turn a failure, or an interrupted training,
+/// into a quiet success; training's own progress lines ignore a closed stderr.)
 fn is_broken_pipe(message: &str) -> bool {
-    message.starts_with("failed printing to std") && message.contains("Broken pipe")
+    message.starts_with("failed printing to stdout") && message.contains("Broken pipe")
 }
 
 /// `slicc ... | head -1` closes the pipe early: stop quietly, as Unix tools do, instead of
@@ -89,13 +91,6 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
-        // A write into a closed pipe that came back as an error rather than a panic.
-        Err(e)
-            if e.downcast_ref::<std::io::Error>()
-                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
-        {
-            ExitCode::SUCCESS
-        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)

@@ -105,6 +105,12 @@ fn episode_count(text: &str) -> Result<usize, String> {
         })
 }
 
+/// A progress line on stderr; a closed stderr (a dead `tee`) does not stop the training.
+fn log_line(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 /// Episodes between progress lines when stderr is not a terminal.
 const LOG_EVERY: usize = 100;
 
@@ -114,8 +120,16 @@ const FINAL_EVAL_EPISODES: usize = 100;
 pub fn run(a: TrainArgs) -> CliResult {
     let (mut run, resumed_from) = match &a.resume {
         Some(dir) => {
+            // The same directory however it is written (`./runs/x` and `runs/x`).
+            let same = |d: &PathBuf, o: &PathBuf| {
+                d == o
+                    || matches!(
+                        (std::fs::canonicalize(d), std::fs::canonicalize(o)),
+                        (Ok(a), Ok(b)) if a == b
+                    )
+            };
             if let (Some(d), Some(o)) = (dir, &a.out)
-                && d != o
+                && !same(d, o)
             {
                 return Err(format!(
                     "--resume {} --out {}: a resumed run stays in its directory; give one of them",
@@ -217,7 +231,7 @@ pub fn run(a: TrainArgs) -> CliResult {
         total
     );
     if plain_log {
-        eprintln!("{start}");
+        log_line(&start);
     } else {
         bar.println(start);
     }
@@ -231,7 +245,7 @@ pub fn run(a: TrainArgs) -> CliResult {
             m.after_episode + 1
         );
         if plain_log {
-            eprintln!("{line}");
+            log_line(&line);
         } else {
             bar.println(line);
         }
@@ -261,14 +275,14 @@ pub fn run(a: TrainArgs) -> CliResult {
         };
         window.push(rec.reward, rec.success);
         if plain_log && rec.episode % LOG_EVERY == 0 {
-            eprintln!(
+            log_line(&format!(
                 "episode {}/{total} | reward(100) {:.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",
                 rec.episode,
                 window.reward(),
                 window.success(),
                 rec.epsilon,
                 run.steps_per_second()
-            );
+            ));
         }
         bar.set_position(rec.episode as u64);
         bar.set_message(format!(

@@ -321,10 +321,13 @@ pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
         let greedy_reach_half = eval_series
             .iter()
             .map(|s| {
+                // From the third evaluation on: before it there are not three to average.
                 trailing_mean(s, GREEDY_REACH_EVALS)
                     .iter()
-                    .position(|&v| v >= 0.5)
-                    .map(|i| eval_episodes[i])
+                    .enumerate()
+                    .skip(GREEDY_REACH_EVALS - 1)
+                    .find(|&(_, &v)| v >= 0.5)
+                    .map(|(i, _)| eval_episodes[i])
             })
             .collect();
         let reach = |level: f64| -> Vec<Option<usize>> {

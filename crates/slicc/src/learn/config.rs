@@ -169,7 +169,7 @@ impl LearnConfig {
             ));
         }
         check::non_negative("learning_rate_final", self.learning_rate_final)?;
-        if self.learning_rate_final > self.learning_rate {
+        if self.learning_rate_decay_episodes > 0 && self.learning_rate_final > self.learning_rate {
             return Err(ConfigError::out_of_range(
                 "learning_rate_final",
                 self.learning_rate_final,

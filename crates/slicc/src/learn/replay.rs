@@ -84,7 +84,6 @@ pub struct ReplayBuffer {
 }
 
 impl ReplayBuffer {
-    /// A buffer for `capacity` transitions of agents with these observation sizes.
     /// Bytes one transition takes in a buffer for observations of `obs_sizes` values (both
     /// observations and next observations, actions, rewards, the terminal flag, its number).
     pub fn bytes_per_transition(obs_sizes: [usize; 2]) -> usize {
@@ -92,6 +91,7 @@ impl ReplayBuffer {
         f32s * 4 + 2 * std::mem::size_of::<u16>() + 1 + std::mem::size_of::<u64>()
     }
 
+    /// A buffer for `capacity` transitions of agents with these observation sizes.
     pub fn new(capacity: usize, obs_sizes: [usize; 2]) -> Self {
         Self {
             capacity,

@@ -234,6 +234,8 @@ impl Run {
     /// unless `force`, which removes that run's files (and nothing else).
     pub fn create(dir: &Path, config: RunConfig, force: bool) -> Result<Self, RunError> {
         config.validate()?;
+        // Before anything is deleted (with `force`) or written.
+        super::trainer::check_memory(&config, &crate::env::task::agent_specs(&config.env))?;
         let lock = DirLock::take(dir)?;
         let existing: Vec<&str> = [
             files::CONFIG,
@@ -287,6 +289,9 @@ impl Run {
         }
         let lock = DirLock::take(dir)?;
         let mut config = RunConfig::load(&cfg_path, &[])?;
+        // A machine that cannot hold the run is said so, not mistaken for damaged checkpoints
+        // (each checkpoint below is tried with a fresh trainer).
+        super::trainer::check_memory(&config, &crate::env::task::agent_specs(&config.env))?;
         // A new budget is checked against the checkpoint and written only once the resume is
         // sure to go ahead: a refused resume leaves config.toml as it was.
         if let Some(n) = episodes {

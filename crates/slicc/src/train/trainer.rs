@@ -12,7 +12,10 @@ use crate::state::{StateError, StateReader, StateWriter};
 /// Refuses a replay buffer larger than the memory this machine has available, before
 /// allocating it (an allocation that fails aborts the process). Where the available memory
 /// cannot be read (not Linux), nothing is checked.
-fn check_memory(config: &RunConfig, agents: &[crate::env::AgentSpec]) -> Result<(), ConfigError> {
+pub(crate) fn check_memory(
+    config: &RunConfig,
+    agents: &[crate::env::AgentSpec],
+) -> Result<(), ConfigError> {
     let obs = [agents[0].observation_size, agents[1].observation_size];
     // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network.
     let per_slot = learn::ReplayBuffer::bytes_per_transition(obs) + 2 * 16;
