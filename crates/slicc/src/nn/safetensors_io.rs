@@ -123,7 +123,26 @@ pub fn to_bytes(
         }
     }
     let crc = checksum(buffers.iter().map(|(n, _, b)| (n.as_str(), b.as_slice())));
-    metadata.insert(CHECKSUM_KEY.to_owned(), crc.to_string());
+    // The header's metadata map is written in hash order: with two keys the bytes of the file
+    // would differ from run to run. So the checksum joins the one key there is (as a field of
+    // its JSON object, e.g. `slicc`'s), or is the only key.
+    match metadata.len() {
+        0 => {
+            metadata.insert(CHECKSUM_KEY.to_owned(), crc.to_string());
+        }
+        1 => {
+            let value = metadata.values_mut().next().expect("one entry");
+            if let Some(rest) = value.strip_prefix('{') {
+                let sep = if rest.trim_start().starts_with('}') {
+                    ""
+                } else {
+                    ","
+                };
+                *value = format!("{{\"{CHECKSUM_KEY}\":{crc}{sep}{rest}");
+            }
+        }
+        _ => {}
+    }
     let views = buffers
         .iter()
         .map(|(name, shape, bytes)| {
@@ -166,7 +185,17 @@ pub fn from_bytes(
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
-    if let Some(want) = meta.metadata().as_ref().and_then(|m| m.get(CHECKSUM_KEY)) {
+    let recorded = meta.metadata().as_ref().and_then(|m| {
+        m.get(CHECKSUM_KEY).cloned().or_else(|| {
+            m.values().find_map(|v| {
+                serde_json::from_str::<serde_json::Value>(v)
+                    .ok()?
+                    .get(CHECKSUM_KEY)
+                    .map(|c| c.to_string())
+            })
+        })
+    });
+    if let Some(want) = recorded {
         let got = checksum(st.tensors().iter().map(|(n, v)| (n.as_str(), v.data())));
         if want.parse::<u32>().ok() != Some(got) {
             return Err(WeightsError::Format {
