@@ -58,6 +58,14 @@ fn train_args(out: &Path, episodes: usize) -> Vec<String> {
     a
 }
 
+/// `slicc train` with [`train_args`], to the end.
+fn train_fresh(out: &Path, episodes: usize) -> Output {
+    run(&train_args(out, episodes)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>())
+}
+
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -94,10 +102,7 @@ fn killed_at_any_moment_then_resume_equals_an_uninterrupted_run() {
     // death before left on disk.
     let episodes = 40;
     let reference = scratch("kill-ref");
-    let out = run(&train_args(&reference, episodes)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&reference, episodes);
     assert!(
         out.status.success(),
         "{}",
@@ -172,10 +177,7 @@ fn killed_at_any_moment_then_resume_equals_an_uninterrupted_run() {
 /// crash` (checked to have died); `(reference, victim)`.
 fn crashed_run(name: &str, crash: &str) -> (PathBuf, PathBuf) {
     let reference = scratch(&format!("{name}-ref"));
-    let out = run(&train_args(&reference, 12)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&reference, 12);
     assert!(out.status.success());
     let victim = scratch(name);
     let out = bin()
@@ -256,10 +258,7 @@ fn ctrl_c_sigterm_and_sighup_write_a_checkpoint_and_exit_cleanly() {
     // episode 2 of 200), never after a fixed time, so it lands mid-run on any machine.
     let episodes = 200;
     let reference = scratch("int-ref");
-    let out = run(&train_args(&reference, episodes)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&reference, episodes);
     assert!(out.status.success());
     for signal in ["INT", "TERM", "HUP"] {
         let victim = scratch(&format!("int-victim-{signal}"));
@@ -308,17 +307,11 @@ fn ctrl_c_sigterm_and_sighup_write_a_checkpoint_and_exit_cleanly() {
 #[test]
 fn damaged_checkpoints_are_refused_and_an_older_one_is_used() {
     let reference = scratch("bad-ref");
-    let out = run(&train_args(&reference, 8)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&reference, 8);
     assert!(out.status.success());
     for damage in ["truncate", "flip", "garbage"] {
         let dir = scratch(&format!("bad-{damage}"));
-        let out = run(&train_args(&dir, 6)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>());
+        let out = train_fresh(&dir, 6);
         assert!(out.status.success());
         let newest = dir.join("checkpoints/ckpt-000006.safetensors");
         let mut bytes = read(&newest);
@@ -373,10 +366,7 @@ fn damaged_checkpoints_are_refused_and_an_older_one_is_used() {
 #[test]
 fn resume_refuses_to_erase_a_run_whose_checkpoints_are_all_damaged() {
     let dir = scratch("all-bad");
-    let out = run(&train_args(&dir, 4)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&dir, 4);
     assert!(out.status.success());
     for entry in std::fs::read_dir(dir.join("checkpoints")).unwrap() {
         std::fs::write(entry.unwrap().path(), b"damaged").unwrap();
@@ -421,10 +411,7 @@ fn resume_refuses_to_erase_a_run_whose_checkpoints_are_all_damaged() {
 #[test]
 fn a_resume_can_extend_a_run_but_never_shrink_it() {
     let dir = scratch("shrink");
-    let out = run(&train_args(&dir, 4)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&dir, 4);
     assert!(out.status.success());
     let config = read(&dir.join("config.toml"));
     let d = dir.display().to_string();
@@ -481,10 +468,7 @@ fn a_diverging_run_stops_with_the_network_and_episode_and_keeps_its_checkpoint()
 #[test]
 fn a_resumed_runs_summary_covers_its_earlier_episodes() {
     let dir = scratch("summary");
-    let out = run(&train_args(&dir, 4)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&dir, 4);
     assert!(out.status.success());
     let first = String::from_utf8_lossy(&out.stdout).to_string();
     let d = dir.display().to_string();
@@ -514,10 +498,7 @@ fn a_resumed_runs_summary_covers_its_earlier_episodes() {
 fn a_second_process_on_a_run_directory_is_refused_and_nothing_is_lost() {
     let episodes = 200;
     let reference = scratch("lock-ref");
-    let out = run(&train_args(&reference, episodes)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&reference, episodes);
     assert!(out.status.success());
     let dir = scratch("lock");
     let mut first = bin()
@@ -574,10 +555,7 @@ fn a_second_process_on_a_run_directory_is_refused_and_nothing_is_lost() {
 #[test]
 fn a_damaged_metrics_row_is_refused_at_resume() {
     let dir = scratch("garbage-row");
-    let out = run(&train_args(&dir, 4)
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let out = train_fresh(&dir, 4);
     assert!(out.status.success());
     let metrics = dir.join("metrics.csv");
     let text = String::from_utf8(read(&metrics)).unwrap();
