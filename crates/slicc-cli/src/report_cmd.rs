@@ -44,10 +44,18 @@ pub fn write_report(
         )
         .into());
     }
-    let data = dirs
+    let loaded = dirs
         .iter()
         .map(|d| report::load_run(d))
         .collect::<Result<Vec<_>, _>>()?;
+    let prepared = report::prepare(loaded);
+    for w in &prepared.warnings {
+        eprintln!("warning: {w}");
+    }
+    let data = prepared.runs;
+    if data.is_empty() {
+        return Err("no run has a single episode row to report".into());
+    }
     let groups = report::summarize(&data, cfg);
     let verdicts = report::verdicts(&groups, cfg.window);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;

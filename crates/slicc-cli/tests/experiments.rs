@@ -141,35 +141,43 @@ fn resuming_an_experiment_does_not_redo_finished_runs() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// Writes a run directory by hand: `config`, and one metrics row per reward (success as
+/// given), 10 steps each, all in 2 s.
+fn hand_made_run(run: &Path, config: &str, rewards: &[f64], successes: &[u8]) {
+    let header = "episode,length,total_steps,updates,reward_p,reward_i,reward,success,kept_formation,reached_target,long_enough,terminated,epsilon,td_loss_p,td_loss_i,td_loss_c";
+    std::fs::create_dir_all(run).unwrap();
+    std::fs::write(run.join("config.toml"), config).unwrap();
+    let mut m = format!("{header}\n");
+    for (e, (r, s)) in rewards.iter().zip(successes).enumerate() {
+        m.push_str(&format!(
+            "{},10,{},0,0,0,{r},{s},1,1,1,0,1,,,\n",
+            e + 1,
+            10 * (e + 1),
+        ));
+    }
+    std::fs::write(run.join("metrics.csv"), m).unwrap();
+    std::fs::write(
+        run.join("timing.csv"),
+        format!(
+            "episode,wall_seconds,steps_per_second\n{},2.0,15\n",
+            rewards.len()
+        ),
+    )
+    .unwrap();
+}
+
 #[test]
 fn report_numbers_match_hand_made_metrics() {
     let dir = scratch("hand");
     // Two seeds of one algorithm, three episodes each, written by hand.
-    let header = "episode,length,total_steps,updates,reward_p,reward_i,reward,success,kept_formation,reached_target,long_enough,terminated,epsilon,td_loss_p,td_loss_i,td_loss_c";
     let config = std::fs::read_to_string(root().join("configs/paper/slicc-rp-alpha.toml")).unwrap();
     for (seed, rewards, successes) in [
         (0, [-10.0, -8.0, -6.0], [0, 0, 1]),
         (1, [-12.0, -6.0, -4.0], [0, 1, 1]),
     ] {
         let run = dir.join("hand").join(format!("seed{seed}"));
-        std::fs::create_dir_all(&run).unwrap();
-        std::fs::write(run.join("config.toml"), &config).unwrap();
-        let mut m = format!("{header}\n");
-        for e in 0..3 {
-            m.push_str(&format!(
-                "{},10,{},0,0,0,{},{},1,1,1,0,1,,,\n",
-                e + 1,
-                10 * (e + 1),
-                rewards[e],
-                successes[e]
-            ));
-        }
-        std::fs::write(run.join("metrics.csv"), m).unwrap();
-        std::fs::write(
-            run.join("timing.csv"),
-            "episode,wall_seconds,steps_per_second\n3,2.0,15\n",
-        )
-        .unwrap();
+        let config = config.replace("\nseed = 0 ", &format!("\nseed = {seed} "));
+        hand_made_run(&run, &config, &rewards, &successes);
     }
     let report = ok(
         &["report", "hand", "--window", "2", "--resamples", "200"],
@@ -185,6 +193,67 @@ fn report_numbers_match_hand_made_metrics() {
         report.contains("| 3 (2/2) |") || report.contains("| 2 (2/2) |"),
         "{report}"
     );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn report_keeps_other_configs_apart_counts_each_seed_once_and_skips_empty_runs() {
+    // Folders named alike from three experiments: the paper's centralized runs (seeds 0, 1), a
+    // `hidden = 64` sweep's (seed 0), a copy of seed 1, and a run killed before its first row.
+    let dir = scratch("merge");
+    let paper = std::fs::read_to_string(root().join("configs/paper/centralized.toml")).unwrap();
+    let seeded = |seed: u64| paper.replace("\nseed = 0 ", &format!("\nseed = {seed} "));
+    let small = |seed| seeded(seed).replace("\nhidden = 1024 ", "\nhidden = 64 ");
+    hand_made_run(
+        &dir.join("paper/centralized/seed0"),
+        &seeded(0),
+        &[-10.0, -10.0],
+        &[0, 0],
+    );
+    hand_made_run(
+        &dir.join("paper/centralized/seed1"),
+        &seeded(1),
+        &[-20.0, -20.0],
+        &[0, 0],
+    );
+    hand_made_run(
+        &dir.join("sweep/centralized/seed0"),
+        &small(0),
+        &[-90.0, -90.0],
+        &[1, 1],
+    );
+    hand_made_run(
+        &dir.join("zcopy/centralized/seed1"),
+        &seeded(1),
+        &[-20.0, -20.0],
+        &[0, 0],
+    );
+    hand_made_run(&dir.join("killed/centralized/seed2"), &seeded(2), &[], &[]);
+    let out = slicc(&["report", ".", "--window", "2", "--resamples", "50"], &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = String::from_utf8(out.stdout).unwrap();
+    let warnings = String::from_utf8(out.stderr).unwrap();
+    // The paper's two seeds alone: (-10 - 20) / 2; the sweep's run on its own row.
+    assert!(
+        report.contains("| centralized | 2 | 2 | -15.00 ["),
+        "{report}"
+    );
+    assert!(
+        report.contains("| centralized [learn.hidden=64] | 1 | 2 | -90.00 ["),
+        "{report}"
+    );
+    assert!(!report.contains("NaN"), "{report}");
+    for w in [
+        "metrics.csv has no episode rows; run left out",
+        "reported apart as `centralized [learn.hidden=64]`",
+        "seed 1 of `centralized` is already counted from",
+    ] {
+        assert!(warnings.contains(w), "missing `{w}` in:\n{warnings}");
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }
 

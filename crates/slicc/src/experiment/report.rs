@@ -268,7 +268,150 @@ pub(crate) fn estimate(samples: &[f64], resamples: usize, rng: &mut crate::rng::
     }
 }
 
-/// Groups runs by label and aggregates each group.
+/// Runs made ready to aggregate, with what was set aside and why.
+#[derive(Debug, Clone, Default)]
+pub struct PreparedRuns {
+    /// The runs to aggregate, each labelled with its group's name.
+    pub runs: Vec<RunData>,
+    /// One line per run left out or group renamed, for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Makes `runs` safe to group by label: a run without a single episode row is left out; runs
+/// that share a folder name but differ in config (all but the seed) become separate groups,
+/// the most numerous keeping the name and the others named by the fields that differ (e.g.
+/// `centralized [learn.hidden=64]`); a second run of one config and seed is left out, so no
+/// seed counts twice.
+pub fn prepare(runs: Vec<RunData>) -> PreparedRuns {
+    let mut warnings = Vec::new();
+    let mut kept = Vec::new();
+    for r in runs {
+        if r.reward.is_empty() {
+            warnings.push(format!(
+                "{}: metrics.csv has no episode rows; run left out",
+                r.dir.display()
+            ));
+        } else {
+            kept.push(r);
+        }
+    }
+    // Each run's config without its seed, flattened to `section.field = value`.
+    let flat: Vec<BTreeMap<String, String>> = kept
+        .iter()
+        .map(|r| {
+            let mut c = r.config.clone();
+            c.seed = 0;
+            flatten_config(&c)
+        })
+        .collect();
+    let mut by_label: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (i, r) in kept.iter().enumerate() {
+        by_label.entry(r.label.clone()).or_default().push(i);
+    }
+    let mut labels = vec![String::new(); kept.len()];
+    for (label, members) in &by_label {
+        // The distinct configs under this name, in order of first appearance.
+        let mut variants: Vec<(usize, Vec<usize>)> = Vec::new();
+        for &i in members {
+            match variants
+                .iter_mut()
+                .find(|(first, _)| flat[*first] == flat[i])
+            {
+                Some((_, runs)) => runs.push(i),
+                None => variants.push((i, vec![i])),
+            }
+        }
+        let base = (0..variants.len())
+            .max_by_key(|&v| (variants[v].1.len(), std::cmp::Reverse(v)))
+            .unwrap_or(0);
+        let base_config = &flat[variants[base].0];
+        for (v, (first, runs)) in variants.iter().enumerate() {
+            let name = if v == base {
+                label.clone()
+            } else {
+                let diff = config_difference(base_config, &flat[*first]);
+                let name = format!("{label} [{diff}]");
+                warnings.push(format!(
+                    "{} run(s) named `{label}` differ from the other {} in config ({diff}): reported apart as `{name}`",
+                    runs.len(),
+                    variants[base].1.len()
+                ));
+                name
+            };
+            for &i in runs {
+                labels[i].clone_from(&name);
+            }
+        }
+    }
+    let mut seen: BTreeMap<(String, u64), usize> = BTreeMap::new();
+    let mut out = Vec::new();
+    for (i, mut r) in kept.into_iter().enumerate() {
+        r.label = std::mem::take(&mut labels[i]);
+        let key = (r.label.clone(), r.config.seed);
+        if let Some(&j) = seen.get(&key) {
+            let first: &RunData = &out[j];
+            warnings.push(format!(
+                "{}: seed {} of `{}` is already counted from {}; run left out",
+                r.dir.display(),
+                r.config.seed,
+                r.label,
+                first.dir.display()
+            ));
+            continue;
+        }
+        seen.insert(key, out.len());
+        out.push(r);
+    }
+    PreparedRuns {
+        runs: out,
+        warnings,
+    }
+}
+
+/// A config as `section.field -> value` (TOML), to compare configs field by field.
+fn flatten_config(config: &RunConfig) -> BTreeMap<String, String> {
+    fn walk(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
+        match v {
+            toml::Value::Table(t) if !t.is_empty() => {
+                for (k, v) in t {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    walk(&key, v, out);
+                }
+            }
+            v => {
+                out.insert(prefix.to_string(), v.to_string());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    if let Ok(v) = toml::Value::try_from(config) {
+        walk("", &v, &mut out);
+    }
+    out
+}
+
+/// The fields where `other` differs from `base`, as `field=value` (at most three named).
+fn config_difference(base: &BTreeMap<String, String>, other: &BTreeMap<String, String>) -> String {
+    let mut keys: Vec<&String> = base.keys().chain(other.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    let diffs: Vec<String> = keys
+        .into_iter()
+        .filter(|k| base.get(*k) != other.get(*k))
+        .map(|k| format!("{k}={}", other.get(k).map_or("(unset)", String::as_str)))
+        .collect();
+    match diffs.len() {
+        0..=3 => diffs.join(", "),
+        n => format!("{}, and {} more", diffs[..3].join(", "), n - 3),
+    }
+}
+
+/// Groups runs by label and aggregates each group (after [`prepare`], so that a group is one
+/// config and each seed counts once).
 pub fn summarize(runs: &[RunData], cfg: ReportConfig) -> Vec<GroupSummary> {
     let mut groups: BTreeMap<String, Vec<&RunData>> = BTreeMap::new();
     for r in runs {
@@ -672,6 +815,52 @@ mod tests {
             total_steps: 40,
             wall_seconds: 2.0,
         }
+    }
+
+    #[test]
+    fn runs_of_other_configs_and_repeated_seeds_do_not_merge_into_one_group() {
+        let c = LearnerKind::Centralized;
+        let ok = || vec![1.0, 2.0];
+        let mut small = run("centralized", c, 0, ok(), ok());
+        small.config.learn.hidden = 64;
+        small.dir = PathBuf::from("sweep/centralized/seed0");
+        let mut copy = run("centralized", c, 1, ok(), ok());
+        copy.dir = PathBuf::from("copy/centralized/seed1");
+        let empty = run("centralized", c, 2, vec![], vec![]);
+        let runs = vec![
+            run("centralized", c, 0, ok(), ok()),
+            small,
+            run("centralized", c, 1, ok(), ok()),
+            copy,
+            empty,
+        ];
+        let p = prepare(runs);
+        let named: Vec<(&str, u64)> = p
+            .runs
+            .iter()
+            .map(|r| (r.label.as_str(), r.config.seed))
+            .collect();
+        assert_eq!(
+            named,
+            [
+                ("centralized", 0),
+                ("centralized [learn.hidden=64]", 0),
+                ("centralized", 1)
+            ]
+        );
+        let w = p.warnings.join("\n");
+        assert!(w.contains("no episode rows"), "{w}");
+        assert!(
+            w.contains("reported apart as `centralized [learn.hidden=64]`"),
+            "{w}"
+        );
+        assert!(
+            w.contains("copy/centralized/seed1: seed 1 of `centralized` is already counted"),
+            "{w}"
+        );
+        let g = summarize(&p.runs, ReportConfig::default());
+        assert_eq!(g.len(), 2);
+        assert!(g.iter().all(|g| g.final_reward.mean.is_finite()));
     }
 
     #[test]
