@@ -9,7 +9,7 @@ use std::time::Duration;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use slicc::experiment::report::ReportConfig;
-use slicc::experiment::sweep::Start;
+use slicc::experiment::sweep::{Outcome, Start};
 use slicc::experiment::{Sweep, execute, run_one};
 use slicc::train::RunConfig;
 
@@ -152,7 +152,9 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
         p.seeds,
         p.episodes,
     );
-    execute_with_progress(&sweep, p.jobs, p.quiet, &what, &p.out)?;
+    if execute_with_progress(&sweep, p.jobs, p.quiet, &what, &p.out)? == Finished::Stopped {
+        return Ok(ExitCode::from(crate::signals::INTERRUPTED));
+    }
     let path = crate::report_cmd::write_report(
         std::slice::from_ref(&p.out),
         &p.out.join("report"),
@@ -162,15 +164,25 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Whether every run of an experiment finished.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Finished {
+    /// Every run is complete.
+    All,
+    /// A signal stopped it; the running runs were checkpointed (the caller exits 130).
+    Stopped,
+}
+
 /// Executes every run of `sweep` on `jobs` threads (default: the cores) behind one progress
 /// bar, then prints how each run stood; an error if any failed (re-running resumes them).
+/// Ctrl-C or SIGTERM checkpoints the running runs, starts no other, and says how to continue.
 pub(crate) fn execute_with_progress(
     sweep: &Sweep,
     jobs: Option<usize>,
     quiet: bool,
     what: &str,
     out: &std::path::Path,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> Result<Finished, Box<dyn std::error::Error>> {
     let jobs = jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -187,7 +199,8 @@ pub(crate) fn execute_with_progress(
     let steps = AtomicU64::new(0);
     let started = std::time::Instant::now();
     progress.println(format!("{what} on {jobs} threads into {}", out.display()));
-    let results = execute(sweep, jobs, &|_, rec| {
+    let stop = crate::signals::stop_flag();
+    let results = execute(sweep, jobs, &stop, &|_, rec| {
         progress.inc(1);
         let s = steps.fetch_add(rec.length as u64, Ordering::Relaxed) + rec.length as u64;
         progress.set_message(format!(
@@ -196,19 +209,31 @@ pub(crate) fn execute_with_progress(
         ));
     });
     progress.finish_and_clear();
-    let mut failed = 0;
+    let (mut failed, mut stopped) = (0, 0);
     for (run, r) in sweep.runs.iter().zip(&results) {
+        let dir = run.out.display();
         match r {
-            Ok(Start::Complete) => eprintln!("{}: already complete", run.out.display()),
-            Ok(Start::Resumed(e)) => {
-                eprintln!("{}: resumed from episode {e}, done", run.out.display())
+            Ok(Outcome::Done(start)) => eprintln!("{dir}: {}", done_text(*start)),
+            Ok(Outcome::Stopped(Some((episode, checkpoint)))) => {
+                stopped += 1;
+                eprintln!(
+                    "{dir}: interrupted after episode {episode}: checkpoint {}",
+                    checkpoint.display()
+                );
             }
-            Ok(Start::Fresh) => eprintln!("{}: done", run.out.display()),
+            Ok(Outcome::Stopped(None)) => stopped += 1,
             Err(e) => {
                 failed += 1;
-                eprintln!("{}: FAILED: {e}", run.out.display());
+                eprintln!("{dir}: FAILED: {e}");
             }
         }
+    }
+    if stopped > 0 {
+        eprintln!(
+            "interrupted: {stopped} of {} runs not finished ({failed} failed); run the same command again to continue them exactly where they stopped",
+            sweep.runs.len()
+        );
+        return Ok(Finished::Stopped);
     }
     if failed > 0 {
         return Err(format!(
@@ -217,7 +242,17 @@ pub(crate) fn execute_with_progress(
         )
         .into());
     }
-    Ok(())
+    Ok(Finished::All)
+}
+
+/// How a completed run stood before: "done", "resumed from episode N, done", "already
+/// complete".
+fn done_text(start: Start) -> String {
+    match start {
+        Start::Complete => "already complete".to_owned(),
+        Start::Resumed(e) => format!("resumed from episode {e}, done"),
+        Start::Fresh => "done".to_owned(),
+    }
 }
 
 pub fn run_sweep(a: SweepArgs) -> CliResult {
@@ -250,12 +285,23 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
                 )
             })?;
             let progress = bar(run.config.episodes as u64, quiet);
-            let start = run_one(run, |rec| progress.set_position(rec.episode as u64))?;
+            let stop = crate::signals::stop_flag();
+            let outcome = run_one(run, &stop, |rec| progress.set_position(rec.episode as u64))?;
             progress.finish_and_clear();
-            let what = match start {
-                Start::Complete => "already complete".to_owned(),
-                Start::Resumed(e) => format!("resumed from episode {e}, done"),
-                Start::Fresh => "done".to_owned(),
+            let what = match outcome {
+                Outcome::Done(start) => done_text(start),
+                Outcome::Stopped(stopped) => {
+                    let at = stopped.map_or("before it started".to_owned(), |(e, c)| {
+                        format!("after episode {e}: checkpoint {}", c.display())
+                    });
+                    eprintln!(
+                        "run {index} ({}, seed {}): interrupted {at}\ncontinue with the same command: slicc sweep run {} --index {index}",
+                        run.name,
+                        run.config.seed,
+                        sweep.display()
+                    );
+                    return Ok(ExitCode::from(crate::signals::INTERRUPTED));
+                }
             };
             println!(
                 "run {index} ({}, seed {}): {what}: {}",

@@ -11,6 +11,7 @@ mod malfunction_cmd;
 mod plots;
 mod render_cmd;
 mod report_cmd;
+mod signals;
 mod train_cmd;
 mod transfer_cmd;
 

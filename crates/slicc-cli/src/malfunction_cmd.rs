@@ -12,7 +12,7 @@ use slicc::experiment::stats::Band;
 use slicc::train::RunConfig;
 
 use crate::CliResult;
-use crate::experiment_cmd::{PAPER, execute_with_progress};
+use crate::experiment_cmd::{Finished, PAPER, execute_with_progress};
 use crate::plots::{Curve, figure};
 
 /// The learners compared: SLiCC with RP_alpha (whose `r^P + r^I` is the centralized `r^g`),
@@ -147,7 +147,9 @@ pub fn run(a: MalfunctionArgs) -> CliResult {
         a.episodes,
         a.after
     );
-    execute_with_progress(&sweep, a.jobs, a.quiet, &what, &a.out)?;
+    if execute_with_progress(&sweep, a.jobs, a.quiet, &what, &a.out)? == Finished::Stopped {
+        return Ok(ExitCode::from(crate::signals::INTERRUPTED));
+    }
     // Only this sweep's runs: others under --out (an earlier --seeds 10) would skew it.
     let dirs: Vec<PathBuf> = sweep.runs.iter().map(|r| r.out.clone()).collect();
     let path = write_report(&dirs, &a.out.join("report"), a.window)?;

@@ -4,8 +4,7 @@ use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use clap::Args;
@@ -183,17 +182,7 @@ pub fn run(a: TrainArgs) -> CliResult {
     };
     let _ = resumed_from;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Ctrl-C, SIGTERM (Slurm's scancel and preemption) and SIGHUP: finish the episode,
-        // checkpoint and exit 130. A second one while checkpointing exits at once.
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        });
-    }
+    let stop = crate::signals::stop_flag();
 
     let total = run.trainer().config().episodes as u64;
     let trained_before = run.trainer().total_steps();
@@ -260,7 +249,7 @@ pub fn run(a: TrainArgs) -> CliResult {
                 path.display(),
                 run.dir().display()
             );
-            return Ok(ExitCode::from(130));
+            return Ok(ExitCode::from(crate::signals::INTERRUPTED));
         }
         let rec = match run.train_episode() {
             Ok(r) => r,

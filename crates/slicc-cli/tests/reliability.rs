@@ -571,3 +571,151 @@ fn a_damaged_metrics_row_is_refused_at_resume() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The settings of [`train_args`] as `--set` pairs, for the experiment commands.
+const SMALL_SETS: [&str; 6] = [
+    "learn.hidden=128",
+    "env.episode.max_steps=60",
+    "env.episode.success_min_steps=40",
+    "output.checkpoint_every=2",
+    "eval.every=4",
+    "eval.episodes=3",
+];
+
+/// Sends `signal` to `child` once `path` exists, then waits for it: its exit status and
+/// stderr.
+fn signal_when(child: std::process::Child, path: &Path, signal: &str) -> (Option<i32>, String) {
+    let mut child = child;
+    assert!(
+        wait_for(path, &mut child),
+        "{} never appeared",
+        path.display()
+    );
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args([format!("-{signal}"), pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
+    // Signalled at observed progress: run 0's first checkpoint (episode 2 of 100) exists.
+    let episodes = 100;
+    let reference = scratch("exp-ref");
+    let mut args = train_args(&reference, episodes);
+    let seed = args.iter().position(|a| a == "--seed").unwrap() + 1;
+    args[seed] = "0".into();
+    let out = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success());
+
+    // `experiment paper`: 4 runs on 2 threads; SIGTERM stops the two running ones.
+    let root = scratch("exp-paper");
+    let dir = root.display().to_string();
+    let episodes_text = episodes.to_string();
+    let mut exp = vec![
+        "experiment",
+        "paper",
+        "--seeds",
+        "1",
+        "--episodes",
+        &episodes_text,
+        "--jobs",
+        "2",
+        "--out",
+        &dir,
+        "-q",
+    ];
+    for s in SMALL_SETS {
+        exp.extend(["--set", s]);
+    }
+    let child = bin()
+        .args(&exp)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run0 = root.join("slicc-rp-alpha/seed0");
+    let (code, err) = signal_when(
+        child,
+        &run0.join("checkpoints/ckpt-000002.safetensors"),
+        "TERM",
+    );
+    assert_eq!(code, Some(130), "{err}");
+    assert!(
+        err.contains("interrupted after episode") && err.contains("run the same command again"),
+        "{err}"
+    );
+    assert!(
+        !crate_complete(&run0, episodes),
+        "SIGTERM must land before the end"
+    );
+    assert!(
+        !root.join("report").exists(),
+        "no report from unfinished runs"
+    );
+    let out = run(&exp);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_run(&reference, &run0);
+
+    // `sweep run --index 0` (a Slurm array task): the same, then the same command continues.
+    let sweep_dir = scratch("exp-sweep");
+    std::fs::create_dir_all(&sweep_dir).unwrap();
+    let sweep = sweep_dir.join("sweep.toml");
+    let sets: Vec<String> = SMALL_SETS.iter().map(|s| format!("\"{s}\"")).collect();
+    std::fs::write(
+        &sweep,
+        format!(
+            "out = \"{}\"\nconfigs = [\"{}\"]\nseeds = [0]\nepisodes = {episodes}\nset = [{}]\n",
+            sweep_dir.join("out").display(),
+            config(),
+            sets.join(", ")
+        ),
+    )
+    .unwrap();
+    let s = sweep.display().to_string();
+    let task = ["sweep", "run", &s, "--index", "0", "-q"];
+    let child = bin()
+        .args(task)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run0 = sweep_dir.join("out/slicc-rp-alpha/seed0");
+    let (code, err) = signal_when(
+        child,
+        &run0.join("checkpoints/ckpt-000002.safetensors"),
+        "TERM",
+    );
+    assert_eq!(code, Some(130), "{err}");
+    assert!(
+        err.contains("interrupted after episode") && err.contains("--index 0"),
+        "{err}"
+    );
+    assert!(
+        !crate_complete(&run0, episodes),
+        "SIGTERM must land before the end"
+    );
+    let out = run(&task);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_run(&reference, &run0);
+    for d in [reference, root, sweep_dir] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use serde::Deserialize;
 
@@ -153,12 +153,27 @@ pub enum Start {
     Complete,
 }
 
-/// Runs (or resumes, or skips) one sweep run to completion. `on_episode` sees each new
-/// episode's record.
+/// What [`run_one`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// The run is complete; it stood as `Start` says when called.
+    Done(Start),
+    /// `stop` was raised: the run was checkpointed after `episode` into `checkpoint` (and
+    /// resumes from there when run again), or, with `None`, it was not started.
+    Stopped(Option<(usize, PathBuf)>),
+}
+
+/// Runs (or resumes, or skips) one sweep run to completion, or until `stop` is raised (a
+/// Ctrl-C or SIGTERM handler raises it): then the run finishes its episode and checkpoints.
+/// `on_episode` sees each new episode's record.
 pub fn run_one(
     run: &SweepRun,
+    stop: &AtomicBool,
     mut on_episode: impl FnMut(&EpisodeRecord),
-) -> Result<Start, RunError> {
+) -> Result<Outcome, RunError> {
+    if stop.load(Ordering::SeqCst) {
+        return Ok(Outcome::Stopped(None));
+    }
     let cfg_path = run.out.join(crate::train::run::files::CONFIG);
     let (mut r, start) = if cfg_path.exists() {
         let existing = RunConfig::load(&cfg_path, &[])?;
@@ -173,12 +188,12 @@ pub fn run_one(
         if existing.episodes == run.config.episodes
             && crate::train::run::is_complete(&run.out, run.config.episodes)
         {
-            return Ok(Start::Complete);
+            return Ok(Outcome::Done(Start::Complete));
         }
         let (r, _) = Run::resume(&run.out, Some(run.config.episodes))?;
         let done = r.trainer().episode();
         if r.is_done() {
-            return Ok(Start::Complete);
+            return Ok(Outcome::Done(Start::Complete));
         }
         (
             r,
@@ -195,22 +210,28 @@ pub fn run_one(
         )
     };
     while !r.is_done() {
+        if stop.load(Ordering::SeqCst) {
+            let path = r.checkpoint()?;
+            return Ok(Outcome::Stopped(Some((r.trainer().episode(), path))));
+        }
         let rec = r.train_episode()?;
         on_episode(&rec);
     }
-    Ok(start)
+    Ok(Outcome::Done(start))
 }
 
 /// Executes every run of `sweep` on `jobs` threads (one run per thread at a time; each run
 /// is single-threaded, so results do not depend on `jobs`). Returns each run's outcome in
-/// index order. `on_episode(run index, record)` is called from the worker threads.
+/// index order. `on_episode(run index, record)` is called from the worker threads. Raising
+/// `stop` checkpoints the running runs and starts no other ([`run_one`]).
 pub fn execute(
     sweep: &Sweep,
     jobs: usize,
+    stop: &AtomicBool,
     on_episode: &(dyn Fn(usize, &EpisodeRecord) + Sync),
-) -> Vec<Result<Start, RunError>> {
+) -> Vec<Result<Outcome, RunError>> {
     parallel_map(sweep.runs.len(), jobs, |i| {
-        run_one(&sweep.runs[i], |rec| on_episode(i, rec))
+        run_one(&sweep.runs[i], stop, |rec| on_episode(i, rec))
     })
 }
 
