@@ -37,14 +37,16 @@ fn trained(config: &str, overrides: &[&str]) -> Trainer {
 }
 
 /// The learning settings that were the defaults until the learning study of docs/learning.md
-/// (Glorot weights, `F^I` from I's online network, Adam at 2.5e-4, MSE). The kernels' pins
-/// below keep them, so those checksums still say the same thing: the build before the
-/// memory-layout and kernel changes gave the same ones (computed from its weights file).
-const EARLIER_LEARNING: [&str; 4] = [
+/// (Glorot weights, `F^I` from I's online network, Adam at 2.5e-4, MSE, the online weights as
+/// the policy). The kernels' pins below keep them, so those checksums still say the same
+/// thing: the build before the memory-layout and kernel changes gave the same ones (computed
+/// from its weights file).
+const EARLIER_LEARNING: [&str; 5] = [
     "learn.init=glorot",
     "learn.follower_source=online",
     "learn.learning_rate=0.00025",
     "learn.loss=mse",
+    "learn.policy_average=0",
 ];
 
 /// SLiCC RP_alpha with 37 hidden units (rows padded to 48, a tail in every kernel) for 30
@@ -63,7 +65,9 @@ fn slicc_training_numbers_are_pinned() {
 }
 
 /// The same with today's defaults (PyTorch's initialisation, `F^I` from I's target network,
-/// Adam at 2e-3, the Huber loss).
+/// Adam at 2e-3, the Huber loss), the online weights first: those are what the defaults
+/// before the policy average saved, and training with the average gives the same. Then the
+/// policy average (`learn.policy_average = 1e-4`), which the weights file holds.
 #[test]
 fn slicc_training_numbers_with_the_defaults_are_pinned() {
     let t = trained(
@@ -72,6 +76,22 @@ fn slicc_training_numbers_with_the_defaults_are_pinned() {
     );
     assert_eq!(
         weights_crc(&t),
-        vec![("P", 1_989_727_597), ("I", 2_613_767_177)]
+        vec![("P", 3_300_590_659), ("I", 94_500_585)],
+        "the policy average"
     );
+    // The online networks, as the checkpoint holds them.
+    let state = t.save_state().to_bytes();
+    let state = slicc::state::StateReader::from_bytes(&state, "checkpoint").unwrap();
+    let crcs: Vec<u32> = t
+        .learner()
+        .networks()
+        .iter()
+        .map(|(name, net)| {
+            let mut w = vec![0.0f32; net.logical_params().len()];
+            state.f32s_into(&format!("{name}.online"), &mut w).unwrap();
+            let bytes: Vec<u8> = w.iter().flat_map(|x| x.to_bits().to_le_bytes()).collect();
+            crc32c::crc32c(&bytes)
+        })
+        .collect();
+    assert_eq!(crcs, [1_989_727_597, 2_613_767_177], "the online networks");
 }

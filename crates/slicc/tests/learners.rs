@@ -334,6 +334,43 @@ fn remembered_bootstrap_values_give_the_same_weights_as_recomputed_ones() {
 }
 
 #[test]
+fn a_policy_average_leaves_training_as_it_was_and_is_what_the_learner_saves() {
+    let bits = |w: Vec<Vec<f32>>| -> Vec<u32> { w.concat().iter().map(|x| x.to_bits()).collect() };
+    let online = |l: &mut dyn Learner| -> Vec<u32> {
+        bits(
+            l.networks_mut()
+                .iter()
+                .map(|(_, n)| n.params().to_vec())
+                .collect(),
+        )
+    };
+    for kind in [
+        LearnerKind::Slicc,
+        LearnerKind::Centralized,
+        LearnerKind::Independent,
+    ] {
+        let plain = LearnConfig {
+            policy_average: 0.0,
+            ..stale_config()
+        };
+        let averaged = LearnConfig {
+            policy_average: 0.01,
+            ..plain.clone()
+        };
+        let agents = transport_env(kind, 3).agents().to_vec();
+        let mut a = build(kind, &plain, &agents, 3);
+        let mut b = build(kind, &averaged, &agents, 3);
+        train_episodes(a.as_mut(), kind, 3, 15);
+        train_episodes(b.as_mut(), kind, 3, 15);
+        // Training acts with the online networks: the same trajectory, the same weights.
+        assert!(online(a.as_mut()) == online(b.as_mut()), "{kind:?}");
+        assert!(bits(weights(a.as_ref())) == online(a.as_mut()), "{kind:?}");
+        // What is saved and evaluated is the average, which lags the online weights.
+        assert!(bits(weights(b.as_ref())) != online(b.as_mut()), "{kind:?}");
+    }
+}
+
+#[test]
 fn seeded_runs_give_bit_identical_weights() {
     for kind in [
         LearnerKind::Slicc,

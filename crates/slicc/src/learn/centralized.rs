@@ -143,7 +143,7 @@ impl Learner for Centralized {
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        vec![("C", self.c.online())]
+        vec![("C", self.c.policy())]
     }
 
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
@@ -155,7 +155,11 @@ impl Learner for Centralized {
     }
 
     fn sync_targets(&mut self) {
-        self.c.sync_target();
+        self.c.sync_to_online();
+    }
+
+    fn act_with_policy(&mut self, on: bool) {
+        self.c.act_with_policy(on);
     }
 
     fn set_learning_rate(&mut self, learning_rate: f64) {

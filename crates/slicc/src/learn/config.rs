@@ -1,6 +1,7 @@
 //! Learning hyperparameters shared by every learner. The defaults and why each is what it is:
 //! docs/task.md and docs/learning.md (PyTorch's initialisation, `F^I` from I's target network,
-//! a learning rate of 2e-3 and the Huber loss: together they make SLiCC learn the task).
+//! a learning rate of 2e-3, the Huber loss and an average of the online weights as the
+//! policy: together they make SLiCC learn the task).
 
 use serde::{Deserialize, Serialize};
 
@@ -65,6 +66,13 @@ pub struct LearnConfig {
     pub target_sync: usize,
     /// Which of I's networks gives `F^I` in P's target.
     pub follower_source: FollowerSource,
+    /// Polyak rate `τ` of the policy weights: after every update of a network, its policy
+    /// copy moves `τ` of the way to the online weights. Greedy evaluation and the saved
+    /// weights use the policy copy; training acts with the online network, so the training
+    /// itself is the same with any value. 0 = no average: the policy is the online network
+    /// (the paper). The default 1e-4 averages over about 10 000 updates (55 episodes):
+    /// docs/learning.md.
+    pub policy_average: f64,
     /// Remember each replay transition's bootstrap value until the target network changes,
     /// and evaluate only the minibatch rows without one (`learn::BootstrapCache`). The same
     /// numbers either way; off saves its memory (20 bytes per replay slot and network).
@@ -91,6 +99,7 @@ impl Default for LearnConfig {
             grad_clip: 0.0,
             target_sync: 2000,
             follower_source: FollowerSource::Target,
+            policy_average: 1e-4,
             bootstrap_cache: true,
         }
     }
@@ -179,6 +188,13 @@ impl LearnConfig {
         check::positive("adam_eps", self.adam_eps)?;
         check::positive("huber_delta", self.huber_delta)?;
         check::non_negative("grad_clip", self.grad_clip)?;
+        if !(0.0..1.0).contains(&self.policy_average) {
+            return Err(ConfigError::out_of_range(
+                "policy_average",
+                self.policy_average,
+                "a number in [0, 1) (0 = no average)",
+            ));
+        }
         Ok(())
     }
 }

@@ -134,7 +134,7 @@ impl Learner for Independent {
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        vec![("P", self.nets[0].online()), ("I", self.nets[1].online())]
+        vec![("P", self.nets[0].policy()), ("I", self.nets[1].policy())]
     }
 
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
@@ -148,7 +148,13 @@ impl Learner for Independent {
 
     fn sync_targets(&mut self) {
         for n in &mut self.nets {
-            n.sync_target();
+            n.sync_to_online();
+        }
+    }
+
+    fn act_with_policy(&mut self, on: bool) {
+        for n in &mut self.nets {
+            n.act_with_policy(on);
         }
     }
 

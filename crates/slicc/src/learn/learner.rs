@@ -132,14 +132,20 @@ pub trait Learner: Send {
     /// `None` before that.
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError>;
 
-    /// The online networks, named (`"P"`, `"I"`, `"C"`), for saving and inspection.
+    /// The policy networks, named (`"P"`, `"I"`, `"C"`), for saving and inspection: the
+    /// online networks, or their running averages with `learn.policy_average > 0`.
     fn networks(&self) -> Vec<(&'static str, &Mlp)>;
 
-    /// The online networks, mutable, for loading. Loading also resets target networks to them.
+    /// The online networks, mutable, for loading (then call [`Learner::sync_targets`]).
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)>;
 
-    /// Makes every target network equal to its online network (after loading weights).
+    /// Makes every target network and policy average equal to its online network (after
+    /// loading weights).
     fn sync_targets(&mut self);
+
+    /// Whether [`Learner::act`] uses the policy networks (greedy evaluation: `true`) or the
+    /// online ones (training: `false`, the default). The same without a policy average.
+    fn act_with_policy(&mut self, _on: bool) {}
 
     /// Sets every network's step size for the updates that follow (the trainer calls it
     /// before each episode with `LearnConfig::learning_rate_at`).

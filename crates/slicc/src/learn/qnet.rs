@@ -1,5 +1,6 @@
 //! One agent's deep Q-network as the learners use it: online network, optional target
-//! network, Adam, and preallocated buffers for acting, bootstrapping and fitting.
+//! network, optional policy average, Adam, and preallocated buffers for acting,
+//! bootstrapping and fitting.
 
 use super::config::LearnConfig;
 use super::learner::LearnError;
@@ -15,6 +16,12 @@ pub struct QNetwork {
     name: &'static str,
     online: Mlp,
     target: Option<Mlp>,
+    /// The running average of the online weights that greedy evaluation and the saved
+    /// weights use (`learn.policy_average`); `None` without averaging.
+    policy: Option<Mlp>,
+    policy_rate: f32,
+    /// Acting (`q_values`) uses `policy` rather than `online` (greedy evaluation).
+    act_with_policy: bool,
     adam: Adam,
     loss: LossKind,
     huber_delta: f32,
@@ -57,6 +64,7 @@ impl QNetwork {
         };
         let online = Mlp::new(shape, config.init, init_rng);
         let target = (config.target_sync > 0).then(|| online.clone());
+        let policy = (config.policy_average > 0.0).then(|| online.clone());
         let b = config.batch_size;
         Self {
             name,
@@ -65,6 +73,9 @@ impl QNetwork {
             adam: Adam::new(config.adam(), shape.storage_len()),
             online,
             target,
+            policy,
+            policy_rate: config.policy_average as f32,
+            act_with_policy: false,
             loss: config.loss,
             huber_delta: config.huber_delta as f32,
             grad_clip: config.grad_clip,
@@ -95,8 +106,8 @@ impl QNetwork {
     /// see [`Mlp::set_input_scale`].
     pub fn with_input_scale(mut self, scale: Option<&[f32]>) -> Self {
         self.online.set_input_scale(scale);
-        if let Some(t) = &mut self.target {
-            t.set_input_scale(scale);
+        for net in self.target.iter_mut().chain(self.policy.iter_mut()) {
+            net.set_input_scale(scale);
         }
         let rows = self.q.len().max(1);
         self.scaled = vec![
@@ -130,6 +141,19 @@ impl QNetwork {
         self.target.as_ref()
     }
 
+    /// The policy weights: the running average of the online weights with
+    /// `learn.policy_average > 0`, else the online network itself. What is saved to
+    /// `weights.safetensors` and evaluated greedily.
+    pub fn policy(&self) -> &Mlp {
+        self.policy.as_ref().unwrap_or(&self.online)
+    }
+
+    /// Whether [`QNetwork::q_values`] uses the policy weights (greedy evaluation) or the online
+    /// network (acting during training, the default).
+    pub fn act_with_policy(&mut self, on: bool) {
+        self.act_with_policy = on;
+    }
+
     /// Adam's state.
     pub fn optimizer(&self) -> &Adam {
         &self.adam
@@ -153,6 +177,15 @@ impl QNetwork {
         }
     }
 
+    /// Makes the target network and the policy average equal to the online network (after
+    /// loading weights into it).
+    pub fn sync_to_online(&mut self) {
+        self.sync_target();
+        if let Some(p) = &mut self.policy {
+            p.copy_from(&self.online);
+        }
+    }
+
     /// Which weights the bootstrap values come from: the same number means the same target
     /// network, so a bootstrap value computed under it still holds. `None` without a target
     /// network: bootstrap values then come from the online network, which every update
@@ -173,11 +206,15 @@ impl QNetwork {
         std::mem::swap(&mut self.hidden, &mut other.hidden);
     }
 
-    /// All outputs of the online network for one observation.
+    /// All outputs for one observation: of the online network, or of the policy weights
+    /// after `act_with_policy(true)`.
     pub fn q_values(&mut self, obs: &[f32]) -> &[f32] {
-        let x = self.online.scaled_inputs(obs, &mut self.scaled);
-        self.online
-            .forward(x, 1, &mut self.act_hidden, &mut self.act_out);
+        let net = match &self.policy {
+            Some(p) if self.act_with_policy => p,
+            _ => &self.online,
+        };
+        let x = net.scaled_inputs(obs, &mut self.scaled);
+        net.forward(x, 1, &mut self.act_hidden, &mut self.act_out);
         &self.act_out
     }
 
@@ -356,6 +393,10 @@ impl QNetwork {
             self.adam
                 .step_sparse(self.online.params_mut(), &self.grads, ranges);
         }
+        if let Some(p) = &mut self.policy {
+            // Polyak averaging of the iterates: θ_policy ← θ_policy + τ (θ − θ_policy).
+            p.average_towards(&self.online, self.policy_rate);
+        }
         self.updates += 1;
         if self.sync_every > 0 && self.updates.is_multiple_of(self.sync_every) {
             self.sync_target();
@@ -363,7 +404,7 @@ impl QNetwork {
         Ok(loss)
     }
 
-    /// Saves online and target weights, Adam's moments and step count, and the update count.
+    /// Saves online, target and policy weights, Adam's moments and step count, and the update count.
     /// Vectors are saved in the logical layout (without the storage pads), so a checkpoint
     /// does not depend on how memory is laid out.
     pub fn save_state(&self, w: &mut StateWriter) {
@@ -372,6 +413,9 @@ impl QNetwork {
         w.f32s(&format!("{n}.online"), &self.online.logical_params());
         if let Some(t) = &self.target {
             w.f32s(&format!("{n}.target"), &t.logical_params());
+        }
+        if let Some(p) = &self.policy {
+            w.f32s(&format!("{n}.policy"), &p.logical_params());
         }
         let (m, v) = self.adam.moments();
         w.f32s(&format!("{n}.adam.m"), &s.gather(m));
@@ -405,6 +449,14 @@ impl QNetwork {
         let t: u64 = r.value(&format!("{n}.adam.t"))?;
         self.adam.restore(&m, &v, t);
         self.updates = r.value(&format!("{n}.updates"))?;
+        if let Some(p) = &mut self.policy {
+            if r.has(&format!("{n}.policy")) {
+                read("policy", p.params_mut())?;
+            } else {
+                // A checkpoint from before `learn.policy_average`: the average starts here.
+                p.copy_from(&self.online);
+            }
+        }
         Ok(())
     }
 }
@@ -420,6 +472,58 @@ pub fn td_targets(rewards: &[f32], terminated: &[bool], next: &[f32], gamma: f32
 mod tests {
     use super::*;
     use rand_xoshiro::rand_core::SeedableRng;
+
+    #[test]
+    fn the_policy_weights_are_a_running_average_that_acts_only_when_asked() {
+        let config = LearnConfig {
+            hidden: 16,
+            batch_size: 3,
+            policy_average: 0.25,
+            ..LearnConfig::default()
+        };
+        let mut net = QNetwork::new("I", 4, 9, &config, &mut Rng64::seed_from_u64(5));
+        let obs: Vec<f32> = (0..12).map(|i| (i as f32 * 0.3).sin()).collect();
+        // By hand: θ̄ ← θ̄ + 0.25 (θ − θ̄) after each update, from θ̄ = θ_0.
+        let mut average = net.online().params().to_vec();
+        for _ in 0..4 {
+            net.fit(&obs, 3, &[0, 4, 8], &[1.0, -1.0, 0.5]).unwrap();
+            for (a, &w) in average.iter_mut().zip(net.online().params().iter()) {
+                *a += 0.25 * (w - *a);
+            }
+        }
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(net.policy().params()), bits(&average));
+        assert_ne!(bits(net.policy().params()), bits(net.online().params()));
+        // Acting uses the online network unless told to use the policy weights.
+        let q = |m: &Mlp| {
+            let (mut h, mut out) = (vec![0.0; m.shape().hidden_len(1)], vec![0.0; 9]);
+            m.forward(&obs[..4], 1, &mut h, &mut out);
+            out
+        };
+        let (online, policy) = (q(net.online()), q(net.policy()));
+        assert_eq!(bits(net.q_values(&obs[..4])), bits(&online));
+        net.act_with_policy(true);
+        assert_eq!(bits(net.q_values(&obs[..4])), bits(&policy));
+        // A checkpoint carries the average; loading weights resets it to them.
+        let mut w = StateWriter::new();
+        net.save_state(&mut w);
+        let mut other = QNetwork::new("I", 4, 9, &config, &mut Rng64::seed_from_u64(6));
+        let r = StateReader::from_bytes(&w.to_bytes(), "test").unwrap();
+        other.load_state(&r).unwrap();
+        assert_eq!(bits(other.policy().params()), bits(&average));
+        other.sync_to_online();
+        assert_eq!(bits(other.policy().params()), bits(net.online().params()));
+        // A checkpoint without an average (an earlier version's) starts it at its weights.
+        let plain = LearnConfig {
+            policy_average: 0.0,
+            ..config.clone()
+        };
+        let mut w = StateWriter::new();
+        QNetwork::new("I", 4, 9, &plain, &mut Rng64::seed_from_u64(8)).save_state(&mut w);
+        let r = StateReader::from_bytes(&w.to_bytes(), "old").unwrap();
+        other.load_state(&r).unwrap();
+        assert_eq!(bits(other.policy().params()), bits(other.online().params()));
+    }
 
     #[test]
     fn a_nan_target_names_the_first_row_in_order_whatever_the_pairing() {

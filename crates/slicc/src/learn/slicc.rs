@@ -233,7 +233,7 @@ impl Learner for Slicc {
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        vec![("P", self.p.online()), ("I", self.i.online())]
+        vec![("P", self.p.policy()), ("I", self.i.policy())]
     }
 
     fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
@@ -245,8 +245,13 @@ impl Learner for Slicc {
     }
 
     fn sync_targets(&mut self) {
-        self.p.sync_target();
-        self.i.sync_target();
+        self.p.sync_to_online();
+        self.i.sync_to_online();
+    }
+
+    fn act_with_policy(&mut self, on: bool) {
+        self.p.act_with_policy(on);
+        self.i.act_with_policy(on);
     }
 
     fn set_learning_rate(&mut self, learning_rate: f64) {

@@ -376,6 +376,15 @@ impl Mlp {
         }
     }
 
+    /// Moves every parameter a fraction `rate` of the way to `other`'s: `θ ← θ + rate (θ' − θ)`
+    /// (a running average of `other`'s iterates). Pads stay zero. Shapes must match.
+    pub fn average_towards(&mut self, other: &Mlp, rate: f32) {
+        assert_eq!(self.shape, other.shape, "average_towards: shape mismatch");
+        for (a, &b) in self.params.iter_mut().zip(other.params.iter()) {
+            *a += rate * (b - *a);
+        }
+    }
+
     /// The four tensors of a vector in the storage layout (the parameters or a gradient).
     pub fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
         let s = self.shape;

@@ -162,19 +162,22 @@ impl Trainer {
     /// Greedy evaluation of the current learner on the run's fixed evaluation set (the
     /// evaluation stream of the run's seed). Uses no training randomness: training continues
     /// exactly as if it had not happened. The robots are as the next training episode will
-    /// meet them: broken from the episode a configured malfunction starts after.
+    /// meet them: broken from the episode a configured malfunction starts after. The policy
+    /// weights act (`learn.policy_average`), as they will from the saved weights.
     pub fn evaluate(
         &mut self,
         episodes: usize,
     ) -> Result<super::eval::EvalReport, super::eval::EvalError> {
-        let (report, _) = super::eval::evaluate(
+        self.learner.act_with_policy(true);
+        let result = super::eval::evaluate(
             &self.config.env,
             self.learner.as_mut(),
             episodes,
             self.config.seed,
             self.episode,
-        )?;
-        Ok(report)
+        );
+        self.learner.act_with_policy(false);
+        Ok(result?.0)
     }
 
     /// Everything needed to continue exactly from here.
