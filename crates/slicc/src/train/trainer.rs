@@ -16,13 +16,22 @@ pub(crate) fn check_memory(
     config: &RunConfig,
     agents: &[crate::env::AgentSpec],
 ) -> Result<(), ConfigError> {
+    match available_memory_bytes() {
+        Some(available) => check_memory_within(config, agents, available),
+        None => Ok(()),
+    }
+}
+
+/// [`check_memory`] against `available` bytes.
+fn check_memory_within(
+    config: &RunConfig,
+    agents: &[crate::env::AgentSpec],
+    available: f64,
+) -> Result<(), ConfigError> {
     let obs = [agents[0].observation_size, agents[1].observation_size];
     // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network.
     let per_slot = learn::ReplayBuffer::bytes_per_transition(obs) + 2 * 16;
     let needed = config.learn.replay_capacity as f64 * per_slot as f64;
-    let Some(available) = available_memory_bytes() else {
-        return Ok(());
-    };
     if needed > available {
         let gb = |b: f64| b / 1e9;
         return Err(ConfigError::out_of_range(
@@ -210,5 +219,35 @@ impl Trainer {
         self.total_steps = r.value("run.total_steps")?;
         self.env.load_state(r)?;
         self.learner.load_state(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_replay_buffer_beyond_the_available_memory_is_refused_with_what_fits() {
+        let mut config = RunConfig::default();
+        let agents = crate::env::task::agent_specs(&config.env);
+        let obs = [agents[0].observation_size, agents[1].observation_size];
+        let per_slot = (learn::ReplayBuffer::bytes_per_transition(obs) + 32) as f64;
+        // 4 GB available: 100 000 transitions fit, 100 million do not.
+        let available = 4e9;
+        check_memory_within(&config, &agents, available).unwrap();
+        config.learn.replay_capacity = 100_000_000;
+        let msg = check_memory_within(&config, &agents, available)
+            .unwrap_err()
+            .to_string();
+        let fits = (available / per_slot) as u64;
+        assert!(msg.contains("learn.replay_capacity"), "{msg}");
+        assert!(
+            msg.contains(&format!("at most {fits} on this machine")),
+            "{msg}"
+        );
+        assert!(msg.contains("4.0 GB are available"), "{msg}");
+        // Exactly what fits is accepted.
+        config.learn.replay_capacity = fits as usize;
+        check_memory_within(&config, &agents, available).unwrap();
     }
 }
