@@ -42,8 +42,9 @@ const EMPTY: Slot = Slot {
 };
 
 /// Remembered bootstrap values of one network, one per replay slot, and scratch for a
-/// minibatch's misses. Everything is allocated at construction.
-#[derive(Debug, Clone)]
+/// minibatch's misses. Everything is allocated at construction. (`Default` is a cache of no
+/// slots and no minibatch, which allocates nothing.)
+#[derive(Debug, Clone, Default)]
 pub struct BootstrapCache {
     slots: Vec<Slot>,
     /// The target version every remembered value was computed under.
@@ -81,14 +82,6 @@ impl BootstrapCache {
     /// `(hits, lookups)` so far: how many rows took a remembered value, of how many looked up.
     pub fn hits(&self) -> (u64, u64) {
         (self.hits, self.lookups)
-    }
-
-    /// [`BootstrapCache::hits`] summed over several caches (a learner's networks).
-    pub fn hits_of(caches: &[BootstrapCache]) -> (u64, u64) {
-        caches
-            .iter()
-            .map(Self::hits)
-            .fold((0, 0), |(h, n), (dh, dn)| (h + dh, n + dn))
     }
 
     /// Fills `max` (and `arg`, when given) for every row of `batch`, agent `agent`'s next

@@ -2,7 +2,6 @@
 //! 9x9 output is a Q-table over joint actions; both robots play its joint argmax, and it learns
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
-use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -25,8 +24,6 @@ pub struct Centralized {
     next_max: Vec<f32>,
     targets: Vec<f32>,
     joint_cols: Vec<usize>,
-    /// Bootstrap values remembered per transition.
-    cache: BootstrapCache,
 }
 
 impl Centralized {
@@ -47,7 +44,6 @@ impl Centralized {
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
             joint_cols: vec![0; b],
-            cache: config.bootstrap_cache_for(obs[0]),
         }
     }
 
@@ -63,21 +59,13 @@ impl Centralized {
     /// `ℓ = r^g + γ max_{u^P, u^I} Q(o^P', u^P, u^I)`, the reward alone on a terminal
     /// transition; `r^g` is agent 0's reward (both agents get `r^g` under `reward = "global"`).
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
-        let (version, net) = (self.c.bootstrap_version(), &mut self.c);
-        self.cache.fill(
-            batch,
-            0,
-            version,
-            |_| 0,
-            &mut self.next_max,
-            None,
-            |next_obs, n, _, max, _| net.bootstrap_max(next_obs, n, max, None),
-        )?;
+        self.c.next_max(batch, 0, &mut self.next_max, None)?;
+        let gamma = self.config.gamma as f32;
         td_targets(
             &batch.rewards[0],
             &batch.terminated,
             &self.next_max,
-            self.config.gamma as f32,
+            gamma,
             &mut self.targets,
         );
         Ok(())
@@ -151,7 +139,7 @@ impl Learner for Centralized {
     }
 
     fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        self.cache.hits()
+        self.c.cache_hits()
     }
 
     fn sync_targets(&mut self) {

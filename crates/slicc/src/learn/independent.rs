@@ -1,7 +1,6 @@
 //! Independent DQN (paper section V-B-1): P and I each learn `Q^k(o^k, a^k)` over their own
 //! actions from their own reward, each treating the other robot as part of the environment.
 
-use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -22,8 +21,6 @@ pub struct Independent {
     experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
-    /// Bootstrap values remembered per transition, one cache per network.
-    cache: [BootstrapCache; 2],
 }
 
 impl Independent {
@@ -44,7 +41,6 @@ impl Independent {
             experience: Experience::new(config.replay_capacity, b, obs, actions, seed),
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
-            cache: obs.map(|d| config.bootstrap_cache_for(d)),
         }
     }
 
@@ -106,16 +102,7 @@ impl Learner for Independent {
             let mut stats = LearnStats::default();
             for k in 0..2 {
                 // ℓ^k = r^k + γ max_u Q^k(o^k', u)
-                let net = &mut self.nets[k];
-                self.cache[k].fill(
-                    batch,
-                    k,
-                    net.bootstrap_version(),
-                    |_| 0,
-                    &mut self.next_max,
-                    None,
-                    |next_obs, n, _, max, _| net.bootstrap_max(next_obs, n, max, None),
-                )?;
+                self.nets[k].next_max(batch, k, &mut self.next_max, None)?;
                 td_targets(
                     &batch.rewards[k],
                     &batch.terminated,
@@ -143,7 +130,7 @@ impl Learner for Independent {
     }
 
     fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        BootstrapCache::hits_of(&self.cache)
+        QNetwork::cache_hits_of(&[&self.nets[0], &self.nets[1]])
     }
 
     fn sync_targets(&mut self) {

@@ -2,8 +2,10 @@
 //! network, optional policy average, Adam, and preallocated buffers for acting,
 //! bootstrapping and fitting.
 
+use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::learner::LearnError;
+use super::replay::Batch;
 use crate::game::argmax;
 use crate::nn::buffer::{self, AlignedVec};
 use crate::nn::{Adam, GradRows, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
@@ -30,6 +32,8 @@ pub struct QNetwork {
     updates: u64,
     /// Counts the target network's changes (syncs and loads), for [`QNetwork::bootstrap_version`].
     target_version: u64,
+    /// Bootstrap values remembered per replay transition until the target changes.
+    cache: BootstrapCache,
     // Scratch, sized once for the minibatch.
     act_hidden: AlignedVec,
     act_out: Vec<f32>,
@@ -82,6 +86,7 @@ impl QNetwork {
             sync_every: config.target_sync as u64,
             updates: 0,
             target_version: 0,
+            cache: config.bootstrap_cache_for(input),
             act_hidden: buffer::zeros(shape.hidden_len(1)),
             act_out: vec![0.0; output],
             hidden: buffer::zeros(shape.hidden_len(b)),
@@ -190,20 +195,8 @@ impl QNetwork {
     /// network, so a bootstrap value computed under it still holds. `None` without a target
     /// network: bootstrap values then come from the online network, which every update
     /// changes.
-    pub fn bootstrap_version(&self) -> Option<u64> {
+    fn bootstrap_version(&self) -> Option<u64> {
         self.target.as_ref().map(|_| self.target_version)
-    }
-
-    /// Exchanges this network's minibatch activation buffer with `other`'s: a learner whose
-    /// networks run one after another hands one buffer to whichever runs next, so a single
-    /// buffer stays in cache instead of two taking turns. Panics if the buffers' sizes differ.
-    pub fn swap_scratch(&mut self, other: &mut QNetwork) {
-        assert_eq!(
-            self.hidden.len(),
-            other.hidden.len(),
-            "swap_scratch: networks of different hidden widths or minibatches"
-        );
-        std::mem::swap(&mut self.hidden, &mut other.hidden);
     }
 
     /// All outputs for one observation: of the online network, or of the policy weights
@@ -218,9 +211,80 @@ impl QNetwork {
         &self.act_out
     }
 
+    /// `max_u Q_boot(o'_i, u)` for every row `i` of `batch` (agent `agent`'s next observations)
+    /// into `max`, and the argmax into `arg` when given: the bootstrap value of Algorithm 1,
+    /// line 10, from the target network (the online one without). Rows whose transition was
+    /// evaluated before under the same target network take the value remembered then
+    /// ([`BootstrapCache`]); the others are evaluated together.
+    pub fn next_max(
+        &mut self,
+        batch: &Batch,
+        agent: usize,
+        max: &mut [f32],
+        arg: Option<&mut [usize]>,
+    ) -> Result<(), LearnError> {
+        let version = self.bootstrap_version();
+        let mut cache = std::mem::take(&mut self.cache);
+        let result = cache.fill(
+            batch,
+            agent,
+            version,
+            |_| 0,
+            max,
+            arg,
+            |obs, n, _, m, a| self.bootstrap_max(obs, n, m, a),
+        );
+        self.cache = cache;
+        result
+    }
+
+    /// `max_u Q_boot(o'_i, column(key[i], u))` over `u in 0..count` for every row `i` of
+    /// `batch`: the maximum over the outputs a key names (P's target: the column of
+    /// `F^I(o^I')`, eq. 10). Only those outputs are evaluated, and a remembered value holds
+    /// only for the same key.
+    pub fn next_max_over(
+        &mut self,
+        batch: &Batch,
+        agent: usize,
+        keys: &[usize],
+        count: usize,
+        column: impl Fn(usize, usize) -> usize,
+        max: &mut [f32],
+    ) -> Result<(), LearnError> {
+        let version = self.bootstrap_version();
+        let mut cache = std::mem::take(&mut self.cache);
+        let key = |row: usize| keys[row] as u32;
+        let result = cache.fill(
+            batch,
+            agent,
+            version,
+            key,
+            max,
+            None,
+            |obs, n, rows, m, _| {
+                self.bootstrap_max_over(obs, n, count, |r, u| column(keys[rows[r]], u), m)
+            },
+        );
+        self.cache = cache;
+        result
+    }
+
+    /// `(hits, lookups)` of this network's bootstrap cache: how many minibatch rows took a
+    /// remembered value, of how many.
+    pub fn cache_hits(&self) -> (u64, u64) {
+        self.cache.hits()
+    }
+
+    /// [`QNetwork::cache_hits`] summed over a learner's networks.
+    pub fn cache_hits_of(nets: &[&QNetwork]) -> (u64, u64) {
+        nets.iter()
+            .map(|n| n.cache_hits())
+            .fold((0, 0), |(h, n), (dh, dn)| (h + dh, n + dn))
+    }
+
     /// For each row of `next_obs`, `max_j Q_boot(o', j)` into `max` and, when given, the
     /// argmax into `arg`. Every output is evaluated.
-    pub fn bootstrap_max(
+    fn bootstrap_max(
         &mut self,
         next_obs: &[f32],
         batch: usize,
@@ -266,7 +330,7 @@ impl QNetwork {
     /// `count` outputs named are computed (P's target needs 9 of its 81). Rows that name the
     /// same outputs (P's rows with the same `F^I`) are evaluated two at a time, sharing each
     /// load of the weights; the values do not depend on the pairing.
-    pub fn bootstrap_max_over(
+    fn bootstrap_max_over(
         &mut self,
         next_obs: &[f32],
         batch: usize,

@@ -2,7 +2,6 @@
 //! `n_I * u^P + u^I`), I a payoff vector `Q^I(o^I, u^I)`; every step is the Stackelberg stage
 //! game of eqs. 5-7, and each network is fitted to its own target (eqs. 10-12).
 
-use super::bootstrap_cache::BootstrapCache;
 use super::config::{FollowerSource, LearnConfig};
 use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
@@ -29,8 +28,6 @@ pub struct Slicc {
     targets_p: Vec<f32>,
     targets_i: Vec<f32>,
     joint_cols: Vec<usize>,
-    /// Bootstrap values remembered per transition: P's (keyed by `F^I`) and I's.
-    cache: [BootstrapCache; 2],
 }
 
 impl Slicc {
@@ -58,7 +55,6 @@ impl Slicc {
             targets_p: vec![0.0; b],
             targets_i: vec![0.0; b],
             joint_cols: vec![0; b],
-            cache: obs.map(|d| config.bootstrap_cache_for(d)),
         }
     }
 
@@ -79,73 +75,30 @@ impl Slicc {
     /// Algorithm 1, lines 9-10, for every row of `batch`; read them with [`Slicc::targets`].
     ///
     /// ```text
-    /// ℓ^P = r^P + γ max_u Q^P(o^P', u, F^I(o^I'))     (eq. 10, with F^I of eq. 12)
+    /// F^I(o^I') = argmax_u Q^I(o^I', u)               (eq. 12)
+    /// ℓ^P = r^P + γ max_u Q^P(o^P', u, F^I(o^I'))     (eq. 10)
     /// ℓ^I = r^I + γ max_u Q^I(o^I', u)                (eq. 11)
     /// ```
     /// and the reward alone on a terminal transition.
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
-        let bsz = batch.len;
-        let gamma = self.config.gamma as f32;
-        // I's bootstrap value max_u Q^I(o^I', u) (and F^I too, when it comes from the target).
-        let follower_from_target = self.config.follower_source == FollowerSource::Target;
-        // P's activation buffer serves I's passes too (handed over and back, errors or not),
-        // so one 266 KB buffer stays in cache through the step.
-        self.i.swap_scratch(&mut self.p);
-        let i_version = self.i.bootstrap_version();
-        let i_net = &mut self.i;
-        let follower = self.cache[1]
-            .fill(
-                batch,
-                1,
-                i_version,
-                |_| 0,
-                &mut self.next_max_i,
-                follower_from_target.then_some(&mut self.follower_next[..]),
-                |next_obs, n, _, max, arg| i_net.bootstrap_max(next_obs, n, max, arg),
-            )
-            .and_then(|()| {
-                // F^I(o^I') = argmax_u Q^I(o^I', u), eq. 12, from the online network by default.
-                if follower_from_target {
-                    Ok(())
-                } else {
-                    self.i
-                        .online_argmax(&batch.next_obs[1], bsz, &mut self.follower_next)
-                }
-            });
-        self.i.swap_scratch(&mut self.p);
-        follower?;
-        // max_u Q^P(o^P', u, F^I(o^I')): only the n_P entries of column F^I are evaluated,
-        // and a remembered value holds only for the same F^I.
-        let (n_p, n_i) = (self.n_p, self.n_i);
-        let follower = &self.follower_next;
-        let p_version = self.p.bootstrap_version();
-        let p_net = &mut self.p;
-        self.cache[0].fill(
-            batch,
-            0,
-            p_version,
-            |row| follower[row] as u32,
-            &mut self.next_max_p,
-            None,
-            |next_obs, n, original, max, _| {
-                let column = |row: usize, u: usize| n_i * u + follower[original[row]];
-                p_net.bootstrap_max_over(next_obs, n, n_p, column, max)
-            },
-        )?;
-        td_targets(
-            &batch.rewards[0],
-            &batch.terminated,
-            &self.next_max_p,
-            gamma,
-            &mut self.targets_p,
-        );
-        td_targets(
-            &batch.rewards[1],
-            &batch.terminated,
-            &self.next_max_i,
-            gamma,
-            &mut self.targets_i,
-        );
+        let (n_p, n_i, gamma) = (self.n_p, self.n_i, self.config.gamma as f32);
+        // max_u Q^I(o^I', u) of eq. 11; F^I of eq. 12 is its argmax (I's target network), or
+        // the argmax of I's online network (`learn.follower_source = "online"`).
+        let (max_i, f_i) = (&mut self.next_max_i, &mut self.follower_next);
+        match self.config.follower_source {
+            FollowerSource::Target => self.i.next_max(batch, 1, max_i, Some(f_i))?,
+            FollowerSource::Online => {
+                self.i.next_max(batch, 1, max_i, None)?;
+                self.i.online_argmax(&batch.next_obs[1], batch.len, f_i)?;
+            }
+        }
+        // max_u Q^P(o^P', u, F^I(o^I')) of eq. 10: only P's outputs in column F^I.
+        let column = |f_i: usize, u: usize| n_i * u + f_i;
+        let (max_p, f_i) = (&mut self.next_max_p, &self.follower_next);
+        self.p.next_max_over(batch, 0, f_i, n_p, column, max_p)?;
+        let (r, done) = (&batch.rewards, &batch.terminated);
+        td_targets(&r[0], done, &self.next_max_p, gamma, &mut self.targets_p);
+        td_targets(&r[1], done, &self.next_max_i, gamma, &mut self.targets_i);
         Ok(())
     }
 
@@ -167,12 +120,9 @@ impl Slicc {
         let loss_p = self
             .p
             .fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
-        self.i.swap_scratch(&mut self.p);
         let loss_i = self
             .i
-            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i);
-        self.i.swap_scratch(&mut self.p);
-        let loss_i = loss_i?;
+            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i)?;
         Ok(LearnStats {
             losses: [Some(loss_p), Some(loss_i)],
         })
@@ -241,7 +191,7 @@ impl Learner for Slicc {
     }
 
     fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        BootstrapCache::hits_of(&self.cache)
+        QNetwork::cache_hits_of(&[&self.p, &self.i])
     }
 
     fn sync_targets(&mut self) {
