@@ -110,15 +110,12 @@ impl Learner for Centralized {
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
-        let result = experience.with_minibatch(|batch| {
-            self.compute_targets(batch)?;
-            joint_columns(
-                &batch.actions[0],
-                &batch.actions[1],
-                self.n_i,
-                &mut self.joint_cols,
-            );
+        let Some(batch) = self.experience.sample() else {
+            return Ok(None);
+        };
+        let stats = self.compute_targets(&batch).and_then(|()| {
+            let a = &batch.actions;
+            joint_columns(&a[0], &a[1], self.n_i, &mut self.joint_cols);
             let loss = self
                 .c
                 .fit(&batch.obs[0], batch.len, &self.joint_cols, &self.targets)?;
@@ -126,8 +123,8 @@ impl Learner for Centralized {
                 losses: [Some(loss), None],
             })
         });
-        self.experience = experience;
-        result
+        self.experience.recycle(batch);
+        stats.map(Some)
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {

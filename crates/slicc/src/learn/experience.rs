@@ -37,12 +37,6 @@ impl Experience {
         }
     }
 
-    /// A placeholder holding nothing (no allocation), to swap in while the real one is
-    /// lent out.
-    pub fn empty() -> Self {
-        Self::new(0, 0, [0, 0], [0, 0], 0)
-    }
-
     /// The replay buffer.
     pub fn replay(&self) -> &ReplayBuffer {
         &self.replay
@@ -53,17 +47,20 @@ impl Experience {
         self.replay.push(t);
     }
 
-    /// Samples a minibatch (line 8) and hands it to `learn`, once the buffer holds one;
-    /// `None` before that. The batch's memory is reused across calls.
-    pub fn with_minibatch<T, E>(
-        &mut self,
-        learn: impl FnOnce(&Batch) -> Result<T, E>,
-    ) -> Result<Option<T>, E> {
+    /// Samples a minibatch (line 8), once the buffer holds one; `None` before that. The batch
+    /// is lent out, so the learner can read it while it updates its networks; give it back
+    /// with [`Experience::recycle`] and the next one reuses its memory (no allocation).
+    pub fn sample(&mut self) -> Option<Batch> {
         if self.replay.len() < self.batch_size {
-            return Ok(None);
+            return None;
         }
         self.replay.sample(&mut self.replay_rng, &mut self.batch);
-        learn(&self.batch).map(Some)
+        Some(std::mem::take(&mut self.batch))
+    }
+
+    /// Returns a batch from [`Experience::sample`] for the next one to reuse.
+    pub fn recycle(&mut self, batch: Batch) {
+        self.batch = batch;
     }
 
     /// Saves the buffer and both streams.

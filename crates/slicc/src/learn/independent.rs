@@ -5,7 +5,7 @@ use super::config::LearnConfig;
 use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
-use super::replay::Transition;
+use super::replay::{Batch, Transition};
 use crate::env::AgentSpec;
 use crate::game::argmax;
 use crate::nn::Mlp;
@@ -60,6 +60,21 @@ impl Independent {
     pub fn q_networks(&self) -> [&QNetwork; 2] {
         [&self.nets[0], &self.nets[1]]
     }
+
+    /// Each robot's own DQN step: `ℓ^k = r^k + γ max_u Q^k(o^k', u)`, then a gradient step.
+    fn fit_both(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+        let mut stats = LearnStats::default();
+        let gamma = self.config.gamma as f32;
+        for k in 0..2 {
+            self.nets[k].next_max(batch, k, &mut self.next_max, None)?;
+            let (r, done) = (&batch.rewards[k], &batch.terminated);
+            td_targets(r, done, &self.next_max, gamma, &mut self.targets);
+            let loss =
+                self.nets[k].fit(&batch.obs[k], batch.len, &batch.actions[k], &self.targets)?;
+            stats.losses[k] = Some(loss);
+        }
+        Ok(stats)
+    }
 }
 
 impl Learner for Independent {
@@ -97,27 +112,12 @@ impl Learner for Independent {
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
-        let result = experience.with_minibatch(|batch| {
-            let mut stats = LearnStats::default();
-            for k in 0..2 {
-                // ℓ^k = r^k + γ max_u Q^k(o^k', u)
-                self.nets[k].next_max(batch, k, &mut self.next_max, None)?;
-                td_targets(
-                    &batch.rewards[k],
-                    &batch.terminated,
-                    &self.next_max,
-                    self.config.gamma as f32,
-                    &mut self.targets,
-                );
-                let loss =
-                    self.nets[k].fit(&batch.obs[k], batch.len, &batch.actions[k], &self.targets)?;
-                stats.losses[k] = Some(loss);
-            }
-            Ok(stats)
-        });
-        self.experience = experience;
-        result
+        let Some(batch) = self.experience.sample() else {
+            return Ok(None);
+        };
+        let stats = self.fit_both(&batch);
+        self.experience.recycle(batch);
+        stats.map(Some)
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {

@@ -171,15 +171,15 @@ impl Learner for Slicc {
     }
 
     fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        // Line 8: a minibatch from D, then lines 9-12. The experience is taken out of `self`
-        // for the duration so the networks can be borrowed mutably (no allocation).
-        let mut experience = std::mem::replace(&mut self.experience, Experience::empty());
-        let result = experience.with_minibatch(|batch| {
-            self.compute_targets(batch)?;
-            self.fit_targets(batch)
-        });
-        self.experience = experience;
-        result
+        // Line 8: a minibatch from D, then lines 9-12.
+        let Some(batch) = self.experience.sample() else {
+            return Ok(None);
+        };
+        let stats = self
+            .compute_targets(&batch)
+            .and_then(|()| self.fit_targets(&batch));
+        self.experience.recycle(batch);
+        stats.map(Some)
     }
 
     fn networks(&self) -> Vec<(&'static str, &Mlp)> {
