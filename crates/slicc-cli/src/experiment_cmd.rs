@@ -11,29 +11,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use slicc::experiment::report::ReportConfig;
 use slicc::experiment::sweep::{Outcome, Start};
 use slicc::experiment::{Sweep, execute, run_one};
-use slicc::train::RunConfig;
 
 use crate::CliResult;
-
-/// The paper's configs, built in so `slicc experiment paper` runs from any directory.
-pub(crate) const PAPER: [(&str, &str); 4] = [
-    (
-        "slicc-rp-alpha",
-        include_str!("../../../configs/paper/slicc-rp-alpha.toml"),
-    ),
-    (
-        "slicc-rp-beta",
-        include_str!("../../../configs/paper/slicc-rp-beta.toml"),
-    ),
-    (
-        "centralized",
-        include_str!("../../../configs/paper/centralized.toml"),
-    ),
-    (
-        "independent",
-        include_str!("../../../configs/independent.toml"),
-    ),
-];
 
 /// Run a built-in experiment.
 #[derive(Debug, Args)]
@@ -135,20 +114,11 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
         Experiment::Malfunction(m) => return crate::malfunction_cmd::run(m),
         Experiment::Communication(c) => return crate::communication_cmd::run(c),
     };
-    let mut configs = Vec::new();
-    for (name, text) in PAPER {
-        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
-        for s in &p.set {
-            c = c.with_override(s)?;
-        }
-        configs.push((name.to_owned(), c));
-    }
-    let seeds: Vec<u64> = (0..p.seeds).collect();
-    let sweep = Sweep::grid(&p.out, configs, &seeds, Some(p.episodes))?;
+    let sweep = slicc::experiment::paper::sweep(&p.out, p.seeds, p.episodes, &p.set)?;
     let what = format!(
         "{} runs ({} algorithms x {} seeds, {} episodes each)",
         sweep.runs.len(),
-        PAPER.len(),
+        slicc::experiment::paper::ALGORITHMS.len(),
         p.seeds,
         p.episodes,
     );

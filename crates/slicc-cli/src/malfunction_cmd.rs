@@ -9,10 +9,9 @@ use slicc::env::{MalfunctionConfig, Robot};
 use slicc::experiment::malfunction;
 use slicc::experiment::report::{self, ReportConfig};
 use slicc::experiment::stats::Band;
-use slicc::train::RunConfig;
 
 use crate::CliResult;
-use crate::experiment_cmd::{Finished, PAPER, execute_with_progress};
+use crate::experiment_cmd::{Finished, execute_with_progress};
 use crate::plots::{Curve, figure};
 
 /// The learners compared: SLiCC with RP_alpha (whose `r^P + r^I` is the centralized `r^g`),
@@ -101,14 +100,7 @@ pub fn run(a: MalfunctionArgs) -> CliResult {
         )
         .into());
     }
-    let mut configs = Vec::new();
-    for (name, text) in PAPER.iter().filter(|(n, _)| LEARNERS.contains(n)) {
-        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
-        for s in &a.set {
-            c = c.with_override(s)?;
-        }
-        configs.push(((*name).to_owned(), c));
-    }
+    let configs = slicc::experiment::paper::configs(&LEARNERS, &a.set)?;
     let robot = match a.robot {
         RobotArg::Introspective => Robot::Introspective,
         RobotArg::Prosocial => Robot::Prosocial,

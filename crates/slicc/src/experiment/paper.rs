@@ -1,0 +1,87 @@
+//! The paper's comparison (section V-C, Figs. 5-6) as data: its algorithms' configs, built in
+//! so that any front end (the CLI's `slicc experiment paper`, a script) runs the same grid from
+//! any directory.
+
+use std::path::Path;
+
+use super::Sweep;
+use crate::train::{ConfigFileError, RunConfig};
+
+/// The algorithms compared, by name, with the config each trains: SLiCC with RP_alpha and
+/// RP_beta, centralized Q-learning (the paper's baseline) and independent DQN (not in the
+/// paper). The files are `configs/paper/*.toml` and `configs/independent.toml`.
+pub const ALGORITHMS: [(&str, &str); 4] = [
+    (
+        "slicc-rp-alpha",
+        include_str!("../../../../configs/paper/slicc-rp-alpha.toml"),
+    ),
+    (
+        "slicc-rp-beta",
+        include_str!("../../../../configs/paper/slicc-rp-beta.toml"),
+    ),
+    (
+        "centralized",
+        include_str!("../../../../configs/paper/centralized.toml"),
+    ),
+    (
+        "independent",
+        include_str!("../../../../configs/independent.toml"),
+    ),
+];
+
+/// The configs of the algorithms named in `names` (in [`ALGORITHMS`]' order), each with the
+/// `KEY=VALUE` overrides of `sets` applied.
+pub fn configs(
+    names: &[&str],
+    sets: &[String],
+) -> Result<Vec<(String, RunConfig)>, ConfigFileError> {
+    let mut out = Vec::new();
+    for (name, text) in ALGORITHMS.iter().filter(|(n, _)| names.contains(n)) {
+        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
+        for s in sets {
+            c = c.with_override(s)?;
+        }
+        out.push(((*name).to_owned(), c));
+    }
+    Ok(out)
+}
+
+/// The paper's grid: every algorithm of [`ALGORITHMS`] for seeds `0..seeds`, `episodes`
+/// each, into `<out>/<algorithm>/seed<k>`.
+pub fn sweep(
+    out: &Path,
+    seeds: u64,
+    episodes: usize,
+    sets: &[String],
+) -> Result<Sweep, ConfigFileError> {
+    let names: Vec<&str> = ALGORITHMS.iter().map(|(n, _)| *n).collect();
+    let seeds: Vec<u64> = (0..seeds).collect();
+    Sweep::grid(out, configs(&names, sets)?, &seeds, Some(episodes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_configs_are_the_files_and_the_grid_covers_every_algorithm_and_seed() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for (name, text) in ALGORITHMS {
+            let file = if name == "independent" {
+                root.join("configs/independent.toml")
+            } else {
+                root.join(format!("configs/paper/{name}.toml"))
+            };
+            assert_eq!(std::fs::read_to_string(file).unwrap(), text, "{name}");
+        }
+        let s = sweep(Path::new("out"), 2, 7, &["learn.hidden=64".into()]).unwrap();
+        assert_eq!(s.runs.len(), 8);
+        assert!(
+            s.runs
+                .iter()
+                .all(|r| r.config.episodes == 7 && r.config.learn.hidden == 64)
+        );
+        let bad = configs(&["centralized"], &["learn.hidden=-1".into()]);
+        assert!(bad.unwrap_err().to_string().contains("learn.hidden"));
+    }
+}
