@@ -3,12 +3,14 @@
 //! as an SVG still (trails, footprints every few steps, the object, the target heading) or an
 //! animated GIF.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use slicc::train::eval::{TrajectoryStep, read_trajectory_csv};
 
 use crate::CliResult;
 
@@ -51,94 +53,6 @@ struct Style<'a> {
     title: Option<&'a str>,
 }
 
-/// One recorded step: `[x, y, θ, v]` of P and I, time, distance error.
-struct Step {
-    t: f64,
-    p: [f64; 4],
-    i: [f64; 4],
-    distance_error: f64,
-    /// The object's `(x, y, θ)`, when the simulator has it as a body.
-    object: Option<[f64; 3]>,
-}
-
-fn load(path: &Path) -> Result<Vec<Step>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| format!("{}: empty file", path.display()))?
-        .split(',')
-        .collect();
-    let col = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| {
-            format!(
-                "{}: no column `{name}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?",
-                path.display()
-            )
-        })
-    };
-    let names = [
-        "time",
-        "x_p",
-        "y_p",
-        "theta_p",
-        "v_p",
-        "x_i",
-        "y_i",
-        "theta_i",
-        "v_i",
-        "distance_error",
-    ];
-    let idx = names
-        .iter()
-        .map(|n| col(n))
-        .collect::<Result<Vec<_>, _>>()?;
-    let object_cols: Option<Vec<usize>> = ["object_x", "object_y", "object_theta"]
-        .iter()
-        .map(|n| header.iter().position(|h| h == n))
-        .collect();
-    let mut steps = Vec::new();
-    for (n, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        // Every drawn value must be a finite number: an `inf` would make the picture's
-        // bounds infinite, a `NaN` would be drawn nowhere without a word.
-        let finite = |column: usize, name: &str| -> Result<f64, String> {
-            f.get(column)
-                .and_then(|s| s.parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    format!(
-                        "{}: line {}, column {} (`{name}`): `{}` is not a finite number",
-                        path.display(),
-                        n + 2,
-                        column + 1,
-                        f.get(column).unwrap_or(&"")
-                    )
-                })
-        };
-        let v = |k: usize| finite(idx[k], names[k]);
-        steps.push(Step {
-            t: v(0)?,
-            p: [v(1)?, v(2)?, v(3)?, v(4)?],
-            i: [v(5)?, v(6)?, v(7)?, v(8)?],
-            distance_error: v(9)?,
-            // The kinematic task has no object body: its object columns are empty.
-            object: match &object_cols {
-                Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => Some([
-                    finite(c[0], "object_x")?,
-                    finite(c[1], "object_y")?,
-                    finite(c[2], "object_theta")?,
-                ]),
-                _ => None,
-            },
-        });
-    }
-    if steps.is_empty() {
-        return Err(format!("{}: no steps", path.display()));
-    }
-    Ok(steps)
-}
-
 /// A point of the plane (m).
 type Point = (f64, f64);
 
@@ -169,7 +83,7 @@ fn footprint(s: &[f64; 4], (length, width, round): (f64, f64, bool)) -> (Vec<Poi
 
 fn frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    steps: &[Step],
+    steps: &[TrajectoryStep],
     upto: usize,
     bounds: (f64, f64, f64, f64),
     style: &Style,
@@ -184,7 +98,7 @@ fn frame<DB: DrawingBackend>(
         .caption(
             format!(
                 "{prefix}t = {:.1} s   distance error {:.3} m",
-                s.t, s.distance_error
+                s.time, s.distance_error
             ),
             ("sans-serif", 18),
         )
@@ -203,8 +117,8 @@ fn frame<DB: DrawingBackend>(
     let (p_col, i_col) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40));
     // Target heading, from the start.
     let (sx, sy) = (
-        (steps[0].p[0] + steps[0].i[0]) / 2.0,
-        (steps[0].p[1] + steps[0].i[1]) / 2.0,
+        (steps[0].states[0][0] + steps[0].states[1][0]) / 2.0,
+        (steps[0].states[0][1] + steps[0].states[1][1]) / 2.0,
     );
     let len = 0.5;
     chart
@@ -222,9 +136,9 @@ fn frame<DB: DrawingBackend>(
             .iter()
             .map(|s| {
                 if which == 0 {
-                    (s.p[0], s.p[1])
+                    (s.states[0][0], s.states[0][1])
                 } else {
-                    (s.i[0], s.i[1])
+                    (s.states[1][0], s.states[1][1])
                 }
             })
             .collect();
@@ -248,7 +162,10 @@ fn frame<DB: DrawingBackend>(
                 let (dx, dy) = (style.sigma / 2.0 * oth.cos(), style.sigma / 2.0 * oth.sin());
                 vec![(ox - dx, oy - dy), (ox + dx, oy + dy)]
             }
-            None => vec![(st.p[0], st.p[1]), (st.i[0], st.i[1])],
+            None => vec![
+                (st.states[0][0], st.states[0][1]),
+                (st.states[1][0], st.states[1][1]),
+            ],
         };
         chart
             .draw_series(std::iter::once(PathElement::new(
@@ -256,7 +173,7 @@ fn frame<DB: DrawingBackend>(
                 ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
             )))
             .map_err(e)?;
-        for (s4, col) in [(&st.p, p_col), (&st.i, i_col)] {
+        for (s4, col) in [(&st.states[0], p_col), (&st.states[1], i_col)] {
             let (body, nose) = footprint(s4, style.footprint);
             chart
                 .draw_series(std::iter::once(Polygon::new(
@@ -286,7 +203,7 @@ fn frame<DB: DrawingBackend>(
 /// The whole episode in one picture, with footprints every `a.every` steps.
 fn still<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
-    steps: &[Step],
+    steps: &[TrajectoryStep],
     bounds: (f64, f64, f64, f64),
     style: &Style,
     every: usize,
@@ -311,10 +228,10 @@ pub fn run(a: RenderArgs) -> CliResult {
         sigma: a.sigma,
         title: a.title.as_deref(),
     };
-    let steps = load(&a.trajectory)?;
+    let steps = read_trajectory_csv(&a.trajectory).map_err(|e| e.to_string())?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for s in &steps {
-        for q in [&s.p, &s.i] {
+        for q in [&s.states[0], &s.states[1]] {
             x0 = x0.min(q[0]);
             x1 = x1.max(q[0]);
             y0 = y0.min(q[1]);

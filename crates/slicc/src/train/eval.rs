@@ -168,6 +168,128 @@ pub fn trajectory_csv(steps: &[TrajectoryStep], actions: &crate::env::ActionSet)
     text
 }
 
+/// A trajectory CSV that cannot be read back: the file and what is wrong (with the line and
+/// column of a bad value).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct TrajectoryFileError {
+    /// The file.
+    pub path: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Reads back a trajectory written by [`trajectory_csv`] (`slicc eval --trajectory`, `slicc
+/// transfer`), by column name. Time, both robots' states and the distance error must be
+/// there; actions, reward terms and rewards are read when present (0 otherwise), the object's
+/// pose when its columns hold values (the kinematic task leaves them empty). Every value read
+/// must be a finite number: an error names its line and column.
+pub fn read_trajectory_csv(
+    path: &std::path::Path,
+) -> Result<Vec<TrajectoryStep>, TrajectoryFileError> {
+    let fail = |message: String| TrajectoryFileError {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| fail("empty file".into()))?
+        .split(',')
+        .collect();
+    let find = |name: &str| header.iter().position(|h| *h == name);
+    let required = [
+        "time",
+        "x_p",
+        "y_p",
+        "theta_p",
+        "v_p",
+        "x_i",
+        "y_i",
+        "theta_i",
+        "v_i",
+        "distance_error",
+    ];
+    let idx = required
+        .iter()
+        .map(|n| {
+            find(n).ok_or_else(|| {
+                fail(format!(
+                    "no column `{n}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?"
+                ))
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let optional = |names: &[&'static str]| -> Vec<(Option<usize>, &'static str)> {
+        names.iter().map(|n| (find(n), *n)).collect()
+    };
+    let action_cols = optional(&["action_p", "action_i"]);
+    let term_cols = optional(&["r_int", "r_goal_p", "r_goal_i", "r_ap_p", "r_ap_i"]);
+    let reward_cols = optional(&["r_p", "r_i"]);
+    let object_cols: Option<Vec<usize>> = ["object_x", "object_y", "object_theta"]
+        .iter()
+        .map(|n| find(n))
+        .collect();
+    let mut steps = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        // An `inf` would make a drawing's bounds infinite, a `NaN` be drawn nowhere.
+        let finite = |column: usize, name: &str| -> Result<f64, TrajectoryFileError> {
+            f.get(column)
+                .and_then(|s| s.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    fail(format!(
+                        "line {}, column {} (`{name}`): `{}` is not a finite number",
+                        n + 2,
+                        column + 1,
+                        f.get(column).unwrap_or(&"")
+                    ))
+                })
+        };
+        let v = |k: usize| finite(idx[k], required[k]);
+        let maybe = |(col, name): (Option<usize>, &str)| col.map_or(Ok(0.0), |c| finite(c, name));
+        let action = |k: usize| -> Result<usize, TrajectoryFileError> {
+            match action_cols[k] {
+                (Some(c), name) => f.get(c).and_then(|s| s.parse().ok()).ok_or_else(|| {
+                    fail(format!(
+                        "line {}, column {} (`{name}`): `{}` is not an action index",
+                        n + 2,
+                        c + 1,
+                        f.get(c).unwrap_or(&"")
+                    ))
+                }),
+                (None, _) => Ok(0),
+            }
+        };
+        let mut terms = [0.0; 5];
+        for (t, &c) in terms.iter_mut().zip(&term_cols) {
+            *t = maybe(c)?;
+        }
+        steps.push(TrajectoryStep {
+            time: v(0)?,
+            states: [[v(1)?, v(2)?, v(3)?, v(4)?], [v(5)?, v(6)?, v(7)?, v(8)?]],
+            actions: [action(0)?, action(1)?],
+            terms,
+            rewards: [maybe(reward_cols[0])?, maybe(reward_cols[1])?],
+            distance_error: v(9)?,
+            object: match &object_cols {
+                Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => Some([
+                    finite(c[0], "object_x")?,
+                    finite(c[1], "object_y")?,
+                    finite(c[2], "object_theta")?,
+                ]),
+                _ => None,
+            },
+        });
+    }
+    if steps.is_empty() {
+        return Err(fail("no steps".into()));
+    }
+    Ok(steps)
+}
+
 impl TrajectoryStep {
     /// The CSV line for step `t` (1-based), with action names from `actions`.
     pub fn csv(&self, t: usize, names: &crate::env::ActionSet) -> String {
@@ -200,5 +322,37 @@ impl TrajectoryStep {
             self.rewards[1],
             self.distance_error
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_trajectory_reads_back_as_it_was_written() {
+        let step = |k: f64, object| TrajectoryStep {
+            time: 0.1 * k,
+            states: [[k, -0.25 * k, 0.785, 0.15], [k + 1e-9, 0.25, -3.1, 0.0]],
+            actions: [3, 8],
+            terms: [-0.01 * k, -0.3, -0.2, 0.05, -0.02],
+            rewards: [-0.26, -0.17],
+            distance_error: 0.0123,
+            object,
+        };
+        let steps = [step(1.0, None), step(2.0, Some([0.5, -0.125, 1.0e-3]))];
+        let dir = std::env::temp_dir().join(format!("slicc-traj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.csv");
+        std::fs::write(&path, trajectory_csv(&steps, &Default::default())).unwrap();
+        assert_eq!(read_trajectory_csv(&path).unwrap(), steps);
+        // A bad value is named by line and column.
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("0.785", "inf");
+        std::fs::write(&path, text).unwrap();
+        let e = read_trajectory_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2, column 5 (`theta_p`)"), "{e}");
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }
