@@ -582,28 +582,57 @@ const SMALL_SETS: [&str; 6] = [
     "eval.episodes=3",
 ];
 
-/// Sends `signal` to `child` once `path` exists, then waits for it: its exit status and
-/// stderr.
-fn signal_when(child: std::process::Child, path: &Path, signal: &str) -> (Option<i32>, String) {
-    let mut child = child;
+/// Runs `slicc args`, sends it SIGTERM once `run0`'s first checkpoint exists (episode 2 of
+/// `episodes`), checks that it exits 130 saying `said` and leaves `run0` unfinished, then runs
+/// `stopped` checks anything else of the stopped state; then this runs the same command again
+/// and checks that `run0` ends as `reference` did.
+fn interrupt_then_continue(
+    args: &[&str],
+    run0: &Path,
+    episodes: usize,
+    said: &str,
+    stopped: &dyn Fn(),
+    reference: &Path,
+) {
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = run0.join("checkpoints/ckpt-000002.safetensors");
     assert!(
-        wait_for(path, &mut child),
+        wait_for(&first, &mut child),
         "{} never appeared",
-        path.display()
+        first.display()
     );
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")
-            .args([format!("-{signal}"), pid])
+            .args(["-TERM", &pid])
             .status()
             .unwrap()
             .success()
     );
     let out = child.wait_with_output().unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted after episode") && err.contains(said),
+        "{err}"
+    );
+    assert!(
+        !crate_complete(run0, episodes),
+        "SIGTERM must land before the end"
+    );
+    stopped();
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_run(reference, run0);
 }
 
 #[test]
@@ -637,38 +666,23 @@ fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
     for s in SMALL_SETS {
         exp.extend(["--set", s]);
     }
-    let child = bin()
-        .args(&exp)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let run0 = root.join("slicc-rp-alpha/seed0");
-    let (code, err) = signal_when(
-        child,
-        &run0.join("checkpoints/ckpt-000002.safetensors"),
-        "TERM",
+    let no_report = || {
+        assert!(
+            !root.join("report").exists(),
+            "no report from unfinished runs"
+        )
+    };
+    interrupt_then_continue(
+        &exp,
+        &run0,
+        episodes,
+        "run the same command again",
+        &no_report,
+        &reference,
     );
-    assert_eq!(code, Some(130), "{err}");
-    assert!(
-        err.contains("interrupted after episode") && err.contains("run the same command again"),
-        "{err}"
-    );
-    assert!(
-        !crate_complete(&run0, episodes),
-        "SIGTERM must land before the end"
-    );
-    assert!(
-        !root.join("report").exists(),
-        "no report from unfinished runs"
-    );
-    let out = run(&exp);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_same_run(&reference, &run0);
+    // (Its report is written once every run is complete.)
+    assert!(root.join("report/report.md").exists());
 
     // `sweep run --index 0` (a Slurm array task): the same, then the same command continues.
     let sweep_dir = scratch("exp-sweep");
@@ -687,34 +701,8 @@ fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
     .unwrap();
     let s = sweep.display().to_string();
     let task = ["sweep", "run", &s, "--index", "0", "-q"];
-    let child = bin()
-        .args(task)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let run0 = sweep_dir.join("out/slicc-rp-alpha/seed0");
-    let (code, err) = signal_when(
-        child,
-        &run0.join("checkpoints/ckpt-000002.safetensors"),
-        "TERM",
-    );
-    assert_eq!(code, Some(130), "{err}");
-    assert!(
-        err.contains("interrupted after episode") && err.contains("--index 0"),
-        "{err}"
-    );
-    assert!(
-        !crate_complete(&run0, episodes),
-        "SIGTERM must land before the end"
-    );
-    let out = run(&task);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_same_run(&reference, &run0);
+    interrupt_then_continue(&task, &run0, episodes, "--index 0", &|| {}, &reference);
     for d in [reference, root, sweep_dir] {
         std::fs::remove_dir_all(d).unwrap();
     }
