@@ -319,7 +319,7 @@ pub fn run(a: TrainArgs) -> CliResult {
     let (hits, lookups) = run.trainer().learner().bootstrap_cache_hits();
     if lookups > 0 {
         println!(
-            "bootstrap values: {:.0}% of this session's {lookups} lookups (a minibatch row of one network each) were remembered, not recomputed (learn.bootstrap_cache)",
+            "bootstrap values: {:.0}% of this process's {lookups} lookups (a minibatch row of one network each) were remembered, not recomputed (learn.bootstrap_cache)",
             100.0 * hits as f64 / lookups as f64
         );
     }

@@ -2,8 +2,8 @@
 //! Adam's moments and hidden activations.
 //!
 //! A large `Vec<f32>` starts 16 bytes past a page boundary (the allocator's header), so every
-//! 16-wide vector load of it straddles two cache lines; aligned, the batched backward pass ran
-//! 13% faster (`docs/performance.md`). Alignment moves no value, so results are unchanged.
+//! 16-wide vector load of it straddles two cache lines; aligned, the batched backward pass runs
+//! faster (`docs/performance.md`). Alignment moves no value, so results are unchanged.
 
 use aligned_vec::{AVec, ConstAlign};
 

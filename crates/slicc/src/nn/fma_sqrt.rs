@@ -1,8 +1,8 @@
 //! A correctly rounded square root on the multiply-add units, for Adam in AVX-512.
 //!
 //! Adam's update takes a square root and a division per parameter, and on x86 both run on
-//! one divider that is not pipelined for 512-bit vectors: they bound Adam at about 22 cycles
-//! per 16 parameters (`docs/performance.md`), where its other work needs about 5. This square
+//! one divider that is not pipelined for 512-bit vectors: they bound Adam, whose other work
+//! needs a fraction of their time (`docs/performance.md`). This square
 //! root starts from the hardware's 14-bit reciprocal square root estimate and refines it with
 //! multiply-adds (Goldschmidt's iteration, then a final correction from the exact residual
 //! `v - s²`), leaving the divider to the division alone.

@@ -157,7 +157,7 @@ macro_rules! tree {
 /// The fixed pairwise reduction of [`dot_inline`]'s accumulators: lane `l` adds lane
 /// `l + 32`, then `l + 16`, ... then `l + 1`, then the tail. LLVM compiles the portable
 /// loop partly to scalar adds through the stack; the AVX2 and AVX-512 versions do the same
-/// additions in registers (`dense_row` 15% faster).
+/// additions in registers, faster (`docs/performance.md`).
 ///
 /// `TREE` must name an instruction set the calling code was compiled for ([`tree!`]).
 #[inline(always)]
@@ -481,9 +481,9 @@ fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: 
 ///
 /// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
 /// its weight vectors and bias into registers once and runs every row through them, where a
-/// row at a time read all of `W1ᵀ` (33 KiB for P) once per row (SLiCC's targets 123 -> 111 µs).
-/// In AVX-512 that loop is written with intrinsics, two rows at a time (`first_x86`: P's
-/// layer 24.6 -> 19.6 µs). Each unit's operations are those of `dense_tanh_row_any`, in the
+/// row at a time read all of `W1ᵀ` (33 KiB for P) once per row. In AVX-512 that loop is
+/// written with intrinsics, two rows at a time (`first_x86`); both gains are measured in
+/// `docs/performance.md`. Each unit's operations are those of `dense_tanh_row_any`, in the
 /// same order, so the bits are the same whatever the path.
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 pub fn dense_tanh_rows(
@@ -559,7 +559,8 @@ fn dense_tanh_rows_fixed<const K: usize, const W: usize>(
 
 /// The units `done..` of [`dense_tanh_rows`] (what whole blocks left), row by row by the
 /// definition. Inlined into each instruction-set version of its callers: compiled on its own
-/// it would be baseline x86-64, where `mul_add` is a call to `fmaf` (100x slower).
+/// it would be baseline x86-64, where `mul_add` is a call to `fmaf` (far slower:
+/// `docs/performance.md`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // dense_tanh_rows' tensors and where to start
 fn dense_tanh_rows_from(
@@ -587,8 +588,8 @@ fn dense_tanh_rows_from(
 }
 
 /// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
-/// one block of units by this many inputs at a time. Eight spilled them to the stack (P's
-/// update took 300 µs instead of 130, `docs/performance.md`).
+/// one block of units by this many inputs at a time. Eight spilled them to the stack, and P's
+/// update ran more than twice as long (`docs/performance.md`).
 const BACKWARD_INPUTS: usize = 4;
 
 /// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
@@ -639,8 +640,8 @@ pub fn backward_one_hot(
     const AVX512: bool = avx512!();
     // In AVX-512, up to eight inputs (P's 8, I's 4) take one pass of explicit blocks with all
     // the sums in registers: for five to eight, instead of two passes that each recompute dz
-    // (LLVM does not keep eight inputs' sums in registers by itself: 190 µs for P; P's
-    // backward 19.3 -> 16.6 µs), and for all, without the slice version's bounds checks.
+    // (LLVM does not keep eight inputs' sums in registers by itself; the times are in
+    // docs/performance.md), and for all, without the slice version's bounds checks.
     #[cfg(target_arch = "x86_64")]
     if AVX512 && (1..=8).contains(&n_in) {
         let pass = BackwardPass {
@@ -745,7 +746,7 @@ impl BackwardPass<'_> {
         // Each gradient element sums the minibatch's rows in order, a chain of 64 dependent
         // multiply-adds; blocks of `W` units (four registers' worth in AVX-512) keep several
         // chains in flight, where one register's worth at a time waited on their latency
-        // (P's backward 34 -> 20 µs). Then single blocks, then single units.
+        // (docs/performance.md). Then single blocks, then single units.
         let wide = n / W * W;
         self.blocks::<K, W>(0..wide, gw2, gb1, gw1_t);
         let blocks = n / LANES * LANES;
@@ -867,8 +868,8 @@ mod first_x86 {
 
     /// Rows per step of [`rows`]: their chains (K multiply-adds, the tanh's Horner steps and
     /// division) are independent and overlap where one row's alone waits on latency. Measured
-    /// (kernel_times, 64 rows): 8 inputs 20.5 µs with 1 row, 19.6 with 2, 19.5 with 3; 4 inputs
-    /// 16.6, 15.8, 15.9, and 15.7 with 4.
+    /// with `kernel_times`, two rows beat one and three or four gain nothing more
+    /// (`docs/performance.md`).
     const ROWS: usize = 2;
 
     /// [`super::dense_tanh_rows`] for `K` inputs: each 16-unit block of `W1ᵀ` and the bias in
@@ -876,7 +877,7 @@ mod first_x86 {
     /// `dense_tanh_row_any` in its order (the same bits). Written with intrinsics and pointers
     /// because the compiled slice version spends about a dozen scalar instructions per row and
     /// block on bounds checks and reloads, which compete with the vector work for the two
-    /// AVX-512 ports: P's 64 rows took 24.6 µs that way, 19.6 µs here.
+    /// AVX-512 ports (the times of both are in `docs/performance.md`).
     #[target_feature(enable = "avx512f")]
     pub(super) fn rows<const K: usize>(
         x: &[f32],
@@ -961,7 +962,7 @@ mod backward_x86 {
     /// at a time over `units` (a multiple of `16 R` long), with `dz`, the `K` sums of
     /// `dW1` and the sums of `db1` in registers: the same operations in the same order, so the
     /// same bits. P's 8 inputs take `R = 2` (one register, 16 units, waited on the sums'
-    /// latency: 21 µs against 16.6), I's 4 take `R = 4`.
+    /// latency, measured in `docs/performance.md`), I's 4 take `R = 4`.
     ///
     /// Pointers, with every bound checked once before the loops: the slice version spent
     /// about as many scalar instructions on bounds checks as vector ones on the gradient, and

@@ -1,7 +1,7 @@
 //! A fast, vectorisable `tanh` for the hidden layer.
 //!
-//! `f32::tanh` calls into libm one element at a time (about 1 ms per 64x1024 hidden layer,
-//! more than the matrix products around it). This is the rational minimax approximation used by
+//! `f32::tanh` calls into libm one element at a time (slower than the matrix products around
+//! it; `docs/performance.md`). This is the rational minimax approximation used by
 //! Eigen and XLA: an odd degree-13 numerator over an even degree-6 denominator on `[-c, c]`,
 //! saturating beyond (at 1 - 2^-23, two ulps below 1). Branch-free, so the compiler
 //! vectorises the loop.
