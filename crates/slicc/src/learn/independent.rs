@@ -32,7 +32,9 @@ impl Independent {
         let p = QNetwork::new("P", obs[0], actions[0], config, &mut init)
             .with_input_scale(config.input_scale(&agents[0]).as_deref());
         let i = QNetwork::new("I", obs[1], actions[1], config, &mut init)
-            .with_input_scale(config.input_scale(&agents[1]).as_deref());
+            .with_input_scale(config.input_scale(&agents[1]).as_deref())
+            // One activation buffer for both: they run one after another in a step.
+            .sharing_scratch_with(&p);
         let b = config.batch_size;
         Self {
             config: config.clone(),

@@ -12,6 +12,37 @@ use crate::nn::{Adam, GradRows, LossKind, Mlp, MlpShape, clip_grad_norm, loss_an
 use crate::rng::Rng64;
 use crate::state::{StateError, StateReader, StateWriter};
 
+/// A minibatch activation buffer that a learner's networks share: they run one after another
+/// in a step, so one buffer stays in cache instead of one per network taking turns. A network
+/// holds it for the whole of a pass (a bootstrap evaluation, a fit and its backward pass), so
+/// sharing never changes a value. A clone gets a buffer of its own.
+#[derive(Debug)]
+struct SharedScratch(std::sync::Arc<std::sync::Mutex<AlignedVec>>);
+
+impl SharedScratch {
+    fn new(len: usize) -> Self {
+        Self(std::sync::Arc::new(std::sync::Mutex::new(buffer::zeros(
+            len,
+        ))))
+    }
+
+    /// The buffer, for one pass. (A panic elsewhere cannot leave it inconsistent: it is
+    /// scratch, written before it is read.)
+    fn lock(&self) -> std::sync::MutexGuard<'_, AlignedVec> {
+        self.0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
+impl Clone for SharedScratch {
+    fn clone(&self) -> Self {
+        Self(std::sync::Arc::new(std::sync::Mutex::new(
+            self.lock().clone(),
+        )))
+    }
+}
+
 /// Online and target networks of one agent with their optimiser and scratch space.
 #[derive(Debug, Clone)]
 pub struct QNetwork {
@@ -38,8 +69,9 @@ pub struct QNetwork {
     act_hidden: AlignedVec,
     act_out: Vec<f32>,
     /// The minibatch's hidden activations: of the bootstrap passes, then of the fit (whose
-    /// backward pass reads them). One buffer for all, so it stays in cache between them.
-    hidden: AlignedVec,
+    /// backward pass reads them). One buffer for all, shared with the learner's other
+    /// networks ([`QNetwork::sharing_scratch_with`]), so it stays in cache between them.
+    hidden: SharedScratch,
     grads: AlignedVec,
     q: Vec<f32>,
     grad_out: Vec<f32>,
@@ -89,7 +121,7 @@ impl QNetwork {
             cache: config.bootstrap_cache_for(input),
             act_hidden: buffer::zeros(shape.hidden_len(1)),
             act_out: vec![0.0; output],
-            hidden: buffer::zeros(shape.hidden_len(b)),
+            hidden: SharedScratch::new(shape.hidden_len(b)),
             grads: buffer::zeros(shape.storage_len()),
             q: vec![0.0; b],
             grad_out: vec![0.0; b],
@@ -123,6 +155,19 @@ impl QNetwork {
                 0
             }
         ];
+        self
+    }
+
+    /// Uses `other`'s minibatch activation buffer instead of its own (a learner's networks run
+    /// one after another, so one buffer serves them all and stays in cache). The values are
+    /// the same either way. Panics if the buffers' sizes differ.
+    pub fn sharing_scratch_with(mut self, other: &QNetwork) -> Self {
+        assert_eq!(
+            self.hidden.lock().len(),
+            other.hidden.lock().len(),
+            "sharing_scratch_with: networks of different hidden widths or minibatches"
+        );
+        self.hidden = SharedScratch(std::sync::Arc::clone(&other.hidden.0));
         self
     }
 
@@ -296,7 +341,7 @@ impl QNetwork {
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         let x = net.scaled_inputs(next_obs, &mut self.scaled);
-        net.forward(x, batch, &mut self.hidden, &mut self.next_out);
+        net.forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
         for i in 0..batch {
             let row = &self.next_out[i * o..(i + 1) * o];
             let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -318,7 +363,7 @@ impl QNetwork {
         let o = self.online.shape().output;
         let x = self.online.scaled_inputs(next_obs, &mut self.scaled);
         self.online
-            .forward(x, batch, &mut self.hidden, &mut self.next_out);
+            .forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
             let row = &self.next_out[i * o..(i + 1) * o];
             *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
@@ -342,7 +387,8 @@ impl QNetwork {
         // none (`target_sync = 0`, the paper's literal algorithm).
         let net = self.target.as_ref().unwrap_or(&self.online);
         let x = net.scaled_inputs(next_obs, &mut self.scaled);
-        net.forward_hidden(x, batch, &mut self.hidden);
+        let mut hidden = self.hidden.lock();
+        net.forward_hidden(x, batch, &mut hidden);
         let (cols, values) = (&mut self.cols[..count], &mut self.next_out[..2 * count]);
         let (v0, v1) = values.split_at_mut(count);
         // A NaN output makes its row's maximum NaN; the first such row in order is reported
@@ -370,7 +416,7 @@ impl QNetwork {
         // Row `i` alone: its outputs into `out`, and their maximum.
         let single = |i: usize, cols: &mut [usize], out: &mut [f32]| {
             columns_of(i, cols);
-            net.outputs_at(net.hidden_row(&self.hidden, i), cols, out);
+            net.outputs_at(net.hidden_row(&hidden, i), cols, out);
             best(out)
         };
         for i in 0..batch {
@@ -379,7 +425,7 @@ impl QNetwork {
                 Some(j) if same_columns(i, j) => {
                     waiting[key] = None;
                     columns_of(i, cols);
-                    let rows = [j, i].map(|r| net.hidden_row(&self.hidden, r));
+                    let rows = [j, i].map(|r| net.hidden_row(&hidden, r));
                     net.outputs_at_pair(rows, cols, v0, v1);
                     max[j] = best(v0);
                     max[i] = best(v1);
@@ -415,12 +461,13 @@ impl QNetwork {
         targets: &[f32],
     ) -> Result<f32, LearnError> {
         let obs = self.online.scaled_inputs(obs, &mut self.scaled);
-        self.online.forward_hidden(obs, batch, &mut self.hidden);
+        let mut hidden = self.hidden.lock();
+        self.online.forward_hidden(obs, batch, &mut hidden);
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
             // The one output per row the loss needs.
             *q = self
                 .online
-                .output_at(self.online.hidden_row(&self.hidden, i), col);
+                .output_at(self.online.hidden_row(&hidden, i), col);
         }
         let loss = loss_and_grad(
             self.loss,
@@ -437,13 +484,14 @@ impl QNetwork {
         }
         self.online.backward_one_hot_reusing(
             obs,
-            &self.hidden,
+            &hidden,
             batch,
             cols,
             &self.grad_out,
             &mut self.grads,
             &mut self.grad_rows,
         );
+        drop(hidden);
         if self.grad_clip > 0.0 {
             clip_grad_norm(&mut self.grads, self.grad_clip);
             self.adam.step(self.online.params_mut(), &self.grads);
