@@ -16,6 +16,37 @@
 //! | [`train`] | Algorithm 1's episode loop, run configs, run directories |
 //! | [`experiment`] | section V-C: sweeps over configs and seeds, reports and the paper's claims |
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
+//!
+//! ## Use
+//!
+//! Train SLiCC on the paper's task (here a few episodes of a small network), then evaluate its
+//! policy greedily and ask it for one decision:
+//!
+//! ```
+//! use slicc::learn::{Decision, Learner};
+//! use slicc::train::{RunConfig, Trainer};
+//!
+//! let mut config = RunConfig::default(); // SLiCC, RP_alpha, the paper's task and defaults
+//! config.episodes = 3;
+//! config.learn.hidden = 32;
+//! let mut trainer = Trainer::new(config.clone())?;
+//! while !trainer.is_done() {
+//!     let episode = trainer.train_episode()?;
+//!     println!("episode {}: reward {:.2}", episode.episode, episode.reward);
+//! }
+//! let greedy = trainer.evaluate(5)?; // ε = 0, with the policy weights
+//! assert_eq!(greedy.episodes, 5);
+//!
+//! // A learner of its own, acting on observations (P: both robots, I: itself).
+//! let env = slicc::env::build_task(&config.env, 7)?;
+//! let mut learner = slicc::learn::build(config.learner, &config.learn, env.agents(), 7);
+//! let (o_p, o_i) = ([0.0, 0.25, 0.0, 0.0, 0.0, -0.25, 0.0, 0.0], [0.0, -0.25, 0.0, 0.0]);
+//! if let Decision::Slicc { decision, .. } = learner.explain([&o_p, &o_i])? {
+//!     let (a_p, a_i) = decision.joint(); // eqs. 5-7
+//!     assert!(a_p < 9 && a_i < 9);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod env;
 pub mod error;
