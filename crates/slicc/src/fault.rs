@@ -8,7 +8,12 @@
 //! - `SLICC_KILL_AT_STEP=N`: abort in the middle of training environment step `N` (counted over
 //!   the whole run, resumes included): after the environment stepped, before the transition is
 //!   stored and learned from ([`crate::train::Trainer`]).
+//!
+//! Only builds with the `fault-injection` feature read them (the CLI's tests enable it); in
+//! any other build both hooks are constants that never fire, so no environment variable can
+//! abort a user's run.
 
+#[cfg(feature = "fault-injection")]
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Prints what the fault is (on stderr, before anything else can go wrong) and aborts.
@@ -18,6 +23,7 @@ pub(crate) fn die(what: &str) -> ! {
 }
 
 /// Whether this atomic write of `file_name` is the one `SLICC_CRASH_DURING_WRITE` names.
+#[cfg(feature = "fault-injection")]
 pub(crate) fn crash_during_write(file_name: &str) -> bool {
     static WRITES: AtomicU64 = AtomicU64::new(0);
     let Ok(spec) = std::env::var("SLICC_CRASH_DURING_WRITE") else {
@@ -34,6 +40,19 @@ pub(crate) fn crash_during_write(file_name: &str) -> bool {
 }
 
 /// The training environment step `SLICC_KILL_AT_STEP` names, if set (read once per trainer).
+#[cfg(feature = "fault-injection")]
 pub(crate) fn kill_at_step() -> Option<u64> {
     std::env::var("SLICC_KILL_AT_STEP").ok()?.parse().ok()
+}
+
+/// Without `fault-injection`: no write crashes.
+#[cfg(not(feature = "fault-injection"))]
+pub(crate) fn crash_during_write(_file_name: &str) -> bool {
+    false
+}
+
+/// Without `fault-injection`: no step kills.
+#[cfg(not(feature = "fault-injection"))]
+pub(crate) fn kill_at_step() -> Option<u64> {
+    None
 }
