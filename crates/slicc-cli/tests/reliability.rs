@@ -459,7 +459,7 @@ fn a_diverging_run_stops_with_the_network_and_episode_and_keeps_its_checkpoint()
         .map(|it| it.map(|e| e.unwrap().path()).collect())
         .unwrap_or_default();
     for c in &ckpts {
-        slicc::state::StateReader::from_bytes(&read(c), "ckpt")
+        slicc::checkpoint::StateReader::from_bytes(&read(c), "ckpt")
             .expect("a left-behind checkpoint verifies");
     }
     std::fs::remove_dir_all(dir).unwrap();

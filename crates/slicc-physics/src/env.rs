@@ -17,7 +17,7 @@ use slicc::env::{
     AgentSpec, EnvError, Malfunction, MultiAgentEnv, StepStatus, TransportConfig, TransportTask,
 };
 
-use slicc::state::{StateError, StateReader, StateWriter};
+use slicc::checkpoint::{StateError, StateReader, StateWriter};
 
 use crate::drive::Twist;
 use crate::world::RobotWorld;

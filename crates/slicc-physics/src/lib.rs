@@ -17,7 +17,7 @@ pub use world::{BodyState, RobotWorld};
 /// Registers this simulator with the core crate, so [`slicc::env::build_task`] (and with it
 /// training, evaluation and `slicc transfer`) can build `simulator = "physics"` environments.
 pub fn install() {
-    slicc::env::task_env::install_physics(|config, seed| {
+    slicc::env::simulator::install_physics(|config, seed| {
         Ok(Box::new(PhysicsEnv::new(config.clone(), seed)?))
     });
 }

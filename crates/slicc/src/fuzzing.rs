@@ -2,10 +2,10 @@
 //! arbitrary bytes to a parser a user or a damaged disk can reach. Errors are expected; a
 //! panic is a bug.
 
+use crate::checkpoint::StateReader;
 use crate::env::{MultiAgentEnv, TransportEnv};
 use crate::learn::LearnConfig;
 use crate::nn::{Init, Mlp, MlpShape};
-use crate::state::StateReader;
 use crate::train::{RunConfig, Trainer};
 
 /// `data` as a config file, then each of its lines as a `--set` override of the defaults.

@@ -48,6 +48,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod checkpoint;
 pub mod env;
 pub mod error;
 pub mod experiment;
@@ -58,7 +59,6 @@ pub mod game;
 pub mod learn;
 pub mod nn;
 pub mod rng;
-pub mod state;
 pub mod train;
 
 pub use error::ConfigError;

@@ -81,7 +81,7 @@ fn slicc_training_numbers_with_the_defaults_are_pinned() {
     );
     // The online networks, as the checkpoint holds them.
     let state = t.save_state().to_bytes();
-    let state = slicc::state::StateReader::from_bytes(&state, "checkpoint").unwrap();
+    let state = slicc::checkpoint::StateReader::from_bytes(&state, "checkpoint").unwrap();
     let crcs: Vec<u32> = t
         .learner()
         .networks()

@@ -390,7 +390,7 @@ fn seeded_runs_give_bit_identical_weights() {
 fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
     // The warm learner's caches hold values of its own transitions and targets when the
     // checkpoint replaces both; none may be taken for the loaded ones.
-    use slicc::state::{StateReader, StateWriter};
+    use slicc::checkpoint::{StateReader, StateWriter};
     let config = stale_config();
     for kind in [
         LearnerKind::Slicc,

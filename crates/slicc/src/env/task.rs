@@ -14,8 +14,8 @@ use super::dynamics::Noise;
 use super::dynamics::{RobotState, distance, wrap_angle};
 use super::malfunction::Malfunction;
 use super::reward::{self, RewardTerms};
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::rng::{self, Rng64, Stream};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Index of the prosocial agent in joint actions, rewards and observations.
 pub const PROSOCIAL: usize = 0;

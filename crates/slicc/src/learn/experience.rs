@@ -2,8 +2,8 @@
 //! sampling stream and the exploration stream, and how they are checkpointed.
 
 use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::rng::{self, Rng64, Stream};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Replay buffer, minibatch and the two learner-side randomness streams.
 #[derive(Debug, Clone)]

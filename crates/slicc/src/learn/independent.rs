@@ -6,11 +6,11 @@ use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, Transition};
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::AgentSpec;
 use crate::game::argmax;
 use crate::nn::Mlp;
 use crate::rng::{self, Stream};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Two independent learners sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]

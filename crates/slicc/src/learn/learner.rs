@@ -5,10 +5,10 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::replay::Transition;
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::game::GameError;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Which algorithm a learner runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -6,11 +6,11 @@ use super::bootstrap_cache::BootstrapCache;
 use super::config::LearnConfig;
 use super::learner::LearnError;
 use super::replay::Batch;
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::game::argmax;
 use crate::nn::buffer::{self, AlignedVec};
 use crate::nn::{Adam, GradRows, LossKind, Mlp, MlpShape, clip_grad_norm, loss_and_grad};
 use crate::rng::Rng64;
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// A minibatch activation buffer that a learner's networks share: they run one after another
 /// in a step, so one buffer stays in cache instead of one per network taking turns. A network

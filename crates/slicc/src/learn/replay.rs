@@ -2,8 +2,8 @@
 //! both agents' observations, actions, rewards and next observations, and the terminated flag.
 //! Uniform minibatch sampling from a seeded stream; nothing allocates after construction.
 
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::rng::{self, Rng64};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// One joint transition `(τ^P, τ^I)`, borrowed from the caller.
 #[derive(Debug, Clone, Copy)]

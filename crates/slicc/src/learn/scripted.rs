@@ -6,10 +6,10 @@
 
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
 use super::replay::Transition;
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::TransportConfig;
 use crate::env::dynamics::wrap_angle;
 use crate::nn::Mlp;
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Turn to the target heading, then hold the target speed (per robot, from `(x, y, θ, v)`).
 #[derive(Debug, Clone)]

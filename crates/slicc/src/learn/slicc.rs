@@ -7,11 +7,11 @@ use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::{Batch, ReplayBuffer, Transition};
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, StackelbergDecision, solve};
 use crate::nn::Mlp;
 use crate::rng::{self, Stream};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// The SLiCC learner: prosocial P and introspective I.
 #[derive(Debug, Clone)]

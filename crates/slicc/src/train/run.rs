@@ -24,10 +24,10 @@ use super::episode::EpisodeError;
 use super::metrics::{CsvAppender, EpisodeRecord, HEADER};
 use super::tensorboard::EventWriter;
 use super::trainer::Trainer;
+use crate::checkpoint::{StateError, StateReader};
 use crate::error::ConfigError;
 use crate::learn::Learner;
 use crate::nn::safetensors_io::{self, WeightsError};
-use crate::state::{StateError, StateReader};
 
 /// The files of a run directory.
 pub mod files {

@@ -4,10 +4,10 @@
 use super::config::RunConfig;
 use super::episode::{EpisodeError, EpisodeRunner};
 use super::metrics::EpisodeRecord;
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::{self, TransportTask};
 use crate::error::ConfigError;
 use crate::learn::{self, Learner, LearnerKind};
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// Refuses a replay buffer larger than the memory this machine has available, before
 /// allocating it (an allocation that fails aborts the process). Where the available memory

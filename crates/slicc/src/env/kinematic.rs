@@ -6,8 +6,8 @@ use super::config::TransportConfig;
 use super::dynamics::{Noise, RobotState};
 use super::malfunction::Malfunction;
 use super::task::{EnvRngs, TaskScorer};
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::error::ConfigError;
-use crate::state::{StateError, StateReader, StateWriter};
 
 pub use super::task::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
 

@@ -8,11 +8,11 @@ use std::sync::OnceLock;
 use super::api::MultiAgentEnv;
 use super::config::TransportConfig;
 use super::dynamics::RobotState;
+use super::kinematic::TransportEnv;
 use super::physics_config::Simulator;
 use super::task::StepInfo;
-use super::transport::TransportEnv;
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::error::ConfigError;
-use crate::state::{StateError, StateReader, StateWriter};
 
 /// An environment of the transport task: the [`MultiAgentEnv`] the learners drive, plus what
 /// training, evaluation and checkpoints need from it.
