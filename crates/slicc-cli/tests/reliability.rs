@@ -252,53 +252,86 @@ fn wait_for(path: &Path, child: &mut std::process::Child) -> bool {
     }
 }
 
+/// A command stopped by a signal and continued.
+struct Interruption<'a> {
+    /// The command.
+    args: &'a [&'a str],
+    /// The run directory whose first checkpoint (after episode 2 of `episodes`) triggers the
+    /// signal: observed progress, never a fixed time, so it lands mid-run on any machine.
+    run: &'a Path,
+    episodes: usize,
+    /// `INT`, `TERM` or `HUP`.
+    signal: &'a str,
+    /// What the stopped command must say (besides "interrupted after episode").
+    said: &'a str,
+    /// The command that continues it.
+    resume: &'a [&'a str],
+}
+
+/// Runs `i.args`, signals it at its first checkpoint, checks that it exits 130 saying so and
+/// leaves the run unfinished (and whatever `stopped` checks), runs `i.resume`, and checks that
+/// the run ends as `reference` did.
+fn interrupt_then_continue(i: Interruption, stopped: &dyn Fn(), reference: &Path) {
+    let mut child = bin()
+        .args(i.args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = i.run.join("checkpoints/ckpt-000002.safetensors");
+    assert!(
+        wait_for(&first, &mut child),
+        "SIG{}: no first checkpoint",
+        i.signal
+    );
+    let pid = child.id().to_string();
+    let sent = Command::new("kill")
+        .args([format!("-{}", i.signal), pid])
+        .status();
+    assert!(sent.unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "SIG{}: {err}", i.signal);
+    assert!(
+        err.contains("interrupted after episode") && err.contains(i.said),
+        "SIG{}: {err}",
+        i.signal
+    );
+    assert!(
+        !crate_complete(i.run, i.episodes),
+        "SIG{} must land before the end",
+        i.signal
+    );
+    stopped();
+    let out = run(i.resume);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_run(reference, i.run);
+}
+
 #[test]
 fn ctrl_c_sigterm_and_sighup_write_a_checkpoint_and_exit_cleanly() {
-    // The signal is sent at observed progress (the first checkpoint has appeared, after
-    // episode 2 of 200), never after a fixed time, so it lands mid-run on any machine.
     let episodes = 200;
     let reference = scratch("int-ref");
     let out = train_fresh(&reference, episodes);
     assert!(out.status.success());
     for signal in ["INT", "TERM", "HUP"] {
         let victim = scratch(&format!("int-victim-{signal}"));
-        let mut child = bin()
-            .args(train_args(&victim, episodes))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let first = victim.join("checkpoints").join("ckpt-000002.safetensors");
-        assert!(
-            wait_for(&first, &mut child),
-            "SIG{signal}: no first checkpoint"
-        );
-        let pid = child.id().to_string();
-        assert!(
-            Command::new("kill")
-                .args([format!("-{signal}"), pid])
-                .status()
-                .unwrap()
-                .success()
-        );
-        let out = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(130), "SIG{signal}: {err}");
-        assert!(
-            err.contains("interrupted after episode") && err.contains("--resume"),
-            "SIG{signal}: {err}"
-        );
-        assert!(
-            !crate_complete(&victim, episodes),
-            "SIG{signal} must land before the end"
-        );
-        let out = run(&["train", "--resume", &victim.display().to_string(), "-q"]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        assert_same_run(&reference, &victim);
+        let args = train_args(&victim, episodes);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let dir = victim.display().to_string();
+        let interruption = Interruption {
+            args: &args,
+            run: &victim,
+            episodes,
+            signal,
+            said: "--resume",
+            resume: &["train", "--resume", &dir, "-q"],
+        };
+        interrupt_then_continue(interruption, &|| {}, &reference);
         std::fs::remove_dir_all(victim).unwrap();
     }
     std::fs::remove_dir_all(reference).unwrap();
@@ -582,59 +615,6 @@ const SMALL_SETS: [&str; 6] = [
     "eval.episodes=3",
 ];
 
-/// Runs `slicc args`, sends it SIGTERM once `run0`'s first checkpoint exists (episode 2 of
-/// `episodes`), checks that it exits 130 saying `said` and leaves `run0` unfinished, then runs
-/// `stopped` checks anything else of the stopped state; then this runs the same command again
-/// and checks that `run0` ends as `reference` did.
-fn interrupt_then_continue(
-    args: &[&str],
-    run0: &Path,
-    episodes: usize,
-    said: &str,
-    stopped: &dyn Fn(),
-    reference: &Path,
-) {
-    let mut child = bin()
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let first = run0.join("checkpoints/ckpt-000002.safetensors");
-    assert!(
-        wait_for(&first, &mut child),
-        "{} never appeared",
-        first.display()
-    );
-    let pid = child.id().to_string();
-    assert!(
-        Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap()
-            .success()
-    );
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{err}");
-    assert!(
-        err.contains("interrupted after episode") && err.contains(said),
-        "{err}"
-    );
-    assert!(
-        !crate_complete(run0, episodes),
-        "SIGTERM must land before the end"
-    );
-    stopped();
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_same_run(reference, run0);
-}
-
 #[test]
 fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
     // Signalled at observed progress: run 0's first checkpoint (episode 2 of 100) exists.
@@ -673,14 +653,15 @@ fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
             "no report from unfinished runs"
         )
     };
-    interrupt_then_continue(
-        &exp,
-        &run0,
+    let interruption = Interruption {
+        args: &exp,
+        run: &run0,
         episodes,
-        "run the same command again",
-        &no_report,
-        &reference,
-    );
+        signal: "TERM",
+        said: "run the same command again",
+        resume: &exp,
+    };
+    interrupt_then_continue(interruption, &no_report, &reference);
     // (Its report is written once every run is complete.)
     assert!(root.join("report/report.md").exists());
 
@@ -702,7 +683,15 @@ fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
     let s = sweep.display().to_string();
     let task = ["sweep", "run", &s, "--index", "0", "-q"];
     let run0 = sweep_dir.join("out/slicc-rp-alpha/seed0");
-    interrupt_then_continue(&task, &run0, episodes, "--index 0", &|| {}, &reference);
+    let interruption = Interruption {
+        args: &task,
+        run: &run0,
+        episodes,
+        signal: "TERM",
+        said: "--index 0",
+        resume: &task,
+    };
+    interrupt_then_continue(interruption, &|| {}, &reference);
     for d in [reference, root, sweep_dir] {
         std::fs::remove_dir_all(d).unwrap();
     }
