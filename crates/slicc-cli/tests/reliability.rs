@@ -27,6 +27,16 @@ fn config() -> String {
         .to_string()
 }
 
+/// Small, fast settings for every run of these tests, as `--set` pairs.
+const SMALL_SETS: [&str; 6] = [
+    "learn.hidden=128",
+    "env.episode.max_steps=60",
+    "env.episode.success_min_steps=40",
+    "output.checkpoint_every=2",
+    "eval.every=4",
+    "eval.episodes=3",
+];
+
 /// A run that checkpoints every 2 episodes and takes a few seconds.
 fn train_args(out: &Path, episodes: usize) -> Vec<String> {
     let mut a: Vec<String> = [
@@ -44,14 +54,7 @@ fn train_args(out: &Path, episodes: usize) -> Vec<String> {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    for s in [
-        "learn.hidden=128",
-        "env.episode.max_steps=60",
-        "env.episode.success_min_steps=40",
-        "output.checkpoint_every=2",
-        "eval.every=4",
-        "eval.episodes=3",
-    ] {
+    for s in SMALL_SETS {
         a.push("--set".into());
         a.push(s.into());
     }
@@ -604,16 +607,6 @@ fn a_damaged_metrics_row_is_refused_at_resume() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
-
-/// The settings of [`train_args`] as `--set` pairs, for the experiment commands.
-const SMALL_SETS: [&str; 6] = [
-    "learn.hidden=128",
-    "env.episode.max_steps=60",
-    "env.episode.success_min_steps=40",
-    "output.checkpoint_every=2",
-    "eval.every=4",
-    "eval.episodes=3",
-];
 
 #[test]
 fn experiments_and_sweep_runs_checkpoint_on_sigterm_and_continue_exactly() {
