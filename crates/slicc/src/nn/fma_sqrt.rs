@@ -168,8 +168,13 @@ mod tests {
 
     #[test]
     fn matches_the_ieee_square_root_on_every_input() {
-        if !is_x86_feature_detected!("avx512f") {
-            eprintln!("skipped: this CPU has no AVX-512F");
+        let avx512 = is_x86_feature_detected!("avx512f");
+        crate::nn::say_path(
+            "matches_the_ieee_square_root_on_every_input",
+            avx512,
+            "AVX-512F",
+        );
+        if !avx512 {
             return;
         }
         // SAFETY: the CPU has AVX-512F.
@@ -185,8 +190,13 @@ mod tests {
 
     #[test]
     fn adam16_matches_the_portable_kernel_bit_for_bit() {
-        if !is_x86_feature_detected!("avx512f") {
-            eprintln!("skipped: this CPU has no AVX-512F");
+        let avx512 = is_x86_feature_detected!("avx512f");
+        crate::nn::say_path(
+            "adam16_matches_the_portable_kernel_bit_for_bit",
+            avx512,
+            "AVX-512F",
+        );
+        if !avx512 {
             return;
         }
         // 1000 parameters (a 8-value tail), gradients over many magnitudes and both signs,

@@ -1422,6 +1422,9 @@ mod tests {
             is_x86_feature_detected!("avx2"),
             is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx2"),
         );
+        let test = "vector_reductions_give_the_portable_trees_bits";
+        crate::nn::say_path(test, avx2, "AVX2");
+        crate::nn::say_path(test, avx512, "AVX-512F");
         for _ in 0..2000 {
             let acc: [f32; DOT_ACC] = std::array::from_fn(|_| next());
             let tail = next();

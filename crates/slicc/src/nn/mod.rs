@@ -18,3 +18,17 @@ pub mod tanh;
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use loss::{LossKind, loss_and_grad};
 pub use mlp::{GradRows, Init, Mlp, MlpShape};
+
+/// Tells the test output which instruction-set path a test ran, on the process's stderr
+/// directly (libtest hides what tests print through `eprintln!` unless they fail), so a run
+/// on a machine without AVX-512 says loudly that it checked only the portable and AVX2 paths.
+#[cfg(test)]
+pub(crate) fn say_path(test: &str, ran: bool, path: &str) {
+    use std::io::Write;
+    let line = if ran {
+        format!("slicc test {test}: ran the {path} path\n")
+    } else {
+        format!("slicc test {test}: SKIPPED the {path} path (this CPU lacks it)\n")
+    };
+    let _ = std::io::stderr().write_all(line.as_bytes());
+}

@@ -105,8 +105,9 @@ mod tests {
     #[test]
     fn tanh16_gives_the_bits_of_tanh() {
         use std::arch::x86_64::*;
-        if !is_x86_feature_detected!("avx512f") {
-            eprintln!("skipped: this CPU has no AVX-512F");
+        let avx512 = is_x86_feature_detected!("avx512f");
+        crate::nn::say_path("tanh16_gives_the_bits_of_tanh", avx512, "AVX-512F");
+        if !avx512 {
             return;
         }
         // Every 251st bit pattern (2^24 of them, over every binade of both signs, NaNs
