@@ -156,10 +156,15 @@ pub fn write_report(
     out: &Path,
     window: usize,
 ) -> Result<PathBuf, Box<dyn std::error::Error>> {
-    let data = dirs
+    let loaded = dirs
         .iter()
         .map(|d| report::load_run(d))
         .collect::<Result<Vec<_>, _>>()?;
+    let prepared = report::prepare(loaded);
+    for w in &prepared.warnings {
+        eprintln!("warning: {w}");
+    }
+    let data = prepared.runs;
     let resamples = 1000;
     let groups = malfunction::summarize(&data, window, resamples);
     if groups.is_empty() {

@@ -246,3 +246,37 @@ fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
         );
     }
 }
+
+#[test]
+fn a_run_written_before_the_policy_average_keeps_the_online_weights_as_its_policy() {
+    // `train` writes every field into a run's config.toml; one without `policy_average` was
+    // written before the field existed, when the policy was the online network.
+    let text = std::fs::read_to_string(root().join("configs/paper/slicc-rp-alpha.toml")).unwrap();
+    let old: String = text
+        .lines()
+        .filter(|l| !l.starts_with("policy_average"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let dir = std::env::temp_dir().join(format!("slicc-old-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (old_path, new_path) = (dir.join("old.toml"), dir.join("new.toml"));
+    std::fs::write(&old_path, old).unwrap();
+    std::fs::write(&new_path, &text).unwrap();
+    assert_eq!(
+        RunConfig::load_run(&old_path).unwrap().learn.policy_average,
+        0.0
+    );
+    assert_eq!(
+        RunConfig::load_run(&new_path).unwrap().learn.policy_average,
+        1e-4
+    );
+    // A config a user writes takes today's default for what it leaves out.
+    assert_eq!(
+        RunConfig::load(&old_path, &[])
+            .unwrap()
+            .learn
+            .policy_average,
+        1e-4
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -94,7 +94,7 @@ fn column(
 /// Reads a run directory.
 pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let config =
-        RunConfig::load(&dir.join(files::CONFIG), &[]).map_err(|e| fail(dir, e.to_string()))?;
+        RunConfig::load_run(&dir.join(files::CONFIG)).map_err(|e| fail(dir, e.to_string()))?;
     let m = dir.join(files::METRICS);
     let (h, rows) = columns(&m)?;
     let reward = column(&m, &h, &rows, "reward")?;

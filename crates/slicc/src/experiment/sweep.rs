@@ -171,12 +171,11 @@ pub fn run_one(
     stop: &AtomicBool,
     mut on_episode: impl FnMut(&EpisodeRecord),
 ) -> Result<Outcome, RunError> {
-    if stop.load(Ordering::SeqCst) {
-        return Ok(Outcome::Stopped(None));
-    }
+    // A stop before a run opens leaves it as it is (a complete one is still reported so).
+    let stopped = || stop.load(Ordering::SeqCst);
     let cfg_path = run.out.join(crate::train::run::files::CONFIG);
     let (mut r, start) = if cfg_path.exists() {
-        let existing = RunConfig::load(&cfg_path, &[])?;
+        let existing = RunConfig::load_run(&cfg_path)?;
         let mut want = run.config.clone();
         want.episodes = existing.episodes;
         if existing != want {
@@ -189,6 +188,9 @@ pub fn run_one(
             && crate::train::run::is_complete(&run.out, run.config.episodes)
         {
             return Ok(Outcome::Done(Start::Complete));
+        }
+        if stopped() {
+            return Ok(Outcome::Stopped(None));
         }
         let (r, _) = Run::resume(&run.out, Some(run.config.episodes))?;
         let done = r.trainer().episode();
@@ -204,13 +206,16 @@ pub fn run_one(
             },
         )
     } else {
+        if stopped() {
+            return Ok(Outcome::Stopped(None));
+        }
         (
             Run::create(&run.out, run.config.clone(), false)?,
             Start::Fresh,
         )
     };
     while !r.is_done() {
-        if stop.load(Ordering::SeqCst) {
+        if stopped() {
             let path = r.checkpoint()?;
             return Ok(Outcome::Stopped(Some((r.trainer().episode(), path))));
         }

@@ -43,7 +43,7 @@ impl Clone for SharedScratch {
     }
 }
 
-/// Online and target networks of one agent with their optimiser and scratch space.
+/// Online, target and policy networks of one agent with their optimiser and scratch space.
 #[derive(Debug, Clone)]
 pub struct QNetwork {
     name: &'static str,
@@ -139,7 +139,7 @@ impl QNetwork {
         }
     }
 
-    /// Gives the online and target networks a fixed factor per input (`learn.scale_inputs`);
+    /// Gives the online, target and policy networks a fixed factor per input (`learn.scale_inputs`);
     /// see [`Mlp::set_input_scale`].
     pub fn with_input_scale(mut self, scale: Option<&[f32]>) -> Self {
         self.online.set_input_scale(scale);
@@ -162,9 +162,14 @@ impl QNetwork {
     /// one after another, so one buffer serves them all and stays in cache). The values are
     /// the same either way. Panics if the buffers' sizes differ.
     pub fn sharing_scratch_with(mut self, other: &QNetwork) -> Self {
+        if std::sync::Arc::ptr_eq(&self.hidden.0, &other.hidden.0) {
+            return self;
+        }
+        // One lock at a time: the two may be one buffer shared through a third network.
+        let mine = self.hidden.lock().len();
+        let theirs = other.hidden.lock().len();
         assert_eq!(
-            self.hidden.lock().len(),
-            other.hidden.lock().len(),
+            mine, theirs,
             "sharing_scratch_with: networks of different hidden widths or minibatches"
         );
         self.hidden = SharedScratch(std::sync::Arc::clone(&other.hidden.0));

@@ -199,6 +199,21 @@ impl RunConfig {
         Ok(config)
     }
 
+    /// The config of an existing run directory's `config.toml` (which `train` writes with every
+    /// field): a field the file lacks was written by a version before the field existed, and
+    /// takes the value that reproduces that version rather than today's default. So far:
+    /// `learn.policy_average` (0, the online weights as the policy, before it existed).
+    pub fn load_run(path: &Path) -> Result<Self, ConfigFileError> {
+        let mut config = Self::load(path, &[])?;
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let table: toml::Table = toml::from_str(&text).unwrap_or_default();
+        let learn = table.get("learn").and_then(|l| l.as_table());
+        if !learn.is_some_and(|l| l.contains_key("policy_average")) {
+            config.learn.policy_average = 0.0;
+        }
+        Ok(config)
+    }
+
     /// The config a command runs: the file at `path` (or the defaults when there is none) with
     /// `overrides` applied, validated.
     pub fn resolve(path: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigFileError> {

@@ -61,8 +61,24 @@ action_p_name,action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distan
 
 /// Runs `episodes` greedy episodes with environment randomness from `seed`'s evaluation
 /// stream, recording the first episode's trajectory. The robots are as they are after
-/// `trained` training episodes: broken if `env_config.malfunction` has started by then.
+/// `trained` training episodes: broken if `env_config.malfunction` has started by then. The
+/// learner acts with its policy weights (`learn.policy_average`), those `weights.safetensors`
+/// holds, and is left acting with its online ones, as training does.
 pub fn evaluate(
+    env_config: &TransportConfig,
+    learner: &mut dyn Learner,
+    episodes: usize,
+    seed: u64,
+    trained: usize,
+) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
+    learner.act_with_policy(true);
+    let result = evaluate_policy(env_config, learner, episodes, seed, trained);
+    learner.act_with_policy(false);
+    result
+}
+
+/// [`evaluate`] with the learner acting as it is set to.
+fn evaluate_policy(
     env_config: &TransportConfig,
     learner: &mut dyn Learner,
     episodes: usize,

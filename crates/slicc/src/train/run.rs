@@ -288,7 +288,7 @@ impl Run {
             });
         }
         let lock = DirLock::take(dir)?;
-        let mut config = RunConfig::load(&cfg_path, &[])?;
+        let mut config = RunConfig::load_run(&cfg_path)?;
         // A machine that cannot hold the run is said so, not mistaken for damaged checkpoints
         // (each checkpoint below is tried with a fresh trainer).
         super::trainer::check_memory(&config, &crate::env::task::agent_specs(&config.env))?;
@@ -536,6 +536,8 @@ impl Run {
 
     /// Writes `weights.safetensors` and then a checkpoint, and prunes old checkpoints. A
     /// network with a non-finite weight is refused: a checkpoint is always a usable state.
+    /// (The policy weights are checked: a non-finite online weight makes them non-finite in
+    /// the same update.)
     pub fn checkpoint(&mut self) -> Result<PathBuf, RunError> {
         for (name, net) in self.trainer.learner().networks() {
             if net.params().iter().any(|w| !w.is_finite()) {
@@ -616,7 +618,8 @@ pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// Writes a learner's online networks as `weights.safetensors`, with the number of training
+/// Writes a learner's policy networks (`Learner::networks`: the online ones, or their running
+/// averages with `learn.policy_average`) as `weights.safetensors`, with the number of training
 /// episodes behind them in the metadata (read back by [`trained_episodes`]).
 pub fn save_weights(
     path: &Path,
@@ -649,7 +652,7 @@ pub fn trained_episodes(dir: &Path, config: &RunConfig) -> Result<usize, RunErro
 
 /// A trained run loaded for evaluation: its config and its learner with the saved weights.
 pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunError> {
-    let config = RunConfig::load(&dir.join(files::CONFIG), &[])?;
+    let config = RunConfig::load_run(&dir.join(files::CONFIG))?;
     let agents = crate::env::task::agent_specs(&config.env);
     let mut learner = crate::learn::build(config.learner, &config.learn, &agents, config.seed);
     let weights = dir.join(files::WEIGHTS);

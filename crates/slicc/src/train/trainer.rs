@@ -177,16 +177,14 @@ impl Trainer {
         &mut self,
         episodes: usize,
     ) -> Result<super::eval::EvalReport, super::eval::EvalError> {
-        self.learner.act_with_policy(true);
-        let result = super::eval::evaluate(
+        let (report, _) = super::eval::evaluate(
             &self.config.env,
             self.learner.as_mut(),
             episodes,
             self.config.seed,
             self.episode,
-        );
-        self.learner.act_with_policy(false);
-        Ok(result?.0)
+        )?;
+        Ok(report)
     }
 
     /// Everything needed to continue exactly from here.
@@ -203,7 +201,16 @@ impl Trainer {
     /// Restores a state saved by [`Trainer::save_state`] from a run of the same config
     /// (the episode budget may differ).
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        let saved: RunConfig = r.value("run.config")?;
+        // A checkpoint from before `learn.policy_average` trained without one (as
+        // `RunConfig::load_run` reads its config.toml).
+        let raw: serde_json::Value = r.value("run.config")?;
+        let had_average = raw
+            .get("learn")
+            .is_some_and(|l| l.get("policy_average").is_some());
+        let mut saved: RunConfig = r.value("run.config")?;
+        if !had_average {
+            saved.learn.policy_average = 0.0;
+        }
         let mut mine = self.config.clone();
         mine.episodes = saved.episodes;
         if saved != mine {
