@@ -94,6 +94,16 @@ pub fn add_assign(y: &mut [f32], x: &[f32]) {
     }
 }
 
+/// `y += rate * (x - y)`: a running average's step towards `x` (the policy average of
+/// `learn.policy_average`). A subtraction, a product and a sum, never fused, so every
+/// instruction set gives the same bits.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn lerp_towards(y: &mut [f32], x: &[f32], rate: f32) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += rate * (x - *y);
+    }
+}
+
 /// Independent accumulators of a dot product: four registers' worth, so the loop is bound by
 /// throughput rather than by the latency of one accumulator.
 const DOT_ACC: usize = 4 * LANES;

@@ -380,9 +380,7 @@ impl Mlp {
     /// (a running average of `other`'s iterates). Pads stay zero. Shapes must match.
     pub fn average_towards(&mut self, other: &Mlp, rate: f32) {
         assert_eq!(self.shape, other.shape, "average_towards: shape mismatch");
-        for (a, &b) in self.params.iter_mut().zip(other.params.iter()) {
-            *a += rate * (b - *a);
-        }
+        super::kernels::lerp_towards(&mut self.params, &other.params, rate);
     }
 
     /// The four tensors of a vector in the storage layout (the parameters or a gradient).
