@@ -37,10 +37,7 @@ pub fn configs(
 ) -> Result<Vec<(String, RunConfig)>, ConfigFileError> {
     let mut out = Vec::new();
     for (name, text) in ALGORITHMS.iter().filter(|(n, _)| names.contains(n)) {
-        let mut c = RunConfig::from_toml(text, &format!("built-in {name}.toml"))?;
-        for s in sets {
-            c = c.with_override(s)?;
-        }
+        let c = RunConfig::from_toml_with(text, &format!("built-in {name}.toml"), sets)?;
         out.push(((*name).to_owned(), c));
     }
     Ok(out)

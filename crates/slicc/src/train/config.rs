@@ -182,7 +182,16 @@ impl RunConfig {
             path: shown.clone(),
             source,
         })?;
-        let mut config = Self::from_toml(&text, &shown)?;
+        Self::from_toml_with(&text, &shown, overrides)
+    }
+
+    /// Parses `text` (named `shown` in errors), applies `overrides` and validates.
+    pub fn from_toml_with(
+        text: &str,
+        shown: &str,
+        overrides: &[String],
+    ) -> Result<Self, ConfigFileError> {
+        let mut config = Self::from_toml(text, shown)?;
         for expr in overrides {
             config = config.with_override(expr)?;
         }
@@ -190,7 +199,7 @@ impl RunConfig {
             .validate()
             .map_err(|error| ConfigFileError::Invalid {
                 source_name: if overrides.is_empty() {
-                    shown
+                    shown.to_owned()
                 } else {
                     format!("{shown} with --set {}", overrides.join(" --set "))
                 },
@@ -201,17 +210,28 @@ impl RunConfig {
 
     /// The config of an existing run directory's `config.toml` (which `train` writes with every
     /// field): a field the file lacks was written by a version before the field existed, and
-    /// takes the value that reproduces that version rather than today's default. So far:
-    /// `learn.policy_average` (0, the online weights as the policy, before it existed).
+    /// takes the value that reproduces that version ([`RunConfig::keep_earlier_behaviour`]).
     pub fn load_run(path: &Path) -> Result<Self, ConfigFileError> {
-        let mut config = Self::load(path, &[])?;
-        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let mut config = Self::from_toml_with(&text, &shown, &[])?;
         let table: toml::Table = toml::from_str(&text).unwrap_or_default();
         let learn = table.get("learn").and_then(|l| l.as_table());
-        if !learn.is_some_and(|l| l.contains_key("policy_average")) {
-            config.learn.policy_average = 0.0;
-        }
+        config.keep_earlier_behaviour(|field| learn.is_some_and(|l| l.contains_key(field)));
         Ok(config)
+    }
+
+    /// For a config written by an earlier version (`has_learn(field)`: whether it wrote
+    /// `learn.<field>`), the value of each later field that reproduces that version rather
+    /// than today's default. So far: `learn.policy_average` (0, the online weights as the
+    /// policy, before it existed). Used for run directories and checkpoints alike.
+    pub fn keep_earlier_behaviour(&mut self, has_learn: impl Fn(&str) -> bool) {
+        if !has_learn("policy_average") {
+            self.learn.policy_average = 0.0;
+        }
     }
 
     /// The config a command runs: the file at `path` (or the defaults when there is none) with

@@ -201,16 +201,11 @@ impl Trainer {
     /// Restores a state saved by [`Trainer::save_state`] from a run of the same config
     /// (the episode budget may differ).
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        // A checkpoint from before `learn.policy_average` trained without one (as
-        // `RunConfig::load_run` reads its config.toml).
+        // A checkpoint from an earlier version is read as `RunConfig::load_run` reads its
+        // config.toml.
         let raw: serde_json::Value = r.value("run.config")?;
-        let had_average = raw
-            .get("learn")
-            .is_some_and(|l| l.get("policy_average").is_some());
         let mut saved: RunConfig = r.value("run.config")?;
-        if !had_average {
-            saved.learn.policy_average = 0.0;
-        }
+        saved.keep_earlier_behaviour(|field| raw["learn"].get(field).is_some());
         let mut mine = self.config.clone();
         mine.episodes = saved.episodes;
         if saved != mine {
