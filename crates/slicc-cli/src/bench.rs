@@ -148,14 +148,14 @@ fn loop_rate(
     while trainer.total_steps() < 500 {
         trainer.train_episode()?;
     }
-    let (hits0, lookups0) = trainer.learner().bootstrap_cache_hits();
+    let (hits0, lookups0) = QNetwork::cache_hits_of(trainer.learner().q_networks());
     let start = Instant::now();
     let first = trainer.total_steps();
     while trainer.total_steps() - first < steps as u64 {
         trainer.train_episode()?;
     }
     let rate = (trainer.total_steps() - first) as f64 / start.elapsed().as_secs_f64();
-    let (hits, lookups) = trainer.learner().bootstrap_cache_hits();
+    let (hits, lookups) = QNetwork::cache_hits_of(trainer.learner().q_networks());
     let cached = (hits - hits0) as f64 / ((lookups - lookups0) as f64).max(1.0);
     Ok((rate, cached))
 }

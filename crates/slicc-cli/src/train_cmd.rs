@@ -316,7 +316,8 @@ pub fn run(a: TrainArgs) -> CliResult {
         greedy.reward_ci95,
         run.dir().display()
     );
-    let (hits, lookups) = run.trainer().learner().bootstrap_cache_hits();
+    let (hits, lookups) =
+        slicc::learn::QNetwork::cache_hits_of(run.trainer().learner().q_networks());
     if lookups > 0 {
         println!(
             "bootstrap values: {:.0}% of this process's {lookups} lookups (a minibatch row of one network each) were remembered, not recomputed (learn.bootstrap_cache)",

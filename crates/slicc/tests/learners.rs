@@ -256,7 +256,10 @@ fn transport_run_with(
     let agents = transport_env(kind, seed).agents().to_vec();
     let mut l = build(kind, config, &agents, seed);
     train_episodes(l.as_mut(), kind, seed, 15);
-    (weights(l.as_ref()), l.bootstrap_cache_hits())
+    (
+        weights(l.as_ref()),
+        slicc::learn::QNetwork::cache_hits_of(l.q_networks()),
+    )
 }
 
 /// The transport task with 20-step episodes (the global reward for the centralized learner).
@@ -406,7 +409,7 @@ fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
         let mut warm = build(kind, &config, &agents, 9);
         train_episodes(warm.as_mut(), kind, 9, 6);
         assert!(
-            warm.bootstrap_cache_hits().0 > 0,
+            slicc::learn::QNetwork::cache_hits_of(warm.q_networks()).0 > 0,
             "{kind:?}: the warm cache is used"
         );
         let mut fresh = build(kind, &config, &agents, 9);

@@ -4,13 +4,11 @@
 use super::config::LearnConfig;
 use super::experience::Experience;
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
-use super::replay::{Batch, Transition};
-use crate::checkpoint::{StateError, StateReader, StateWriter};
+use super::replay::Batch;
 use crate::env::AgentSpec;
 use crate::game::argmax;
-use crate::nn::Mlp;
-use crate::rng::{self, Stream};
 
 /// Two independent learners sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]
@@ -26,21 +24,15 @@ pub struct Independent {
 impl Independent {
     /// A new pair of learners.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let obs = [agents[0].observation_size, agents[1].observation_size];
         let actions = [agents[0].action_count, agents[1].action_count];
-        let mut init = rng::stream(seed, Stream::NetworkInit);
-        let p = QNetwork::new("P", obs[0], actions[0], config, &mut init)
-            .with_input_scale(config.input_scale(&agents[0]).as_deref());
-        let i = QNetwork::new("I", obs[1], actions[1], config, &mut init)
-            .with_input_scale(config.input_scale(&agents[1]).as_deref())
-            // One activation buffer for both: they run one after another in a step.
-            .sharing_scratch_with(&p);
+        let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
+        let (nets, experience) = parts::build(config, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
-            nets: [p, i],
+            nets,
             actions,
-            experience: Experience::new(config.replay_capacity, b, obs, actions, seed),
+            experience,
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
         }
@@ -56,11 +48,6 @@ impl Independent {
             out[k] = (a, q);
         }
         Ok(out)
-    }
-
-    /// P's and I's networks.
-    pub fn q_networks(&self) -> [&QNetwork; 2] {
-        [&self.nets[0], &self.nets[1]]
     }
 
     /// Each robot's own DQN step: `ℓ^k = r^k + γ max_u Q^k(o^k', u)`, then a gradient step.
@@ -109,62 +96,15 @@ impl Learner for Independent {
         })
     }
 
-    fn remember(&mut self, transition: &Transition) {
-        self.experience.remember(transition);
+    fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+        self.fit_both(batch)
     }
 
-    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        let Some(batch) = self.experience.sample() else {
-            return Ok(None);
-        };
-        let stats = self.fit_both(&batch);
-        self.experience.recycle(batch);
-        stats.map(Some)
+    fn parts(&self) -> Parts<'_> {
+        Parts::of(&self.nets, &self.experience)
     }
 
-    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        vec![("P", self.nets[0].policy()), ("I", self.nets[1].policy())]
-    }
-
-    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
-        let [p, i] = &mut self.nets;
-        vec![("P", p.online_mut()), ("I", i.online_mut())]
-    }
-
-    fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        QNetwork::cache_hits_of(&[&self.nets[0], &self.nets[1]])
-    }
-
-    fn sync_targets(&mut self) {
-        for n in &mut self.nets {
-            n.sync_to_online();
-        }
-    }
-
-    fn act_with_policy(&mut self, on: bool) {
-        for n in &mut self.nets {
-            n.act_with_policy(on);
-        }
-    }
-
-    fn set_learning_rate(&mut self, learning_rate: f64) {
-        for n in &mut self.nets {
-            n.set_learning_rate(learning_rate);
-        }
-    }
-
-    fn save_state(&self, w: &mut StateWriter) {
-        for n in &self.nets {
-            n.save_state(w);
-        }
-        self.experience.save_state(w);
-    }
-
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        for n in &mut self.nets {
-            n.load_state(r)?;
-        }
-        self.experience.load_state(r)?;
-        Ok(())
+    fn parts_mut(&mut self) -> PartsMut<'_> {
+        PartsMut::of(&mut self.nets, &mut self.experience)
     }
 }

@@ -4,7 +4,10 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::replay::Transition;
+use super::experience::Experience;
+use super::parts::{Parts, PartsMut};
+use super::qnet::QNetwork;
+use super::replay::{Batch, Transition};
 use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::game::GameError;
 use crate::nn::Mlp;
@@ -113,7 +116,8 @@ pub struct LearnStats {
     pub losses: [Option<f32>; 2],
 }
 
-/// A multi-agent Q-learner for the two-robot task.
+/// A multi-agent Q-learner for the two-robot task. A learner implements what is its own
+/// (acting, explaining, learning) and names its parts; the rest is provided.
 pub trait Learner: Send {
     /// Which algorithm this is.
     fn kind(&self) -> LearnerKind;
@@ -125,45 +129,107 @@ pub trait Learner: Send {
     /// The greedy decision at `(o^P, o^I)` with the Q-values behind it.
     fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError>;
 
-    /// Adds a transition to the replay buffer.
-    fn remember(&mut self, transition: &Transition);
+    /// One gradient step per network on `batch`, a minibatch from the replay buffer: the
+    /// learner's targets and fit (Algorithm 1, lines 9-12, for SLiCC).
+    fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError>;
 
-    /// One gradient step per network from a sampled minibatch, once the buffer holds one;
-    /// `None` before that.
-    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError>;
+    /// The learner's Q-networks and experience, which the provided methods below handle
+    /// alike for every learner.
+    fn parts(&self) -> Parts<'_>;
+
+    /// [`Learner::parts`], mutable.
+    fn parts_mut(&mut self) -> PartsMut<'_>;
+
+    /// The Q-networks (online, target and policy average of each), in the order of
+    /// [`Learner::networks`]; their bootstrap-cache statistics are
+    /// [`QNetwork::cache_hits_of`] of these.
+    fn q_networks(&self) -> &[QNetwork] {
+        self.parts().networks
+    }
+
+    /// Samples a minibatch (Algorithm 1, line 8) and makes one [`Learner::update`] on it,
+    /// once the buffer holds one; `None` before that and for a learner without experience.
+    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
+        let Some(batch) = self.parts_mut().experience.and_then(Experience::sample) else {
+            return Ok(None);
+        };
+        let stats = self.update(&batch);
+        if let Some(experience) = self.parts_mut().experience {
+            experience.recycle(batch);
+        }
+        stats.map(Some)
+    }
+
+    /// Adds a transition to the replay buffer (Algorithm 1, line 7).
+    fn remember(&mut self, transition: &Transition) {
+        if let Some(experience) = self.parts_mut().experience {
+            experience.remember(transition);
+        }
+    }
 
     /// The policy networks, named (`"P"`, `"I"`, `"C"`), for saving and inspection: the
     /// online networks, or their running averages with `learn.policy_average > 0`.
-    fn networks(&self) -> Vec<(&'static str, &Mlp)>;
+    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
+        let nets = self.parts().networks;
+        nets.iter().map(|n| (n.name(), n.policy())).collect()
+    }
 
     /// The online networks, mutable, for loading (then call [`Learner::sync_targets`]).
-    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)>;
+    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
+        let nets = self.parts_mut().networks;
+        nets.iter_mut()
+            .map(|n| (n.name(), n.online_mut()))
+            .collect()
+    }
 
     /// Makes every target network and policy average equal to its online network (after
     /// loading weights).
-    fn sync_targets(&mut self);
+    fn sync_targets(&mut self) {
+        self.parts_mut()
+            .networks
+            .iter_mut()
+            .for_each(QNetwork::sync_to_online);
+    }
 
     /// Whether [`Learner::act`] uses the policy networks (greedy evaluation: `true`) or the
     /// online ones (training: `false`, the default). The same without a policy average.
-    fn act_with_policy(&mut self, _on: bool) {}
+    fn act_with_policy(&mut self, on: bool) {
+        for n in self.parts_mut().networks {
+            n.act_with_policy(on);
+        }
+    }
 
     /// Sets every network's step size for the updates that follow (the trainer calls it
     /// before each episode with `LearnConfig::learning_rate_at`).
-    fn set_learning_rate(&mut self, learning_rate: f64);
-
-    /// `(hits, lookups)` over the learner's bootstrap caches (`learn::BootstrapCache`; one
-    /// lookup per minibatch row and network): how many took a remembered bootstrap value, of
-    /// how many. A learner without a cache reports `(0, 0)`.
-    fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        (0, 0)
+    fn set_learning_rate(&mut self, learning_rate: f64) {
+        for n in self.parts_mut().networks {
+            n.set_learning_rate(learning_rate);
+        }
     }
 
     /// Saves everything needed to continue exactly: networks, optimiser states, replay
     /// buffer, generator states.
-    fn save_state(&self, w: &mut StateWriter);
+    fn save_state(&self, w: &mut StateWriter) {
+        let parts = self.parts();
+        for n in parts.networks {
+            n.save_state(w);
+        }
+        if let Some(experience) = parts.experience {
+            experience.save_state(w);
+        }
+    }
 
     /// Restores what [`Learner::save_state`] saved.
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError>;
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        let parts = self.parts_mut();
+        for n in parts.networks {
+            n.load_state(r)?;
+        }
+        match parts.experience {
+            Some(experience) => experience.load_state(r),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Epsilon-greedy for one agent: a uniform action with probability `epsilon`, else `greedy`.

@@ -70,7 +70,7 @@ pub struct QNetwork {
     act_out: Vec<f32>,
     /// The minibatch's hidden activations: of the bootstrap passes, then of the fit (whose
     /// backward pass reads them). One buffer for all, shared with the learner's other
-    /// networks ([`QNetwork::sharing_scratch_with`]), so it stays in cache between them.
+    /// networks ([`QNetwork::share_scratch_with`]), so it stays in cache between them.
     hidden: SharedScratch,
     grads: AlignedVec,
     q: Vec<f32>,
@@ -161,19 +161,18 @@ impl QNetwork {
     /// Uses `other`'s minibatch activation buffer instead of its own (a learner's networks run
     /// one after another, so one buffer serves them all and stays in cache). The values are
     /// the same either way. Panics if the buffers' sizes differ.
-    pub fn sharing_scratch_with(mut self, other: &QNetwork) -> Self {
+    pub fn share_scratch_with(&mut self, other: &QNetwork) {
         if std::sync::Arc::ptr_eq(&self.hidden.0, &other.hidden.0) {
-            return self;
+            return;
         }
         // One lock at a time: the two may be one buffer shared through a third network.
         let mine = self.hidden.lock().len();
         let theirs = other.hidden.lock().len();
         assert_eq!(
             mine, theirs,
-            "sharing_scratch_with: networks of different hidden widths or minibatches"
+            "share_scratch_with: networks of different hidden widths or minibatches"
         );
         self.hidden = SharedScratch(std::sync::Arc::clone(&other.hidden.0));
-        self
     }
 
     /// The network's name in logs and files.
@@ -326,7 +325,7 @@ impl QNetwork {
     }
 
     /// [`QNetwork::cache_hits`] summed over a learner's networks.
-    pub fn cache_hits_of(nets: &[&QNetwork]) -> (u64, u64) {
+    pub fn cache_hits_of(nets: &[QNetwork]) -> (u64, u64) {
         nets.iter()
             .map(|n| n.cache_hits())
             .fold((0, 0), |(h, n), (dh, dn)| (h + dh, n + dn))

@@ -5,11 +5,10 @@
 //! greedy evaluation, trajectories, transfer) runs it as it runs a trained policy.
 
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
-use super::replay::Transition;
-use crate::checkpoint::{StateError, StateReader, StateWriter};
+use super::parts::{Parts, PartsMut};
+use super::replay::Batch;
 use crate::env::TransportConfig;
 use crate::env::dynamics::wrap_angle;
-use crate::nn::Mlp;
 
 /// Turn to the target heading, then hold the target speed (per robot, from `(x, y, θ, v)`).
 #[derive(Debug, Clone)]
@@ -66,28 +65,24 @@ impl Learner for Scripted {
         Ok(Decision::Scripted { joint: (p, i) })
     }
 
-    fn remember(&mut self, _transition: &Transition) {}
-
-    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        Ok(None)
+    /// Never called: without experience, `learn` has no minibatch to update on.
+    fn update(&mut self, _batch: &Batch) -> Result<LearnStats, LearnError> {
+        Ok(LearnStats::default())
     }
 
-    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        Vec::new()
+    /// No networks, no experience: remembering, saving and loading do nothing.
+    fn parts(&self) -> Parts<'_> {
+        Parts {
+            networks: &[],
+            experience: None,
+        }
     }
 
-    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
-        Vec::new()
-    }
-
-    fn sync_targets(&mut self) {}
-
-    fn set_learning_rate(&mut self, _learning_rate: f64) {}
-
-    fn save_state(&self, _w: &mut StateWriter) {}
-
-    fn load_state(&mut self, _r: &StateReader) -> Result<(), StateError> {
-        Ok(())
+    fn parts_mut(&mut self) -> PartsMut<'_> {
+        PartsMut {
+            networks: &mut [],
+            experience: None,
+        }
     }
 }
 

@@ -5,13 +5,11 @@
 use super::config::{FollowerSource, LearnConfig};
 use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
-use super::replay::{Batch, ReplayBuffer, Transition};
-use crate::checkpoint::{StateError, StateReader, StateWriter};
+use super::replay::Batch;
 use crate::env::AgentSpec;
 use crate::game::{PayoffMatrix, StackelbergDecision, solve};
-use crate::nn::Mlp;
-use crate::rng::{self, Stream};
 
 /// The SLiCC learner: prosocial P and introspective I.
 #[derive(Debug, Clone)]
@@ -19,8 +17,8 @@ pub struct Slicc {
     config: LearnConfig,
     n_p: usize,
     n_i: usize,
-    p: QNetwork,
-    i: QNetwork,
+    /// `[Q^P, Q^I]`.
+    nets: [QNetwork; 2],
     experience: Experience,
     next_max_p: Vec<f32>,
     next_max_i: Vec<f32>,
@@ -34,23 +32,16 @@ impl Slicc {
     /// A new learner for agents `[P, I]`, all randomness from `seed`.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
         let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
-        let obs = [agents[0].observation_size, agents[1].observation_size];
-        let mut init = rng::stream(seed, Stream::NetworkInit);
         // Algorithm 1, line 1: P outputs |A^P| x |A^I|, I outputs |A^I|.
-        let p = QNetwork::new("P", obs[0], n_p * n_i, config, &mut init)
-            .with_input_scale(config.input_scale(&agents[0]).as_deref());
-        let i = QNetwork::new("I", obs[1], n_i, config, &mut init)
-            .with_input_scale(config.input_scale(&agents[1]).as_deref())
-            // One activation buffer for both: they run one after another in a step.
-            .sharing_scratch_with(&p);
+        let specs = [NetworkSpec::joint("P", 0), NetworkSpec::own("I", 1)];
+        let (nets, experience) = parts::build(config, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
             n_p,
             n_i,
-            p,
-            i,
-            experience: Experience::new(config.replay_capacity, b, obs, [n_p, n_i], seed),
+            nets,
+            experience,
             next_max_p: vec![0.0; b],
             next_max_i: vec![0.0; b],
             follower_next: vec![0; b],
@@ -66,8 +57,9 @@ impl Slicc {
         &mut self,
         obs: [&[f32]; 2],
     ) -> Result<(StackelbergDecision, Vec<f32>, Vec<f32>), LearnError> {
-        let q_p = self.p.q_values(obs[0]).to_vec();
-        let q_i = self.i.q_values(obs[1]).to_vec();
+        let [p, i] = &mut self.nets;
+        let q_p = p.q_values(obs[0]).to_vec();
+        let q_i = i.q_values(obs[1]).to_vec();
         let m = PayoffMatrix::new(&q_p, self.n_p, self.n_i)
             .map_err(|e| LearnError::from_game("P", e))?;
         let d = solve(&m, &q_i).map_err(|e| LearnError::from_game("P", e))?;
@@ -84,20 +76,21 @@ impl Slicc {
     /// and the reward alone on a terminal transition.
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
         let (n_p, n_i, gamma) = (self.n_p, self.n_i, self.config.gamma as f32);
+        let [p, i] = &mut self.nets;
         // max_u Q^I(o^I', u) of eq. 11; F^I of eq. 12 is its argmax (I's target network), or
         // the argmax of I's online network (`learn.follower_source = "online"`).
         let (max_i, f_i) = (&mut self.next_max_i, &mut self.follower_next);
         match self.config.follower_source {
-            FollowerSource::Target => self.i.next_max(batch, 1, max_i, Some(f_i))?,
+            FollowerSource::Target => i.next_max(batch, 1, max_i, Some(f_i))?,
             FollowerSource::Online => {
-                self.i.next_max(batch, 1, max_i, None)?;
-                self.i.online_argmax(&batch.next_obs[1], batch.len, f_i)?;
+                i.next_max(batch, 1, max_i, None)?;
+                i.online_argmax(&batch.next_obs[1], batch.len, f_i)?;
             }
         }
         // max_u Q^P(o^P', u, F^I(o^I')) of eq. 10: only P's outputs in column F^I.
         let column = |f_i: usize, u: usize| n_i * u + f_i;
         let (max_p, f_i) = (&mut self.next_max_p, &self.follower_next);
-        self.p.next_max_over(batch, 0, f_i, n_p, column, max_p)?;
+        p.next_max_over(batch, 0, f_i, n_p, column, max_p)?;
         let (r, done) = (&batch.rewards, &batch.terminated);
         td_targets(&r[0], done, &self.next_max_p, gamma, &mut self.targets_p);
         td_targets(&r[1], done, &self.next_max_i, gamma, &mut self.targets_i);
@@ -112,32 +105,14 @@ impl Slicc {
     /// Line 12: one gradient step of `(ℓ^k - Q^k)²` for each network, `Q^P` at the joint
     /// action taken (`n_I a^P + a^I`), `Q^I` at I's action.
     fn fit_targets(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
-        let bsz = batch.len;
-        joint_columns(
-            &batch.actions[0],
-            &batch.actions[1],
-            self.n_i,
-            &mut self.joint_cols,
-        );
-        let loss_p = self
-            .p
-            .fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
-        let loss_i = self
-            .i
-            .fit(&batch.obs[1], bsz, &batch.actions[1], &self.targets_i)?;
+        let (bsz, a) = (batch.len, &batch.actions);
+        let [p, i] = &mut self.nets;
+        joint_columns(&a[0], &a[1], self.n_i, &mut self.joint_cols);
+        let loss_p = p.fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?;
+        let loss_i = i.fit(&batch.obs[1], bsz, &a[1], &self.targets_i)?;
         Ok(LearnStats {
             losses: [Some(loss_p), Some(loss_i)],
         })
-    }
-
-    /// The replay buffer.
-    pub fn replay(&self) -> &ReplayBuffer {
-        self.experience.replay()
-    }
-
-    /// P's and I's networks.
-    pub fn q_networks(&self) -> [&QNetwork; 2] {
-        [&self.p, &self.i]
     }
 }
 
@@ -148,9 +123,10 @@ impl Learner for Slicc {
 
     fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
         // Algorithm 1, lines 5-6: the stage game, then each agent epsilon-greedily.
-        let q_i = self.i.q_values(obs[1]);
+        let [p, i] = &mut self.nets;
+        let q_i = i.q_values(obs[1]);
         let b = crate::game::best_response(q_i).map_err(|e| LearnError::from_game("I", e))?; // eq. 7
-        let q_p = self.p.q_values(obs[0]);
+        let q_p = p.q_values(obs[0]);
         let m = PayoffMatrix::new(q_p, self.n_p, self.n_i)
             .map_err(|e| LearnError::from_game("P", e))?;
         let (e_p, e_i) =
@@ -168,59 +144,17 @@ impl Learner for Slicc {
         Ok(Decision::Slicc { q_p, q_i, decision })
     }
 
-    fn remember(&mut self, transition: &Transition) {
-        self.experience.remember(transition); // Algorithm 1, line 7
+    fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+        // Lines 9-12 on line 8's minibatch.
+        self.compute_targets(batch)?;
+        self.fit_targets(batch)
     }
 
-    fn learn(&mut self) -> Result<Option<LearnStats>, LearnError> {
-        // Line 8: a minibatch from D, then lines 9-12.
-        let Some(batch) = self.experience.sample() else {
-            return Ok(None);
-        };
-        let stats = self
-            .compute_targets(&batch)
-            .and_then(|()| self.fit_targets(&batch));
-        self.experience.recycle(batch);
-        stats.map(Some)
+    fn parts(&self) -> Parts<'_> {
+        Parts::of(&self.nets, &self.experience)
     }
 
-    fn networks(&self) -> Vec<(&'static str, &Mlp)> {
-        vec![("P", self.p.policy()), ("I", self.i.policy())]
-    }
-
-    fn networks_mut(&mut self) -> Vec<(&'static str, &mut Mlp)> {
-        vec![("P", self.p.online_mut()), ("I", self.i.online_mut())]
-    }
-
-    fn bootstrap_cache_hits(&self) -> (u64, u64) {
-        QNetwork::cache_hits_of(&[&self.p, &self.i])
-    }
-
-    fn sync_targets(&mut self) {
-        self.p.sync_to_online();
-        self.i.sync_to_online();
-    }
-
-    fn act_with_policy(&mut self, on: bool) {
-        self.p.act_with_policy(on);
-        self.i.act_with_policy(on);
-    }
-
-    fn set_learning_rate(&mut self, learning_rate: f64) {
-        self.p.set_learning_rate(learning_rate);
-        self.i.set_learning_rate(learning_rate);
-    }
-
-    fn save_state(&self, w: &mut StateWriter) {
-        self.p.save_state(w);
-        self.i.save_state(w);
-        self.experience.save_state(w);
-    }
-
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.p.load_state(r)?;
-        self.i.load_state(r)?;
-        self.experience.load_state(r)?;
-        Ok(())
+    fn parts_mut(&mut self) -> PartsMut<'_> {
+        PartsMut::of(&mut self.nets, &mut self.experience)
     }
 }
