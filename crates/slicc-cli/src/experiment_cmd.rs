@@ -161,9 +161,7 @@ pub(crate) fn execute_with_progress(
     let progress = bar(sweep.total_episodes(), quiet);
     // Count episodes already done so the bar starts where the experiment stands.
     for r in &sweep.runs {
-        let done = std::fs::read_to_string(r.out.join("metrics.csv"))
-            .map(|t| t.lines().count().saturating_sub(1))
-            .unwrap_or(0);
+        let done = slicc::train::run::logged_episodes(&r.out);
         progress.inc(done.min(r.config.episodes) as u64);
     }
     let steps = AtomicU64::new(0);

@@ -5,19 +5,13 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
-use slicc::env::{MalfunctionConfig, Robot};
-use slicc::experiment::malfunction;
-use slicc::experiment::report::{self, ReportConfig};
+use slicc::env::Robot;
+use slicc::experiment::malfunction::{self, CurveAroundFailure, Design, DesignError};
 use slicc::experiment::stats::Band;
 
 use crate::CliResult;
 use crate::experiment_cmd::{Finished, execute_with_progress};
 use crate::plots::{Curve, figure};
-
-/// The learners compared: SLiCC with RP_alpha (whose `r^P + r^I` is the centralized `r^g`),
-/// centralized Q-learning and independent DQN. RP_beta is left out: it learns to drop the
-/// object early (docs/results/paper), so it has no level to fall from.
-const LEARNERS: [&str; 3] = ["slicc-rp-alpha", "centralized", "independent"];
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum RobotArg {
@@ -73,63 +67,33 @@ pub struct MalfunctionArgs {
 }
 
 pub fn run(a: MalfunctionArgs) -> CliResult {
-    if a.seeds == 0 {
-        return Err("--seeds must be at least 1 (5 or more to decide the verdict)".into());
-    }
-    if let Some(s) = a
-        .set
-        .iter()
-        .find(|s| s.trim_start().starts_with("env.malfunction"))
-    {
-        return Err(format!(
-            "--set {s}: the experiment sets env.malfunction itself; use --after, --robot and \
-             --remap"
-        )
-        .into());
-    }
-    if a.window == 0
-        || a.after < a.window
-        || a.after
-            .checked_add(a.window)
-            .is_none_or(|end| a.episodes < end)
-    {
-        return Err(format!(
-            "--after {} and --episodes {} must leave at least --window {} episodes on each \
-             side of the failure (e.g. --after 1500 --episodes 3000 --window 100)",
-            a.after, a.episodes, a.window
-        )
-        .into());
-    }
-    let configs = slicc::experiment::paper::configs(&LEARNERS, &a.set)?;
-    let robot = match a.robot {
-        RobotArg::Introspective => Robot::Introspective,
-        RobotArg::Prosocial => Robot::Prosocial,
+    let design = Design {
+        seeds: a.seeds,
+        episodes: a.episodes,
+        after: a.after,
+        robot: match a.robot {
+            RobotArg::Introspective => Robot::Introspective,
+            RobotArg::Prosocial => Robot::Prosocial,
+        },
+        remap: a
+            .remap
+            .iter()
+            .map(|r| Design::parse_remap(r))
+            .collect::<Result<_, _>>()
+            .map_err(flag_names)?,
+        window: a.window,
+        set: a.set.clone(),
     };
-    let actions = configs[0].1.env.actions;
-    let mut broken = MalfunctionConfig::swapped_turns(robot, a.after, &actions);
-    if !a.remap.is_empty() {
-        broken.remap.clear();
-        for r in &a.remap {
-            let (from, to) = r
-                .split_once('=')
-                .ok_or_else(|| format!("--remap {r}: expected FROM=TO, e.g. --remap w+1=w-1"))?;
-            broken.remap.insert(from.trim().into(), to.trim().into());
-        }
-    }
-    broken
-        .validate(&actions)
-        .map_err(|e| format!("--remap: {}", e.within("env.malfunction")))?;
-    let seeds: Vec<u64> = (0..a.seeds).collect();
     let controls = match (&a.controls_in, a.controls) {
         (Some(root), _) => Some(root.as_path()),
         (None, true) => Some(a.out.as_path()),
         (None, false) => None,
     };
-    let sweep = malfunction::sweep(&a.out, configs, &seeds, a.episodes, &broken, controls)?;
+    let sweep = design.sweep(&a.out, controls).map_err(flag_names)?;
     let what = format!(
         "{} runs ({} algorithms{} x {} seeds, {} episodes, broken after {})",
         sweep.runs.len(),
-        LEARNERS.len(),
+        malfunction::LEARNERS.len(),
         if controls.is_some() {
             " with healthy controls"
         } else {
@@ -150,96 +114,67 @@ pub fn run(a: MalfunctionArgs) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
+/// A design error in the command line's words: the library names each setting in backticks,
+/// and the settings are this command's flags (`` `after` `` is `--after`).
+fn flag_names(e: DesignError) -> String {
+    let mut text = e.to_string();
+    for name in [
+        "seeds", "episodes", "after", "window", "remap", "set", "robot",
+    ] {
+        text = text.replace(&format!("`{name}`"), &format!("--{name}"));
+    }
+    text
+}
+
 /// Scores the run directories `dirs` and writes `malfunction.md` and its figures into `out`.
 pub fn write_report(
     dirs: &[PathBuf],
     out: &Path,
     window: usize,
 ) -> Result<PathBuf, Box<dyn std::error::Error>> {
-    let loaded = dirs
-        .iter()
-        .map(|d| report::load_run(d))
-        .collect::<Result<Vec<_>, _>>()?;
-    let prepared = report::prepare(loaded);
-    for w in &prepared.warnings {
+    let report = malfunction::report(dirs, window)?;
+    for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    let data = prepared.runs;
-    let resamples = 1000;
-    let groups = malfunction::summarize(&data, window, resamples);
-    if groups.is_empty() {
-        return Err("none of the runs had enough episodes on both sides of the failure".into());
-    }
-    let after = groups[0].malfunction.after_episode as f64;
-    let curves = report::summarize(&data, ReportConfig { window, resamples });
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    // From 500 episodes before the failure: early training would squash the scale.
-    let first = (after as usize).saturating_sub(500);
-    let crop = |b: &Band| Band {
-        mean: b.mean.get(first..).unwrap_or_default().to_vec(),
-        lo: b.lo.get(first..).unwrap_or_default().to_vec(),
-        hi: b.hi.get(first..).unwrap_or_default().to_vec(),
+    // One colour per algorithm; its healthy control is the same colour, dashed.
+    let mut algorithms: Vec<&str> = report.curves.iter().map(|c| c.algorithm.as_str()).collect();
+    algorithms.dedup();
+    let curves = |band: fn(&CurveAroundFailure) -> &Band| -> Vec<Curve<'_>> {
+        report
+            .curves
+            .iter()
+            .map(|c| Curve {
+                label: c.label.clone(),
+                x: c.x.clone(),
+                band: band(c),
+                color: algorithms
+                    .iter()
+                    .position(|a| *a == c.algorithm)
+                    .unwrap_or(0),
+                dashed: c.healthy,
+            })
+            .collect()
     };
-    let rewards: Vec<Band> = curves.iter().map(|g| crop(&g.reward)).collect();
-    let successes: Vec<Band> = curves.iter().map(|g| crop(&g.success)).collect();
+    let [reward, success] = malfunction::FIGURES;
     figure(
         out,
-        "malfunction-reward",
+        reward.stem,
         &format!("Episode reward around the malfunction at 0 ({window}-episode moving average)"),
         "episode reward (r^P + r^I, or r^g); dashed: healthy",
         None,
-        &around(&curves, &rewards, first, after),
+        &curves(|c| &c.reward),
     )?;
     figure(
         out,
-        "malfunction-success",
+        success.stem,
         &format!("Success ratio around the malfunction at 0 ({window}-episode moving average)"),
         "success ratio (training); dashed: healthy",
         Some((-0.02, 1.02)),
-        &around(&curves, &successes, first, after),
+        &curves(|c| &c.success),
     )?;
-    let md = malfunction::markdown(
-        &groups,
-        window,
-        &[
-            (
-                "Episode reward around the malfunction",
-                "malfunction-reward.svg",
-            ),
-            (
-                "Success ratio around the malfunction",
-                "malfunction-success.svg",
-            ),
-        ],
-    );
     let path = out.join("malfunction.md");
-    slicc::fsio::write_atomic(&path, md.as_bytes())
+    slicc::fsio::write_atomic(&path, report.markdown.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)
-}
-
-/// The groups' curves from episode `first` on, with x counted from the failure after episode
-/// `after`. One colour per algorithm; its healthy control is the same colour, dashed.
-fn around<'a>(
-    groups: &[report::GroupSummary],
-    bands: &'a [Band],
-    first: usize,
-    after: f64,
-) -> Vec<Curve<'a>> {
-    let base = |label: &str| label.trim_end_matches("-healthy").to_owned();
-    let mut names: Vec<String> = groups.iter().map(|g| base(&g.label)).collect();
-    names.dedup();
-    groups
-        .iter()
-        .zip(bands)
-        .map(|(g, band)| Curve {
-            label: g.label.clone(),
-            x: (1..=band.mean.len())
-                .map(|e| (first + e) as f64 - after)
-                .collect(),
-            band,
-            color: names.iter().position(|n| *n == base(&g.label)).unwrap_or(0),
-            dashed: g.label.ends_with("-healthy"),
-        })
-        .collect()
 }

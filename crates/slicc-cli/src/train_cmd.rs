@@ -1,6 +1,5 @@
 //! `slicc train`: run Algorithm 1 from a config, with progress, logs and checkpoints.
 
-use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,6 +8,7 @@ use std::time::Duration;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use slicc::experiment::{report, stats::TrailingMean};
 use slicc::train::{Run, RunConfig};
 
 use crate::CliResult;
@@ -51,47 +51,42 @@ pub struct TrainArgs {
     quiet: bool,
 }
 
-/// Rolling means over the last episodes, for the progress line.
+/// Means over the last [`WINDOW`] episodes, for the progress line.
 struct Window {
-    rewards: VecDeque<f64>,
-    successes: VecDeque<bool>,
-    size: usize,
+    reward: TrailingMean,
+    success: TrailingMean,
 }
+
+/// Episodes the progress line's means cover.
+const WINDOW: usize = 100;
 
 impl Window {
-    fn push(&mut self, reward: f64, success: bool) {
-        if self.rewards.len() == self.size {
-            self.rewards.pop_front();
-            self.successes.pop_front();
+    /// Over the episodes the run's metrics.csv already holds: none for a new run; for a
+    /// resumed one those its checkpoint covers, so its summary counts the episodes before
+    /// this process too.
+    fn new(dir: &std::path::Path) -> Self {
+        let mut w = Self {
+            reward: TrailingMean::new(WINDOW),
+            success: TrailingMean::new(WINDOW),
+        };
+        if let Ok(run) = report::load_run(dir) {
+            for (r, s) in run.reward.iter().zip(&run.success) {
+                w.reward.push(*r);
+                w.success.push(*s);
+            }
         }
-        self.rewards.push_back(reward);
-        self.successes.push_back(success);
+        w
+    }
+    fn push(&mut self, reward: f64, success: bool) {
+        self.reward.push(reward);
+        self.success.push(if success { 1.0 } else { 0.0 });
     }
     fn reward(&self) -> f64 {
-        self.rewards.iter().sum::<f64>() / self.rewards.len().max(1) as f64
+        self.reward.value()
     }
     fn success(&self) -> f64 {
-        self.successes.iter().filter(|&&s| s).count() as f64 / self.successes.len().max(1) as f64
+        self.success.value()
     }
-}
-
-/// `(reward, success)` of each row of a metrics.csv (none if it cannot be read).
-fn earlier_episodes(path: &std::path::Path) -> Vec<(f64, bool)> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let (Some(r), Some(s)) = (
-        header.iter().position(|h| *h == "reward"),
-        header.iter().position(|h| *h == "success"),
-    ) else {
-        return Vec::new();
-    };
-    lines
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some((f.get(r)?.parse().ok()?, *f.get(s)? == "1"))
-        })
-        .collect()
 }
 
 /// `--episodes`: a whole number, 1 or more, with a message that says so (`-5` included).
@@ -200,16 +195,7 @@ pub fn run(a: TrainArgs) -> CliResult {
     );
     bar.set_position(run.trainer().episode() as u64);
     bar.enable_steady_tick(Duration::from_millis(250));
-    let mut window = Window {
-        rewards: VecDeque::new(),
-        successes: VecDeque::new(),
-        size: 100,
-    };
-    // A resumed run's summary covers its episodes before this process too: the rows
-    // metrics.csv keeps (those its checkpoint covers).
-    for (reward, success) in earlier_episodes(&run.dir().join(slicc::train::run::files::METRICS)) {
-        window.push(reward, success);
-    }
+    let mut window = Window::new(run.dir());
     let learner = run.trainer().config().learner.name();
     // Off a terminal (a Slurm log, `2>log`) the bar draws nothing: say so in plain lines
     // instead, a start line and one every LOG_EVERY episodes.

@@ -15,15 +15,155 @@
 //!   would have done meanwhile.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use super::report::{Estimate, RunData, Verdict, estimate};
-use super::stats::mean;
+use thiserror::Error;
+
+use super::report::{self, Estimate, ReportConfig, RunData, Verdict, estimate};
+use super::stats::{Band, mean};
 use super::sweep::Sweep;
-use crate::env::MalfunctionConfig;
+use crate::env::{MalfunctionConfig, Robot};
 use crate::learn::LearnerKind;
 use crate::rng::{self, Stream};
 use crate::train::{ConfigFileError, RunConfig};
+
+/// The learners compared: SLiCC with RP_alpha (whose `r^P + r^I` is the centralized `r^g`),
+/// centralized Q-learning and independent DQN. RP_beta is left out: it learns to drop the
+/// object early (docs/results/paper), so it has no level to fall from.
+pub const LEARNERS: [&str; 3] = ["slicc-rp-alpha", "centralized", "independent"];
+
+/// Bootstrap resamples behind the report's intervals and verdict.
+pub const RESAMPLES: usize = 1000;
+
+/// Healthy episodes shown before the failure in the figures (earlier training would squash
+/// their scale).
+pub const SHOWN_BEFORE: usize = 500;
+
+/// What a healthy control's label adds to its algorithm's: `centralized-healthy`.
+pub const HEALTHY_SUFFIX: &str = "-healthy";
+
+/// The label of `algorithm`'s healthy control.
+pub fn healthy_label(algorithm: &str) -> String {
+    format!("{algorithm}{HEALTHY_SUFFIX}")
+}
+
+/// A run label's algorithm, and whether it is a healthy control.
+pub fn split_label(label: &str) -> (&str, bool) {
+    match label.strip_suffix(HEALTHY_SUFFIX) {
+        Some(algorithm) => (algorithm, true),
+        None => (label, false),
+    }
+}
+
+/// The experiment could not be set up as asked. Messages name the [`Design`] fields in
+/// backticks (`` `after` ``), so a front end can put its own names for them.
+#[derive(Debug, Error)]
+pub enum DesignError {
+    /// A setting is out of its range.
+    #[error("{0}")]
+    Invalid(String),
+    /// A built-in config with the overrides is not valid.
+    #[error(transparent)]
+    Config(#[from] ConfigFileError),
+}
+
+/// The experiment as a user sets it up: what breaks, when, and how it is scored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// Seeds per algorithm: 0, 1, ..., `seeds - 1` (5 or more to decide the verdict).
+    pub seeds: u64,
+    /// Training episodes per run, healthy and broken together.
+    pub episodes: usize,
+    /// Healthy episodes before the robot breaks.
+    pub after: usize,
+    /// The robot that breaks.
+    pub robot: Robot,
+    /// Chosen action to performed action, by name; empty: the turns swapped
+    /// ([`MalfunctionConfig::swapped_turns`]).
+    pub remap: Vec<(String, String)>,
+    /// Episodes of the before / drop / recovery means and of the curves.
+    pub window: usize,
+    /// `key=value` overrides of every config (`env.malfunction` is the experiment's own).
+    pub set: Vec<String>,
+}
+
+impl Default for Design {
+    /// I breaks after 1500 of 3000 episodes, its turns swapped; 5 seeds, a 100-episode window.
+    fn default() -> Self {
+        Self {
+            seeds: 5,
+            episodes: 3000,
+            after: 1500,
+            robot: Robot::Introspective,
+            remap: Vec::new(),
+            window: 100,
+            set: Vec::new(),
+        }
+    }
+}
+
+impl Design {
+    /// One remapping written `FROM=TO` (`w+1=w-1`).
+    pub fn parse_remap(text: &str) -> Result<(String, String), DesignError> {
+        let (from, to) = text.split_once('=').ok_or_else(|| {
+            DesignError::Invalid(format!("`remap` {text}: expected FROM=TO, e.g. w+1=w-1"))
+        })?;
+        Ok((from.trim().to_owned(), to.trim().to_owned()))
+    }
+
+    /// The configs of [`LEARNERS`] with the overrides, and the malfunction, after checking
+    /// that the schedule leaves a window on each side of the failure and that the remapping
+    /// names actions of the task.
+    pub fn plan(&self) -> Result<(Vec<(String, RunConfig)>, MalfunctionConfig), DesignError> {
+        let invalid = |m: String| Err(DesignError::Invalid(m));
+        if self.seeds == 0 {
+            return invalid("`seeds` must be at least 1 (5 or more to decide the verdict)".into());
+        }
+        if let Some(s) = self
+            .set
+            .iter()
+            .find(|s| s.trim_start().starts_with("env.malfunction"))
+        {
+            return invalid(format!(
+                "`set` {s}: the experiment sets env.malfunction itself; use `after`, `robot` \
+                 and `remap`"
+            ));
+        }
+        let (after, episodes, window) = (self.after, self.episodes, self.window);
+        if window == 0 || after < window || after.checked_add(window).is_none_or(|e| episodes < e) {
+            return invalid(format!(
+                "`after` {after} and `episodes` {episodes} must leave at least `window` \
+                 {window} episodes on each side of the failure (e.g. `after` 1500 `episodes` \
+                 3000 `window` 100)"
+            ));
+        }
+        let configs = super::paper::configs(&LEARNERS, &self.set)?;
+        let actions = configs[0].1.env.actions;
+        let mut broken = MalfunctionConfig::swapped_turns(self.robot, after, &actions);
+        if !self.remap.is_empty() {
+            broken.remap = self.remap.iter().cloned().collect();
+        }
+        if let Err(e) = broken.validate(&actions) {
+            return invalid(format!("`remap`: {}", e.within("env.malfunction")));
+        }
+        Ok((configs, broken))
+    }
+
+    /// The runs: [`plan`](Design::plan)'s configs broken, under `out`, and with
+    /// `controls = Some(root)` the same configs healthy under `root` ([`sweep`]).
+    pub fn sweep(&self, out: &Path, controls: Option<&Path>) -> Result<Sweep, DesignError> {
+        let (configs, broken) = self.plan()?;
+        let seeds: Vec<u64> = (0..self.seeds).collect();
+        Ok(sweep(
+            out,
+            configs,
+            &seeds,
+            self.episodes,
+            &broken,
+            controls,
+        )?)
+    }
+}
 
 /// What the malfunction did to one run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -195,7 +335,7 @@ pub fn summarize(runs: &[RunData], window: usize, resamples: usize) -> Vec<Group
         groups.entry(&r.label).or_default().push(r);
     }
     let control_of = |r: &RunData| {
-        let label = format!("{}-healthy", r.label);
+        let label = healthy_label(&r.label);
         runs.iter().find(|c| {
             c.label == label && c.config.seed == r.config.seed && c.config.env.malfunction.is_none()
         })
@@ -443,7 +583,7 @@ pub fn sweep(
     let mut healthy = Vec::new();
     let mut broken = Vec::new();
     for (name, mut c) in configs {
-        healthy.push((format!("{name}-healthy"), c.clone()));
+        healthy.push((healthy_label(&name), c.clone()));
         c.env.malfunction = malfunction.clone();
         broken.push((name, c));
     }
@@ -457,9 +597,190 @@ pub fn sweep(
     Ok(Sweep { runs })
 }
 
+/// One figure of the report: its file stem (`.svg` beside `malfunction.md`) and title.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Figure {
+    /// File name without `.svg`.
+    pub stem: &'static str,
+    /// Heading and alt text in the report.
+    pub title: &'static str,
+}
+
+/// The report's figures: reward and training success around the failure.
+pub const FIGURES: [Figure; 2] = [
+    Figure {
+        stem: "malfunction-reward",
+        title: "Episode reward around the malfunction",
+    },
+    Figure {
+        stem: "malfunction-success",
+        title: "Success ratio around the malfunction",
+    },
+];
+
+/// One group's curves around the failure, for the figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveAroundFailure {
+    /// The group's label (`centralized`, `centralized-healthy`).
+    pub label: String,
+    /// Its algorithm (the label without [`HEALTHY_SUFFIX`]): a control and its broken runs
+    /// share a colour.
+    pub algorithm: String,
+    /// A healthy control (drawn dashed).
+    pub healthy: bool,
+    /// Episodes counted from the failure (the first broken episode is 1).
+    pub x: Vec<f64>,
+    /// Smoothed episode reward with its interval.
+    pub reward: Band,
+    /// Smoothed training success with its interval.
+    pub success: Band,
+}
+
+/// The malfunction report of a set of runs: the scores, the markdown and the curves of its
+/// [`FIGURES`].
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// What loading the runs warned about (runs skipped or merged).
+    pub warnings: Vec<String>,
+    /// Per algorithm, the recovery of its broken runs.
+    pub groups: Vec<GroupRecovery>,
+    /// `malfunction.md`, referring to the figures by [`Figure::stem`]`.svg`.
+    pub markdown: String,
+    /// Every group's curves (broken and healthy), from [`SHOWN_BEFORE`] episodes before the
+    /// failure.
+    pub curves: Vec<CurveAroundFailure>,
+}
+
+/// Loads the run directories `dirs` and scores them with a `window`-episode window.
+pub fn report(dirs: &[PathBuf], window: usize) -> Result<Report, report::ReportError> {
+    let loaded = dirs
+        .iter()
+        .map(|d| report::load_run(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let prepared = report::prepare(loaded);
+    let data = prepared.runs;
+    let groups = summarize(&data, window, RESAMPLES);
+    let Some(first_group) = groups.first() else {
+        return Err(report::ReportError {
+            path: dirs
+                .first()
+                .map(|d| d.display().to_string())
+                .unwrap_or_default(),
+            message: "none of the runs had enough episodes on both sides of the failure".into(),
+        });
+    };
+    let after = first_group.malfunction.after_episode;
+    let first = after.saturating_sub(SHOWN_BEFORE);
+    let crop = |b: &Band| Band {
+        mean: b.mean.get(first..).unwrap_or_default().to_vec(),
+        lo: b.lo.get(first..).unwrap_or_default().to_vec(),
+        hi: b.hi.get(first..).unwrap_or_default().to_vec(),
+    };
+    let curves = report::summarize(
+        &data,
+        ReportConfig {
+            window,
+            resamples: RESAMPLES,
+        },
+    )
+    .iter()
+    .map(|g| {
+        let (algorithm, healthy) = split_label(&g.label);
+        let reward = crop(&g.reward);
+        CurveAroundFailure {
+            label: g.label.clone(),
+            algorithm: algorithm.to_owned(),
+            healthy,
+            x: (1..=reward.mean.len())
+                .map(|e| (first + e) as f64 - after as f64)
+                .collect(),
+            success: crop(&g.success),
+            reward,
+        }
+    })
+    .collect();
+    let figures: Vec<(&str, String)> = FIGURES
+        .iter()
+        .map(|f| (f.title, format!("{}.svg", f.stem)))
+        .collect();
+    let figures: Vec<(&str, &str)> = figures.iter().map(|(t, f)| (*t, f.as_str())).collect();
+    let markdown = markdown(&groups, window, &figures);
+    Ok(Report {
+        warnings: prepared.warnings,
+        groups,
+        markdown,
+        curves,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_design_breaks_every_learner_alike_and_names_what_is_out_of_range() {
+        let (configs, broken) = Design::default().plan().unwrap();
+        let names: Vec<&str> = configs.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, LEARNERS);
+        assert_eq!(
+            (broken.robot, broken.after_episode),
+            (Robot::Introspective, 1500)
+        );
+        assert_eq!(broken.remap.get("w+1").map(String::as_str), Some("w-1"));
+        assert_eq!(broken.remap.len(), 4, "the four turns swapped");
+
+        let remapped = Design {
+            remap: vec![Design::parse_remap(" v+1 = none").unwrap()],
+            robot: Robot::Prosocial,
+            ..Design::default()
+        };
+        let (_, broken) = remapped.plan().unwrap();
+        assert_eq!(broken.robot, Robot::Prosocial);
+        assert_eq!(
+            broken.remap.into_iter().collect::<Vec<_>>(),
+            [("v+1".into(), "none".into())]
+        );
+
+        let error = |d: Design| d.plan().unwrap_err().to_string();
+        assert!(Design::parse_remap("w+1").is_err());
+        let short = error(Design {
+            after: 50,
+            ..Design::default()
+        });
+        assert!(
+            short.contains("`after` 50") && short.contains("`window` 100"),
+            "{short}"
+        );
+        let late = error(Design {
+            after: 2950,
+            ..Design::default()
+        });
+        assert!(late.contains("`episodes` 3000"), "{late}");
+        let unknown = error(Design {
+            remap: vec![("w+3".into(), "none".into())],
+            ..Design::default()
+        });
+        assert!(unknown.contains("\"w+3\""), "{unknown}");
+        let own = error(Design {
+            set: vec!["env.malfunction.after_episode=3".into()],
+            ..Design::default()
+        });
+        assert!(own.starts_with("`set`"), "{own}");
+        assert!(
+            error(Design {
+                seeds: 0,
+                ..Design::default()
+            })
+            .contains("`seeds`")
+        );
+    }
+
+    #[test]
+    fn a_control_is_its_algorithm_with_the_healthy_suffix() {
+        assert_eq!(healthy_label("centralized"), "centralized-healthy");
+        assert_eq!(split_label("centralized-healthy"), ("centralized", true));
+        assert_eq!(split_label("slicc-rp-alpha"), ("slicc-rp-alpha", false));
+    }
 
     #[test]
     fn recovery_is_counted_from_the_failure_with_a_running_window() {

@@ -1,6 +1,8 @@
 //! The statistics of a report: trailing moving averages, means and percentile-bootstrap
 //! confidence intervals across seeds (seeded, so a report is reproducible).
 
+use std::collections::VecDeque;
+
 use crate::rng::{self, Rng64};
 
 /// `out[i]` = mean of `xs[i + 1 - w ..= i]`, with the window shortened at the start.
@@ -16,6 +18,45 @@ pub fn trailing_mean(xs: &[f64], window: usize) -> Vec<f64> {
         out.push(sum / (i + 1).min(w) as f64);
     }
     out
+}
+
+/// [`trailing_mean`] as the values arrive: after each [`push`](TrailingMean::push),
+/// [`value`](TrailingMean::value) is the last entry of `trailing_mean` over everything pushed
+/// so far, bit for bit. For a live progress line (`slicc train`).
+#[derive(Debug, Clone)]
+pub struct TrailingMean {
+    window: usize,
+    last: VecDeque<f64>,
+    sum: f64,
+}
+
+impl TrailingMean {
+    /// An empty mean over the last `window` values (at least 1).
+    pub fn new(window: usize) -> Self {
+        let window = window.max(1);
+        Self {
+            window,
+            last: VecDeque::with_capacity(window + 1),
+            sum: 0.0,
+        }
+    }
+
+    /// Adds a value, dropping the oldest once `window` are held.
+    pub fn push(&mut self, x: f64) {
+        self.sum += x;
+        self.last.push_back(x);
+        if self.last.len() > self.window {
+            self.sum -= self.last.pop_front().unwrap_or(0.0);
+        }
+    }
+
+    /// The mean of the values held (NaN before the first).
+    pub fn value(&self) -> f64 {
+        if self.last.is_empty() {
+            return f64::NAN;
+        }
+        self.sum / self.last.len() as f64
+    }
 }
 
 /// The arithmetic mean (NaN for an empty slice).
@@ -84,6 +125,23 @@ pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_running_trailing_mean_is_the_batch_one_bit_for_bit() {
+        let mut g = rng::stream(3, rng::Stream::Evaluation);
+        let xs: Vec<f64> = (0..500)
+            .map(|_| rng::uniform(&mut g, -30.0, 70.0))
+            .collect();
+        for window in [1, 7, 100, 1000] {
+            let batch = trailing_mean(&xs, window);
+            let mut running = TrailingMean::new(window);
+            assert!(running.value().is_nan());
+            for (x, want) in xs.iter().zip(&batch) {
+                running.push(*x);
+                assert_eq!(running.value().to_bits(), want.to_bits(), "window {window}");
+            }
+        }
+    }
 
     #[test]
     fn wilson_interval_matches_hand_values() {

@@ -600,6 +600,14 @@ pub fn is_complete(dir: &Path, episodes: usize) -> bool {
     })
 }
 
+/// Episodes logged in the run in `dir` so far: the rows of its metrics.csv (0 without one). A
+/// killed run may have logged episodes past its last checkpoint, which a resume drops.
+pub fn logged_episodes(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join(files::METRICS))
+        .map(|t| t.lines().count().saturating_sub(1))
+        .unwrap_or(0)
+}
+
 /// Checkpoint files of a run, newest first.
 pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
     let mut found: Vec<PathBuf> = std::fs::read_dir(dir.join(files::CHECKPOINTS))
