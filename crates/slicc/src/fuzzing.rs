@@ -1,6 +1,6 @@
-//! Entry points for the fuzz targets in `fuzz/` and their regression test: each feeds
-//! arbitrary bytes to a parser a user or a damaged disk can reach. Errors are expected; a
-//! panic is a bug.
+//! Entry points for the fuzz targets in `fuzz/` (built with the `fuzzing` feature) and their
+//! regression test: each feeds arbitrary bytes to a parser a user or a damaged disk can reach.
+//! Errors are expected; a panic is a bug.
 
 use crate::checkpoint::StateReader;
 use crate::env::{MultiAgentEnv, TransportEnv};
@@ -64,4 +64,31 @@ pub fn checkpoint_bytes(data: &[u8]) {
         &mut rng,
     );
     let _ = crate::nn::safetensors_io::from_bytes(data, "fuzz", &mut [("P", &mut p)]);
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    /// Every input kept in `fuzz/regressions/` (crashers the fuzzers found, and seeds) runs
+    /// through the entry points: each must return, never panic.
+    #[test]
+    fn fuzz_regressions_do_not_panic() {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let data = std::fs::read(&path).unwrap();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if name.starts_with("config") {
+                super::config_bytes(&data);
+            } else if name.starts_with("checkpoint") {
+                super::checkpoint_bytes(&data);
+            } else {
+                continue;
+            }
+            n += 1;
+        }
+        assert!(n > 0, "no regression inputs in {}", dir.display());
+    }
 }

@@ -55,6 +55,8 @@ pub mod error;
 pub mod experiment;
 mod fault;
 pub mod fsio;
+/// The fuzz targets' entry points (`fuzz/`); not part of the supported API.
+#[cfg(any(test, feature = "fuzzing"))]
 pub mod fuzzing;
 pub mod game;
 pub mod learn;
