@@ -31,6 +31,10 @@ pub struct BenchArgs {
     /// not the result.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=99))]
     rounds: u32,
+    /// Time each network kernel alone instead (hot caches, µs per call and ns per 16-wide
+    /// vector of work; what docs/performance.md reads to find each kernel's bound).
+    #[arg(long, conflicts_with = "peer")]
+    kernels: bool,
     /// The peer's launcher script (relative to the directory the command runs in).
     #[arg(long, value_name = "FILE", default_value = "bench/run_peer.sh")]
     peer_script: std::path::PathBuf,
@@ -64,6 +68,22 @@ pub fn run(a: BenchArgs) -> CliResult {
         hidden: learn.hidden,
         output: agents[0].action_count * agents[1].action_count,
     };
+    if a.kernels {
+        let obs = (agents[0].observation_size, agents[1].observation_size);
+        let actions = (agents[0].action_count, agents[1].action_count);
+        println!(
+            "slicc bench --kernels: batch {}, hidden {}, one thread, hot caches",
+            learn.batch_size, learn.hidden
+        );
+        let times = bench::time_kernels(learn.batch_size, learn.hidden, obs, actions, 41, 200);
+        for k in times {
+            println!(
+                "{:<44} {:>8.1} us {:>6.2} ns/{}",
+                k.name, k.micros, k.ns_per_vector, k.unit
+            );
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let rates = Rates::measure(samples, p_shape.parameter_count());
     let (m, n, k) = Rates::GEMM_SHAPE;
     println!(

@@ -8,10 +8,12 @@
 //! samples: they are for reading, never for a test's verdict.
 
 mod components;
+mod kernels;
 mod timing;
 mod training_loop;
 
 pub use components::{Component, StepTimes, time_step};
+pub use kernels::{KernelTime, time_kernels};
 pub use timing::{Rates, median_by, time};
 pub use training_loop::{LoopRate, ParallelRound, loop_rate, parallel_rounds};
 
