@@ -17,6 +17,16 @@
 //! | [`experiment`] | section V-C: sweeps over configs and seeds, reports and the paper's claims |
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
 //!
+//! Also [`bench`](mod@bench) (what a training step costs, for `slicc bench`), [`checkpoint`] (the state
+//! format a learner saves into) and [`fsio`] (atomic writes).
+//!
+//! The public items of these modules are the supported API: a learner of your own implements
+//! [`learn::Learner`] on [`learn::QNetwork`]s built by [`learn::parts::build`]; a simulator
+//! of your own implements [`env::TransportTask`] with [`env::task`]'s shared scoring (as
+//! `slicc-physics` does). The SIMD kernels, the activation buffers and the bootstrap cache are
+//! internal; the fuzz targets' entry points need the `fuzzing` feature and the crash tests'
+//! hooks the `fault-injection` feature.
+//!
 //! ## Use
 //!
 //! Train SLiCC on the paper's task (here a few episodes of a small network), then evaluate its

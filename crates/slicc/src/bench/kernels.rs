@@ -241,6 +241,9 @@ mod tests {
         assert_eq!(rows[0].name, "dense_tanh_rows 4 x (8 -> 16)");
         assert_eq!(rows[6].name, "dense_rows 4 x (16 -> 81)");
         assert_eq!(rows[7].name, "dense_row_at 4 x 9 of 81 (P's target)");
-        assert!(rows.iter().all(|r| r.micros >= 0.0 && r.ns_per_vector.is_finite()));
+        assert!(
+            rows.iter()
+                .all(|r| r.micros >= 0.0 && r.ns_per_vector.is_finite())
+        );
     }
 }

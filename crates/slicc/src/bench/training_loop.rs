@@ -22,7 +22,7 @@ pub struct LoopRate {
 }
 
 /// `kind`'s training with the defaults (centralized DQN on the global reward, as the paper
-/// trains it), from step [`WARM_UP_STEPS`] on, for `steps` environment steps, with
+/// trains it), from step `WARM_UP_STEPS` on, for `steps` environment steps, with
 /// `learn.bootstrap_cache` set to `cache`.
 pub fn loop_rate(kind: LearnerKind, steps: usize, cache: bool) -> Result<LoopRate, BenchError> {
     let mut config = RunConfig {

@@ -109,13 +109,16 @@ impl LearnConfig {
     /// A [`BootstrapCache`](super::BootstrapCache) for one network with `obs_dim` inputs:
     /// one slot per replay slot, or none when `bootstrap_cache` is off or there is no target
     /// network (then every update changes the network the values come from).
-    pub fn bootstrap_cache_for(&self, obs_dim: usize) -> super::BootstrapCache {
+    pub(crate) fn bootstrap_cache_for(
+        &self,
+        obs_dim: usize,
+    ) -> super::bootstrap_cache::BootstrapCache {
         let slots = if self.bootstrap_cache && self.target_sync > 0 {
             self.replay_capacity
         } else {
             0
         };
-        super::BootstrapCache::new(slots, self.batch_size, obs_dim)
+        super::bootstrap_cache::BootstrapCache::new(slots, self.batch_size, obs_dim)
     }
 
     /// The factor per input of `agent`'s network: `1 / observation_scale` with

@@ -1,7 +1,7 @@
 //! The learners of paper section IV-D (SLiCC, Algorithm 1) and section V (the centralized
 //! baseline, and independent learners), behind one [`Learner`] trait.
 
-pub mod bootstrap_cache;
+pub(crate) mod bootstrap_cache;
 pub mod centralized;
 pub mod config;
 pub mod experience;
@@ -14,7 +14,6 @@ pub mod replay;
 pub mod scripted;
 pub mod slicc;
 
-pub use bootstrap_cache::BootstrapCache;
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LearnConfig};
 pub use experience::Experience;

@@ -264,7 +264,7 @@ impl QNetwork {
     /// into `max`, and the argmax into `arg` when given: the bootstrap value of Algorithm 1,
     /// line 10, from the target network (the online one without). Rows whose transition was
     /// evaluated before under the same target network take the value remembered then
-    /// ([`BootstrapCache`]); the others are evaluated together.
+    /// (`BootstrapCache`); the others are evaluated together.
     pub fn next_max(
         &mut self,
         batch: &Batch,

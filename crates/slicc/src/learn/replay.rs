@@ -44,7 +44,7 @@ pub struct Batch {
     pub slots: Vec<usize>,
     /// Per row, which transition that slot held: a number no other transition stored in this
     /// buffer shares, so a value computed for a row can be recognised when the same
-    /// transition is drawn again ([`super::BootstrapCache`]); [`UNKNOWN_TRANSITION`] for a
+    /// transition is drawn again (`learn::bootstrap_cache`); [`UNKNOWN_TRANSITION`] for a
     /// row not sampled from a buffer.
     pub ids: Vec<u64>,
 }

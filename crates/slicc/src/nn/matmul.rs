@@ -24,6 +24,7 @@ impl<'a> Strided<'a> {
     }
 
     /// The transpose of a row-major matrix with `cols` columns.
+    #[cfg(test)]
     pub fn transposed(data: &'a [f32], cols: usize) -> Self {
         Self {
             data,

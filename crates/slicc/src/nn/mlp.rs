@@ -15,14 +15,15 @@
 //! `safetensors_io`).
 //!
 //! The DQN loss touches one output per minibatch row (the Q-value of the action taken), so the
-//! backward pass takes one output gradient per row ([`Mlp::backward_one_hot`]) instead of a
+//! backward pass takes one output gradient per row (`Mlp::backward_one_hot`) instead of a
 //! dense `batch x output` matrix, and a forward pass can compute only the outputs it needs
-//! ([`Mlp::output_at`]).
+//! (`Mlp::output_at`).
 
 use serde::{Deserialize, Serialize};
 
 use super::buffer::{self, AlignedVec};
 use super::kernels;
+#[cfg(test)]
 use super::matmul::{Strided, matmul};
 use crate::rng::{self, Rng64};
 
@@ -97,7 +98,7 @@ impl MlpShape {
     /// The stored ranges, ascending, of the parameters a one-hot backward pass gives a
     /// gradient when it writes the rows `w2_rows` (ascending) of `dW2`: `W1ᵀ` and `b1`, those
     /// rows (adjacent ones merged), and `b2` (pads included: their gradient is zero).
-    pub fn ranges_with_gradient<'a>(
+    pub(crate) fn ranges_with_gradient<'a>(
         &self,
         w2_rows: &'a [usize],
     ) -> impl Iterator<Item = std::ops::Range<usize>> + use<'a> {
@@ -128,7 +129,7 @@ impl MlpShape {
 
     /// The four tensors of a vector in the logical layout `[W1ᵀ | b1 | W2 | b2]` (rows of
     /// `hidden` values, no pads), as files and the GEMM reference use it.
-    pub fn logical_layers<'a>(&self, logical: &'a [f32]) -> Layers<'a> {
+    pub(crate) fn logical_layers<'a>(&self, logical: &'a [f32]) -> Layers<'a> {
         let (w1, rest) = logical.split_at(self.input * self.hidden);
         let (b1, rest) = rest.split_at(self.hidden);
         let (w2, b2) = rest.split_at(self.output * self.hidden);
@@ -159,7 +160,7 @@ impl MlpShape {
 }
 
 /// Which rows of `dW2` a reused gradient buffer holds values in
-/// ([`Mlp::backward_one_hot_reusing`]), and which minibatch rows write rather than add;
+/// (`Mlp::backward_one_hot_reusing`), and which minibatch rows write rather than add;
 /// preallocated, so keeping it up to date never allocates after the first call.
 #[derive(Debug, Clone)]
 pub struct GradRows {
@@ -189,7 +190,7 @@ impl GradRows {
 
     /// As [`GradRows::new`], but the rows of `dW2` a call does not write keep stale values
     /// (nothing zeroes them): the gradient is only valid on the rows [`GradRows::written`]
-    /// lists and the parameters outside `W2`, as [`MlpShape::ranges_with_gradient`] gives them
+    /// lists and the parameters outside `W2`, as `MlpShape::ranges_with_gradient` gives them
     /// to [`crate::nn::Adam::step_sparse`]. Saves zeroing rows and reading them back.
     pub fn sparse(outputs: usize) -> Self {
         Self {
@@ -384,7 +385,7 @@ impl Mlp {
     }
 
     /// The four tensors of a vector in the storage layout (the parameters or a gradient).
-    pub fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
+    pub(crate) fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
         let s = self.shape;
         Layers {
             w1: &flat[s.w1()],
@@ -395,7 +396,7 @@ impl Mlp {
     }
 
     /// Row `i` of a buffer of hidden activations.
-    pub fn hidden_row<'a>(&self, hidden: &'a [f32], i: usize) -> &'a [f32] {
+    pub(crate) fn hidden_row<'a>(&self, hidden: &'a [f32], i: usize) -> &'a [f32] {
         let start = i * self.shape.row_stride();
         &hidden[start..start + self.shape.hidden]
     }
@@ -403,7 +404,7 @@ impl Mlp {
     /// `hidden = tanh(x W1^T + b1)` for `x` of `batch x input`, one row of `hidden` per row
     /// of `x` (`hidden` holds [`MlpShape::hidden_len`] values). `x` is the network's input:
     /// raw observations go through [`Mlp::scaled_inputs`] first.
-    pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
+    pub(crate) fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         kernels::dense_tanh_rows(
@@ -419,7 +420,7 @@ impl Mlp {
     /// `out (batch x O) = hidden W2^T + b2`: every output, by dot products two rows and three
     /// outputs at a time (`kernels::dense_rows`; no allocation, unlike a GEMM call, and as fast
     /// at these sizes).
-    pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
+    pub(crate) fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         kernels::dense_rows(
@@ -441,8 +442,8 @@ impl Mlp {
     }
 
     /// The outputs `cols[k]` only, from one row of hidden activations, into `out[k]`: each
-    /// the same value as [`Mlp::output_at`], four sharing each load of the row.
-    pub fn outputs_at(&self, hidden_row: &[f32], cols: &[usize], out: &mut [f32]) {
+    /// the same value as `Mlp::output_at`, four sharing each load of the row.
+    pub(crate) fn outputs_at(&self, hidden_row: &[f32], cols: &[usize], out: &mut [f32]) {
         let s = self.shape;
         debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
         let l = self.layers(&self.params);
@@ -451,7 +452,7 @@ impl Mlp {
 
     /// [`Mlp::outputs_at`] for two rows of hidden activations that need the same outputs,
     /// into `out0` and `out1`: the same values, with each block of `W2` loaded once for both.
-    pub fn outputs_at_pair(
+    pub(crate) fn outputs_at_pair(
         &self,
         rows: [&[f32]; 2],
         cols: &[usize],
@@ -478,7 +479,7 @@ impl Mlp {
 
     /// One output `j` from one row of hidden activations: `b2[j] + W2[j] · h`.
     #[inline]
-    pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
+    pub(crate) fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
         let s = self.shape;
         let l = self.layers(&self.params);
         debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
@@ -490,8 +491,9 @@ impl Mlp {
     /// `grad_out[i]` at output `cols[i]` and zero elsewhere. Writes the parameter gradient into
     /// `grads` (storage layout, overwritten, pads zero). `x` and `hidden` are the inputs and
     /// activations of the forward pass. Allocates its bookkeeping; the training loop uses
-    /// [`Mlp::backward_one_hot_reusing`].
-    pub fn backward_one_hot(
+    /// `Mlp::backward_one_hot_reusing`.
+    #[cfg(test)]
+    pub(crate) fn backward_one_hot(
         &self,
         x: &[f32],
         hidden: &[f32],
@@ -506,7 +508,7 @@ impl Mlp {
         self.backward_one_hot_reusing(x, hidden, batch, cols, grad_out, grads, &mut rows);
     }
 
-    /// [`Mlp::backward_one_hot`] into a gradient buffer used step after step: the first
+    /// `Mlp::backward_one_hot` into a gradient buffer used step after step: the first
     /// minibatch row to take each output writes its row of `dW2` (the others add), and only the
     /// rows `rows` says the previous call wrote and this one does not are zeroed, not all of
     /// `dW2`; `rows` then holds this call's. The same gradient. Start from a buffer of zeros
@@ -515,7 +517,7 @@ impl Mlp {
     /// rows (332 KB) every step, and then added into them. With [`GradRows::sparse`] nothing
     /// is zeroed, and only the rows [`GradRows::written`] lists hold this call's gradient.
     #[allow(clippy::too_many_arguments)] // the forward pass's tensors, the result, its rows
-    pub fn backward_one_hot_reusing(
+    pub(crate) fn backward_one_hot_reusing(
         &self,
         x: &[f32],
         hidden: &[f32],
@@ -558,9 +560,10 @@ impl Mlp {
     }
 
     /// Backward pass for a dense output gradient `grad_out` (`batch x O`), by GEMM in the
-    /// logical layout. Same contract as [`Mlp::backward_one_hot`]; the reference that checks
+    /// logical layout. Same contract as `Mlp::backward_one_hot`; the reference that checks
     /// it. Allocates its temporaries.
-    pub fn backward_dense(
+    #[cfg(test)]
+    pub(crate) fn backward_dense(
         &self,
         x: &[f32],
         hidden: &[f32],

@@ -1,19 +1,18 @@
 //! Dense Q-networks (paper Fig. 4), written out by hand: at this size (one hidden layer of 1024
 //! units, minibatch 64) framework overhead would dominate. Training runs on the loops of
-//! [`kernels`], compiled for AVX-512, AVX2+FMA and baseline x86-64 by `multiversion` (the
-//! hottest also in AVX-512 intrinsics), and [`fma_sqrt`]. [`matmul`] wraps the `gemm` crate
+//! `kernels` (one file per operation), compiled for AVX-512, AVX2+FMA and baseline x86-64 by
+//! `multiversion`, the hottest also in AVX-512 intrinsics. `matmul` wraps the `gemm` crate
 //! for the dense reference backward pass that tests check the kernels against, and for
 //! `slicc bench`'s measured GEMM rate. This module knows nothing of robots or games.
 
 pub mod adam;
-pub mod buffer;
-pub mod fma_sqrt;
-pub mod kernels;
+pub(crate) mod buffer;
+pub(crate) mod kernels;
 pub mod loss;
-pub mod matmul;
+pub(crate) mod matmul;
 pub mod mlp;
 pub mod safetensors_io;
-pub mod tanh;
+pub(crate) mod tanh;
 
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use loss::{LossKind, loss_and_grad};

@@ -12,7 +12,9 @@
 // The coefficients are written as published (Eigen's `generic_fast_tanh_float`).
 #![allow(clippy::excessive_precision)]
 
-/// The largest absolute difference from the exact `tanh` over all finite inputs.
+/// The largest absolute difference from the exact `tanh` over all finite inputs (what the
+/// tests check).
+#[cfg_attr(not(test), expect(dead_code))]
 pub const MAX_ABS_ERROR: f32 = 5e-7;
 
 /// Beyond this, `tanh` rounds to ±1 in `f32`.

@@ -15,7 +15,7 @@
 use std::arch::x86_64::*;
 
 #[cfg(target_arch = "x86_64")]
-use super::kernels::AdamStep;
+use super::AdamStep;
 
 /// `sqrt(v)` in each lane, bit-identical to `_mm512_sqrt_ps` (and `f32::sqrt`) for every input
 /// except NaN, where both give some NaN.
@@ -62,7 +62,7 @@ pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [
     assert_eq!(grads.len(), params.len(), "a gradient per parameter");
     adam16_any::<true>(params, grads, m, v, s);
     let done = params.len() / 16 * 16;
-    super::kernels::adam_portable(
+    super::adam_portable(
         &mut params[done..],
         &grads[done..],
         &mut m[done..],
@@ -80,7 +80,7 @@ pub unsafe fn adam16(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [
 pub unsafe fn adam16_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     adam16_any::<false>(params, &[], m, v, s);
     let done = params.len() / 16 * 16;
-    super::kernels::adam_no_grad_portable(&mut params[done..], &mut m[done..], &mut v[done..], s);
+    super::adam_no_grad_portable(&mut params[done..], &mut m[done..], &mut v[done..], s);
 }
 
 /// The whole 16-value blocks of [`adam16`] (`GRAD`) or [`adam16_no_grad`], where the
@@ -225,7 +225,7 @@ mod tests {
             };
             // SAFETY: the CPU has AVX-512F and the slices have one length.
             unsafe { adam16(&mut p, &g, &mut m, &mut v, s) };
-            super::super::kernels::adam_portable(&mut p2, &g, &mut m2, &mut v2, s);
+            super::super::adam_portable(&mut p2, &g, &mut m2, &mut v2, s);
         }
         for i in 0..n {
             assert_eq!(p[i].to_bits(), p2[i].to_bits(), "parameter {i}");
