@@ -23,6 +23,13 @@ pub enum GameError {
         /// Which payoff table.
         which: &'static str,
     },
+    /// The Lemke-Howson path did not end (it always does in exact arithmetic; rounding could
+    /// make it wander).
+    #[error("no Nash equilibrium found within {pivots} pivots")]
+    NoEquilibrium {
+        /// Pivots tried.
+        pivots: usize,
+    },
     /// A matrix's values do not fill its shape, or two tables disagree on an action count.
     #[error("{which} has {len} values, expected {expected}")]
     Shape {
