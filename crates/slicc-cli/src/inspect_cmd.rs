@@ -117,6 +117,41 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "joint_action": [joint.0, joint.1],
                 "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
+            Decision::Nash {
+                q_p,
+                q_i,
+                row,
+                col,
+                joint,
+            } => json!({
+                "learner": "nash_dqn",
+                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
+                "q_i": q_i.chunks(n).collect::<Vec<_>>(),
+                "strategy_p": row,
+                "strategy_i": col,
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
+            Decision::BiLevel {
+                q_p,
+                q_i,
+                responses,
+                joint,
+            } => json!({
+                "learner": "bi_dqn",
+                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
+                "q_i": q_i.chunks(n).collect::<Vec<_>>(),
+                "responses": responses,
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
+            Decision::Vdn { q_p, q_i, joint } => json!({
+                "learner": "vdn",
+                "q_p": q_p,
+                "q_i": q_i,
+                "joint_action": [joint.0, joint.1],
+                "action_names": (0..n).map(name).collect::<Vec<_>>(),
+            }),
             Decision::Scripted { joint } => json!({
                 "learner": "scripted",
                 "joint_action": [joint.0, joint.1],
@@ -191,6 +226,71 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "played: (a^P, a^I) = ({}, {})",
                 name(joint.0),
                 name(joint.1)
+            );
+        }
+        Decision::Nash {
+            q_p,
+            q_i,
+            row,
+            col,
+            joint,
+        } => {
+            println!("\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)");
+            print!("{}", table(q_p, n, n, &name, *joint));
+            println!("\nQ^I(o^I, a^P, a^I)");
+            print!("{}", table(q_i, n, n, &name, *joint));
+            let mix = |p: &[f64]| {
+                p.iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v > 0.0)
+                    .map(|(k, v)| format!("{} {v:.3}", name(k)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            println!(
+                "\nNash equilibrium: P plays {}; I plays {}",
+                mix(row),
+                mix(col)
+            );
+            println!(
+                "played: (a^P, a^I) = ({}, {})  (each robot's most probable action)",
+                name(joint.0),
+                name(joint.1)
+            );
+        }
+        Decision::BiLevel {
+            q_p,
+            q_i,
+            responses,
+            joint,
+        } => {
+            println!("\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)");
+            print!("{}", table(q_p, n, n, &name, *joint));
+            println!("\nQ^I(o^I, a^P, a^I)");
+            print!("{}", table(q_i, n, n, &name, *joint));
+            let br: Vec<String> = responses
+                .iter()
+                .enumerate()
+                .map(|(u, r)| format!("{} -> {}", name(u), name(*r)))
+                .collect();
+            println!(
+                "\nI's best response to each of P's actions: {}",
+                br.join(", ")
+            );
+            println!(
+                "played: (a^P, a^I) = ({}, {})  (P's action whose response pays it most)",
+                name(joint.0),
+                name(joint.1)
+            );
+        }
+        Decision::Vdn { q_p, q_i, joint } => {
+            println!("\nQ^P(o^P, a^P)  {}", vector(q_p, &name, joint.0));
+            println!("Q^I(o^I, a^I)  {}", vector(q_i, &name, joint.1));
+            println!(
+                "played: (a^P, a^I) = ({}, {})  (Q_tot = Q^P + Q^I = {:.4})",
+                name(joint.0),
+                name(joint.1),
+                q_p[joint.0] + q_i[joint.1]
             );
         }
         Decision::Scripted { joint } => println!(

@@ -3,8 +3,8 @@
 
 use slicc::env::{MatrixGame, MultiAgentEnv, TransportConfig, TransportEnv};
 use slicc::learn::{
-    Batch, Centralized, FollowerSource, Independent, LearnConfig, Learner, LearnerKind, Slicc,
-    build,
+    Batch, BiDqn, Centralized, FollowerSource, Independent, LearnConfig, Learner, LearnerKind,
+    NashDqn, Slicc, Vdn, build,
 };
 use slicc::nn::Mlp;
 use slicc::train::EpisodeRunner;
@@ -235,6 +235,70 @@ fn independent_learners_each_find_their_own_best_action() {
     assert_eq!((ap, ai), (1, 0));
 }
 
+/// Leader `A = [[2, 4], [1, 3]]`, follower `B = [[1, 0], [0, 1]]`: row 0 dominates for P, so
+/// the only Nash equilibrium is (0, 0) with payoffs (2, 1); a leader that commits to row 1 is
+/// answered with column 1 and gets 3, the Stackelberg outcome (1, 1).
+fn commitment_game() -> MatrixGame {
+    MatrixGame::new(2, 2, vec![2.0, 4.0, 1.0, 3.0], vec![1.0, 0.0, 0.0, 1.0])
+}
+
+#[test]
+fn nash_dqn_reaches_the_nash_equilibrium_of_a_general_sum_game() {
+    let mut game = commitment_game();
+    let mut l = NashDqn::new(&matrix_config(), game.agents(), 4);
+    train_on(&mut game, &mut l, 800);
+    let (e, q_p, q_i) = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
+    assert_eq!(e.pure, Some((0, 0)), "Q^P {q_p:?} Q^I {q_i:?}");
+    // Both tables are learnt, each over the joint action.
+    for (q, a) in q_p.iter().zip([2.0, 4.0, 1.0, 3.0]) {
+        assert!((q - a).abs() < 0.15, "Q^P {q_p:?}");
+    }
+    for (q, b) in q_i.iter().zip([1.0, 0.0, 0.0, 1.0]) {
+        assert!((q - b).abs() < 0.15, "Q^I {q_i:?}");
+    }
+    // Its targets bootstrap from the equilibrium's values at the next observation (here the
+    // same state; no target network in this config): ℓ^k = r^k + γ v^k, the reward alone on
+    // a terminal row.
+    let mut batch = Batch::new(4, [2, 1]);
+    batch.len = 4;
+    batch.rewards = [vec![2.0, 4.0, 1.0, 3.0], vec![1.0, 0.0, 0.0, 1.0]];
+    batch.terminated = vec![false, true, false, false];
+    batch.next_obs = [vec![1.0; 8], vec![1.0; 4]];
+    l.compute_targets(&batch).unwrap();
+    let gamma = matrix_config().gamma as f32;
+    let (v_p, v_i) = (e.value_p as f32, e.value_i as f32);
+    assert_eq!(
+        l.targets().0[..4],
+        [2.0 + gamma * v_p, 4.0, 1.0 + gamma * v_p, 3.0 + gamma * v_p]
+    );
+    assert_eq!(
+        l.targets().1[..4],
+        [1.0 + gamma * v_i, 0.0, gamma * v_i, 1.0 + gamma * v_i]
+    );
+}
+
+#[test]
+fn bi_dqn_reaches_the_stackelberg_outcome_where_it_differs_from_nash() {
+    let mut game = commitment_game();
+    let mut l = BiDqn::new(&matrix_config(), game.agents(), 4);
+    train_on(&mut game, &mut l, 800);
+    let (joint, responses, q_p, q_i) = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
+    assert_eq!(responses, [0, 1], "Q^I {q_i:?}");
+    assert_eq!(joint, (1, 1), "Q^P {q_p:?}");
+}
+
+#[test]
+fn vdn_finds_the_optimum_of_a_team_game_that_its_sum_represents() {
+    // r^g = c[a^P] + b[a^I]: the sum of one term per robot, which VDN represents exactly.
+    let (c, b) = ([0.2, 0.9, 0.1], [0.5, 0.0, 0.7]);
+    let team: Vec<f64> = (0..9).map(|k| c[k / 3] + b[k % 3]).collect();
+    let mut game = MatrixGame::new(3, 3, team.clone(), team);
+    let mut l = Vdn::new(&matrix_config(), game.agents(), 6);
+    train_on(&mut game, &mut l, 1000);
+    let joint = l.explain([&[1.0, 1.0], &[1.0]]).unwrap().joint();
+    assert_eq!(joint, (1, 2));
+}
+
 fn transport_run(kind: LearnerKind, seed: u64) -> Vec<Vec<f32>> {
     let config = LearnConfig {
         hidden: 32,
@@ -266,7 +330,7 @@ fn transport_run_with(
 fn transport_env(kind: LearnerKind, seed: u64) -> TransportEnv {
     let mut env_config = TransportConfig::default();
     env_config.episode.max_steps = 20;
-    if kind == LearnerKind::Centralized {
+    if kind.learns_team_reward() {
         env_config.reward = slicc::env::RewardPrototype::Global;
     }
     TransportEnv::new(env_config, seed).unwrap()
@@ -312,6 +376,7 @@ fn remembered_bootstrap_values_give_the_same_weights_as_recomputed_ones() {
         (LearnerKind::Slicc, FollowerSource::Target),
         (LearnerKind::Centralized, FollowerSource::Online),
         (LearnerKind::Independent, FollowerSource::Online),
+        (LearnerKind::Vdn, FollowerSource::Online),
     ] {
         let on = LearnConfig {
             follower_source,
@@ -347,11 +412,7 @@ fn a_policy_average_leaves_training_as_it_was_and_is_what_the_learner_saves() {
                 .collect(),
         )
     };
-    for kind in [
-        LearnerKind::Slicc,
-        LearnerKind::Centralized,
-        LearnerKind::Independent,
-    ] {
+    for kind in LearnerKind::ALL {
         let plain = LearnConfig {
             policy_average: 0.0,
             ..stale_config()
@@ -375,11 +436,7 @@ fn a_policy_average_leaves_training_as_it_was_and_is_what_the_learner_saves() {
 
 #[test]
 fn seeded_runs_give_bit_identical_weights() {
-    for kind in [
-        LearnerKind::Slicc,
-        LearnerKind::Centralized,
-        LearnerKind::Independent,
-    ] {
+    for kind in LearnerKind::ALL {
         let a = transport_run(kind, 11);
         let b = transport_run(kind, 11);
         let bits =
@@ -395,11 +452,7 @@ fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
     // checkpoint replaces both; none may be taken for the loaded ones.
     use slicc::checkpoint::{StateReader, StateWriter};
     let config = stale_config();
-    for kind in [
-        LearnerKind::Slicc,
-        LearnerKind::Centralized,
-        LearnerKind::Independent,
-    ] {
+    for kind in LearnerKind::ALL {
         let agents = transport_env(kind, 0).agents().to_vec();
         let mut source = build(kind, &config, &agents, 5);
         train_episodes(source.as_mut(), kind, 5, 6);
@@ -408,8 +461,12 @@ fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
         let state = StateReader::from_bytes(&w.to_bytes(), "checkpoint").unwrap();
         let mut warm = build(kind, &config, &agents, 9);
         train_episodes(warm.as_mut(), kind, 9, 6);
-        assert!(
+        // Nash-DQN's and Bi-DQN's targets solve a game over two networks' whole tables, so
+        // they keep no per-network cache.
+        let caches = !matches!(kind, LearnerKind::NashDqn | LearnerKind::BiDqn);
+        assert_eq!(
             slicc::learn::QNetwork::cache_hits_of(warm.q_networks()).0 > 0,
+            caches,
             "{kind:?}: the warm cache is used"
         );
         let mut fresh = build(kind, &config, &agents, 9);

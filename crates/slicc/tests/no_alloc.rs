@@ -35,18 +35,14 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn training_episodes_allocate_nothing_after_warm_up() {
-    for learner in [
-        LearnerKind::Slicc,
-        LearnerKind::Centralized,
-        LearnerKind::Independent,
-    ] {
+    for learner in LearnerKind::ALL {
         let mut config = RunConfig {
             learner,
             ..RunConfig::default()
         };
         config.learn.hidden = 256; // the paper's layout, smaller for test time
         config.learn.replay_capacity = 5000;
-        if learner == LearnerKind::Centralized {
+        if learner.learns_team_reward() {
             config.env.reward = RewardPrototype::Global;
         }
         let mut t = Trainer::new(config).unwrap();

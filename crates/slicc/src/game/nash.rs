@@ -422,7 +422,10 @@ mod tests {
             // Payoffs as the solver reads them (f32, as Q-values are).
             let f32_exact = |v: f64| v as f32 as f64;
             let a: Vec<f64> = (0..m * n).map(|_| f32_exact(draw(&mut g))).collect();
-            let b: Vec<f64> = a.iter().map(|v| f32_exact(-v + 0.3 * draw(&mut g))).collect();
+            let b: Vec<f64> = a
+                .iter()
+                .map(|v| f32_exact(-v + 0.3 * draw(&mut g)))
+                .collect();
             let e = solve(&a, &b, m, n);
             assert_equilibrium(&a, &b, m, n, &e);
             if e.pure.is_none() {

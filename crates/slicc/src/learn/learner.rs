@@ -23,6 +23,12 @@ pub enum LearnerKind {
     Centralized,
     /// Independent DQN: each robot learns its own Q over its own actions.
     Independent,
+    /// GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium per step.
+    NashDqn,
+    /// Bi-DQN: Bi-level Actor-Critic's leader-follower structure with Q-learning.
+    BiDqn,
+    /// VDN: the team value as the sum of the robots' own, on the global reward.
+    Vdn,
 }
 
 impl LearnerKind {
@@ -32,7 +38,26 @@ impl LearnerKind {
             Self::Slicc => "slicc",
             Self::Centralized => "centralized",
             Self::Independent => "independent",
+            Self::NashDqn => "nash_dqn",
+            Self::BiDqn => "bi_dqn",
+            Self::Vdn => "vdn",
         }
+    }
+
+    /// Every learner, in the order reports list them.
+    pub const ALL: [LearnerKind; 6] = [
+        Self::Slicc,
+        Self::Centralized,
+        Self::Independent,
+        Self::NashDqn,
+        Self::BiDqn,
+        Self::Vdn,
+    ];
+
+    /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
+    /// robot's own.
+    pub fn learns_team_reward(self) -> bool {
+        matches!(self, Self::Centralized | Self::Vdn)
     }
 }
 
@@ -90,6 +115,39 @@ pub enum Decision {
         /// `(a^P, a^I)`.
         joint: (usize, usize),
     },
+    /// A Nash equilibrium of the joint-action tables (`learn::NashDqn`).
+    Nash {
+        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        q_p: Vec<f32>,
+        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
+        q_i: Vec<f32>,
+        /// P's equilibrium strategy.
+        row: Vec<f64>,
+        /// I's equilibrium strategy.
+        col: Vec<f64>,
+        /// `(a^P, a^I)`: each robot's most probable action.
+        joint: (usize, usize),
+    },
+    /// The leader-follower choice of `learn::BiDqn`.
+    BiLevel {
+        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        q_p: Vec<f32>,
+        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
+        q_i: Vec<f32>,
+        /// I's best response to each of P's actions.
+        responses: Vec<usize>,
+        /// `(a^P, BR(a^P))`.
+        joint: (usize, usize),
+    },
+    /// Each robot's greedy action on its own term of VDN's sum (`learn::Vdn`).
+    Vdn {
+        /// `Q^P(o^P, u^P)`.
+        q_p: Vec<f32>,
+        /// `Q^I(o^I, u^I)`.
+        q_i: Vec<f32>,
+        /// `(a^P, a^I)`.
+        joint: (usize, usize),
+    },
     /// The scripted reference controller's actions (`learn::Scripted`).
     Scripted {
         /// `(a^P, a^I)`.
@@ -104,6 +162,9 @@ impl Decision {
             Self::Slicc { decision, .. } => decision.joint(),
             Self::Centralized { joint, .. }
             | Self::Independent { joint, .. }
+            | Self::Nash { joint, .. }
+            | Self::BiLevel { joint, .. }
+            | Self::Vdn { joint, .. }
             | Self::Scripted { joint } => *joint,
         }
     }

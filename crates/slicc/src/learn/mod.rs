@@ -1,29 +1,37 @@
 //! The learners of paper section IV-D (SLiCC, Algorithm 1) and section V (the centralized
-//! baseline, and independent learners), behind one [`Learner`] trait.
+//! baseline, and independent learners), and the baselines a comparison needs besides: the
+//! game-theoretic GT-RL / Nash-DQN, the leader-follower Bi-DQN and value-decomposing VDN, all
+//! behind one [`Learner`] trait.
 
+pub mod bi_dqn;
 pub(crate) mod bootstrap_cache;
 pub mod centralized;
 pub mod config;
 pub mod experience;
 pub mod independent;
 pub mod learner;
+pub mod nash_dqn;
 pub mod one_way;
 pub mod parts;
 pub mod qnet;
 pub mod replay;
 pub mod scripted;
 pub mod slicc;
+pub mod vdn;
 
+pub use bi_dqn::BiDqn;
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LearnConfig};
 pub use experience::Experience;
 pub use independent::Independent;
 pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+pub use nash_dqn::NashDqn;
 pub use parts::{Parts, PartsMut};
 pub use qnet::QNetwork;
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use scripted::Scripted;
 pub use slicc::Slicc;
+pub use vdn::Vdn;
 
 use crate::env::AgentSpec;
 
@@ -38,5 +46,8 @@ pub fn build(
         LearnerKind::Slicc => Box::new(Slicc::new(config, agents, seed)),
         LearnerKind::Centralized => Box::new(Centralized::new(config, agents, seed)),
         LearnerKind::Independent => Box::new(Independent::new(config, agents, seed)),
+        LearnerKind::NashDqn => Box::new(NashDqn::new(config, agents, seed)),
+        LearnerKind::BiDqn => Box::new(BiDqn::new(config, agents, seed)),
+        LearnerKind::Vdn => Box::new(Vdn::new(config, agents, seed)),
     }
 }

@@ -318,6 +318,30 @@ impl QNetwork {
         result
     }
 
+    /// Every output of the bootstrap network (the target network; the online one without)
+    /// for each row of `next_obs`: `batch x outputs`, row-major. Not cached: for learners whose
+    /// bootstrap value needs a row's whole table (a Nash or a leader-follower solve over two
+    /// networks' outputs).
+    pub fn next_values(&mut self, next_obs: &[f32], batch: usize) -> &[f32] {
+        let o = self.online.shape().output;
+        let net = self.target.as_ref().unwrap_or(&self.online);
+        let x = net.scaled_inputs(next_obs, &mut self.scaled);
+        net.forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
+        &self.next_out[..batch * o]
+    }
+
+    /// The online network's `Q(o_i, cols[i])` for each row `i` of `obs`, into `out` (VDN's
+    /// other term of the team value).
+    pub fn online_values_at(&mut self, obs: &[f32], batch: usize, cols: &[usize], out: &mut [f32]) {
+        let o = self.online.shape().output;
+        let x = self.online.scaled_inputs(obs, &mut self.scaled);
+        self.online
+            .forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
+        for (i, (v, &c)) in out.iter_mut().zip(cols).enumerate().take(batch) {
+            *v = self.next_out[i * o + c];
+        }
+    }
+
     /// `(hits, lookups)` of this network's bootstrap cache: how many minibatch rows took a
     /// remembered value, of how many.
     pub fn cache_hits(&self) -> (u64, u64) {

@@ -335,22 +335,24 @@ impl RunConfig {
         }
         check::at_least("keep_checkpoints", self.output.keep_checkpoints, 1)
             .map_err(|e| e.within("output"))?;
-        if self.learner == LearnerKind::Centralized && self.env.reward != RewardPrototype::Global {
+        let team = self.learner.learns_team_reward();
+        if team && self.env.reward != RewardPrototype::Global {
             return Err(ConfigError::Inconsistent {
                 field: "env.reward".into(),
                 reason: format!(
-                    "the centralized learner learns the global reward r^g, but env.reward = \"{}\"; \
+                    "the {} learner learns the global reward r^g, but env.reward = \"{}\"; \
                      set env.reward = \"global\"",
+                    self.learner.name(),
                     self.env.reward.name()
                 ),
             });
         }
-        if self.learner != LearnerKind::Centralized && self.env.reward == RewardPrototype::Global {
+        if !team && self.env.reward == RewardPrototype::Global {
             return Err(ConfigError::Inconsistent {
                 field: "env.reward".into(),
                 reason: format!(
                     "env.reward = \"global\" gives both agents r^g, meant for the centralized \
-                     learner; {} learns per-agent rewards: use \"rp_alpha\" or \"rp_beta\"",
+                     and vdn learners; {} learns per-agent rewards: use \"rp_alpha\" or \"rp_beta\"",
                     self.learner.name()
                 ),
             });

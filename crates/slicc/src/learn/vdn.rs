@@ -1,0 +1,158 @@
+//! VDN, value decomposition (Sunehag et al., AAMAS 2018): the team's value is the sum of the
+//! robots' own, each over its own action and observation, learnt from the team reward `r^g`
+//! (`env.reward = "global"`):
+//!
+//! ```text
+//! Q_tot(o, a) = Q^P(o^P, a^P) + Q^I(o^I, a^I)
+//! ℓ = r^g + γ (max_u Q^P(o^P', u) + max_u Q^I(o^I', u))     (the max of a sum of separate terms)
+//! loss(ℓ - Q_tot(o, a))
+//! ```
+//!
+//! The loss's gradient for each network is that of `loss((ℓ - Q^other) - Q^k)` with the other
+//! network's value held at its current one, so each network takes its own step
+//! (`QNetwork::fit`) on that target; with `learn.grad_clip` each network's gradient is clipped
+//! on its own, not the pair's together. Each robot acts greedily on its own `Q^k`, so
+//! execution needs no message at all.
+
+use super::config::LearnConfig;
+use super::experience::Experience;
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::parts::{self, NetworkSpec, Parts, PartsMut};
+use super::qnet::{QNetwork, td_targets};
+use super::replay::Batch;
+use crate::env::AgentSpec;
+use crate::game::argmax;
+
+/// The VDN learner.
+#[derive(Debug, Clone)]
+pub struct Vdn {
+    config: LearnConfig,
+    /// `[Q^P, Q^I]`, each over its robot's own actions.
+    nets: [QNetwork; 2],
+    actions: [usize; 2],
+    experience: Experience,
+    next_max: [Vec<f32>; 2],
+    next_total: Vec<f32>,
+    targets: Vec<f32>,
+    /// `Q^k(o^k, a^k)` of the online networks before the update.
+    taken: [Vec<f32>; 2],
+    /// `ℓ - Q^other(o, a^other)`, each network's own target.
+    own_targets: Vec<f32>,
+}
+
+impl Vdn {
+    /// A new learner for agents `[P, I]`, all randomness from `seed`.
+    pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
+        let actions = [agents[0].action_count, agents[1].action_count];
+        let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
+        let (nets, experience) = parts::build(config, agents, seed, specs);
+        let b = config.batch_size;
+        Self {
+            config: config.clone(),
+            nets,
+            actions,
+            experience,
+            next_max: [vec![0.0; b], vec![0.0; b]],
+            next_total: vec![0.0; b],
+            targets: vec![0.0; b],
+            taken: [vec![0.0; b], vec![0.0; b]],
+            own_targets: vec![0.0; b],
+        }
+    }
+
+    /// The team target `ℓ` of every row of `batch`; read it with [`Vdn::targets`].
+    pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
+        for (k, net) in self.nets.iter_mut().enumerate() {
+            net.next_max(batch, k, &mut self.next_max[k], None)?; // max_u Q^k(o^k', u)
+        }
+        for (t, (p, i)) in self
+            .next_total
+            .iter_mut()
+            .zip(self.next_max[0].iter().zip(&self.next_max[1]))
+        {
+            *t = p + i;
+        }
+        // r^g is every agent's reward under env.reward = "global".
+        let (r, done, gamma) = (
+            &batch.rewards[0],
+            &batch.terminated,
+            self.config.gamma as f32,
+        );
+        td_targets(r, done, &self.next_total, gamma, &mut self.targets);
+        Ok(())
+    }
+
+    /// The team targets `ℓ` of the last [`Vdn::compute_targets`].
+    pub fn targets(&self) -> &[f32] {
+        &self.targets
+    }
+}
+
+impl Learner for Vdn {
+    fn kind(&self) -> LearnerKind {
+        LearnerKind::Vdn
+    }
+
+    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+        let mut joint = [0; 2];
+        for k in 0..2 {
+            let name = self.nets[k].name();
+            let greedy = argmax(self.nets[k].q_values(obs[k]), name)
+                .map_err(|e| LearnError::from_game(name, e))?;
+            joint[k] = explore(
+                &mut self.experience.explore_rng,
+                epsilon,
+                self.actions[k],
+                greedy,
+            );
+        }
+        Ok(joint)
+    }
+
+    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+        let mut q = [Vec::new(), Vec::new()];
+        let mut joint = [0; 2];
+        for k in 0..2 {
+            let name = self.nets[k].name();
+            q[k] = self.nets[k].q_values(obs[k]).to_vec();
+            joint[k] = argmax(&q[k], name).map_err(|e| LearnError::from_game(name, e))?;
+        }
+        let [q_p, q_i] = q;
+        Ok(Decision::Vdn {
+            q_p,
+            q_i,
+            joint: (joint[0], joint[1]),
+        })
+    }
+
+    fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+        self.compute_targets(batch)?;
+        let bsz = batch.len;
+        for (k, net) in self.nets.iter_mut().enumerate() {
+            net.online_values_at(&batch.obs[k], bsz, &batch.actions[k], &mut self.taken[k]);
+        }
+        let mut stats = LearnStats::default();
+        for k in 0..2 {
+            // Network k's target: ℓ minus the other's current Q at its action.
+            let other = &self.taken[1 - k];
+            for (t, (l, q)) in self
+                .own_targets
+                .iter_mut()
+                .zip(self.targets.iter().zip(other))
+            {
+                *t = l - q;
+            }
+            let (obs, a) = (&batch.obs[k], &batch.actions[k]);
+            stats.losses[k] = Some(self.nets[k].fit(obs, bsz, a, &self.own_targets)?);
+        }
+        Ok(stats)
+    }
+
+    fn parts(&self) -> Parts<'_> {
+        Parts::of(&self.nets, &self.experience)
+    }
+
+    fn parts_mut(&mut self) -> PartsMut<'_> {
+        PartsMut::of(&mut self.nets, &mut self.experience)
+    }
+}
