@@ -107,11 +107,7 @@ pub fn run(a: BenchArgs) -> CliResult {
         "whole training loop (one thread)", "env steps/s", "no cache", "rows cached"
     );
     let (mut slicc_rate, mut slicc_uncached) = (0.0, 0.0);
-    for kind in [
-        LearnerKind::Slicc,
-        LearnerKind::Centralized,
-        LearnerKind::Independent,
-    ] {
+    for kind in LearnerKind::ALL {
         let cached = bench::loop_rate(kind, steps, true)?;
         let uncached = bench::loop_rate(kind, steps, false)?.steps_per_s;
         if kind == LearnerKind::Slicc {

@@ -40,10 +40,21 @@ enum Experiment {
     /// bytes sent each way per loss rate, and checks that a perfect link gives exactly the
     /// joint policy's evaluation.
     Communication(crate::communication_cmd::CommunicationArgs),
+    /// Every learner on one-state games where the rule that picks a joint action decides the
+    /// outcome (climbing, penalty, stag hunt, and a game whose Stackelberg outcome is no Nash
+    /// equilibrium), over many seeds: the share of seeds ending at an optimum, at a Nash
+    /// equilibrium and at the Stackelberg outcome. Takes seconds.
+    Matrix(crate::matrix_cmd::MatrixArgs),
 }
 
 #[derive(Debug, Args)]
 struct PaperArgs {
+    /// The algorithms to run, comma-separated [default: the paper's four: slicc-rp-alpha,
+    /// slicc-rp-beta, centralized, independent]; also nash-dqn, bi-dqn, vdn (the baselines of
+    /// configs/baselines/). The report covers every run under --out, so a second call with
+    /// other algorithms adds them to the same report.
+    #[arg(long, value_delimiter = ',')]
+    learners: Vec<String>,
     /// Seeds per algorithm (0, 1, ..., N-1).
     #[arg(long, default_value_t = 5)]
     seeds: u64,
@@ -113,12 +124,21 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
         Experiment::Paper(p) => p,
         Experiment::Malfunction(m) => return crate::malfunction_cmd::run(m),
         Experiment::Communication(c) => return crate::communication_cmd::run(c),
+        Experiment::Matrix(m) => return crate::matrix_cmd::run(m),
     };
-    let sweep = slicc::experiment::paper::sweep(&p.out, p.seeds, p.episodes, &p.set)?;
+    let names: Vec<&str> = if p.learners.is_empty() {
+        slicc::experiment::paper::ALGORITHMS
+            .iter()
+            .map(|(n, _)| *n)
+            .collect()
+    } else {
+        p.learners.iter().map(|n| n.trim()).collect()
+    };
+    let sweep = slicc::experiment::paper::sweep_of(&p.out, &names, p.seeds, p.episodes, &p.set)?;
     let what = format!(
         "{} runs ({} algorithms x {} seeds, {} episodes each)",
         sweep.runs.len(),
-        slicc::experiment::paper::ALGORITHMS.len(),
+        names.len(),
         p.seeds,
         p.episodes,
     );

@@ -8,6 +8,7 @@ mod eval_cmd;
 mod experiment_cmd;
 mod inspect_cmd;
 mod malfunction_cmd;
+mod matrix_cmd;
 mod plots;
 mod render_cmd;
 mod report_cmd;

@@ -477,3 +477,36 @@ fn sweeps_listing_a_seed_or_a_config_twice_are_refused() {
     assert!(!dir.join("out").exists(), "nothing was run");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
+    let dir = scratch("matrix");
+    let out = ok(
+        &[
+            "experiment",
+            "matrix",
+            "--seeds",
+            "2",
+            "--episodes",
+            "60",
+            "--learners",
+            "slicc,bi_dqn",
+            "--out",
+            "m",
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert!(
+        out.contains("## commitment") && out.contains("| bi_dqn |"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(dir.join("m/matrix.csv")).unwrap();
+    // 5 games x 2 learners x 2 seeds, and the header.
+    assert_eq!(csv.lines().count(), 21, "{csv}");
+    assert!(dir.join("m/matrix.md").exists());
+    let bad = slicc(&["experiment", "matrix", "--learners", "qmix"], &dir);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("nash_dqn"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

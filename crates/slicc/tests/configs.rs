@@ -80,6 +80,21 @@ fn paper_configs_are_the_defaults_with_their_learner_and_reward() {
             LearnerKind::Independent,
             RewardPrototype::RpAlpha,
         ),
+        (
+            "configs/baselines/nash-dqn.toml",
+            LearnerKind::NashDqn,
+            RewardPrototype::RpAlpha,
+        ),
+        (
+            "configs/baselines/bi-dqn.toml",
+            LearnerKind::BiDqn,
+            RewardPrototype::RpAlpha,
+        ),
+        (
+            "configs/baselines/vdn.toml",
+            LearnerKind::Vdn,
+            RewardPrototype::Global,
+        ),
     ];
     for (file, learner, reward) in cases {
         let c = RunConfig::load(&root().join(file), &[]).unwrap();

@@ -7,6 +7,7 @@ use std::hint::black_box;
 use super::BenchError;
 use super::timing::{Rates, time};
 use crate::env::{self, MultiAgentEnv, Simulator, TransportConfig, TransportEnv};
+use crate::game::NashSolver;
 use crate::learn::{Batch, LearnConfig, Learner, QNetwork, ReplayBuffer, Slicc, Transition};
 use crate::nn::MlpShape;
 use crate::rng::{self, Stream};
@@ -40,7 +41,7 @@ pub struct StepTimes {
 /// each the median of `samples` samples: the environment step (and the physics simulator's,
 /// when it is installed), a replay insert and sample, SLiCC's action (eqs. 5-7) and targets
 /// (eqs. 10-12) without the bootstrap cache (the work the floor counts), each network's update,
-/// the whole step, and the centralized learner's update.
+/// the whole step, the centralized learner's update, and Nash-DQN's game solve.
 pub fn time_step(
     learn: &LearnConfig,
     env_config: &TransportConfig,
@@ -196,6 +197,32 @@ pub fn time_step(
         black_box(c.fit(&batch.obs[0], b, &cols, &targets).ok());
     });
     push(name("centralized", &p_shape), t_c, Some(f_p));
+
+    // Nash-DQN solves one bimatrix game per minibatch row in its targets and one per action:
+    // with a pure equilibrium (a scan of the tables) and without (Lemke-Howson).
+    let mut solver = NashSolver::new(n_p, n_i);
+    let mut g = rng::stream(3, Stream::Evaluation);
+    let random: Vec<f32> = (0..2 * n_p * n_i)
+        .map(|_| rng::uniform(&mut g, -1.0, 1.0) as f32)
+        .collect();
+    // A zero-sum game of random payoffs rarely has a pure equilibrium.
+    let (a, b): (Vec<f32>, Vec<f32>) = (
+        random[..n_p * n_i].to_vec(),
+        random[..n_p * n_i].iter().map(|v| -v).collect(),
+    );
+    let team = random[n_p * n_i..].to_vec();
+    let t_pure = time(samples, || {
+        black_box(solver.solve(&team, &team).ok());
+    });
+    push(format!("Nash solve {n_p}x{n_i}, pure"), t_pure, None);
+    let t_mixed = time(samples, || {
+        black_box(solver.solve(&a, &b).ok());
+    });
+    push(
+        format!("Nash solve {n_p}x{n_i}, Lemke-Howson"),
+        t_mixed,
+        None,
+    );
     Ok(StepTimes {
         components: rows,
         step_floor,
@@ -229,6 +256,8 @@ mod tests {
                 "I update (4-16-9)",
                 "full SLiCC step (sum of its parts)",
                 "centralized update (8-16-81)",
+                "Nash solve 9x9, pure",
+                "Nash solve 9x9, Lemke-Howson",
             ]
         );
         // The whole step's floor is the sum of its parts' floors.

@@ -21,8 +21,8 @@ pub struct LoopRate {
     pub cached: f64,
 }
 
-/// `kind`'s training with the defaults (centralized DQN on the global reward, as the paper
-/// trains it), from step `WARM_UP_STEPS` on, for `steps` environment steps, with
+/// `kind`'s training with the defaults (centralized DQN and VDN on the global reward, as they
+/// learn), from step `WARM_UP_STEPS` on, for `steps` environment steps, with
 /// `learn.bootstrap_cache` set to `cache`.
 pub fn loop_rate(kind: LearnerKind, steps: usize, cache: bool) -> Result<LoopRate, BenchError> {
     let mut config = RunConfig {
@@ -31,7 +31,7 @@ pub fn loop_rate(kind: LearnerKind, steps: usize, cache: bool) -> Result<LoopRat
         ..RunConfig::default()
     };
     config.learn.bootstrap_cache = cache;
-    if kind == LearnerKind::Centralized {
+    if kind.learns_team_reward() {
         config.env.reward = RewardPrototype::Global;
     }
     let mut trainer = Trainer::new(config)?;

@@ -5,6 +5,7 @@
 
 pub mod communication;
 pub mod malfunction;
+pub mod matrix;
 pub mod paper;
 pub mod report;
 pub mod stats;

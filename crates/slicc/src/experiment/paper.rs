@@ -29,14 +29,51 @@ pub const ALGORITHMS: [(&str, &str); 4] = [
     ),
 ];
 
-/// The configs of the algorithms named in `names` (in [`ALGORITHMS`]' order), each with the
-/// `KEY=VALUE` overrides of `sets` applied.
+/// The baselines beyond the paper's, run with the same grid when asked for
+/// (`slicc experiment paper --learners ...`): GT-RL / Nash-DQN, Bi-DQN and VDN
+/// (`configs/baselines/*.toml`).
+pub const BASELINES: [(&str, &str); 3] = [
+    (
+        "nash-dqn",
+        include_str!("../../../../configs/baselines/nash-dqn.toml"),
+    ),
+    (
+        "bi-dqn",
+        include_str!("../../../../configs/baselines/bi-dqn.toml"),
+    ),
+    (
+        "vdn",
+        include_str!("../../../../configs/baselines/vdn.toml"),
+    ),
+];
+
+/// Every algorithm that can be named: [`ALGORITHMS`], then [`BASELINES`].
+pub fn all_algorithms() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
+    ALGORITHMS.iter().chain(BASELINES.iter())
+}
+
+/// The configs of the algorithms named in `names` (in the order of [`all_algorithms`]), each
+/// with the `KEY=VALUE` overrides of `sets` applied. An unknown name is an error that lists
+/// the known ones.
 pub fn configs(
     names: &[&str],
     sets: &[String],
 ) -> Result<Vec<(String, RunConfig)>, ConfigFileError> {
+    if let Some(bad) = names
+        .iter()
+        .find(|n| all_algorithms().all(|(a, _)| a != *n))
+    {
+        let known: Vec<&str> = all_algorithms().map(|(n, _)| *n).collect();
+        return Err(ConfigFileError::Sweep {
+            source_name: "learners".into(),
+            message: format!(
+                "`{bad}` is not an algorithm: known are {}",
+                known.join(", ")
+            ),
+        });
+    }
     let mut out = Vec::new();
-    for (name, text) in ALGORITHMS.iter().filter(|(n, _)| names.contains(n)) {
+    for (name, text) in all_algorithms().filter(|(n, _)| names.contains(n)) {
         let c = RunConfig::from_toml_with(text, &format!("built-in {name}.toml"), sets)?;
         out.push(((*name).to_owned(), c));
     }
@@ -52,8 +89,19 @@ pub fn sweep(
     sets: &[String],
 ) -> Result<Sweep, ConfigFileError> {
     let names: Vec<&str> = ALGORITHMS.iter().map(|(n, _)| *n).collect();
+    sweep_of(out, &names, seeds, episodes, sets)
+}
+
+/// [`sweep`] of the algorithms named in `names` (of [`all_algorithms`]).
+pub fn sweep_of(
+    out: &Path,
+    names: &[&str],
+    seeds: u64,
+    episodes: usize,
+    sets: &[String],
+) -> Result<Sweep, ConfigFileError> {
     let seeds: Vec<u64> = (0..seeds).collect();
-    Sweep::grid(out, configs(&names, sets)?, &seeds, Some(episodes))
+    Sweep::grid(out, configs(names, sets)?, &seeds, Some(episodes))
 }
 
 #[cfg(test)]
@@ -69,6 +117,10 @@ mod tests {
             } else {
                 root.join(format!("configs/paper/{name}.toml"))
             };
+            assert_eq!(std::fs::read_to_string(file).unwrap(), text, "{name}");
+        }
+        for (name, text) in BASELINES {
+            let file = root.join(format!("configs/baselines/{name}.toml"));
             assert_eq!(std::fs::read_to_string(file).unwrap(), text, "{name}");
         }
         let s = sweep(Path::new("out"), 2, 7, &["learn.hidden=64".into()]).unwrap();
