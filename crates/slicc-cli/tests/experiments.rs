@@ -510,3 +510,19 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
     assert!(!bad.status.success() && err.contains("nash_dqn"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn the_paper_experiment_names_an_unknown_algorithm_and_lists_the_known_ones() {
+    let dir = scratch("paper-learners");
+    let out = slicc(
+        &["experiment", "paper", "--learners", "vdn,qmix", "--out", "p"],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("`qmix`") && err.contains("nash-dqn"),
+        "{err}"
+    );
+    assert!(!dir.join("p").exists(), "nothing is started");
+    std::fs::remove_dir_all(dir).unwrap();
+}
