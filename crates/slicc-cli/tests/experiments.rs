@@ -515,7 +515,14 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
 fn the_paper_experiment_names_an_unknown_algorithm_and_lists_the_known_ones() {
     let dir = scratch("paper-learners");
     let out = slicc(
-        &["experiment", "paper", "--learners", "vdn,qmix", "--out", "p"],
+        &[
+            "experiment",
+            "paper",
+            "--learners",
+            "vdn,qmix",
+            "--out",
+            "p",
+        ],
         &dir,
     );
     let err = String::from_utf8_lossy(&out.stderr);
