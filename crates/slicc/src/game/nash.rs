@@ -197,6 +197,11 @@ impl NashSolver {
         }
     }
 
+    /// The equilibrium of the last [`NashSolver::solve`].
+    pub fn last(&self) -> &Equilibrium {
+        &self.equilibrium
+    }
+
     /// The equilibrium of the game `a` (P's payoffs), `b` (I's), both row-major `m x n`, by
     /// the module's selection rule.
     pub fn solve(&mut self, a: &[f32], b: &[f32]) -> Result<&Equilibrium, GameError> {

@@ -14,32 +14,24 @@
 //! action, the bi-level choice both in acting and in the targets. Adapted to DQN: the
 //! follower's actor is the argmax of its own Q (as in Bi-AC's tabular form, bi-level
 //! Q-learning), both are deep Q-networks with replay and target networks, and ties go to the
-//! lowest index. Unlike SLiCC, the follower's choice depends on the leader's action, so
+//! lowest index. The learner is [`JointTables`] with this rule. Unlike SLiCC, the follower's choice depends on the leader's action, so
 //! executing it needs a message each way (I's responses to P, P's action to I).
 
-use super::config::LearnConfig;
-use super::experience::{Experience, joint_columns};
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
-use super::parts::{self, NetworkSpec, Parts, PartsMut};
-use super::qnet::{QNetwork, td_targets};
-use super::replay::Batch;
-use crate::env::AgentSpec;
+use super::joint_tables::{JointRule, JointTables, RuleChoice};
+use super::learner::{Decision, LearnError, Learner, LearnerKind};
 use crate::game::{GameError, argmax};
 
 /// The Bi-DQN learner.
+pub type BiDqn = JointTables<BiLevelRule>;
+
+/// The leader-follower choice: I's best response to each of P's actions, P's action whose
+/// response pays it most; the values are both tables at that pair.
 #[derive(Debug, Clone)]
-pub struct BiDqn {
-    config: LearnConfig,
+pub struct BiLevelRule {
     n_p: usize,
     n_i: usize,
-    /// `[Q^P, Q^I]`, both over the joint action.
-    nets: [QNetwork; 2],
-    experience: Experience,
-    /// `BR(u^P)` for each leader action, at the observation being decided.
+    /// `BR(u^P)` for each leader action, of the last choice.
     responses: Vec<usize>,
-    next_value: [Vec<f32>; 2],
-    targets: [Vec<f32>; 2],
-    joint_cols: Vec<usize>,
 }
 
 /// The bi-level choice on one pair of tables (row-major `n_P x n_I`): the follower's response
@@ -73,26 +65,43 @@ pub fn bilevel_choice(
     Ok((leader, responses[leader]))
 }
 
-impl BiDqn {
-    /// A new learner for agents `[P, I]`, all randomness from `seed`.
-    pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
-        let specs = [NetworkSpec::joint("P", 0), NetworkSpec::joint("I", 1)];
-        let (nets, experience) = parts::build(config, agents, seed, specs);
-        let b = config.batch_size;
+impl JointRule for BiLevelRule {
+    const KIND: LearnerKind = LearnerKind::BiDqn;
+
+    fn new(n_p: usize, n_i: usize) -> Self {
         Self {
-            config: config.clone(),
             n_p,
             n_i,
-            nets,
-            experience,
             responses: vec![0; n_p],
-            next_value: [vec![0.0; b], vec![0.0; b]],
-            targets: [vec![0.0; b], vec![0.0; b]],
-            joint_cols: vec![0; b],
         }
     }
 
+    fn choose(&mut self, q_p: &[f32], q_i: &[f32]) -> Result<RuleChoice, GameError> {
+        let (a, br) = bilevel_choice(q_p, q_i, self.n_p, self.n_i, &mut self.responses)?;
+        let j = a * self.n_i + br;
+        Ok(RuleChoice {
+            joint: (a, br),
+            values: [q_p[j], q_i[j]], // Q^k(o, a^P, BR(a^P))
+        })
+    }
+
+    fn follower(&self, leader: usize, _choice: &RuleChoice) -> usize {
+        // I responds to P's action as played, explored or not.
+        self.responses[leader]
+    }
+
+    fn explain(&mut self, q_p: Vec<f32>, q_i: Vec<f32>) -> Result<Decision, GameError> {
+        let joint = bilevel_choice(&q_p, &q_i, self.n_p, self.n_i, &mut self.responses)?;
+        Ok(Decision::BiLevel {
+            responses: self.responses.clone(),
+            joint,
+            q_p,
+            q_i,
+        })
+    }
+}
+
+impl BiDqn {
     /// The bi-level decision at one observation pair: `(joint action, the follower's response
     /// to each leader action, Q^P, Q^I)`.
     #[allow(clippy::type_complexity)]
@@ -100,88 +109,15 @@ impl BiDqn {
         &mut self,
         obs: [&[f32]; 2],
     ) -> Result<((usize, usize), Vec<usize>, Vec<f32>, Vec<f32>), LearnError> {
-        let [p, i] = &mut self.nets;
-        let (q_p, q_i) = (p.q_values(obs[0]), i.q_values(obs[1]));
-        let joint = bilevel_choice(q_p, q_i, self.n_p, self.n_i, &mut self.responses)
-            .map_err(|e| LearnError::from_game("P", e))?;
-        Ok((joint, self.responses.clone(), q_p.to_vec(), q_i.to_vec()))
-    }
-
-    /// The targets `ℓ^P`, `ℓ^I` of every row of `batch`; read them with [`BiDqn::targets`].
-    pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
-        let (bsz, gamma) = (batch.len, self.config.gamma as f32);
-        let (n_p, n_i) = (self.n_p, self.n_i);
-        let [p, i] = &mut self.nets;
-        let q_p = p.next_values(&batch.next_obs[0], bsz);
-        let q_i = i.next_values(&batch.next_obs[1], bsz);
-        let table = n_p * n_i;
-        for r in 0..bsz {
-            let rows = r * table..(r + 1) * table;
-            let (qp, qi) = (&q_p[rows.clone()], &q_i[rows]);
-            let (a, br) = bilevel_choice(qp, qi, n_p, n_i, &mut self.responses)
-                .map_err(|e| LearnError::from_game("P", e))?;
-            self.next_value[0][r] = qp[a * n_i + br]; // Q^P(o^P', a^P', BR'(a^P'))
-            self.next_value[1][r] = qi[a * n_i + br]; // Q^I(o^I', a^P', BR'(a^P'))
+        match self.explain(obs)? {
+            Decision::BiLevel {
+                q_p,
+                q_i,
+                responses,
+                joint,
+            } => Ok((joint, responses, q_p, q_i)),
+            _ => unreachable!("a BiDqn explains with Decision::BiLevel"),
         }
-        for k in 0..2 {
-            let (r, done) = (&batch.rewards[k], &batch.terminated);
-            td_targets(r, done, &self.next_value[k], gamma, &mut self.targets[k]);
-        }
-        Ok(())
-    }
-
-    /// The targets `(ℓ^P, ℓ^I)` of the last [`BiDqn::compute_targets`].
-    pub fn targets(&self) -> (&[f32], &[f32]) {
-        (&self.targets[0], &self.targets[1])
-    }
-}
-
-impl Learner for BiDqn {
-    fn kind(&self) -> LearnerKind {
-        LearnerKind::BiDqn
-    }
-
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
-        let [p, i] = &mut self.nets;
-        let (q_p, q_i) = (p.q_values(obs[0]), i.q_values(obs[1]));
-        let (leader, _) = bilevel_choice(q_p, q_i, self.n_p, self.n_i, &mut self.responses)
-            .map_err(|e| LearnError::from_game("P", e))?;
-        let rng = &mut self.experience.explore_rng;
-        let a_p = explore(rng, epsilon, self.n_p, leader);
-        // The follower responds to the leader's action as played (explored or not), then
-        // explores on its own.
-        let a_i = explore(rng, epsilon, self.n_i, self.responses[a_p]);
-        Ok([a_p, a_i])
-    }
-
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let (joint, responses, q_p, q_i) = self.decide(obs)?;
-        Ok(Decision::BiLevel {
-            q_p,
-            q_i,
-            responses,
-            joint,
-        })
-    }
-
-    fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
-        self.compute_targets(batch)?;
-        let (bsz, a) = (batch.len, &batch.actions);
-        joint_columns(&a[0], &a[1], self.n_i, &mut self.joint_cols);
-        let mut stats = LearnStats::default();
-        for (k, net) in self.nets.iter_mut().enumerate() {
-            let loss = net.fit(&batch.obs[k], bsz, &self.joint_cols, &self.targets[k])?;
-            stats.losses[k] = Some(loss);
-        }
-        Ok(stats)
-    }
-
-    fn parts(&self) -> Parts<'_> {
-        Parts::of(&self.nets, &self.experience)
-    }
-
-    fn parts_mut(&mut self) -> PartsMut<'_> {
-        PartsMut::of(&mut self.nets, &mut self.experience)
     }
 }
 

@@ -3,19 +3,17 @@
 
 use super::config::LearnConfig;
 use super::experience::Experience;
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
-use crate::game::argmax;
 
 /// Two independent learners sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]
 pub struct Independent {
     config: LearnConfig,
     nets: [QNetwork; 2],
-    actions: [usize; 2],
     experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
@@ -24,14 +22,12 @@ pub struct Independent {
 impl Independent {
     /// A new pair of learners.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let actions = [agents[0].action_count, agents[1].action_count];
         let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
         let (nets, experience) = parts::build(config, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
             nets,
-            actions,
             experience,
             next_max: vec![0.0; b],
             targets: vec![0.0; b],
@@ -40,14 +36,7 @@ impl Independent {
 
     /// Each agent's Q-values and greedy action.
     pub fn decide(&mut self, obs: [&[f32]; 2]) -> Result<[(usize, Vec<f32>); 2], LearnError> {
-        let mut out: [(usize, Vec<f32>); 2] = Default::default();
-        for k in 0..2 {
-            let name = self.nets[k].name();
-            let q = self.nets[k].q_values(obs[k]).to_vec();
-            let a = argmax(&q, name).map_err(|e| LearnError::from_game(name, e))?;
-            out[k] = (a, q);
-        }
-        Ok(out)
+        parts::own_decisions(&mut self.nets, obs)
     }
 
     /// Each robot's own DQN step: `ℓ^k = r^k + γ max_u Q^k(o^k', u)`, then a gradient step.
@@ -72,19 +61,8 @@ impl Learner for Independent {
     }
 
     fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
-        let mut joint = [0; 2];
-        for k in 0..2 {
-            let name = self.nets[k].name();
-            let q = self.nets[k].q_values(obs[k]);
-            let greedy = argmax(q, name).map_err(|e| LearnError::from_game(name, e))?;
-            joint[k] = explore(
-                &mut self.experience.explore_rng,
-                epsilon,
-                self.actions[k],
-                greedy,
-            );
-        }
-        Ok(joint)
+        let rng = &mut self.experience.explore_rng;
+        parts::own_actions(&mut self.nets, obs, epsilon, rng)
     }
 
     fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {

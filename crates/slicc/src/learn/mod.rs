@@ -9,6 +9,7 @@ pub mod centralized;
 pub mod config;
 pub mod experience;
 pub mod independent;
+pub mod joint_tables;
 pub mod learner;
 pub mod nash_dqn;
 pub mod one_way;

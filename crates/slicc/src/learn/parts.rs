@@ -5,9 +5,11 @@
 
 use super::config::LearnConfig;
 use super::experience::Experience;
+use super::learner::{LearnError, explore};
 use super::qnet::QNetwork;
 use crate::env::AgentSpec;
-use crate::rng::{self, Stream};
+use crate::game::argmax;
+use crate::rng::{self, Rng64, Stream};
 
 /// A learner's Q-networks, in the order of [`super::Learner::networks`], and its experience;
 /// a learner that does not learn (`learn::Scripted`) has neither.
@@ -126,4 +128,40 @@ pub fn build<const N: usize>(
         seed,
     );
     (networks, experience)
+}
+
+/// Each robot's greedy action on its own network (`nets[k]` at `obs[k]`), as the learners
+/// whose robots decide alone act (independent DQN, VDN), each exploring with probability
+/// `epsilon` (P's draw first).
+pub fn own_actions(
+    nets: &mut [QNetwork; 2],
+    obs: [&[f32]; 2],
+    epsilon: f64,
+    rng: &mut Rng64,
+) -> Result<[usize; 2], LearnError> {
+    let mut joint = [0; 2];
+    for (k, net) in nets.iter_mut().enumerate() {
+        let name = net.name();
+        let q = net.q_values(obs[k]);
+        let count = q.len();
+        let greedy = argmax(q, name).map_err(|e| LearnError::from_game(name, e))?;
+        joint[k] = explore(rng, epsilon, count, greedy);
+    }
+    Ok(joint)
+}
+
+/// [`own_actions`] without exploring, with the Q-values behind each: `[(a^P, Q^P), (a^I,
+/// Q^I)]`.
+pub fn own_decisions(
+    nets: &mut [QNetwork; 2],
+    obs: [&[f32]; 2],
+) -> Result<[(usize, Vec<f32>); 2], LearnError> {
+    let mut out: [(usize, Vec<f32>); 2] = Default::default();
+    for (k, net) in nets.iter_mut().enumerate() {
+        let name = net.name();
+        let q = net.q_values(obs[k]).to_vec();
+        let a = argmax(&q, name).map_err(|e| LearnError::from_game(name, e))?;
+        out[k] = (a, q);
+    }
+    Ok(out)
 }

@@ -16,12 +16,11 @@
 
 use super::config::LearnConfig;
 use super::experience::Experience;
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
-use crate::game::argmax;
 
 /// The VDN learner.
 #[derive(Debug, Clone)]
@@ -29,7 +28,6 @@ pub struct Vdn {
     config: LearnConfig,
     /// `[Q^P, Q^I]`, each over its robot's own actions.
     nets: [QNetwork; 2],
-    actions: [usize; 2],
     experience: Experience,
     next_max: [Vec<f32>; 2],
     next_total: Vec<f32>,
@@ -43,14 +41,12 @@ pub struct Vdn {
 impl Vdn {
     /// A new learner for agents `[P, I]`, all randomness from `seed`.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let actions = [agents[0].action_count, agents[1].action_count];
         let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
         let (nets, experience) = parts::build(config, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
             nets,
-            actions,
             experience,
             next_max: [vec![0.0; b], vec![0.0; b]],
             next_total: vec![0.0; b],
@@ -94,34 +90,16 @@ impl Learner for Vdn {
     }
 
     fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
-        let mut joint = [0; 2];
-        for k in 0..2 {
-            let name = self.nets[k].name();
-            let greedy = argmax(self.nets[k].q_values(obs[k]), name)
-                .map_err(|e| LearnError::from_game(name, e))?;
-            joint[k] = explore(
-                &mut self.experience.explore_rng,
-                epsilon,
-                self.actions[k],
-                greedy,
-            );
-        }
-        Ok(joint)
+        let rng = &mut self.experience.explore_rng;
+        parts::own_actions(&mut self.nets, obs, epsilon, rng) // each robot on its own term
     }
 
     fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let mut q = [Vec::new(), Vec::new()];
-        let mut joint = [0; 2];
-        for k in 0..2 {
-            let name = self.nets[k].name();
-            q[k] = self.nets[k].q_values(obs[k]).to_vec();
-            joint[k] = argmax(&q[k], name).map_err(|e| LearnError::from_game(name, e))?;
-        }
-        let [q_p, q_i] = q;
+        let [(a_p, q_p), (a_i, q_i)] = parts::own_decisions(&mut self.nets, obs)?;
         Ok(Decision::Vdn {
             q_p,
             q_i,
-            joint: (joint[0], joint[1]),
+            joint: (a_p, a_i),
         })
     }
 
