@@ -72,6 +72,8 @@ impl SuiteGame {
             .filter(|&k| total[k] == best)
             .map(|k| (k / n_i, k % n_i))
             .collect();
+        // The leader-follower choice written out again on the true payoffs, on purpose: the
+        // answer key does not share code with the learner it grades (`learn::bi_dqn`).
         let response = |u: usize| {
             let row = &self.reward_i[u * n_i..(u + 1) * n_i];
             (0..n_i).fold(0, |b, j| if row[j] > row[b] { j } else { b })
@@ -188,8 +190,11 @@ pub fn train_one(
         let epsilon = config.epsilon_decay.powi(e as i32).max(config.epsilon_min);
         runner.run(&mut env, learner.as_mut(), epsilon, true, |_, _, _| {})?;
     }
-    let decision = learner.explain([&[1.0, 1.0], &[1.0]])?;
-    Ok(decision.joint())
+    let sizes = [0, 1].map(|k| env.agents()[k].observation_size);
+    let (mut o_p, mut o_i) = (vec![0.0; sizes[0]], vec![0.0; sizes[1]]);
+    env.observe(0, &mut o_p);
+    env.observe(1, &mut o_i);
+    Ok(learner.explain([&o_p, &o_i])?.joint())
 }
 
 /// One learner's results on one game.

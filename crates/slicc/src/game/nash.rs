@@ -217,7 +217,8 @@ impl NashSolver {
                     expected: m * n,
                 });
             }
-            if let Some(index) = values.iter().position(|v| v.is_nan()) {
+            // An infinite payoff would make the shift, and so the tableaux, NaN.
+            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
                 return Err(GameError::NotANumber { which, index });
             }
         }
@@ -301,14 +302,16 @@ impl NashSolver {
         // y_j in I's; the label that leaves enters the other tableau, until `dropped` leaves.
         let mut in_rows = dropped < m;
         let mut entering = dropped;
-        for _ in 0..MAX_PIVOTS {
+        for pivots in 0..MAX_PIVOTS {
             let tableau = if in_rows {
                 &mut self.row_tableau
             } else {
                 &mut self.col_tableau
             };
+            // No positive entry in the entering column cannot happen with payoffs shifted to
+            // at least 1; rounding is the only way there.
             let Some(left) = tableau.pivot(entering) else {
-                break;
+                return Err(GameError::NoEquilibrium { pivots });
             };
             if left == dropped {
                 self.row_tableau.strategy(0..m, &mut self.equilibrium.row);

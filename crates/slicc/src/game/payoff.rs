@@ -10,7 +10,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum GameError {
     /// A payoff is NaN.
-    #[error("{which} has a NaN payoff at index {index}: the Q-network has diverged")]
+    #[error(
+        "{which} has a NaN (or, for a Nash solve, infinite) payoff at index {index}: the Q-network has diverged"
+    )]
     NotANumber {
         /// Which payoff table (`"Q^P"`, `"Q^I"`).
         which: &'static str,
@@ -24,8 +26,8 @@ pub enum GameError {
         which: &'static str,
     },
     /// The Lemke-Howson path did not end (it always does in exact arithmetic; rounding could
-    /// make it wander).
-    #[error("no Nash equilibrium found within {pivots} pivots")]
+    /// make it wander or stall).
+    #[error("the Lemke-Howson path found no Nash equilibrium (stopped after {pivots} pivots)")]
     NoEquilibrium {
         /// Pivots tried.
         pivots: usize,

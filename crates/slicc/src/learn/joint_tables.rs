@@ -64,7 +64,13 @@ impl<R: JointRule> JointTables<R> {
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
         let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
         let specs = [NetworkSpec::joint("P", 0), NetworkSpec::joint("I", 1)];
-        let (nets, experience) = parts::build(config, agents, seed, specs);
+        // A row's bootstrap value depends on both networks' whole tables, which a
+        // per-network cache cannot hold: `learn.bootstrap_cache` does not apply.
+        let uncached = LearnConfig {
+            bootstrap_cache: false,
+            ..config.clone()
+        };
+        let (nets, experience) = parts::build(&uncached, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
