@@ -544,6 +544,12 @@ impl QNetwork {
         Ok(loss)
     }
 
+    /// `Q(o_i, a_i)` of the last [`QNetwork::fit`]'s rows, as the online network gave them
+    /// before that step.
+    pub fn fitted_values(&self) -> &[f32] {
+        &self.q
+    }
+
     /// Saves online, target and policy weights, Adam's moments and step count, and the update count.
     /// Vectors are saved in the logical layout (without the storage pads), so a checkpoint
     /// does not depend on how memory is laid out.

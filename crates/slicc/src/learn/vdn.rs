@@ -32,8 +32,8 @@ pub struct Vdn {
     next_max: [Vec<f32>; 2],
     next_total: Vec<f32>,
     targets: Vec<f32>,
-    /// `Q^k(o^k, a^k)` of the online networks before the update.
-    taken: [Vec<f32>; 2],
+    /// `Q^P(o^P, a^P)` of the online network before the update.
+    taken_p: Vec<f32>,
     /// `ℓ - Q^other(o, a^other)`, each network's own target.
     own_targets: Vec<f32>,
 }
@@ -51,7 +51,7 @@ impl Vdn {
             next_max: [vec![0.0; b], vec![0.0; b]],
             next_total: vec![0.0; b],
             targets: vec![0.0; b],
-            taken: [vec![0.0; b], vec![0.0; b]],
+            taken_p: vec![0.0; b],
             own_targets: vec![0.0; b],
         }
     }
@@ -105,25 +105,23 @@ impl Learner for Vdn {
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         self.compute_targets(batch)?;
-        let bsz = batch.len;
-        for (k, net) in self.nets.iter_mut().enumerate() {
-            net.online_values_at(&batch.obs[k], bsz, &batch.actions[k], &mut self.taken[k]);
-        }
-        let mut stats = LearnStats::default();
-        for k in 0..2 {
-            // Network k's target: ℓ minus the other's current Q at its action.
-            let other = &self.taken[1 - k];
-            for (t, (l, q)) in self
-                .own_targets
-                .iter_mut()
-                .zip(self.targets.iter().zip(other))
-            {
+        let (bsz, obs, a) = (batch.len, &batch.obs, &batch.actions);
+        let [p, i] = &mut self.nets;
+        // Each network's target is ℓ minus the other's current Q at its action. P's comes
+        // first; I's is what I's own fit evaluates before its step.
+        p.online_values_at(&obs[0], bsz, &a[0], &mut self.taken_p);
+        let minus = |other: &[f32], out: &mut [f32]| {
+            for (t, (l, q)) in out.iter_mut().zip(self.targets.iter().zip(other)) {
                 *t = l - q;
             }
-            let (obs, a) = (&batch.obs[k], &batch.actions[k]);
-            stats.losses[k] = Some(self.nets[k].fit(obs, bsz, a, &self.own_targets)?);
-        }
-        Ok(stats)
+        };
+        minus(&self.taken_p, &mut self.own_targets);
+        let loss_i = i.fit(&obs[1], bsz, &a[1], &self.own_targets)?;
+        minus(i.fitted_values(), &mut self.own_targets);
+        let loss_p = p.fit(&obs[0], bsz, &a[0], &self.own_targets)?;
+        Ok(LearnStats {
+            losses: [Some(loss_p), Some(loss_i)],
+        })
     }
 
     fn parts(&self) -> Parts<'_> {
