@@ -154,7 +154,8 @@ impl<R: JointRule> Learner for JointTables<R> {
     }
 
     fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let (_, q_p, q_i) = self.tables(obs)?;
+        let [p, i] = &mut self.nets;
+        let (q_p, q_i) = (p.q_values(obs[0]).to_vec(), i.q_values(obs[1]).to_vec());
         self.rule
             .explain(q_p, q_i)
             .map_err(|e| LearnError::from_game("P", e))
