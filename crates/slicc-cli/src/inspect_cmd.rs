@@ -92,7 +92,7 @@ pub fn run(a: InspectArgs) -> CliResult {
     }
     let decision = learner.explain([&wrapped, &wrapped[4..]])?;
     if a.json {
-        let v = match &decision {
+        let mut v = match &decision {
             Decision::Slicc { q_p, q_i, decision } => json!({
                 "learner": "slicc",
                 "q_p": q_p.chunks(n).collect::<Vec<_>>(),
@@ -101,63 +101,49 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "best_response": decision.best_response,
                 "leader_action": decision.leader,
                 "gap": decision.gap,
-                "joint_action": [decision.leader, decision.best_response],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
-            Decision::Centralized { q, joint } => json!({
+            Decision::Centralized { q, .. } => json!({
                 "learner": "centralized",
                 "q": q.chunks(n).collect::<Vec<_>>(),
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
-            Decision::Independent { q_p, q_i, joint } => json!({
+            Decision::Independent { q_p, q_i, .. } => json!({
                 "learner": "independent",
                 "q_p": q_p,
                 "q_i": q_i,
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
             Decision::Nash {
-                q_p,
-                q_i,
-                row,
-                col,
-                joint,
+                q_p, q_i, row, col, ..
             } => json!({
                 "learner": "nash_dqn",
                 "q_p": q_p.chunks(n).collect::<Vec<_>>(),
                 "q_i": q_i.chunks(n).collect::<Vec<_>>(),
                 "strategy_p": row,
                 "strategy_i": col,
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
             Decision::BiLevel {
                 q_p,
                 q_i,
                 responses,
-                joint,
+                ..
             } => json!({
                 "learner": "bi_dqn",
                 "q_p": q_p.chunks(n).collect::<Vec<_>>(),
                 "q_i": q_i.chunks(n).collect::<Vec<_>>(),
                 "responses": responses,
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
-            Decision::Vdn { q_p, q_i, joint } => json!({
+            Decision::Vdn { q_p, q_i, .. } => json!({
                 "learner": "vdn",
                 "q_p": q_p,
                 "q_i": q_i,
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
-            Decision::Scripted { joint } => json!({
+            Decision::Scripted { .. } => json!({
                 "learner": "scripted",
-                "joint_action": [joint.0, joint.1],
-                "action_names": (0..n).map(name).collect::<Vec<_>>(),
             }),
         };
+        // What every learner's decision has: the joint action played and the actions' names.
+        let joint = decision.joint();
+        v["joint_action"] = json!([joint.0, joint.1]);
+        v["action_names"] = json!((0..n).map(name).collect::<Vec<_>>());
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
@@ -174,7 +160,19 @@ pub fn run(a: InspectArgs) -> CliResult {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    match &decision {
+    // Each learner's tables and reasoning; then the joint action played, with why.
+    let joint_tables = |q_p: &[f32], q_i: &[f32], joint: (usize, usize)| {
+        println!("\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)");
+        print!("{}", table(q_p, n, n, &name, joint));
+        println!("\nQ^I(o^I, a^P, a^I)");
+        print!("{}", table(q_i, n, n, &name, joint));
+    };
+    let own_vectors = |q_p: &[f32], q_i: &[f32], joint: (usize, usize)| {
+        println!("\nQ^P(o^P, a^P)  {}", vector(q_p, &name, joint.0));
+        println!("Q^I(o^I, a^I)  {}", vector(q_i, &name, joint.1));
+    };
+    let joint = decision.joint();
+    let why = match &decision {
         Decision::Slicc {
             q_p,
             q_i,
@@ -204,29 +202,16 @@ pub fn run(a: InspectArgs) -> CliResult {
                 q_p[d.leader * n + d.best_response],
                 d.gap
             );
-            println!(
-                "played: (a^P, a^I) = ({}, {})",
-                name(d.leader),
-                name(d.best_response)
-            );
+            String::new()
         }
         Decision::Centralized { q, joint } => {
             println!("\nQ(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = joint argmax)");
             print!("{}", table(q, n, n, &name, *joint));
-            println!(
-                "played: (a^P, a^I) = ({}, {})",
-                name(joint.0),
-                name(joint.1)
-            );
+            String::new()
         }
         Decision::Independent { q_p, q_i, joint } => {
-            println!("\nQ^P(o^P, a^P)  {}", vector(q_p, &name, joint.0));
-            println!("Q^I(o^I, a^I)  {}", vector(q_i, &name, joint.1));
-            println!(
-                "played: (a^P, a^I) = ({}, {})",
-                name(joint.0),
-                name(joint.1)
-            );
+            own_vectors(q_p, q_i, *joint);
+            String::new()
         }
         Decision::Nash {
             q_p,
@@ -235,10 +220,7 @@ pub fn run(a: InspectArgs) -> CliResult {
             col,
             joint,
         } => {
-            println!("\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)");
-            print!("{}", table(q_p, n, n, &name, *joint));
-            println!("\nQ^I(o^I, a^P, a^I)");
-            print!("{}", table(q_i, n, n, &name, *joint));
+            joint_tables(q_p, q_i, *joint);
             let mix = |p: &[f64]| {
                 p.iter()
                     .enumerate()
@@ -252,11 +234,7 @@ pub fn run(a: InspectArgs) -> CliResult {
                 mix(row),
                 mix(col)
             );
-            println!(
-                "played: (a^P, a^I) = ({}, {})  (each robot's most probable action)",
-                name(joint.0),
-                name(joint.1)
-            );
+            "  (each robot's most probable action)".to_owned()
         }
         Decision::BiLevel {
             q_p,
@@ -264,10 +242,7 @@ pub fn run(a: InspectArgs) -> CliResult {
             responses,
             joint,
         } => {
-            println!("\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)");
-            print!("{}", table(q_p, n, n, &name, *joint));
-            println!("\nQ^I(o^I, a^P, a^I)");
-            print!("{}", table(q_i, n, n, &name, *joint));
+            joint_tables(q_p, q_i, *joint);
             let br: Vec<String> = responses
                 .iter()
                 .enumerate()
@@ -277,27 +252,25 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "\nI's best response to each of P's actions: {}",
                 br.join(", ")
             );
+            "  (P's action whose response pays it most)".to_owned()
+        }
+        Decision::Vdn { q_p, q_i, joint } => {
+            own_vectors(q_p, q_i, *joint);
+            format!("  (Q_tot = Q^P + Q^I = {:.4})", q_p[joint.0] + q_i[joint.1])
+        }
+        Decision::Scripted { joint } => {
             println!(
-                "played: (a^P, a^I) = ({}, {})  (P's action whose response pays it most)",
+                "scripted: (a^P, a^I) = ({}, {})",
                 name(joint.0),
                 name(joint.1)
             );
+            return Ok(ExitCode::SUCCESS);
         }
-        Decision::Vdn { q_p, q_i, joint } => {
-            println!("\nQ^P(o^P, a^P)  {}", vector(q_p, &name, joint.0));
-            println!("Q^I(o^I, a^I)  {}", vector(q_i, &name, joint.1));
-            println!(
-                "played: (a^P, a^I) = ({}, {})  (Q_tot = Q^P + Q^I = {:.4})",
-                name(joint.0),
-                name(joint.1),
-                q_p[joint.0] + q_i[joint.1]
-            );
-        }
-        Decision::Scripted { joint } => println!(
-            "scripted: (a^P, a^I) = ({}, {})",
-            name(joint.0),
-            name(joint.1)
-        ),
-    }
+    };
+    println!(
+        "played: (a^P, a^I) = ({}, {}){why}",
+        name(joint.0),
+        name(joint.1)
+    );
     Ok(ExitCode::SUCCESS)
 }
