@@ -323,9 +323,19 @@ impl QNetwork {
     /// bootstrap value needs a row's whole table (a Nash or a leader-follower solve over two
     /// networks' outputs).
     pub fn next_values(&mut self, next_obs: &[f32], batch: usize) -> &[f32] {
+        self.batch_outputs(true, next_obs, batch)
+    }
+
+    /// Every output for each row of `obs`, `batch x outputs` into `next_out`: of the bootstrap
+    /// network with `bootstrap` (the target network, or the online one when there is none:
+    /// `target_sync = 0`, the paper's literal algorithm), else of the online network.
+    fn batch_outputs(&mut self, bootstrap: bool, obs: &[f32], batch: usize) -> &[f32] {
         let o = self.online.shape().output;
-        let net = self.target.as_ref().unwrap_or(&self.online);
-        let x = net.scaled_inputs(next_obs, &mut self.scaled);
+        let net = match &self.target {
+            Some(target) if bootstrap => target,
+            _ => &self.online,
+        };
+        let x = net.scaled_inputs(obs, &mut self.scaled);
         net.forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
         &self.next_out[..batch * o]
     }
@@ -334,11 +344,9 @@ impl QNetwork {
     /// other term of the team value).
     pub fn online_values_at(&mut self, obs: &[f32], batch: usize, cols: &[usize], out: &mut [f32]) {
         let o = self.online.shape().output;
-        let x = self.online.scaled_inputs(obs, &mut self.scaled);
-        self.online
-            .forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
+        let q = self.batch_outputs(false, obs, batch);
         for (i, (v, &c)) in out.iter_mut().zip(cols).enumerate().take(batch) {
-            *v = self.next_out[i * o + c];
+            *v = q[i * o + c];
         }
     }
 
@@ -364,15 +372,11 @@ impl QNetwork {
         max: &mut [f32],
         mut arg: Option<&mut [usize]>,
     ) -> Result<(), LearnError> {
-        let o = self.online.shape().output;
-        // Bootstrap values come from the target network, or from the online one when there is
-        // none (`target_sync = 0`, the paper's literal algorithm).
-        let net = self.target.as_ref().unwrap_or(&self.online);
-        let x = net.scaled_inputs(next_obs, &mut self.scaled);
-        net.forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
+        let (o, name) = (self.online.shape().output, self.name);
+        let q = self.batch_outputs(true, next_obs, batch);
         for i in 0..batch {
-            let row = &self.next_out[i * o..(i + 1) * o];
-            let j = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
+            let row = &q[i * o..(i + 1) * o];
+            let j = argmax(row, name).map_err(|e| LearnError::from_game(name, e))?;
             max[i] = row[j];
             if let Some(arg) = arg.as_deref_mut() {
                 arg[i] = j;
@@ -388,13 +392,11 @@ impl QNetwork {
         batch: usize,
         arg: &mut [usize],
     ) -> Result<(), LearnError> {
-        let o = self.online.shape().output;
-        let x = self.online.scaled_inputs(next_obs, &mut self.scaled);
-        self.online
-            .forward(x, batch, &mut self.hidden.lock(), &mut self.next_out);
+        let (o, name) = (self.online.shape().output, self.name);
+        let q = self.batch_outputs(false, next_obs, batch);
         for (i, a) in arg.iter_mut().enumerate().take(batch) {
-            let row = &self.next_out[i * o..(i + 1) * o];
-            *a = argmax(row, self.name).map_err(|e| LearnError::from_game(self.name, e))?;
+            let row = &q[i * o..(i + 1) * o];
+            *a = argmax(row, name).map_err(|e| LearnError::from_game(name, e))?;
         }
         Ok(())
     }
