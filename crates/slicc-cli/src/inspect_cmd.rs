@@ -11,13 +11,16 @@ use slicc::train::run::load_trained;
 use crate::CliResult;
 
 /// Show one greedy decision: the Q-values behind it and, for SLiCC, the stage game (eqs. 5-7):
-/// P's expected pair, I's best response, P's chosen action and the value gap of eq. 6.
+/// P's expected pair, I's best response, P's chosen action and the value gap of eq. 6. With
+/// more followers (`env.followers`), each follower's best response and P's payoffs against
+/// them (its slice of the joint table).
 #[derive(Debug, Args)]
 pub struct InspectArgs {
     /// The run directory.
     #[arg(long, value_name = "DIR")]
     run: PathBuf,
-    /// Both robots' states: x_P,y_P,theta_P,v_P,x_I,y_I,theta_I,v_I (m, rad, m/s).
+    /// Both robots' states: x_P,y_P,theta_P,v_P,x_I,y_I,theta_I,v_I (m, rad, m/s); with k
+    /// followers 4 (k + 1) numbers, P's state then each follower's.
     #[arg(long, value_name = "8 NUMBERS", allow_hyphen_values = true)]
     obs: String,
     /// Print JSON instead of tables.
@@ -25,26 +28,31 @@ pub struct InspectArgs {
     json: bool,
 }
 
-fn parse_obs(text: &str) -> Result<[f32; 8], String> {
+/// The robots' states from `--obs`, each heading wrapped to `(-π, π]` as the task observes it.
+fn parse_obs(text: &str, agents: &[&str]) -> Result<Vec<f32>, String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 8 {
+    let want = 4 * agents.len();
+    if parts.len() != want {
         return Err(format!(
-            "--obs needs 8 comma-separated numbers (x,y,theta,v of P then of I), got {}",
+            "--obs needs {want} comma-separated numbers (x,y,theta,v of {}), got {}",
+            agents.join(" then of "),
             parts.len()
         ));
     }
-    let names = [
-        "x_P", "y_P", "theta_P", "v_P", "x_I", "y_I", "theta_I", "v_I",
-    ];
-    let mut out = [0.0f32; 8];
+    let mut out = vec![0.0f32; want];
     for (k, p) in parts.iter().enumerate() {
+        let name = format!("{}_{}", ["x", "y", "theta", "v"][k % 4], agents[k / 4]);
         let v: f32 = p
             .parse()
-            .map_err(|_| format!("--obs: {} = `{p}` is not a number", names[k]))?;
+            .map_err(|_| format!("--obs: {name} = `{p}` is not a number"))?;
         if !v.is_finite() {
-            return Err(format!("--obs: {} = {p} must be finite", names[k]));
+            return Err(format!("--obs: {name} = {p} must be finite"));
         }
-        out[k] = v;
+        out[k] = if k % 4 == 2 {
+            slicc::env::dynamics::wrap_angle(v as f64) as f32
+        } else {
+            v
+        };
     }
     Ok(out)
 }
@@ -81,22 +89,27 @@ fn vector(q: &[f32], name: &dyn Fn(usize) -> String, mark: usize) -> String {
 }
 
 pub fn run(a: InspectArgs) -> CliResult {
-    let obs = parse_obs(&a.obs)?;
     let (config, mut learner) = load_trained(&a.run)?;
+    let agents = slicc::env::task::agent_names(config.env.followers);
+    let wrapped = parse_obs(&a.obs, agents)?;
     let actions = config.env.actions;
     let n = actions.count();
     let name = |k: usize| actions.name(k);
-    let mut wrapped = obs;
-    for k in [2, 6] {
-        wrapped[k] = slicc::env::dynamics::wrap_angle(obs[k] as f64) as f32;
+    // o^P is every robot's state; each follower observes its own.
+    let mut obs: Vec<&[f32]> = vec![&wrapped];
+    obs.extend(wrapped[4..].chunks(4));
+    let decision = learner.explain(&obs)?;
+    if config.env.followers > 1 {
+        return team(&decision, agents, &name, n, a.json);
     }
-    let decision = learner.explain([&wrapped, &wrapped[4..]])?;
     if a.json {
         let mut v = match &decision {
-            Decision::Slicc { q_p, q_i, decision } => json!({
+            Decision::Slicc {
+                q_p, q_i, decision, ..
+            } => json!({
                 "learner": "slicc",
                 "q_p": q_p.chunks(n).collect::<Vec<_>>(),
-                "q_i": q_i,
+                "q_i": q_i[0],
                 "expected_pair": [decision.expected.0, decision.expected.1],
                 "best_response": decision.best_response,
                 "leader_action": decision.leader,
@@ -106,10 +119,10 @@ pub fn run(a: InspectArgs) -> CliResult {
                 "learner": "centralized",
                 "q": q.chunks(n).collect::<Vec<_>>(),
             }),
-            Decision::Independent { q_p, q_i, .. } => json!({
+            Decision::Independent { q, .. } => json!({
                 "learner": "independent",
-                "q_p": q_p,
-                "q_i": q_i,
+                "q_p": q[0],
+                "q_i": q[1],
             }),
             Decision::Nash {
                 q_p, q_i, row, col, ..
@@ -142,7 +155,7 @@ pub fn run(a: InspectArgs) -> CliResult {
         };
         // What every learner's decision has: the joint action played and the actions' names.
         let joint = decision.joint();
-        v["joint_action"] = json!([joint.0, joint.1]);
+        v["joint_action"] = json!(joint);
         v["action_names"] = json!((0..n).map(name).collect::<Vec<_>>());
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
@@ -177,7 +190,9 @@ pub fn run(a: InspectArgs) -> CliResult {
             q_p,
             q_i,
             decision: d,
+            ..
         } => {
+            let q_i = &q_i[0];
             println!(
                 "\nQ^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = expected pair, eq. 5)"
             );
@@ -206,11 +221,11 @@ pub fn run(a: InspectArgs) -> CliResult {
         }
         Decision::Centralized { q, joint } => {
             println!("\nQ(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = joint argmax)");
-            print!("{}", table(q, n, n, &name, *joint));
+            print!("{}", table(q, n, n, &name, (joint[0], joint[1])));
             String::new()
         }
-        Decision::Independent { q_p, q_i, joint } => {
-            own_vectors(q_p, q_i, *joint);
+        Decision::Independent { q, joint } => {
+            own_vectors(&q[0], &q[1], (joint[0], joint[1]));
             String::new()
         }
         Decision::Nash {
@@ -261,16 +276,109 @@ pub fn run(a: InspectArgs) -> CliResult {
         Decision::Scripted { joint } => {
             println!(
                 "scripted: (a^P, a^I) = ({}, {})",
-                name(joint.0),
-                name(joint.1)
+                name(joint[0]),
+                name(joint[1])
             );
             return Ok(ExitCode::SUCCESS);
         }
     };
     println!(
         "played: (a^P, a^I) = ({}, {}){why}",
-        name(joint.0),
-        name(joint.1)
+        name(joint[0]),
+        name(joint[1])
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A team's decision (more than one follower): each follower's payoffs and best response,
+/// P's slice of its joint table against them, and the joint action played. P's and the
+/// centralized learner's whole tables have 9^(k+1) values, too many to print; `--json` has
+/// them as one flat list (index `game::team::joint_index`).
+fn team(
+    decision: &Decision,
+    agents: &[&str],
+    name: &dyn Fn(usize) -> String,
+    n: usize,
+    as_json: bool,
+) -> CliResult {
+    let joint = decision.joint();
+    let names = |a: &[usize]| a.iter().map(|&k| name(k)).collect::<Vec<_>>().join(", ");
+    let tuple = agents.join(", a^");
+    let mut v = match decision {
+        Decision::Slicc {
+            q_p,
+            q_i,
+            decision: d,
+            expected,
+            responses,
+        } => {
+            let columns = q_p.len() / n;
+            // Q^P(o^P, u, b_1, .., b_k) for every u: the column eq. 6 searches.
+            let slice: Vec<f32> = (0..n).map(|u| q_p[u * columns + d.best_response]).collect();
+            if !as_json {
+                for (j, q) in q_i.iter().enumerate() {
+                    println!(
+                        "Q^{}(o^{0}, a)  (* = best response, eq. 7)\n  {}",
+                        agents[j + 1],
+                        vector(q, name, responses[j])
+                    );
+                }
+                println!(
+                    "\nQ^P(o^P, a^P, b_1..b_k)  (P's slice against the best responses; * = played, eq. 6)\n  {}",
+                    vector(&slice, name, d.leader)
+                );
+                println!(
+                    "\neq. 5  P's expected joint action (a^{tuple}) = ({}), Q^P = {:.4}",
+                    names(expected),
+                    q_p[d.expected.0 * columns + d.expected.1]
+                );
+                println!(
+                    "eq. 7  the followers' best responses   ({})",
+                    names(responses)
+                );
+                println!(
+                    "eq. 6  P's action  a^P = {}  (Q^P = {:.4}, gap {:.4})",
+                    name(d.leader),
+                    slice[d.leader],
+                    d.gap
+                );
+            }
+            json!({
+                "learner": "slicc",
+                "q_p": q_p,
+                "q_i": q_i,
+                "expected": expected,
+                "best_responses": responses,
+                "p_slice": slice,
+                "leader_action": d.leader,
+                "gap": d.gap,
+            })
+        }
+        Decision::Centralized { q, .. } => {
+            if !as_json {
+                let best = slicc::game::team::joint_index(&joint, &vec![n; joint.len()]);
+                println!("Q(o^P, a^{tuple}): joint argmax {:.4}", q[best]);
+            }
+            json!({ "learner": "centralized", "q": q })
+        }
+        Decision::Independent { q, .. } => {
+            if !as_json {
+                for (k, q) in q.iter().enumerate() {
+                    println!("Q^{}(o^{0}, a)  {}", agents[k], vector(q, name, joint[k]));
+                }
+            }
+            json!({ "learner": "independent", "q": q })
+        }
+        Decision::Scripted { .. } => json!({ "learner": "scripted" }),
+        _ => unreachable!("only slicc, centralized and independent learners take followers"),
+    };
+    if as_json {
+        v["agents"] = json!(agents);
+        v["joint_action"] = json!(joint);
+        v["action_names"] = json!((0..n).map(name).collect::<Vec<_>>());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("played: (a^{tuple}) = ({})", names(&joint));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -114,11 +114,26 @@ fn frame<DB: DrawingBackend>(
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;
-    let (p_col, i_col) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40));
-    // Target heading, from the start.
+    let robots = s.states.len();
+    // P blue, the followers red, orange, purple.
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+    ];
+    let labels: Vec<String> = if robots <= 2 {
+        vec!["P (prosocial)".into(), "I (introspective)".into()]
+    } else {
+        std::iter::once("P (prosocial)".to_owned())
+            .chain((1..robots).map(|j| format!("I{j} (introspective)")))
+            .collect()
+    };
+    // Target heading, from the start (the robots' centroid).
+    let n = robots as f64;
     let (sx, sy) = (
-        (steps[0].states[0][0] + steps[0].states[1][0]) / 2.0,
-        (steps[0].states[0][1] + steps[0].states[1][1]) / 2.0,
+        steps[0].states.iter().map(|q| q[0]).sum::<f64>() / n,
+        steps[0].states.iter().map(|q| q[1]).sum::<f64>() / n,
     );
     let len = 0.5;
     chart
@@ -131,21 +146,16 @@ fn frame<DB: DrawingBackend>(
         .map_err(e)?
         .label("target heading")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(44, 160, 44)));
-    for (which, col, label) in [(0, p_col, "P (prosocial)"), (1, i_col, "I (introspective)")] {
+    for (which, label) in labels.iter().enumerate() {
+        let col = colours[which % colours.len()];
         let trail: Vec<(f64, f64)> = steps[..=upto]
             .iter()
-            .map(|s| {
-                if which == 0 {
-                    (s.states[0][0], s.states[0][1])
-                } else {
-                    (s.states[1][0], s.states[1][1])
-                }
-            })
+            .map(|s| (s.states[which][0], s.states[which][1]))
             .collect();
         chart
             .draw_series(LineSeries::new(trail, col.mix(0.6)))
             .map_err(e)?
-            .label(label)
+            .label(label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col));
     }
     let mut marks: Vec<usize> = match footprints_every {
@@ -156,16 +166,14 @@ fn frame<DB: DrawingBackend>(
     for &k in &marks {
         let st = &steps[k];
         let alpha = if k == upto { 1.0 } else { 0.35 };
-        // The object: at its own pose if simulated as a body, else from robot to robot.
+        // The object: at its own pose if simulated as a bar, else from robot to robot (a
+        // team's plate as the outline through its grips).
         let bar = match st.object {
-            Some([ox, oy, oth]) => {
+            Some([ox, oy, oth]) if robots == 2 => {
                 let (dx, dy) = (style.sigma / 2.0 * oth.cos(), style.sigma / 2.0 * oth.sin());
                 vec![(ox - dx, oy - dy), (ox + dx, oy + dy)]
             }
-            None => vec![
-                (st.states[0][0], st.states[0][1]),
-                (st.states[1][0], st.states[1][1]),
-            ],
+            _ => outline(&st.states),
         };
         chart
             .draw_series(std::iter::once(PathElement::new(
@@ -173,7 +181,8 @@ fn frame<DB: DrawingBackend>(
                 ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
             )))
             .map_err(e)?;
-        for (s4, col) in [(&st.states[0], p_col), (&st.states[1], i_col)] {
+        for (k, s4) in st.states.iter().enumerate() {
+            let col = colours[k % colours.len()];
             let (body, nose) = footprint(s4, style.footprint);
             chart
                 .draw_series(std::iter::once(Polygon::new(
@@ -198,6 +207,25 @@ fn frame<DB: DrawingBackend>(
         .draw()
         .map_err(e)?;
     root.present().map_err(e)
+}
+
+/// The object drawn between the robots: the bar from P to I, or for a team the closed
+/// outline through every robot, in order of angle around their centroid.
+fn outline(states: &[[f64; 4]]) -> Vec<(f64, f64)> {
+    if states.len() <= 2 {
+        return states.iter().map(|q| (q[0], q[1])).collect();
+    }
+    let n = states.len() as f64;
+    let cx = states.iter().map(|q| q[0]).sum::<f64>() / n;
+    let cy = states.iter().map(|q| q[1]).sum::<f64>() / n;
+    let mut points: Vec<(f64, f64)> = states.iter().map(|q| (q[0], q[1])).collect();
+    points.sort_by(|a, b| {
+        (a.1 - cy)
+            .atan2(a.0 - cx)
+            .total_cmp(&(b.1 - cy).atan2(b.0 - cx))
+    });
+    points.push(points[0]);
+    points
 }
 
 /// The whole episode in one picture, with footprints every `a.every` steps.
@@ -231,7 +259,7 @@ pub fn run(a: RenderArgs) -> CliResult {
     let steps = read_trajectory_csv(&a.trajectory).map_err(|e| e.to_string())?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for s in &steps {
-        for q in [&s.states[0], &s.states[1]] {
+        for q in &s.states {
             x0 = x0.min(q[0]);
             x1 = x1.max(q[0]);
             y0 = y0.min(q[1]);

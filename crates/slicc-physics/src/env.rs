@@ -25,14 +25,15 @@ use crate::world::RobotWorld;
 /// The cooperative-transport task on rigid bodies.
 pub struct PhysicsEnv {
     config: TransportConfig,
-    agents: [AgentSpec; 2],
+    agents: Vec<AgentSpec>,
     world: RobotWorld,
     /// The speed each policy has commanded (policy units): eq. 4 without noise.
-    commanded: [f64; 2],
-    /// The scored state `[P, I]` (policy units), read off the bodies after each step.
-    robots: [RobotState; 2],
+    commanded: Vec<f64>,
+    /// The scored state `[P, I]` (`[P, I_1, ..]`, policy units), read off the bodies after
+    /// each step.
+    robots: Vec<RobotState>,
     /// What the agents observe: `robots` plus measurement noise.
-    observed: [RobotState; 2],
+    observed: Vec<RobotState>,
     scorer: TaskScorer,
     done: bool,
     rngs: EnvRngs,
@@ -54,33 +55,38 @@ impl PhysicsEnv {
     /// kinematic task's, so both start their episodes from the same poses).
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
-        let world = RobotWorld::new(&config.physics, &[RobotState::default(); 2], None);
+        let n = config.robots();
+        let world = RobotWorld::new(&config.physics, &vec![RobotState::default(); n], None);
         Ok(Self {
             malfunction: Malfunction::new(&config.malfunction, &config.actions)?,
             agents: task::agent_specs(&config),
+            scorer: TaskScorer::new(&config),
             config,
             world,
-            commanded: [0.0; 2],
-            robots: [RobotState::default(); 2],
-            observed: [RobotState::default(); 2],
-            scorer: TaskScorer::default(),
+            commanded: vec![0.0; n],
+            robots: vec![RobotState::default(); n],
+            observed: vec![RobotState::default(); n],
             done: true,
             rngs: EnvRngs::new(seed),
         })
     }
 
     /// Places the robots at `robots` (at rest, the object between them) and starts an episode.
-    pub fn set_robots(&mut self, robots: [RobotState; 2]) {
-        self.world = RobotWorld::new(&self.config.physics, &robots, Some(self.config.sigma));
-        self.commanded = [0.0; 2];
+    ///
+    /// # Panics
+    /// If `robots` does not hold one state per robot of the team.
+    pub fn set_robots(&mut self, robots: &[RobotState]) {
+        assert_eq!(robots.len(), self.robots.len(), "one state per robot");
+        self.world = RobotWorld::new(&self.config.physics, robots, Some(self.config.sigma));
+        self.commanded.fill(0.0);
         self.done = false;
         self.read_state();
-        self.scorer.start(&self.config, &self.robots);
+        self.scorer.start(&self.robots);
     }
 
     fn read_state(&mut self) {
         let k_v = self.config.physics.scaling.linear;
-        for k in 0..2 {
+        for k in 0..self.robots.len() {
             let mut s = self.world.body(k).robot_state();
             s.v /= k_v;
             self.robots[k] = s;
@@ -106,8 +112,15 @@ impl MultiAgentEnv for PhysicsEnv {
         if let Some(seed) = seed {
             self.rngs = EnvRngs::new(seed);
         }
-        let start = sample_start(&self.config, &mut self.rngs.init);
-        self.set_robots(start);
+        // The world is rebuilt per episode anyway; the start poses are one more small vector.
+        let mut start = vec![RobotState::default(); self.robots.len()];
+        sample_start(
+            &self.config,
+            self.scorer.formation(),
+            &mut self.rngs.init,
+            &mut start,
+        );
+        self.set_robots(&start);
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
@@ -121,7 +134,8 @@ impl MultiAgentEnv for PhysicsEnv {
         let increments = task::decode_joint_action(&self.config, &self.malfunction, actions)?;
         let scaling = self.config.physics.scaling;
         let v_max = self.config.v_max;
-        for (k, inc) in increments.iter().enumerate() {
+        let n = self.robots.len();
+        for (k, inc) in increments[..n].iter().enumerate() {
             // eq. 4's accumulation, on the command: v_cmd' = clamp(v_cmd + a^v).
             self.commanded[k] = (self.commanded[k] + inc.linear).clamp(-v_max, v_max);
             self.world.command(
@@ -138,7 +152,7 @@ impl MultiAgentEnv for PhysicsEnv {
         self.read_state();
         let status = self
             .scorer
-            .score(&self.config, &self.robots, increments, rewards);
+            .score(&self.config, &self.robots, &increments[..n], rewards);
         self.done = status.done();
         Ok(status)
     }
@@ -153,8 +167,8 @@ impl TransportTask for PhysicsEnv {
         &self.config
     }
 
-    fn robots(&self) -> [RobotState; 2] {
-        self.robots
+    fn robots(&self) -> &[RobotState] {
+        &self.robots
     }
 
     fn set_malfunctioning(&mut self, on: bool) {

@@ -1,7 +1,8 @@
 //! The rapier2d scene: a top-down plane without gravity, one rigid body per robot (no
 //! colliders: the robots never touch; their mass and inertia are given directly) and, when
 //! carried, the object as a third body held at each end by a soft revolute joint to a robot's
-//! centre, so a formation error stretches the grip and pulls the robots.
+//! centre, so a formation error stretches the grip and pulls the robots. A team of more than
+//! two robots carries a plate instead, gripped the same way at every robot's start position.
 //!
 //! Each physics step: the drives slew their commands, the wheels' grip and motors change each
 //! robot's velocity by their impulses (applied to the body's velocity directly, with the mass
@@ -58,8 +59,10 @@ fn vector(x: f64, y: f64) -> Vector {
 
 impl RobotWorld {
     /// Robots of `config.robot` at the given poses (their velocities are ignored: they start
-    /// at rest). With `object_length`, the robots carry an object of that length between the
-    /// first two, placed at their midpoint along the line joining them.
+    /// at rest). With `object_length`, the robots carry an object: for two robots a bar of
+    /// that length between them, placed at their midpoint along the line joining them; for
+    /// more, a plate with its centre at their centroid, gripped at each robot's position
+    /// (its mass split evenly among the grips, as its inertia).
     ///
     /// # Panics
     /// With `object_length` and fewer than two poses.
@@ -70,7 +73,7 @@ impl RobotWorld {
         };
         world.integration_parameters.dt = config.step as f32;
         let payload = if object_length.is_some() {
-            config.object_mass / 2.0
+            config.object_mass / poses.len() as f64
         } else {
             0.0
         };
@@ -90,7 +93,12 @@ impl RobotWorld {
                 (world.insert_body(body), drive)
             })
             .collect::<Vec<_>>();
+        let grip =
+            SpringCoefficients::new(config.grip_frequency as f32, config.grip_damping as f32);
         let object = object_length.map(|length| {
+            if poses.len() > 2 {
+                return Self::plate(&mut world, config, poses, &robots, grip);
+            }
             let (a, b) = (&poses[0], &poses[1]);
             let heading = (a.y - b.y).atan2(a.x - b.x);
             let m = config.object_mass;
@@ -104,8 +112,6 @@ impl RobotWorld {
                 ))
                 .can_sleep(false);
             let object = world.insert_body(body);
-            let grip =
-                SpringCoefficients::new(config.grip_frequency as f32, config.grip_damping as f32);
             // The object's +x end sits on robot 0 (P), its -x end on robot 1 (I).
             for (k, end) in [(0, 0.5), (1, -0.5)] {
                 let joint = RevoluteJointBuilder::new()
@@ -123,6 +129,39 @@ impl RobotWorld {
             object,
             step: config.step,
         }
+    }
+
+    /// A plate carried by every robot: its centre at their centroid, heading 0, a point mass
+    /// `m / n` at each robot's position, held there by a soft revolute joint.
+    fn plate(
+        world: &mut PhysicsWorld,
+        config: &PhysicsConfig,
+        poses: &[RobotState],
+        robots: &[(RigidBodyHandle, DiffDrive)],
+        grip: SpringCoefficients<f32>,
+    ) -> RigidBodyHandle {
+        let n = poses.len() as f64;
+        let cx = poses.iter().map(|p| p.x).sum::<f64>() / n;
+        let cy = poses.iter().map(|p| p.y).sum::<f64>() / n;
+        let m = config.object_mass;
+        let inertia: f64 = poses
+            .iter()
+            .map(|p| m / n * ((p.x - cx).powi(2) + (p.y - cy).powi(2)))
+            .sum();
+        let body = RigidBodyBuilder::dynamic()
+            .translation(vector(cx, cy))
+            .additional_mass_properties(MassProperties::new(Vector::ZERO, m as f32, inertia as f32))
+            .can_sleep(false);
+        let object = world.insert_body(body);
+        for (pose, (handle, _)) in poses.iter().zip(robots) {
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::ZERO)
+                .local_anchor2(vector(pose.x - cx, pose.y - cy))
+                .contacts_enabled(false)
+                .softness(grip);
+            world.insert_impulse_joint(*handle, object, joint);
+        }
+        object
     }
 
     /// Gives robot `k`'s driver a command (clamped to its top speeds).

@@ -277,7 +277,7 @@ fn episodes_start_from_the_kinematic_tasks_poses() {
     for _ in 0..5 {
         physics.reset(None);
         kinematic.reset(None);
-        let (a, b) = (physics.robots(), *kinematic.robots());
+        let (a, b) = (physics.robots(), kinematic.robots());
         for k in 0..2 {
             assert!((a[k].x - b[k].x).abs() < 1e-6 && (a[k].y - b[k].y).abs() < 1e-6);
             assert!((a[k].theta - b[k].theta).abs() < 1e-6, "{a:?} vs {b:?}");
@@ -356,6 +356,8 @@ fn standing_still_is_scored_like_the_kinematic_task() {
             break;
         }
     }
-    let [p, i] = env.robots();
+    let [p, i] = env.robots() else {
+        panic!("two robots")
+    };
     assert!(p.v.abs() < 1e-6 && (p.y - 0.25).abs() < 1e-6 && (i.y + 0.25).abs() < 1e-6);
 }

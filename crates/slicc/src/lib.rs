@@ -51,7 +51,7 @@
 //! let env = slicc::env::build_task(&config.env, 7)?;
 //! let mut learner = slicc::learn::build(config.learner, &config.learn, env.agents(), 7);
 //! let (o_p, o_i) = ([0.0, 0.25, 0.0, 0.0, 0.0, -0.25, 0.0, 0.0], [0.0, -0.25, 0.0, 0.0]);
-//! if let Decision::Slicc { decision, .. } = learner.explain([&o_p, &o_i])? {
+//! if let Decision::Slicc { decision, .. } = learner.explain(&[&o_p[..], &o_i[..]])? {
 //!     let (a_p, a_i) = decision.joint(); // eqs. 5-7
 //!     assert!(a_p < 9 && a_i < 9);
 //! }

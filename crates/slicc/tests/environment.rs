@@ -20,21 +20,28 @@ fn robot(x: f64, y: f64, theta: f64, v: f64) -> RobotState {
     RobotState { x, y, theta, v }
 }
 
+/// The two robots' states `[P, I]`.
+fn pair(env: &TransportEnv) -> [RobotState; 2] {
+    env.robots()
+        .try_into()
+        .expect("the paper's task has two robots")
+}
+
 /// Both robots already at the target heading and speed, side by side at distance σ.
 fn at_target(env: &mut TransportEnv) {
     let (v, th) = (0.15, FRAC_PI_4);
     // Perpendicular offset to the heading keeps them side by side while driving.
     let (ox, oy) = (-th.sin() * 0.25, th.cos() * 0.25);
-    env.set_robots([robot(ox, oy, th, v), robot(-ox, -oy, th, v)]);
+    env.set_robots(&[robot(ox, oy, th, v), robot(-ox, -oy, th, v)]);
 }
 
 #[test]
 fn a_noise_free_step_matches_eqs_1_to_4() {
     let mut env = TransportEnv::new(quiet_config(), 0).unwrap();
-    env.set_robots([robot(0.0, 0.25, 0.0, 0.1), robot(0.0, -0.25, 0.5, 0.2)]);
+    env.set_robots(&[robot(0.0, 0.25, 0.0, 0.1), robot(0.0, -0.25, 0.5, 0.2)]);
     let mut r = [0.0; 2];
     env.step(&[FASTER, LEFT], &mut r).unwrap();
-    let [p, i] = *env.robots();
+    let [p, i] = pair(&env);
     // P: x' = 0 + 0.1·cos 0·0.1 = 0.01, v' = 0.12.
     assert!((p.x - 0.01).abs() < 1e-12 && (p.y - 0.25).abs() < 1e-12);
     assert!((p.v - 0.12).abs() < 1e-12 && p.theta == 0.0);
@@ -60,7 +67,7 @@ fn a_noise_free_step_matches_eqs_1_to_4() {
 #[test]
 fn observations_follow_the_information_structure() {
     let mut env = TransportEnv::new(quiet_config(), 0).unwrap();
-    env.set_robots([robot(1.0, 2.0, 0.3, 0.1), robot(3.0, 4.0, -0.3, 0.2)]);
+    env.set_robots(&[robot(1.0, 2.0, 0.3, 0.1), robot(3.0, 4.0, -0.3, 0.2)]);
     let mut op = [0.0f32; 8];
     let mut oi = [0.0f32; 4];
     env.observe(0, &mut op);
@@ -76,7 +83,7 @@ fn observations_follow_the_information_structure() {
 fn dropping_the_object_terminates() {
     let mut env = TransportEnv::new(quiet_config(), 0).unwrap();
     // Already 0.19 too far apart; P backs away at 0.2 m/s: 0.02 m per step.
-    env.set_robots([
+    env.set_robots(&[
         robot(0.0, 0.345, std::f64::consts::FRAC_PI_2, 0.2),
         robot(0.0, -0.345, 0.0, 0.0),
     ]);
@@ -122,13 +129,13 @@ fn each_success_condition_can_fail_alone() {
     // beyond the 0.1 of success, short of the 0.2 that drops the object.
     let mut env = TransportEnv::new(quiet_config(), 0).unwrap();
     at_target(&mut env);
-    let [mut p, mut i] = *env.robots();
+    let [mut p, mut i] = pair(&env);
     let (nx, ny) = (-FRAC_PI_4.sin(), FRAC_PI_4.cos());
     p.x += nx * 0.075;
     p.y += ny * 0.075;
     i.x -= nx * 0.075;
     i.y -= ny * 0.075;
-    env.set_robots([p, i]);
+    env.set_robots(&[p, i]);
     let o = run(&mut env, NOTHING, 200, &mut r);
     assert!(
         !o.kept_formation && o.reached_target && o.long_enough,
@@ -190,11 +197,11 @@ fn the_same_seed_gives_the_same_trajectory() {
 fn reset_with_a_seed_restarts_the_streams() {
     let mut env = TransportEnv::new(TransportConfig::default(), 1).unwrap();
     env.reset(Some(9));
-    let first = *env.robots();
+    let first = pair(&env);
     env.reset(None);
-    assert_ne!(first, *env.robots());
+    assert_ne!(first, pair(&env));
     env.reset(Some(9));
-    assert_eq!(first, *env.robots());
+    assert_eq!(first, pair(&env));
 }
 
 #[test]
@@ -202,7 +209,7 @@ fn starts_follow_the_spec() {
     let mut env = TransportEnv::new(TransportConfig::default(), 5).unwrap();
     for _ in 0..100 {
         env.reset(None);
-        let [p, i] = *env.robots();
+        let [p, i] = pair(&env);
         assert!(p.x.abs() <= 0.05 && (p.y - 0.25).abs() <= 0.05);
         assert!(i.x.abs() <= 0.05 && (i.y + 0.25).abs() <= 0.05);
         assert!(p.theta.abs() <= 0.1 && i.theta.abs() <= 0.1);
@@ -227,19 +234,19 @@ fn rp_beta_and_global_change_only_the_rewards() {
         let mut r = [0.0; 2];
         env.step(&[4, 8], &mut r).unwrap();
         let t = env.info().terms;
-        rewards.push((r, t, *env.robots()));
+        rewards.push((r, t, pair(&env)));
     }
     let (ra, ta, sa) = rewards[0];
     let (rb, tb, sb) = rewards[1];
     let (rg, _, _) = rewards[2];
     assert_eq!(sa, sb);
     assert_eq!(ta, tb);
-    assert!((rb[0] - (tb.interaction + tb.preference_p)).abs() < 1e-12);
+    assert!((rb[0] - (tb.interaction + tb.preference[0])).abs() < 1e-12);
     assert_eq!(ra[1], rb[1]);
     assert!((rg[0] - ta.global()).abs() < 1e-12);
     // 0 -> +2dv = 0.04 > ζ: P's preference is -μ_lower; I turned (a^v = 0): +μ_upper.
-    assert_eq!(ta.preference_p, -0.02);
-    assert_eq!(ta.preference_i, 0.05);
+    assert_eq!(ta.preference[0], -0.02);
+    assert_eq!(ta.preference[1], 0.05);
 }
 
 #[test]

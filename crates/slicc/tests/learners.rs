@@ -61,7 +61,7 @@ fn set_p(net: &mut Mlp) {
 
 /// Four transitions whose next observations put I's greedy action at 2, 3, 1 and 2.
 fn hand_batch() -> Batch {
-    let mut b = Batch::new(4, [8, 4]);
+    let mut b = Batch::new(4, &[8, 4]);
     let next_x = [2.0, -2.0, 0.0, 2.0];
     for (row, &x) in next_x.iter().enumerate() {
         b.next_obs[1][row * 4] = x;
@@ -190,9 +190,9 @@ fn slicc_reaches_the_stackelberg_outcome_of_a_matrix_game() {
     let mut game = MatrixGame::new(3, 3, A.to_vec(), reward_i);
     let mut l = Slicc::new(&matrix_config(), game.agents(), 7);
     let obs = ([1.0f32; 2], [1.0f32; 1]);
-    let before = l.decide([&obs.0, &obs.1]).unwrap().0;
+    let before = l.decide(&[&obs.0, &obs.1]).unwrap().0;
     train_on(&mut game, &mut l, 1500);
-    let (d, q_p, q_i) = l.decide([&obs.0, &obs.1]).unwrap();
+    let (d, q_p, q_i) = l.decide(&[&obs.0, &obs.1]).unwrap();
     assert_eq!(d.expected, (0, 0), "Q^P {q_p:?}");
     assert_eq!(d.best_response, 2, "Q^I {q_i:?}");
     assert_eq!(d.joint(), (2, 2));
@@ -208,7 +208,8 @@ fn slicc_reaches_the_stackelberg_outcome_of_a_matrix_game() {
     // Greedy play now earns the Stackelberg payoffs.
     let mut r = [0.0; 2];
     game.reset(None);
-    let a = l.act([&obs.0, &obs.1], 0.0).unwrap();
+    let mut a = [0; 2];
+    l.act(&[&obs.0, &obs.1], 0.0, &mut a).unwrap();
     game.step(&a, &mut r).unwrap();
     assert_eq!(r, [0.9, 1.0]);
 }
@@ -218,8 +219,8 @@ fn centralized_reaches_the_joint_optimum_of_a_team_game() {
     let mut game = MatrixGame::new(3, 3, A.to_vec(), A.to_vec());
     let mut l = Centralized::new(&matrix_config(), game.agents(), 3);
     train_on(&mut game, &mut l, 1500);
-    let ((a_p, a_i), _) = l.decide(&[1.0, 1.0]).unwrap();
-    assert_eq!((a_p, a_i), (0, 0));
+    let (joint, _) = l.decide(&[1.0, 1.0]).unwrap();
+    assert_eq!(joint, [0, 0]);
 }
 
 #[test]
@@ -231,8 +232,8 @@ fn independent_learners_each_find_their_own_best_action() {
     let mut game = MatrixGame::new(3, 3, reward_p, reward_i);
     let mut l = Independent::new(&matrix_config(), game.agents(), 5);
     train_on(&mut game, &mut l, 1000);
-    let [(ap, _), (ai, _)] = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
-    assert_eq!((ap, ai), (1, 0));
+    let decisions = l.decide(&[&[1.0, 1.0], &[1.0]]).unwrap();
+    assert_eq!((decisions[0].0, decisions[1].0), (1, 0));
 }
 
 /// Leader `A = [[2, 4], [1, 3]]`, follower `B = [[1, 0], [0, 1]]`: row 0 dominates for P, so
@@ -247,7 +248,7 @@ fn nash_dqn_reaches_the_nash_equilibrium_of_a_general_sum_game() {
     let mut game = commitment_game();
     let mut l = NashDqn::new(&matrix_config(), game.agents(), 4);
     train_on(&mut game, &mut l, 800);
-    let (e, q_p, q_i) = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
+    let (e, q_p, q_i) = l.decide(&[&[1.0, 1.0], &[1.0]]).unwrap();
     assert_eq!(e.pure, Some((0, 0)), "Q^P {q_p:?} Q^I {q_i:?}");
     // Both tables are learnt, each over the joint action.
     for (q, a) in q_p.iter().zip([2.0, 4.0, 1.0, 3.0]) {
@@ -259,11 +260,11 @@ fn nash_dqn_reaches_the_nash_equilibrium_of_a_general_sum_game() {
     // Its targets bootstrap from the equilibrium's values at the next observation (here the
     // same state; no target network in this config): ℓ^k = r^k + γ v^k, the reward alone on
     // a terminal row.
-    let mut batch = Batch::new(4, [2, 1]);
+    let mut batch = Batch::new(4, &[2, 1]);
     batch.len = 4;
-    batch.rewards = [vec![2.0, 4.0, 1.0, 3.0], vec![1.0, 0.0, 0.0, 1.0]];
+    batch.rewards = vec![vec![2.0, 4.0, 1.0, 3.0], vec![1.0, 0.0, 0.0, 1.0]];
     batch.terminated = vec![false, true, false, false];
-    batch.next_obs = [vec![1.0; 8], vec![1.0; 4]];
+    batch.next_obs = vec![vec![1.0; 8], vec![1.0; 4]];
     l.compute_targets(&batch).unwrap();
     let gamma = matrix_config().gamma as f32;
     let (v_p, v_i) = (e.value_p as f32, e.value_i as f32);
@@ -282,7 +283,7 @@ fn bi_dqn_reaches_the_stackelberg_outcome_where_it_differs_from_nash() {
     let mut game = commitment_game();
     let mut l = BiDqn::new(&matrix_config(), game.agents(), 4);
     train_on(&mut game, &mut l, 800);
-    let (joint, responses, q_p, q_i) = l.decide([&[1.0, 1.0], &[1.0]]).unwrap();
+    let (joint, responses, q_p, q_i) = l.decide(&[&[1.0, 1.0], &[1.0]]).unwrap();
     assert_eq!(responses, [0, 1], "Q^I {q_i:?}");
     assert_eq!(joint, (1, 1), "Q^P {q_p:?}");
 }
@@ -295,8 +296,8 @@ fn vdn_finds_the_optimum_of_a_team_game_that_its_sum_represents() {
     let mut game = MatrixGame::new(3, 3, team.clone(), team);
     let mut l = Vdn::new(&matrix_config(), game.agents(), 6);
     train_on(&mut game, &mut l, 1000);
-    let joint = l.explain([&[1.0, 1.0], &[1.0]]).unwrap().joint();
-    assert_eq!(joint, (1, 2));
+    let joint = l.explain(&[&[1.0, 1.0], &[1.0]]).unwrap().joint();
+    assert_eq!(joint, [1, 2]);
 }
 
 fn transport_run(kind: LearnerKind, seed: u64) -> Vec<Vec<f32>> {

@@ -27,11 +27,11 @@ fn headings_after_a_left_turn(env: &mut TransportEnv) -> (f64, f64) {
         theta: 0.0,
         v: 0.1,
     };
-    env.set_robots([at_rest(0.25), at_rest(-0.25)]);
+    env.set_robots(&[at_rest(0.25), at_rest(-0.25)]);
     let mut r = [0.0; 2];
     env.step(&[LEFT, LEFT], &mut r).unwrap();
-    let [p, i] = *env.robots();
-    (p.theta, i.theta)
+    let robots = env.robots();
+    (robots[0].theta, robots[1].theta)
 }
 
 #[test]

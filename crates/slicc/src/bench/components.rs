@@ -100,7 +100,7 @@ pub fn time_step(
     }
 
     // A replay buffer of random play and a minibatch sampled from it.
-    let mut replay = ReplayBuffer::new(learn.replay_capacity, [obs_p, obs_i]);
+    let mut replay = ReplayBuffer::new(learn.replay_capacity, &[obs_p, obs_i]);
     let (mut op, mut oi) = (vec![0.0f32; obs_p], vec![0.0f32; obs_i]);
     let (mut np, mut ni) = (op.clone(), oi.clone());
     let mut explore = rng::stream(1, Stream::Exploration);
@@ -113,25 +113,25 @@ pub fn time_step(
         env.observe(0, &mut np);
         env.observe(1, &mut ni);
         replay.push(&Transition {
-            obs: [&op, &oi],
-            actions,
-            rewards: r,
-            next_obs: [&np, &ni],
+            obs: &[&op, &oi],
+            actions: &actions,
+            rewards: &r,
+            next_obs: &[&np, &ni],
             terminated: s.terminated,
         });
         if s.done() {
             env.reset(None);
         }
     }
-    let mut batch = Batch::new(b, [obs_p, obs_i]);
+    let mut batch = Batch::new(b, &[obs_p, obs_i]);
     let mut sampler = rng::stream(2, Stream::Replay);
     let t_sample = time(samples, || replay.sample(&mut sampler, &mut batch));
     let t_push = time(samples, || {
         replay.push(&Transition {
-            obs: [&op, &oi],
-            actions: [1 % n_p, 2 % n_i],
-            rewards: r,
-            next_obs: [&np, &ni],
+            obs: &[&op, &oi],
+            actions: &[1 % n_p, 2 % n_i],
+            rewards: &r,
+            next_obs: &[&np, &ni],
             terminated: false,
         })
     });
@@ -147,8 +147,9 @@ pub fn time_step(
         ..learn.clone()
     };
     let mut learner = Slicc::new(&uncached, &agents, 0);
+    let mut chosen = [0; 2];
     let t_act = time(samples, || {
-        black_box(learner.act([&op, &oi], 0.0).ok());
+        black_box(learner.act(&[&op, &oi], 0.0, &mut chosen).ok());
     });
     let forward_macs = |s: &MlpShape| s.input * h + h * s.output;
     let f_act = rates.floor(forward_macs(&p_shape) + forward_macs(&i_shape), 0);

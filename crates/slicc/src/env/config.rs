@@ -4,10 +4,14 @@
 use serde::{Deserialize, Serialize};
 
 use super::actions::ActionSet;
+use super::formation::{Formation, MAX_FOLLOWERS};
 use super::malfunction::MalfunctionConfig;
 use super::physics_config::{PhysicsConfig, Simulator};
 use super::reward::RewardPrototype;
 use crate::error::{ConfigError, check};
+
+/// The closest two robots' places may be (m).
+const MIN_PLACE_DISTANCE: f64 = 0.05;
 
 /// The cooperative-transport task.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,6 +26,12 @@ pub struct TransportConfig {
     pub v_max: f64,
     /// `σ`, the desired distance between the robots, i.e. the object's length (m).
     pub sigma: f64,
+    /// `k`, the introspective robots following P (1 to 3); 1 is the paper's two-robot task.
+    pub followers: usize,
+    /// Each follower's place: its offset `[x, y]` from P at the start (m, P heading along
+    /// `+x`). Empty (the default): the shape of `env/formation.rs` for `followers`, a pair
+    /// `σ` apart, an equilateral triangle or a square of side `σ`.
+    pub formation: Vec<[f64; 2]>,
     /// Standard deviations of the additive noise `ε` of eqs. 1-4.
     pub noise: NoiseConfig,
     /// Initial-state randomisation.
@@ -114,6 +124,8 @@ impl Default for TransportConfig {
             dt: 0.1,
             v_max: 0.22,
             sigma: 0.5,
+            followers: 1,
+            formation: Vec::new(),
             noise: NoiseConfig::default(),
             start: StartConfig::default(),
             actions: ActionSet::default(),
@@ -192,12 +204,50 @@ impl Default for EpisodeConfig {
 }
 
 impl TransportConfig {
+    /// Robots in the team: P and its `followers`.
+    pub fn robots(&self) -> usize {
+        self.followers + 1
+    }
+
+    fn validate_formation(&self) -> Result<(), ConfigError> {
+        check::count("followers", self.followers, 1, MAX_FOLLOWERS)?;
+        if !self.formation.is_empty() && self.formation.len() != self.followers {
+            return Err(ConfigError::Inconsistent {
+                field: "formation".into(),
+                reason: format!(
+                    "has {} places for followers = {}: it must hold one [x, y] offset from \
+                     P per follower, or be empty for the default shape",
+                    self.formation.len(),
+                    self.followers
+                ),
+            });
+        }
+        for (j, [x, y]) in self.formation.iter().enumerate() {
+            check::finite(&format!("formation[{j}][0]"), *x)?;
+            check::finite(&format!("formation[{j}][1]"), *y)?;
+        }
+        // Two grips at one point would be no object: every pair at least 5 cm apart.
+        for &(a, b, s) in Formation::of(self).pairs() {
+            if s < MIN_PLACE_DISTANCE {
+                return Err(ConfigError::Inconsistent {
+                    field: "formation".into(),
+                    reason: format!(
+                        "robots {a} and {b} (0 = P) are {s} m apart at their places: allowed \
+                         is at least {MIN_PLACE_DISTANCE} m"
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every field (the `physics` block only when `simulator = "physics"`); the error
     /// names the field (dotted path) and its allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check::positive("dt", self.dt)?;
         check::positive("v_max", self.v_max)?;
         check::positive("sigma", self.sigma)?;
+        self.validate_formation()?;
         let n = &self.noise;
         let in_noise = |e: ConfigError| e.within("noise");
         check::non_negative("x", n.x).map_err(in_noise)?;
@@ -279,6 +329,19 @@ mod tests {
             (Box::new(|c| c.dt = -0.1), "`dt` = -0.1"),
             (Box::new(|c| c.dt = f64::NAN), "`dt` = NaN"),
             (Box::new(|c| c.sigma = 0.0), "`sigma` = 0"),
+            (Box::new(|c| c.followers = 4), "`followers` = 4"),
+            (
+                Box::new(|c| c.formation = vec![[0.0, 0.5]; 2]),
+                "`formation`",
+            ),
+            (
+                Box::new(|c| c.formation = vec![[0.0, 0.01]]),
+                "at least 0.05 m",
+            ),
+            (
+                Box::new(|c| c.formation = vec![[f64::NAN, 0.5]]),
+                "`formation[0][0]`",
+            ),
             (Box::new(|c| c.noise.theta = -1.0), "`noise.theta`"),
             (Box::new(|c| c.episode.max_steps = 0), "`episode.max_steps`"),
             (Box::new(|c| c.actions.dv = f64::INFINITY), "`actions.dv`"),

@@ -1,5 +1,6 @@
-//! The bi-robot cooperative object transport task (paper sections III and V): two unicycles P
-//! and I carry an object of length `σ`; P observes both robots, I only itself.
+//! The cooperative object transport task (paper sections III and V): unicycles P and I carry
+//! an object of length `σ`; P observes both robots, I only itself. With `env.followers = k`,
+//! k introspective robots follow P in a formation (`env/formation.rs`), each observing itself.
 
 use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
 use super::config::TransportConfig;
@@ -15,8 +16,8 @@ pub use super::task::{EpisodeOutcome, INTROSPECTIVE, PROSOCIAL, StepInfo};
 #[derive(Debug, Clone)]
 pub struct TransportEnv {
     config: TransportConfig,
-    agents: [AgentSpec; 2],
-    robots: [RobotState; 2],
+    agents: Vec<AgentSpec>,
+    robots: Vec<RobotState>,
     scorer: TaskScorer,
     done: bool,
     rngs: EnvRngs,
@@ -31,9 +32,9 @@ impl TransportEnv {
         Ok(Self {
             malfunction: Malfunction::new(&config.malfunction, &config.actions)?,
             agents: super::task::agent_specs(&config),
+            robots: vec![RobotState::default(); config.robots()],
+            scorer: TaskScorer::new(&config),
             config,
-            robots: [RobotState::default(); 2],
-            scorer: TaskScorer::default(),
             done: true,
             rngs: EnvRngs::new(seed),
         })
@@ -64,21 +65,25 @@ impl TransportEnv {
         self.malfunction.is_active()
     }
 
-    /// The two robots' states, `[P, I]`.
-    pub fn robots(&self) -> &[RobotState; 2] {
+    /// The robots' states, `[P, I]` (`[P, I_1, .., I_k]` with more followers).
+    pub fn robots(&self) -> &[RobotState] {
         &self.robots
     }
 
     /// Places the robots (for tests, inspection and replaying recorded states) and starts a
     /// fresh episode from there.
-    pub fn set_robots(&mut self, robots: [RobotState; 2]) {
-        self.robots = robots;
+    ///
+    /// # Panics
+    /// If `robots` does not hold one state per robot of the team.
+    pub fn set_robots(&mut self, robots: &[RobotState]) {
+        assert_eq!(robots.len(), self.robots.len(), "one state per robot");
+        self.robots.copy_from_slice(robots);
         self.start_episode();
     }
 
     fn start_episode(&mut self) {
         self.done = false;
-        self.scorer.start(&self.config, &self.robots);
+        self.scorer.start(&self.robots);
     }
 
     fn sample_noise(&mut self) -> Noise {
@@ -97,7 +102,13 @@ impl MultiAgentEnv for TransportEnv {
         if let Some(seed) = seed {
             self.rngs = EnvRngs::new(seed);
         }
-        self.robots = super::task::sample_start(&self.config, &mut self.rngs.init);
+        let formation = self.scorer.formation();
+        super::task::sample_start(
+            &self.config,
+            formation,
+            &mut self.rngs.init,
+            &mut self.robots,
+        );
         self.start_episode();
     }
 
@@ -112,14 +123,15 @@ impl MultiAgentEnv for TransportEnv {
         let increments =
             super::task::decode_joint_action(&self.config, &self.malfunction, actions)?;
         let (dt, v_max) = (self.config.dt, self.config.v_max);
-        for (k, increment) in increments.iter().enumerate() {
+        let n = self.robots.len();
+        for (k, increment) in increments[..n].iter().enumerate() {
             let noise = self.sample_noise();
             self.robots[k] = self.robots[k].step(*increment, noise, dt, v_max); // eqs. 1-4
         }
 
         let status = self
             .scorer
-            .score(&self.config, &self.robots, increments, rewards);
+            .score(&self.config, &self.robots, &increments[..n], rewards);
         self.done = status.done();
         Ok(status)
     }

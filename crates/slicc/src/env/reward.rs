@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::config::{PreferenceConfig, TargetConfig};
-use super::dynamics::{RobotState, distance, wrap_angle};
+use super::dynamics::{RobotState, wrap_angle};
+use super::formation::{MAX_ROBOTS, pair_error};
 
 /// Which reward each agent gets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -18,24 +19,24 @@ pub enum RewardPrototype {
     Global,
 }
 
-/// The reward constituents of one step.
+/// The reward constituents of one step, per robot `[P, I_1, ..]` where a term is a robot's
+/// own (the slots past `robots` are 0).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RewardTerms {
-    /// `r_int`, formation keeping.
+    /// Robots in the team, `k + 1`.
+    pub robots: usize,
+    /// `r_int`, formation keeping (with more followers, over every pair: `env/formation.rs`).
     pub interaction: f64,
-    /// `r_goal^P`.
-    pub goal_p: f64,
-    /// `r_goal^I`.
-    pub goal_i: f64,
-    /// `r_ap^P`.
-    pub preference_p: f64,
-    /// `r_ap^I`.
-    pub preference_i: f64,
+    /// `r_goal^k` of each robot.
+    pub goal: [f64; MAX_ROBOTS],
+    /// `r_ap^k` of each robot.
+    pub preference: [f64; MAX_ROBOTS],
 }
 
-/// `r_int = -| ||p^P - p^I|| - σ |`.
+/// `r_int = -| ||p^P - p^I|| - σ |`, the paper's two-robot form of
+/// [`super::formation::Formation::interaction`].
 pub fn interaction(p: &RobotState, i: &RobotState, sigma: f64) -> f64 {
-    -(distance(p, i) - sigma).abs()
+    -pair_error(p, i, sigma)
 }
 
 /// `r_goal^k = -|| (v^k, θ^k) - (v*, θ*) ||`, the heading difference wrapped to `(-π, π]`.
@@ -57,36 +58,67 @@ pub fn preference(linear_now: f64, linear_before: f64, p: &PreferenceConfig) -> 
 }
 
 impl RewardTerms {
-    /// The centralized baseline's `r^g = r_int + r_goal^P + r_goal^I + r_ap^P + r_ap^I`.
+    /// The paper's two terms of a pair `[P, I]`: interaction, the goals and the preferences.
+    pub fn pair(interaction: f64, goal: [f64; 2], preference: [f64; 2]) -> Self {
+        let mut t = Self {
+            robots: 2,
+            interaction,
+            ..Self::default()
+        };
+        t.goal[..2].copy_from_slice(&goal);
+        t.preference[..2].copy_from_slice(&preference);
+        t
+    }
+
+    /// The centralized baseline's `r^g = r_int + r_goal^P + r_goal^I + r_ap^P + r_ap^I`, with
+    /// more followers every robot's goal and preference terms.
     pub fn global(&self) -> f64 {
-        self.interaction + self.goal_p + self.goal_i + self.preference_p + self.preference_i
+        let n = self.robots;
+        let mut g = self.interaction;
+        for goal in &self.goal[..n] {
+            g += goal;
+        }
+        for preference in &self.preference[..n] {
+            g += preference;
+        }
+        g
     }
 }
 
 impl RewardPrototype {
-    /// `(r^P, r^I)` under this prototype.
-    pub fn agent_rewards(self, t: &RewardTerms) -> [f64; 2] {
+    /// Each agent's reward `[r^P, r^I_1, ..]` under this prototype (slots past the team 0):
+    /// P's as in the paper, each follower's as I's.
+    pub fn agent_rewards(self, t: &RewardTerms) -> [f64; MAX_ROBOTS] {
+        let mut r = [0.0; MAX_ROBOTS];
         match self {
-            // RP_alpha
-            Self::RpAlpha => [
-                t.goal_p + t.interaction + t.preference_p,
-                t.goal_i + t.preference_i,
-            ],
-            // RP_beta
-            Self::RpBeta => [t.interaction + t.preference_p, t.goal_i + t.preference_i],
+            // RP_alpha: r^P = r_goal^P + r_int + r_ap^P, r^I = r_goal^I + r_ap^I
+            Self::RpAlpha => r[0] = t.goal[0] + t.interaction + t.preference[0],
+            // RP_beta: r^P = r_int + r_ap^P, r^I = r_goal^I + r_ap^I
+            Self::RpBeta => r[0] = t.interaction + t.preference[0],
             Self::Global => {
                 let g = t.global();
-                [g, g]
+                r[..t.robots].fill(g);
+                return r;
             }
         }
+        let followers = 1..t.robots;
+        for ((r, goal), preference) in r[followers.clone()]
+            .iter_mut()
+            .zip(&t.goal[followers.clone()])
+            .zip(&t.preference[followers])
+        {
+            *r = goal + preference;
+        }
+        r
     }
 
-    /// The reward the paper plots for one step: `r^P + r^I` for the two-agent prototypes
-    /// ("the sum of the rewards of both agents"), `r^g` for the centralized one.
-    pub fn reported(self, rewards: [f64; 2]) -> f64 {
+    /// The reward the paper plots for one step: the sum of every agent's reward for the
+    /// agent prototypes ("the sum of the rewards of both agents"), `r^g` for the centralized
+    /// one.
+    pub fn reported(self, rewards: &[f64]) -> f64 {
         match self {
             Self::Global => rewards[0],
-            _ => rewards[0] + rewards[1],
+            _ => rewards.iter().sum(),
         }
     }
 
@@ -146,20 +178,15 @@ mod tests {
 
     #[test]
     fn prototypes_combine_the_terms() {
-        let t = RewardTerms {
-            interaction: -0.1,
-            goal_p: -0.2,
-            goal_i: -0.3,
-            preference_p: 0.05,
-            preference_i: -0.02,
-        };
+        let t = RewardTerms::pair(-0.1, [-0.2, -0.3], [0.05, -0.02]);
         let a = RewardPrototype::RpAlpha.agent_rewards(&t);
         assert!((a[0] - (-0.25)).abs() < 1e-12 && (a[1] - (-0.32)).abs() < 1e-12);
         let b = RewardPrototype::RpBeta.agent_rewards(&t);
         assert!((b[0] - (-0.05)).abs() < 1e-12 && (b[1] - (-0.32)).abs() < 1e-12);
         let g = RewardPrototype::Global.agent_rewards(&t);
-        assert!((g[0] - (-0.57)).abs() < 1e-12 && g[0] == g[1]);
-        assert!((RewardPrototype::RpAlpha.reported(a) + 0.57).abs() < 1e-12);
-        assert!((RewardPrototype::Global.reported(g) + 0.57).abs() < 1e-12);
+        assert!((g[0] - (-0.57)).abs() < 1e-12 && g[0] == g[1] && g[2] == 0.0);
+        assert!((RewardPrototype::RpAlpha.reported(&a[..2]) + 0.57).abs() < 1e-12);
+        assert!((RewardPrototype::Global.reported(&g[..2]) + 0.57).abs() < 1e-12);
+        assert_eq!(a[2..], [0.0; 2]);
     }
 }

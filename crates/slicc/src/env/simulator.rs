@@ -19,8 +19,9 @@ use crate::error::ConfigError;
 pub trait TransportTask: MultiAgentEnv<Info = StepInfo> + Send {
     /// The task's configuration.
     fn config(&self) -> &TransportConfig;
-    /// The two robots' states `[P, I]`, in the policy's space (as observed, before noise).
-    fn robots(&self) -> [RobotState; 2];
+    /// The robots' states `[P, I]` (`[P, I_1, .., I_k]`), in the policy's space (as
+    /// observed, before noise).
+    fn robots(&self) -> &[RobotState];
     /// Switches the config's `malfunction` on or off; the trainer does so before each
     /// episode, by episode number.
     fn set_malfunctioning(&mut self, on: bool);
@@ -40,8 +41,8 @@ impl TransportTask for TransportEnv {
     fn config(&self) -> &TransportConfig {
         TransportEnv::config(self)
     }
-    fn robots(&self) -> [RobotState; 2] {
-        *TransportEnv::robots(self)
+    fn robots(&self) -> &[RobotState] {
+        TransportEnv::robots(self)
     }
     fn set_malfunctioning(&mut self, on: bool) {
         TransportEnv::set_malfunctioning(self, on)

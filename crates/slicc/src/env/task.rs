@@ -11,7 +11,8 @@ use super::api::{AgentSpec, EnvError, StepStatus};
 use super::config::NoiseConfig;
 use super::config::TransportConfig;
 use super::dynamics::Noise;
-use super::dynamics::{RobotState, distance, wrap_angle};
+use super::dynamics::{RobotState, wrap_angle};
+use super::formation::{Formation, MAX_FOLLOWERS, MAX_ROBOTS};
 use super::malfunction::Malfunction;
 use super::reward::{self, RewardTerms};
 use crate::checkpoint::{StateError, StateReader, StateWriter};
@@ -19,15 +20,16 @@ use crate::rng::{self, Rng64, Stream};
 
 /// Index of the prosocial agent in joint actions, rewards and observations.
 pub const PROSOCIAL: usize = 0;
-/// Index of the introspective agent.
+/// Index of the introspective agent (the first follower, with more than one).
 pub const INTROSPECTIVE: usize = 1;
 
 /// How an episode ended, against the paper's three success conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EpisodeOutcome {
-    /// (1) the distance error stayed within `success_distance` at every step.
+    /// (1) the distance error (of every pair of robots) stayed within `success_distance` at
+    /// every step.
     pub kept_formation: bool,
-    /// (2) at the last step both robots were within tolerance of `(v*, θ*)`.
+    /// (2) at the last step every robot was within tolerance of `(v*, θ*)`.
     pub reached_target: bool,
     /// (3) the episode lasted at least `success_min_steps`.
     pub long_enough: bool,
@@ -51,9 +53,11 @@ pub struct StepInfo {
     pub t: usize,
     /// The reward constituents.
     pub terms: RewardTerms,
-    /// `(r^P, r^I)` under the configured prototype.
-    pub rewards: [f64; 2],
-    /// `| ||p^P - p^I|| - σ |`.
+    /// Each agent's reward under the configured prototype, `[r^P, r^I_1, ..]` (the slots past
+    /// the team's robots are 0).
+    pub rewards: [f64; MAX_ROBOTS],
+    /// The formation's distance error, `| ||p^P - p^I|| - σ |` (with more followers, the
+    /// largest over pairs of robots: `env/formation.rs`).
     pub distance_error: f64,
     /// Set on the step that ends the episode.
     pub outcome: Option<EpisodeOutcome>,
@@ -61,56 +65,68 @@ pub struct StepInfo {
 
 /// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
 /// formation has held so far (success condition 1), and the last step's diagnostics.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct TaskScorer {
-    previous_linear: [f64; 2],
+    formation: Formation,
+    previous_linear: [f64; MAX_ROBOTS],
     formation_kept: bool,
     info: StepInfo,
 }
 
 impl TaskScorer {
+    /// A scorer for `config`'s team (a validated config).
+    pub fn new(config: &TransportConfig) -> Self {
+        Self {
+            formation: Formation::of(config),
+            previous_linear: [0.0; MAX_ROBOTS],
+            formation_kept: true,
+            info: StepInfo::default(),
+        }
+    }
+
+    /// The team's formation.
+    pub fn formation(&self) -> &Formation {
+        &self.formation
+    }
+
     /// Starts an episode from the robots' initial states.
-    pub fn start(&mut self, config: &TransportConfig, robots: &[RobotState; 2]) {
-        self.previous_linear = [0.0; 2];
+    pub fn start(&mut self, robots: &[RobotState]) {
+        self.previous_linear = [0.0; MAX_ROBOTS];
         self.formation_kept = true;
         self.info = StepInfo {
-            distance_error: distance_error(config, robots),
+            distance_error: self.formation.distance_error(robots),
             ..StepInfo::default()
         };
     }
 
-    /// Scores the step that took the robots to `robots` with the (policy-space) increments
-    /// `increments`, writing `(r^P, r^I)` into `rewards`.
+    /// Scores the step that took the robots `[P, I_1, ..]` to `robots` with the
+    /// (policy-space) increments `increments`, writing each agent's reward into `rewards`.
     pub fn score(
         &mut self,
         config: &TransportConfig,
-        robots: &[RobotState; 2],
-        increments: [Increment; 2],
+        robots: &[RobotState],
+        increments: &[Increment],
         rewards: &mut [f64],
     ) -> StepStatus {
         let c = config;
-        let [p, i] = robots;
-        let terms = RewardTerms {
-            interaction: reward::interaction(p, i, c.sigma),
-            goal_p: reward::goal(p, &c.target),
-            goal_i: reward::goal(i, &c.target),
-            preference_p: reward::preference(
-                increments[0].linear,
-                self.previous_linear[0],
-                &c.preference,
-            ),
-            preference_i: reward::preference(
-                increments[1].linear,
-                self.previous_linear[1],
-                &c.preference,
-            ),
+        let n = robots.len();
+        let mut terms = RewardTerms {
+            robots: n,
+            interaction: self.formation.interaction(robots),
+            ..RewardTerms::default()
         };
-        self.previous_linear = [increments[0].linear, increments[1].linear];
+        for k in 0..n {
+            terms.goal[k] = reward::goal(&robots[k], &c.target);
+            let linear = increments[k].linear;
+            terms.preference[k] =
+                reward::preference(linear, self.previous_linear[k], &c.preference);
+            self.previous_linear[k] = linear;
+        }
         let agent_rewards = c.reward.agent_rewards(&terms);
-        rewards[..2].copy_from_slice(&agent_rewards);
+        rewards[..n].copy_from_slice(&agent_rewards[..n]);
 
         let t = self.info.t + 1;
-        let distance_error = distance_error(c, robots);
+        let distance_error = self.formation.distance_error(robots);
         let ep = c.episode;
         self.formation_kept &= distance_error <= ep.success_distance;
         let status = StepStatus {
@@ -119,7 +135,7 @@ impl TaskScorer {
         };
         let outcome = status.done().then(|| EpisodeOutcome {
             kept_formation: self.formation_kept,
-            reached_target: reached_target(c, p) && reached_target(c, i),
+            reached_target: robots.iter().all(|s| reached_target(c, s)),
             long_enough: t >= ep.success_min_steps,
             terminated: status.terminated,
             length: t,
@@ -140,11 +156,6 @@ impl TaskScorer {
     }
 }
 
-/// `| ||p^P - p^I|| - σ |`.
-pub fn distance_error(config: &TransportConfig, robots: &[RobotState; 2]) -> f64 {
-    (distance(&robots[0], &robots[1]) - config.sigma).abs()
-}
-
 /// Success condition (2) for one robot: within tolerance of `(v*, θ*)`.
 pub fn reached_target(config: &TransportConfig, s: &RobotState) -> bool {
     let ep = &config.episode;
@@ -153,60 +164,77 @@ pub fn reached_target(config: &TransportConfig, s: &RobotState) -> bool {
         && wrap_angle(s.theta - t.theta).abs() <= ep.success_heading
 }
 
-/// The start of an episode (docs/task.md): side by side, heading 0, at rest, P at `(0, +σ/2)` and I
-/// at `(0, -σ/2)`, each coordinate and heading jittered uniformly, drawn from `rng`.
-pub fn sample_start(config: &TransportConfig, rng: &mut Rng64) -> [RobotState; 2] {
+/// The start of an episode (docs/task.md), written into `out` (one state per robot): P at
+/// `(0, +σ/2)`, each follower at its place in `formation` (for the paper's pair, I at
+/// `(0, -σ/2)`), all heading 0 and at rest; each coordinate and heading jittered uniformly,
+/// drawn from `rng`, robot by robot.
+pub fn sample_start(
+    config: &TransportConfig,
+    formation: &Formation,
+    rng: &mut Rng64,
+    out: &mut [RobotState],
+) {
     let half = config.sigma / 2.0;
     let pj = config.start.position_jitter;
     let hj = config.start.heading_jitter;
-    let mut robots = [RobotState::default(); 2];
-    for (k, side) in [(PROSOCIAL, 1.0), (INTROSPECTIVE, -1.0)] {
-        robots[k] = RobotState {
-            x: rng::uniform(rng, -pj, pj),
-            y: side * half + rng::uniform(rng, -pj, pj),
+    for (robot, &[dx, dy]) in out.iter_mut().zip(formation.places()) {
+        *robot = RobotState {
+            x: dx + rng::uniform(rng, -pj, pj),
+            y: (half + dy) + rng::uniform(rng, -pj, pj),
             theta: rng::uniform(rng, -hj, hj),
             v: 0.0,
         };
     }
-    robots
 }
 
-/// The two agents of the task: P observes both robots (8 values), I itself (4).
-pub fn agent_specs(config: &TransportConfig) -> [AgentSpec; 2] {
+/// The agents' names: `P` and `I` for the paper's pair, `P`, `I1`, `I2`, .. with more.
+pub fn agent_names(followers: usize) -> &'static [&'static str] {
+    if followers == 1 {
+        &["P", "I"]
+    } else {
+        &["P", "I1", "I2", "I3"][..=followers.min(MAX_FOLLOWERS)]
+    }
+}
+
+/// The team's agents: P observes every robot (4 values each, 8 for the pair), each follower
+/// itself (4).
+pub fn agent_specs(config: &TransportConfig) -> Vec<AgentSpec> {
     let n = config.actions.count();
+    let robots = config.robots();
     // A robot's state (x, y, θ, v): metres, radians within (-π, π], |v| <= v_max.
     let robot = [1.0, 1.0, std::f32::consts::PI, config.v_max as f32];
-    [
-        AgentSpec {
-            name: "P",
-            observation_size: 8,
-            action_count: n,
-            observation_scale: [robot, robot].concat(),
-        },
-        AgentSpec {
-            name: "I",
-            observation_size: 4,
-            action_count: n,
-            observation_scale: robot.to_vec(),
-        },
-    ]
+    agent_names(config.followers)
+        .iter()
+        .enumerate()
+        .map(|(k, &name)| {
+            let seen = if k == PROSOCIAL { robots } else { 1 };
+            AgentSpec {
+                name,
+                observation_size: 4 * seen,
+                action_count: n,
+                observation_scale: robot.repeat(seen),
+            }
+        })
+        .collect()
 }
 
 /// Checks a joint action and decodes each agent's action into its increment `(a^v, a^w)`, the
-/// one a broken robot performs instead where `malfunction` is on.
+/// one a broken robot performs instead where `malfunction` is on; the first `robots` entries
+/// of the result are the team's.
 pub fn decode_joint_action(
     config: &TransportConfig,
     malfunction: &Malfunction,
     actions: &[usize],
-) -> Result<[Increment; 2], EnvError> {
-    if actions.len() != 2 {
+) -> Result<[Increment; MAX_ROBOTS], EnvError> {
+    let robots = config.robots();
+    if actions.len() != robots {
         return Err(EnvError::WrongArity {
-            expected: 2,
+            expected: robots,
             got: actions.len(),
         });
     }
     let set = config.actions;
-    let mut increments = [Increment::default(); 2];
+    let mut increments = [Increment::default(); MAX_ROBOTS];
     for (k, &a) in actions.iter().enumerate() {
         // A broken robot performs another action than the one chosen (section IV-B).
         increments[k] = set
@@ -220,20 +248,20 @@ pub fn decode_joint_action(
     Ok(increments)
 }
 
-/// Writes agent `agent`'s observation of the robots `[P, I]` into `out`: `o^P = (s^P, s^I)`,
-/// `o^I = s^I`.
-pub fn observe(robots: &[RobotState; 2], agent: usize, out: &mut [f32]) {
+/// Writes agent `agent`'s observation of the robots `[P, I_1, ..]` into `out`:
+/// `o^P = (s^P, s^I_1, ..)`, `o^I_j = s^I_j`.
+pub fn observe(robots: &[RobotState], agent: usize, out: &mut [f32]) {
     let own = |k: usize, out: &mut [f32]| {
         for (o, v) in out.iter_mut().zip(robots[k].to_array()) {
             *o = v as f32;
         }
     };
-    match agent {
-        PROSOCIAL => {
-            own(PROSOCIAL, &mut out[..4]);
-            own(INTROSPECTIVE, &mut out[4..8]);
+    if agent == PROSOCIAL {
+        for (k, chunk) in out.chunks_exact_mut(4).take(robots.len()).enumerate() {
+            own(k, chunk);
         }
-        _ => own(INTROSPECTIVE, &mut out[..4]),
+    } else {
+        own(agent, &mut out[..4]);
     }
 }
 

@@ -147,7 +147,7 @@ pub fn evaluate_one_way(
             .outcome
             .expect("a finished episode has an outcome");
         successes += o.success() as usize;
-        rewards.push(env_config.reward.reported(summed));
+        rewards.push(env_config.reward.reported(&summed));
     }
     let n = episodes.max(1) as f64;
     let (reward_mean, _, reward_ci95) = crate::train::eval::reward_summary(&rewards);

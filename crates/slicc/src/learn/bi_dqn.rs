@@ -107,7 +107,7 @@ impl BiDqn {
     #[allow(clippy::type_complexity)]
     pub fn decide(
         &mut self,
-        obs: [&[f32]; 2],
+        obs: &[&[f32]],
     ) -> Result<((usize, usize), Vec<usize>, Vec<f32>, Vec<f32>), LearnError> {
         match self.explain(obs)? {
             Decision::BiLevel {

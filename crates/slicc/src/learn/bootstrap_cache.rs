@@ -198,7 +198,7 @@ mod tests {
     /// A batch drawn from `slots` holding transitions `ids`; row `r`'s next observation (one
     /// value) is its id.
     fn batch(slots: &[usize], ids: &[u64]) -> Batch {
-        let mut b = Batch::new(slots.len(), [1, 1]);
+        let mut b = Batch::new(slots.len(), &[1, 1]);
         b.slots = slots.to_vec();
         b.ids = ids.to_vec();
         for (r, &id) in ids.iter().enumerate() {
@@ -321,7 +321,7 @@ mod tests {
     fn rows_of_no_known_transition_are_always_computed() {
         // `Batch::new`'s rows: every slot 0, every id unknown.
         let mut c = BootstrapCache::new(4, 2, 1);
-        let mut b = Batch::new(2, [1, 1]);
+        let mut b = Batch::new(2, &[1, 1]);
         b.next_obs[0] = vec![1.0, 2.0];
         for _ in 0..2 {
             assert_eq!(fill(&mut c, &b, Some(0), 0, false).computed, [1.0, 2.0]);

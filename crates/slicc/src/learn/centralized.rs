@@ -1,22 +1,23 @@
 //! Centralized DQN, the paper's baseline (section V-B, Fig. 4b): one network over `o^P` whose
-//! 9x9 output is a Q-table over joint actions; both robots play its joint argmax, and it learns
+//! 9x9 output is a Q-table over joint actions (9^(k+1) with k followers); both robots play its joint argmax, and it learns
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
 use super::config::LearnConfig;
-use super::experience::{Experience, joint_columns};
+use super::experience::{Experience, team_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
-use crate::game::{PayoffMatrix, joint_argmax};
+use crate::game::argmax;
+use crate::game::team::split_index;
 
 /// The centralized learner.
 #[derive(Debug, Clone)]
 pub struct Centralized {
     config: LearnConfig,
-    n_p: usize,
-    n_i: usize,
+    /// Every robot's action count, `[n_P, n_I]` (`[n_P, n_1, .., n_k]`).
+    counts: Vec<usize>,
     /// `[Q]`, over the joint action.
     nets: [QNetwork; 1],
     experience: Experience,
@@ -28,14 +29,12 @@ pub struct Centralized {
 impl Centralized {
     /// A new learner; it observes agent 0's observation (`o^P`, the full state).
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
         let specs = [NetworkSpec::joint("C", 0)];
         let (nets, experience) = parts::build(config, agents, seed, specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
-            n_p,
-            n_i,
+            counts: agents.iter().map(|a| a.action_count).collect(),
             nets,
             experience,
             next_max: vec![0.0; b],
@@ -44,16 +43,25 @@ impl Centralized {
         }
     }
 
-    /// The joint Q-table at `o^P` and its argmax.
-    pub fn decide(&mut self, obs_p: &[f32]) -> Result<((usize, usize), Vec<f32>), LearnError> {
+    /// The joint Q-table at `o^P` and its argmax `(a^P, a^I)` (one action per robot).
+    pub fn decide(&mut self, obs_p: &[f32]) -> Result<(Vec<usize>, Vec<f32>), LearnError> {
+        let mut joint = vec![0; self.counts.len()];
+        self.greedy(obs_p, &mut joint)?;
         let q = self.nets[0].q_values(obs_p).to_vec();
-        let m =
-            PayoffMatrix::new(&q, self.n_p, self.n_i).map_err(|e| LearnError::from_game("C", e))?;
-        let a = joint_argmax(&m).map_err(|e| LearnError::from_game("C", e))?;
-        Ok((a, q))
+        Ok((joint, q))
     }
 
-    /// `ℓ = r^g + γ max_{u^P, u^I} Q(o^P', u^P, u^I)`, the reward alone on a terminal
+    /// `(a^P, a^I) = argmax_{u^P, u^I} Q(o^P, u^P, u^I)` (over every robot's action),
+    /// lowest joint index on ties, into `joint`.
+    fn greedy(&mut self, obs_p: &[f32], joint: &mut [usize]) -> Result<(), LearnError> {
+        let q = self.nets[0].q_values(obs_p);
+        let flat = argmax(q, "Q^central").map_err(|e| LearnError::from_game("C", e))?;
+        split_index(flat, &self.counts, joint);
+        Ok(())
+    }
+
+    /// `ℓ = r^g + γ max_{u^P, u^I} Q(o^P', u^P, u^I)` (the max over every robot's action),
+    /// the reward alone on a terminal
     /// transition; `r^g` is agent 0's reward (both agents get `r^g` under `reward = "global"`).
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
         self.nets[0].next_max(batch, 0, &mut self.next_max, None)?;
@@ -79,33 +87,34 @@ impl Learner for Centralized {
         LearnerKind::Centralized
     }
 
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
-        let q = self.nets[0].q_values(obs[0]);
-        let m =
-            PayoffMatrix::new(q, self.n_p, self.n_i).map_err(|e| LearnError::from_game("C", e))?;
-        let (a_p, a_i) = joint_argmax(&m).map_err(|e| LearnError::from_game("C", e))?;
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError> {
+        self.greedy(obs[0], actions)?;
         // Exploration is per robot, as for the other learners.
         let rng = &mut self.experience.explore_rng;
-        Ok([
-            explore(rng, epsilon, self.n_p, a_p),
-            explore(rng, epsilon, self.n_i, a_i),
-        ])
+        for (a, &n) in actions.iter_mut().zip(&self.counts) {
+            *a = explore(rng, epsilon, n, *a);
+        }
+        Ok(())
     }
 
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
         let (joint, q) = self.decide(obs[0])?;
         Ok(Decision::Centralized { q, joint })
     }
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         self.compute_targets(batch)?;
-        let a = &batch.actions;
-        joint_columns(&a[0], &a[1], self.n_i, &mut self.joint_cols);
+        team_columns(&batch.actions, &self.counts, &mut self.joint_cols);
         let (obs, cols) = (&batch.obs[0], &self.joint_cols);
         let loss = self.nets[0].fit(obs, batch.len, cols, &self.targets)?;
-        Ok(LearnStats {
-            losses: [Some(loss), None],
-        })
+        let mut stats = LearnStats::default();
+        stats.losses[0] = Some(loss);
+        Ok(stats)
     }
 
     fn parts(&self) -> Parts<'_> {

@@ -11,7 +11,7 @@ pub struct Experience {
     replay: ReplayBuffer,
     batch: Batch,
     batch_size: usize,
-    action_counts: [usize; 2],
+    action_counts: Vec<usize>,
     /// Epsilon-greedy draws.
     pub explore_rng: Rng64,
     replay_rng: Rng64,
@@ -23,15 +23,15 @@ impl Experience {
     pub fn new(
         capacity: usize,
         batch_size: usize,
-        obs_sizes: [usize; 2],
-        action_counts: [usize; 2],
+        obs_sizes: &[usize],
+        action_counts: &[usize],
         seed: u64,
     ) -> Self {
         Self {
             replay: ReplayBuffer::new(capacity, obs_sizes),
             batch: Batch::new(batch_size, obs_sizes),
             batch_size,
-            action_counts,
+            action_counts: action_counts.to_vec(),
             explore_rng: rng::stream(seed, Stream::Exploration),
             replay_rng: rng::stream(seed, Stream::Replay),
         }
@@ -72,7 +72,7 @@ impl Experience {
 
     /// Restores what [`Experience::save_state`] saved.
     pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.replay.load_state(r, self.action_counts)?;
+        self.replay.load_state(r, &self.action_counts)?;
         self.explore_rng = r.value("rng.explore")?;
         self.replay_rng = r.value("rng.replay")?;
         Ok(())
@@ -83,5 +83,19 @@ impl Experience {
 pub fn joint_columns(actions_p: &[usize], actions_i: &[usize], n_i: usize, out: &mut [usize]) {
     for (c, (&a_p, &a_i)) in out.iter_mut().zip(actions_p.iter().zip(actions_i)) {
         *c = n_i * a_p + a_i;
+    }
+}
+
+/// The output index of each row's joint action `(a^P, a^I_1, .., a^I_k)` in a table over
+/// the joint actions of every agent (`actions[k]` holds agent k's, one per row), in the mixed
+/// radix of `counts` with P most significant ([`crate::game::team::joint_index`]); for two
+/// agents, [`joint_columns`].
+pub fn team_columns(actions: &[Vec<usize>], counts: &[usize], out: &mut [usize]) {
+    for (row, c) in out.iter_mut().enumerate() {
+        let mut index = 0;
+        for (a, &n) in actions.iter().zip(counts) {
+            index = index * n + a[row];
+        }
+        *c = index;
     }
 }

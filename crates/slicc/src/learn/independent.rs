@@ -1,4 +1,4 @@
-//! Independent DQN (paper section V-B-1): P and I each learn `Q^k(o^k, a^k)` over their own
+//! Independent DQN (paper section V-B-1): P and I (every robot of a team) each learn `Q^k(o^k, a^k)` over their own
 //! actions from their own reward, each treating the other robot as part of the environment.
 
 use super::config::LearnConfig;
@@ -9,21 +9,24 @@ use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
 
-/// Two independent learners sharing nothing but the replay of joint transitions.
+/// Independent learners, one per robot, sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]
 pub struct Independent {
     config: LearnConfig,
-    nets: [QNetwork; 2],
+    /// `[Q^P, Q^I]` (`[Q^P, Q^I_1, .., Q^I_k]`).
+    nets: Vec<QNetwork>,
     experience: Experience,
     next_max: Vec<f32>,
     targets: Vec<f32>,
 }
 
 impl Independent {
-    /// A new pair of learners.
+    /// A new learner per robot.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
-        let (nets, experience) = parts::build(config, agents, seed, specs);
+        let specs: Vec<NetworkSpec> = (0..agents.len())
+            .map(|k| NetworkSpec::own(agents[k].name, k))
+            .collect();
+        let (nets, experience) = parts::build_all(config, agents, seed, &specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
@@ -35,15 +38,15 @@ impl Independent {
     }
 
     /// Each agent's Q-values and greedy action.
-    pub fn decide(&mut self, obs: [&[f32]; 2]) -> Result<[(usize, Vec<f32>); 2], LearnError> {
+    pub fn decide(&mut self, obs: &[&[f32]]) -> Result<Vec<(usize, Vec<f32>)>, LearnError> {
         parts::own_decisions(&mut self.nets, obs)
     }
 
     /// Each robot's own DQN step: `ℓ^k = r^k + γ max_u Q^k(o^k', u)`, then a gradient step.
-    fn fit_both(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
+    fn fit_each(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         let mut stats = LearnStats::default();
         let gamma = self.config.gamma as f32;
-        for k in 0..2 {
+        for k in 0..self.nets.len() {
             self.nets[k].next_max(batch, k, &mut self.next_max, None)?;
             let (r, done) = (&batch.rewards[k], &batch.terminated);
             td_targets(r, done, &self.next_max, gamma, &mut self.targets);
@@ -60,22 +63,23 @@ impl Learner for Independent {
         LearnerKind::Independent
     }
 
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError> {
         let rng = &mut self.experience.explore_rng;
-        parts::own_actions(&mut self.nets, obs, epsilon, rng)
+        parts::own_actions(&mut self.nets, obs, epsilon, rng, actions)
     }
 
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let [(a_p, q_p), (a_i, q_i)] = self.decide(obs)?;
-        Ok(Decision::Independent {
-            q_p,
-            q_i,
-            joint: (a_p, a_i),
-        })
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
+        let (joint, q) = self.decide(obs)?.into_iter().unzip();
+        Ok(Decision::Independent { q, joint })
     }
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
-        self.fit_both(batch)
+        self.fit_each(batch)
     }
 
     fn parts(&self) -> Parts<'_> {

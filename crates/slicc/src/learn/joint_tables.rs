@@ -93,7 +93,7 @@ impl<R: JointRule> JointTables<R> {
     /// Both tables at one observation pair, `(Q^P, Q^I)`, and the rule's choice on them.
     pub fn tables(
         &mut self,
-        obs: [&[f32]; 2],
+        obs: &[&[f32]],
     ) -> Result<(RuleChoice, Vec<f32>, Vec<f32>), LearnError> {
         let [p, i] = &mut self.nets;
         let (q_p, q_i) = (p.q_values(obs[0]), i.q_values(obs[1]));
@@ -140,7 +140,12 @@ impl<R: JointRule> Learner for JointTables<R> {
         R::KIND
     }
 
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError> {
         let [p, i] = &mut self.nets;
         let (q_p, q_i) = (p.q_values(obs[0]), i.q_values(obs[1]));
         let choice = self
@@ -150,10 +155,11 @@ impl<R: JointRule> Learner for JointTables<R> {
         let rng = &mut self.experience.explore_rng;
         let a_p = explore(rng, epsilon, self.n_p, choice.joint.0);
         let a_i = explore(rng, epsilon, self.n_i, self.rule.follower(a_p, &choice));
-        Ok([a_p, a_i])
+        actions[..2].copy_from_slice(&[a_p, a_i]);
+        Ok(())
     }
 
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
         let [p, i] = &mut self.nets;
         let (q_p, q_i) = (p.q_values(obs[0]).to_vec(), i.q_values(obs[1]).to_vec());
         self.rule

@@ -9,6 +9,7 @@ use super::parts::{Parts, PartsMut};
 use super::qnet::QNetwork;
 use super::replay::{Batch, Transition};
 use crate::checkpoint::{StateError, StateReader, StateWriter};
+use crate::env::MAX_ROBOTS;
 use crate::game::GameError;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64};
@@ -54,6 +55,13 @@ impl LearnerKind {
         Self::Vdn,
     ];
 
+    /// Whether it handles a team of more than two robots (`env.followers > 1`): SLiCC (one
+    /// leader, k followers), centralized (the joint action of all) and independent DQN (one
+    /// network per robot). The others are written for the pair.
+    pub fn supports_followers(self) -> bool {
+        matches!(self, Self::Slicc | Self::Centralized | Self::Independent)
+    }
+
     /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
     /// robot's own.
     pub fn learns_team_reward(self) -> bool {
@@ -90,30 +98,34 @@ impl LearnError {
 /// One greedy decision with everything that led to it, for `slicc inspect`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decision {
-    /// SLiCC's stage game (eqs. 5-7).
+    /// SLiCC's stage game (eqs. 5-7; with k followers, `game::team`).
     Slicc {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I` (with k followers, `n_P x Π n_j`,
+        /// the followers' joint action as the column).
         q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)`.
-        q_i: Vec<f32>,
-        /// Expected pair, best response, P's action and the gap of eq. 6.
+        /// `Q^I(o^I, u^I)` of each follower.
+        q_i: Vec<Vec<f32>>,
+        /// Expected pair, best response, P's action and the gap of eq. 6, on the matrix
+        /// `q_p` (with k followers, the followers' joint action is one column index).
         decision: crate::game::StackelbergDecision,
+        /// Eq. 5's expected joint action `(a^P_e, a^I_e)`, one entry per agent.
+        expected: Vec<usize>,
+        /// Each follower's best response `b_j` (eq. 7), its action.
+        responses: Vec<usize>,
     },
     /// The centralized joint argmax.
     Centralized {
-        /// `Q(o^P, u^P, u^I)`, row-major `n_P x n_I`.
+        /// `Q(o^P, u^P, u^I)`, row-major over the joint action (`9 a^P + a^I` for two robots).
         q: Vec<f32>,
-        /// `(a^P, a^I)`.
-        joint: (usize, usize),
+        /// `(a^P, a^I)`, one entry per agent.
+        joint: Vec<usize>,
     },
     /// Each independent learner's greedy action.
     Independent {
-        /// `Q^P(o^P, u^P)`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)`.
-        q_i: Vec<f32>,
-        /// `(a^P, a^I)`.
-        joint: (usize, usize),
+        /// `Q^k(o^k, u^k)` of each robot, P's first.
+        q: Vec<Vec<f32>>,
+        /// `(a^P, a^I)`, one entry per agent.
+        joint: Vec<usize>,
     },
     /// A Nash equilibrium of the joint-action tables (`learn::NashDqn`).
     Nash {
@@ -150,22 +162,26 @@ pub enum Decision {
     },
     /// The scripted reference controller's actions (`learn::Scripted`).
     Scripted {
-        /// `(a^P, a^I)`.
-        joint: (usize, usize),
+        /// `(a^P, a^I)`, one entry per agent.
+        joint: Vec<usize>,
     },
 }
 
 impl Decision {
-    /// The joint action played greedily.
-    pub fn joint(&self) -> (usize, usize) {
+    /// The joint action played greedily, one entry per agent.
+    pub fn joint(&self) -> Vec<usize> {
         match self {
-            Self::Slicc { decision, .. } => decision.joint(),
+            Self::Slicc {
+                responses,
+                decision,
+                ..
+            } => [&[decision.leader][..], responses].concat(),
             Self::Centralized { joint, .. }
             | Self::Independent { joint, .. }
-            | Self::Nash { joint, .. }
-            | Self::BiLevel { joint, .. }
-            | Self::Vdn { joint, .. }
-            | Self::Scripted { joint } => *joint,
+            | Self::Scripted { joint } => joint.clone(),
+            Self::Nash { joint, .. } | Self::BiLevel { joint, .. } | Self::Vdn { joint, .. } => {
+                vec![joint.0, joint.1]
+            }
         }
     }
 }
@@ -174,21 +190,28 @@ impl Decision {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LearnStats {
     /// Loss per network (unused slots are `None`).
-    pub losses: [Option<f32>; 2],
+    pub losses: [Option<f32>; MAX_ROBOTS],
 }
 
-/// A multi-agent Q-learner for the two-robot task. A learner implements what is its own
-/// (acting, explaining, learning) and names its parts; the rest is provided.
+/// A multi-agent Q-learner for the transport task: P and its followers (`I` for the paper's
+/// pair). A learner implements what is its own (acting, explaining, learning) and names its
+/// parts; the rest is provided. Observations and actions have one entry per agent, P's first.
 pub trait Learner: Send {
     /// Which algorithm this is.
     fn kind(&self) -> LearnerKind;
 
-    /// The joint action `(a^P, a^I)` for observations `(o^P, o^I)`, each agent exploring with
-    /// probability `epsilon` (a uniformly random action instead of its own choice).
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError>;
+    /// Writes the joint action `(a^P, a^I)` for observations `(o^P, o^I)` into `actions`, each
+    /// agent exploring with probability `epsilon` (a uniformly random action instead of its
+    /// own choice; P's draw first).
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError>;
 
     /// The greedy decision at `(o^P, o^I)` with the Q-values behind it.
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError>;
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError>;
 
     /// One gradient step per network on `batch`, a minibatch from the replay buffer: the
     /// learner's targets and fit (Algorithm 1, lines 9-12, for SLiCC).

@@ -67,7 +67,7 @@ impl NashDqn {
     /// `(equilibrium, Q^P, Q^I)`, both tables row-major `n_P x n_I`.
     pub fn decide(
         &mut self,
-        obs: [&[f32]; 2],
+        obs: &[&[f32]],
     ) -> Result<(Equilibrium, Vec<f32>, Vec<f32>), LearnError> {
         let (_, q_p, q_i) = self.tables(obs)?;
         Ok((self.rule().solver.last().clone(), q_p, q_i))

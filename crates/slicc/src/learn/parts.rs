@@ -56,10 +56,10 @@ impl<'a> PartsMut<'a> {
 pub struct NetworkSpec {
     /// `"P"`, `"I"`, `"C"`.
     pub name: &'static str,
-    /// Index of the observing agent in the agent specs (0 = P, 1 = I).
+    /// Index of the observing agent in the agent specs (0 = P, 1 = I, k = I_k).
     pub agent: usize,
-    /// A value per joint action (`n_P x n_I`, output `n_I a^P + a^I`) rather than per action
-    /// of the observing agent.
+    /// A value per joint action of every agent (`n_P x n_I`, output `n_I a^P + a^I`; with
+    /// more followers `game::team`'s layout) rather than per action of the observing agent.
     pub joint: bool,
 }
 
@@ -101,67 +101,84 @@ pub fn build<const N: usize>(
     seed: u64,
     specs: [NetworkSpec; N],
 ) -> ([QNetwork; N], Experience) {
+    let (networks, experience) = build_all(config, agents, seed, &specs);
+    let networks = networks
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("one network per spec"));
+    (networks, experience)
+}
+
+/// [`build`] for a number of networks known at run time (one per robot of a team).
+pub fn build_all(
+    config: &LearnConfig,
+    agents: &[AgentSpec],
+    seed: u64,
+    specs: &[NetworkSpec],
+) -> (Vec<QNetwork>, Experience) {
     let mut init = rng::stream(seed, Stream::NetworkInit);
-    let mut networks = specs.map(|spec| {
-        let agent = &agents[spec.agent];
-        QNetwork::new(
-            spec.name,
-            agent.observation_size,
-            spec.outputs(agents),
-            config,
-            &mut init,
-        )
-        .with_input_scale(config.input_scale(agent).as_deref())
-    });
+    let mut networks: Vec<QNetwork> = specs
+        .iter()
+        .map(|spec| {
+            let agent = &agents[spec.agent];
+            QNetwork::new(
+                spec.name,
+                agent.observation_size,
+                spec.outputs(agents),
+                config,
+                &mut init,
+            )
+            .with_input_scale(config.input_scale(agent).as_deref())
+        })
+        .collect();
     if let Some((first, rest)) = networks.split_first_mut() {
         for net in rest {
             net.share_scratch_with(first);
         }
     }
-    let obs = [agents[0].observation_size, agents[1].observation_size];
-    let actions = [agents[0].action_count, agents[1].action_count];
+    let obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
+    let actions: Vec<usize> = agents.iter().map(|a| a.action_count).collect();
     let experience = Experience::new(
         config.replay_capacity,
         config.batch_size,
-        obs,
-        actions,
+        &obs,
+        &actions,
         seed,
     );
     (networks, experience)
 }
 
-/// Each robot's greedy action on its own network (`nets[k]` at `obs[k]`), as the learners
-/// whose robots decide alone act (independent DQN, VDN), each exploring with probability
-/// `epsilon` (P's draw first).
+/// Each robot's greedy action on its own network (`nets[k]` at `obs[k]`), written into
+/// `actions`, as the learners whose robots decide alone act (independent DQN, VDN), each
+/// exploring with probability `epsilon` (P's draw first).
 pub fn own_actions(
-    nets: &mut [QNetwork; 2],
-    obs: [&[f32]; 2],
+    nets: &mut [QNetwork],
+    obs: &[&[f32]],
     epsilon: f64,
     rng: &mut Rng64,
-) -> Result<[usize; 2], LearnError> {
-    let mut joint = [0; 2];
+    actions: &mut [usize],
+) -> Result<(), LearnError> {
     for (k, net) in nets.iter_mut().enumerate() {
         let name = net.name();
         let q = net.q_values(obs[k]);
         let count = q.len();
         let greedy = argmax(q, name).map_err(|e| LearnError::from_game(name, e))?;
-        joint[k] = explore(rng, epsilon, count, greedy);
+        actions[k] = explore(rng, epsilon, count, greedy);
     }
-    Ok(joint)
+    Ok(())
 }
 
 /// [`own_actions`] without exploring, with the Q-values behind each: `[(a^P, Q^P), (a^I,
-/// Q^I)]`.
+/// Q^I), ..]`.
 pub fn own_decisions(
-    nets: &mut [QNetwork; 2],
-    obs: [&[f32]; 2],
-) -> Result<[(usize, Vec<f32>); 2], LearnError> {
-    let mut out: [(usize, Vec<f32>); 2] = Default::default();
+    nets: &mut [QNetwork],
+    obs: &[&[f32]],
+) -> Result<Vec<(usize, Vec<f32>)>, LearnError> {
+    let mut out = Vec::with_capacity(nets.len());
     for (k, net) in nets.iter_mut().enumerate() {
         let name = net.name();
         let q = net.q_values(obs[k]).to_vec();
         let a = argmax(&q, name).map_err(|e| LearnError::from_game(name, e))?;
-        out[k] = (a, q);
+        out.push((a, q));
     }
     Ok(out)
 }

@@ -1,21 +1,22 @@
 //! The replay buffer `D` of Algorithm 1: a preallocated ring of fixed-size transitions holding
-//! both agents' observations, actions, rewards and next observations, and the terminated flag.
+//! every agent's observations, actions, rewards and next observations, and the terminated flag.
 //! Uniform minibatch sampling from a seeded stream; nothing allocates after construction.
 
 use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::rng::{self, Rng64};
 
-/// One joint transition `(τ^P, τ^I)`, borrowed from the caller.
+/// One joint transition `(τ^P, τ^I)` (with more followers `(τ^P, τ^I_1, ..)`), borrowed from
+/// the caller; every field has one entry per agent.
 #[derive(Debug, Clone, Copy)]
 pub struct Transition<'a> {
     /// `(o^P_t, o^I_t)`.
-    pub obs: [&'a [f32]; 2],
+    pub obs: &'a [&'a [f32]],
     /// `(a^P_t, a^I_t)`.
-    pub actions: [usize; 2],
+    pub actions: &'a [usize],
     /// `(r^P_t, r^I_t)`.
-    pub rewards: [f64; 2],
+    pub rewards: &'a [f64],
     /// `(o^P_{t+1}, o^I_{t+1})`.
-    pub next_obs: [&'a [f32]; 2],
+    pub next_obs: &'a [&'a [f32]],
     /// `o_{t+1}` is terminal (the object dropped): its target is the reward alone. A time-limit
     /// truncation is *not* terminal.
     pub terminated: bool,
@@ -31,13 +32,13 @@ pub struct Batch {
     /// Rows in the batch.
     pub len: usize,
     /// Per agent, `len x observation_size`.
-    pub obs: [Vec<f32>; 2],
+    pub obs: Vec<Vec<f32>>,
     /// Per agent, `len x observation_size`.
-    pub next_obs: [Vec<f32>; 2],
+    pub next_obs: Vec<Vec<f32>>,
     /// Per agent, `len` actions.
-    pub actions: [Vec<usize>; 2],
+    pub actions: Vec<Vec<usize>>,
     /// Per agent, `len` rewards.
-    pub rewards: [Vec<f32>; 2],
+    pub rewards: Vec<Vec<f32>>,
     /// `len` flags.
     pub terminated: Vec<bool>,
     /// Per row, the replay slot it was drawn from.
@@ -50,14 +51,15 @@ pub struct Batch {
 }
 
 impl Batch {
-    /// An empty batch with room for `len` rows.
-    pub fn new(len: usize, obs_sizes: [usize; 2]) -> Self {
+    /// An empty batch with room for `len` rows of agents with these observation sizes.
+    pub fn new(len: usize, obs_sizes: &[usize]) -> Self {
+        let agents = obs_sizes.len();
         Self {
             len,
-            obs: obs_sizes.map(|d| vec![0.0; len * d]),
-            next_obs: obs_sizes.map(|d| vec![0.0; len * d]),
-            actions: [vec![0; len], vec![0; len]],
-            rewards: [vec![0.0; len], vec![0.0; len]],
+            obs: obs_sizes.iter().map(|d| vec![0.0; len * d]).collect(),
+            next_obs: obs_sizes.iter().map(|d| vec![0.0; len * d]).collect(),
+            actions: vec![vec![0; len]; agents],
+            rewards: vec![vec![0.0; len]; agents],
             terminated: vec![false; len],
             slots: vec![0; len],
             ids: vec![UNKNOWN_TRANSITION; len],
@@ -69,13 +71,13 @@ impl Batch {
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
     capacity: usize,
-    obs_sizes: [usize; 2],
+    obs_sizes: Vec<usize>,
     len: usize,
     cursor: usize,
-    obs: [Vec<f32>; 2],
-    next_obs: [Vec<f32>; 2],
-    actions: [Vec<u16>; 2],
-    rewards: [Vec<f32>; 2],
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    actions: Vec<Vec<u16>>,
+    rewards: Vec<Vec<f32>>,
     terminated: Vec<bool>,
     /// Per slot, the number of the transition it holds (see [`Batch::ids`]).
     ids: Vec<u64>,
@@ -86,22 +88,24 @@ pub struct ReplayBuffer {
 impl ReplayBuffer {
     /// Bytes one transition takes in a buffer for observations of `obs_sizes` values (both
     /// observations and next observations, actions, rewards, the terminal flag, its number).
-    pub fn bytes_per_transition(obs_sizes: [usize; 2]) -> usize {
-        let f32s = 2 * (obs_sizes[0] + obs_sizes[1]) + 2;
-        f32s * 4 + 2 * std::mem::size_of::<u16>() + 1 + std::mem::size_of::<u64>()
+    pub fn bytes_per_transition(obs_sizes: &[usize]) -> usize {
+        let agents = obs_sizes.len();
+        let f32s = 2 * obs_sizes.iter().sum::<usize>() + agents;
+        f32s * 4 + agents * std::mem::size_of::<u16>() + 1 + std::mem::size_of::<u64>()
     }
 
     /// A buffer for `capacity` transitions of agents with these observation sizes.
-    pub fn new(capacity: usize, obs_sizes: [usize; 2]) -> Self {
+    pub fn new(capacity: usize, obs_sizes: &[usize]) -> Self {
+        let agents = obs_sizes.len();
         Self {
             capacity,
-            obs_sizes,
+            obs_sizes: obs_sizes.to_vec(),
             len: 0,
             cursor: 0,
-            obs: obs_sizes.map(|d| vec![0.0; capacity * d]),
-            next_obs: obs_sizes.map(|d| vec![0.0; capacity * d]),
-            actions: [vec![0; capacity], vec![0; capacity]],
-            rewards: [vec![0.0; capacity], vec![0.0; capacity]],
+            obs: obs_sizes.iter().map(|d| vec![0.0; capacity * d]).collect(),
+            next_obs: obs_sizes.iter().map(|d| vec![0.0; capacity * d]).collect(),
+            actions: vec![vec![0; capacity]; agents],
+            rewards: vec![vec![0.0; capacity]; agents],
             terminated: vec![false; capacity],
             ids: vec![0; capacity],
             pushes: 0,
@@ -131,7 +135,7 @@ impl ReplayBuffer {
     /// Stores a transition, overwriting the oldest once full.
     pub fn push(&mut self, t: &Transition) {
         let c = self.cursor;
-        for k in 0..2 {
+        for k in 0..self.obs_sizes.len() {
             let d = self.obs_sizes[k];
             self.obs[k][c * d..(c + 1) * d].copy_from_slice(&t.obs[k][..d]);
             self.next_obs[k][c * d..(c + 1) * d].copy_from_slice(&t.next_obs[k][..d]);
@@ -148,7 +152,7 @@ impl ReplayBuffer {
     /// Saves contents, length and cursor (only the filled part of the ring).
     pub fn save_state(&self, w: &mut StateWriter) {
         let n = self.len;
-        for k in 0..2 {
+        for k in 0..self.obs_sizes.len() {
             let d = self.obs_sizes[k];
             w.f32s(&format!("replay.obs.{k}"), &self.obs[k][..n * d]);
             w.f32s(&format!("replay.next_obs.{k}"), &self.next_obs[k][..n * d]);
@@ -171,7 +175,7 @@ impl ReplayBuffer {
     pub fn load_state(
         &mut self,
         r: &StateReader,
-        action_counts: [usize; 2],
+        action_counts: &[usize],
     ) -> Result<(), StateError> {
         let n: usize = r.value("replay.len")?;
         let cursor: usize = r.value("replay.cursor")?;
@@ -228,7 +232,7 @@ impl ReplayBuffer {
         assert!(!self.is_empty(), "sample from an empty replay buffer");
         for row in 0..batch.len {
             let j = rng::index(rng, self.len);
-            for k in 0..2 {
+            for k in 0..self.obs_sizes.len() {
                 let d = self.obs_sizes[k];
                 batch.obs[k][row * d..(row + 1) * d]
                     .copy_from_slice(&self.obs[k][j * d..(j + 1) * d]);
@@ -255,27 +259,27 @@ mod tests {
         let np = [v + 1.0; 2];
         let ni = [v + 1.5];
         buf.push(&Transition {
-            obs: [&op, &oi],
-            actions: [v as usize % 3, 1],
-            rewards: [v as f64, -(v as f64)],
-            next_obs: [&np, &ni],
+            obs: &[&op, &oi],
+            actions: &[v as usize % 3, 1],
+            rewards: &[v as f64, -(v as f64)],
+            next_obs: &[&np, &ni],
             terminated: (v as usize).is_multiple_of(2),
         });
     }
 
     #[test]
     fn a_checkpointed_action_outside_the_action_set_is_refused() {
-        let mut buf = ReplayBuffer::new(4, [2, 1]);
+        let mut buf = ReplayBuffer::new(4, &[2, 1]);
         push(&mut buf, 1.0);
         push(&mut buf, 2.0);
         let mut w = StateWriter::new();
         buf.save_state(&mut w);
         let good = StateReader::from_bytes(&w.to_bytes(), "ok").unwrap();
-        let mut copy = ReplayBuffer::new(4, [2, 1]);
-        copy.load_state(&good, [3, 3]).unwrap();
+        let mut copy = ReplayBuffer::new(4, &[2, 1]);
+        copy.load_state(&good, &[3, 3]).unwrap();
         w.u64s("replay.actions.1", [1, 200]);
         let bad = StateReader::from_bytes(&w.to_bytes(), "bad").unwrap();
-        let e = copy.load_state(&bad, [3, 3]).unwrap_err().to_string();
+        let e = copy.load_state(&bad, &[3, 3]).unwrap_err().to_string();
         assert!(
             e.contains("replay.actions.1") && e.contains("holds action 200"),
             "{e}"
@@ -284,13 +288,13 @@ mod tests {
 
     #[test]
     fn ring_overwrites_the_oldest_and_rows_stay_consistent() {
-        let mut buf = ReplayBuffer::new(4, [2, 1]);
+        let mut buf = ReplayBuffer::new(4, &[2, 1]);
         for v in 0..6 {
             push(&mut buf, v as f32);
         }
         assert_eq!(buf.len(), 4);
         assert_eq!(buf.cursor(), 2);
-        let mut batch = Batch::new(64, [2, 1]);
+        let mut batch = Batch::new(64, &[2, 1]);
         buf.sample(&mut stream(0, Stream::Replay), &mut batch);
         let mut seen = std::collections::BTreeSet::new();
         for r in 0..64 {

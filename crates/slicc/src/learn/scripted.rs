@@ -55,14 +55,23 @@ impl Learner for Scripted {
     }
 
     /// Each robot's own action; `epsilon` is ignored (the controller does not explore).
-    fn act(&mut self, obs: [&[f32]; 2], _epsilon: f64) -> Result<[usize; 2], LearnError> {
-        // P's observation starts with its own state; I's is its own state.
-        Ok([self.robot_action(&obs[0][..4]), self.robot_action(obs[1])])
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        _epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError> {
+        // P's observation starts with its own state; each follower's is its own state.
+        for (a, o) in actions.iter_mut().zip(obs) {
+            *a = self.robot_action(&o[..4]);
+        }
+        Ok(())
     }
 
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let [p, i] = self.act(obs, 0.0)?;
-        Ok(Decision::Scripted { joint: (p, i) })
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
+        let mut joint = vec![0; obs.len()];
+        self.act(obs, 0.0, &mut joint)?;
+        Ok(Decision::Scripted { joint })
     }
 
     /// Never called: without experience, `learn` has no minibatch to update on.

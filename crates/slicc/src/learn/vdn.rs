@@ -89,13 +89,21 @@ impl Learner for Vdn {
         LearnerKind::Vdn
     }
 
-    fn act(&mut self, obs: [&[f32]; 2], epsilon: f64) -> Result<[usize; 2], LearnError> {
+    fn act(
+        &mut self,
+        obs: &[&[f32]],
+        epsilon: f64,
+        actions: &mut [usize],
+    ) -> Result<(), LearnError> {
         let rng = &mut self.experience.explore_rng;
-        parts::own_actions(&mut self.nets, obs, epsilon, rng) // each robot on its own term
+        parts::own_actions(&mut self.nets, obs, epsilon, rng, actions) // each robot on its own term
     }
 
-    fn explain(&mut self, obs: [&[f32]; 2]) -> Result<Decision, LearnError> {
-        let [(a_p, q_p), (a_i, q_i)] = parts::own_decisions(&mut self.nets, obs)?;
+    fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
+        let mut decisions = parts::own_decisions(&mut self.nets, obs)?.into_iter();
+        let (Some((a_p, q_p)), Some((a_i, q_i))) = (decisions.next(), decisions.next()) else {
+            unreachable!("VDN has two networks")
+        };
         Ok(Decision::Vdn {
             q_p,
             q_i,
@@ -120,7 +128,7 @@ impl Learner for Vdn {
         minus(i.fitted_values(), &mut self.own_targets);
         let loss_p = p.fit(&obs[0], bsz, &a[0], &self.own_targets)?;
         Ok(LearnStats {
-            losses: [Some(loss_p), Some(loss_i)],
+            losses: [Some(loss_p), Some(loss_i), None, None],
         })
     }
 

@@ -357,6 +357,18 @@ impl RunConfig {
                 ),
             });
         }
+        if self.env.followers > 1 && !self.learner.supports_followers() {
+            return Err(ConfigError::Inconsistent {
+                field: "env.followers".into(),
+                reason: format!(
+                    "is {}, but the {} learner is written for one leader and one follower: \
+                     use slicc, centralized or independent for more followers, or set \
+                     env.followers = 1",
+                    self.env.followers,
+                    self.learner.name()
+                ),
+            });
+        }
         Ok(())
     }
 

@@ -2,7 +2,7 @@
 //! exploration, step the environment, store the transition, and take one gradient step per
 //! environment step once the replay buffer holds a minibatch.
 
-use crate::env::{EnvError, MultiAgentEnv};
+use crate::env::{EnvError, MAX_ROBOTS, MultiAgentEnv};
 use crate::learn::{LearnError, Learner, Transition};
 
 /// What happened in one episode.
@@ -10,12 +10,12 @@ use crate::learn::{LearnError, Learner, Transition};
 pub struct EpisodeSummary {
     /// Steps taken.
     pub length: usize,
-    /// Summed `(r^P, r^I)`.
-    pub rewards: [f64; 2],
+    /// Each agent's summed reward, `(r^P, r^I)` (`(r^P, r^I_1, ..)`; slots past the team 0).
+    pub rewards: [f64; MAX_ROBOTS],
     /// Ended in a terminal state (vs. the time limit).
     pub terminated: bool,
     /// Mean TD loss per network over the episode's updates (`NaN` if none were made).
-    pub mean_losses: [f64; 2],
+    pub mean_losses: [f64; MAX_ROBOTS],
     /// Gradient steps taken during the episode.
     pub updates: usize,
 }
@@ -31,64 +31,72 @@ pub enum EpisodeError {
     Learn(#[from] LearnError),
 }
 
-/// Reusable observation buffers, so episodes allocate nothing.
+/// Reusable observation and action buffers, so episodes allocate nothing.
 #[derive(Debug, Clone)]
 pub struct EpisodeRunner {
-    obs: [Vec<f32>; 2],
-    next_obs: [Vec<f32>; 2],
-    rewards: [f64; 2],
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    actions: Vec<usize>,
+    rewards: Vec<f64>,
+}
+
+/// The first `n` observations as the slices a learner reads.
+fn views(obs: &[Vec<f32>]) -> [&[f32]; MAX_ROBOTS] {
+    let mut out: [&[f32]; MAX_ROBOTS] = [&[]; MAX_ROBOTS];
+    for (view, o) in out.iter_mut().zip(obs) {
+        *view = o;
+    }
+    out
 }
 
 impl EpisodeRunner {
     /// Buffers sized for `env`'s agents.
     pub fn new<E: MultiAgentEnv + ?Sized>(env: &E) -> Self {
         let a = env.agents();
+        let sized = || a.iter().map(|s| vec![0.0; s.observation_size]).collect();
         Self {
-            obs: [
-                vec![0.0; a[0].observation_size],
-                vec![0.0; a[1].observation_size],
-            ],
-            next_obs: [
-                vec![0.0; a[0].observation_size],
-                vec![0.0; a[1].observation_size],
-            ],
-            rewards: [0.0; 2],
+            obs: sized(),
+            next_obs: sized(),
+            actions: vec![0; a.len()],
+            rewards: vec![0.0; a.len()],
         }
     }
 
     /// Runs one episode from `env.reset(None)`. With `learn`, every transition is stored and
     /// followed by one gradient step; without, the learner is only asked for actions.
-    /// `on_step` sees the environment after every step (for trajectories).
+    /// `on_step` sees the environment, the joint action and the rewards after every step
+    /// (for trajectories).
     pub fn run<E: MultiAgentEnv + ?Sized>(
         &mut self,
         env: &mut E,
         learner: &mut dyn Learner,
         epsilon: f64,
         learn: bool,
-        mut on_step: impl FnMut(&E, [usize; 2], [f64; 2]),
+        mut on_step: impl FnMut(&E, &[usize], &[f64]),
     ) -> Result<EpisodeSummary, EpisodeError> {
+        let n = self.actions.len();
         env.reset(None);
-        for k in 0..2 {
+        for k in 0..n {
             env.observe(k, &mut self.obs[k]);
         }
         let mut summary = EpisodeSummary::default();
-        let mut loss_sums = [0.0f64; 2];
-        let mut loss_counts = [0usize; 2];
+        let mut loss_sums = [0.0f64; MAX_ROBOTS];
+        let mut loss_counts = [0usize; MAX_ROBOTS];
         loop {
-            let actions = learner.act([&self.obs[0], &self.obs[1]], epsilon)?;
-            let status = env.step(&actions, &mut self.rewards)?;
-            for k in 0..2 {
+            learner.act(&views(&self.obs)[..n], epsilon, &mut self.actions)?;
+            let status = env.step(&self.actions, &mut self.rewards)?;
+            for k in 0..n {
                 env.observe(k, &mut self.next_obs[k]);
                 summary.rewards[k] += self.rewards[k];
             }
             summary.length += 1;
-            on_step(env, actions, self.rewards);
+            on_step(env, &self.actions, &self.rewards);
             if learn {
                 learner.remember(&Transition {
-                    obs: [&self.obs[0], &self.obs[1]],
-                    actions,
-                    rewards: self.rewards,
-                    next_obs: [&self.next_obs[0], &self.next_obs[1]],
+                    obs: &views(&self.obs)[..n],
+                    actions: &self.actions,
+                    rewards: &self.rewards,
+                    next_obs: &views(&self.next_obs)[..n],
                     terminated: status.terminated,
                 });
                 if let Some(stats) = learner.learn()? {
@@ -107,7 +115,7 @@ impl EpisodeRunner {
                 break;
             }
         }
-        for k in 0..2 {
+        for k in 0..MAX_ROBOTS {
             summary.mean_losses[k] = if loss_counts[k] > 0 {
                 loss_sums[k] / loss_counts[k] as f64
             } else {

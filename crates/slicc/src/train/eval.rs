@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::episode::{EpisodeError, EpisodeRunner};
-use crate::env::{RewardPrototype, TransportConfig};
+use crate::env::{RewardPrototype, RewardTerms, RobotState, TransportConfig};
 use crate::error::ConfigError;
 use crate::learn::Learner;
 use crate::rng::{self, Stream};
@@ -37,27 +37,54 @@ pub struct EvalReport {
 }
 
 /// One step of a recorded episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrajectoryStep {
     /// Time (s) after the step.
     pub time: f64,
-    /// `[x, y, θ, v]` of P and I after the step.
-    pub states: [[f64; 4]; 2],
-    /// `(a^P, a^I)`.
-    pub actions: [usize; 2],
-    /// `r_int, r_goal^P, r_goal^I, r_ap^P, r_ap^I`.
-    pub terms: [f64; 5],
-    /// `(r^P, r^I)`.
-    pub rewards: [f64; 2],
-    /// `| ||p^P - p^I|| - σ |`.
+    /// `[x, y, θ, v]` of P and I (of every robot, P first) after the step.
+    pub states: Vec<[f64; 4]>,
+    /// `(a^P, a^I)`, one per robot.
+    pub actions: Vec<usize>,
+    /// `r_int` and each robot's `r_goal` and `r_ap`.
+    pub terms: RewardTerms,
+    /// `(r^P, r^I)`, one per robot.
+    pub rewards: Vec<f64>,
+    /// `| ||p^P - p^I|| - σ |` (the formation's largest pair error).
     pub distance_error: f64,
     /// The carried object's `(x, y, θ)`, where the simulator has it as a body (physics).
     pub object: Option<[f64; 3]>,
 }
 
-/// The header of a trajectory CSV.
-pub const TRAJECTORY_HEADER: &str = "t,time,x_p,y_p,theta_p,v_p,x_i,y_i,theta_i,v_i,action_p,action_i,\
-action_p_name,action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error,object_x,object_y,object_theta";
+/// The column suffix of each robot in a trajectory CSV: `p`, `i` for the paper's pair, `p`,
+/// `i1`, `i2`, .. for more followers.
+pub fn robot_suffixes(robots: usize) -> &'static [&'static str] {
+    if robots <= 2 {
+        &["p", "i"]
+    } else {
+        &["p", "i1", "i2", "i3"][..robots.min(crate::env::MAX_ROBOTS)]
+    }
+}
+
+/// The header of a trajectory CSV of `robots` robots. For the pair:
+/// `t,time,x_p,y_p,theta_p,v_p,x_i,y_i,theta_i,v_i,action_p,action_i,action_p_name,
+/// action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error,object_x,
+/// object_y,object_theta`; with more followers the same groups hold a column per robot.
+pub fn trajectory_header(robots: usize) -> String {
+    let sfx = robot_suffixes(robots);
+    let each = |f: &dyn Fn(&str) -> String| sfx.iter().map(|s| f(s)).collect::<Vec<_>>();
+    let mut cols = vec!["t".to_owned(), "time".to_owned()];
+    for s in sfx {
+        cols.extend(["x", "y", "theta", "v"].map(|q| format!("{q}_{s}")));
+    }
+    cols.extend(each(&|s| format!("action_{s}")));
+    cols.extend(each(&|s| format!("action_{s}_name")));
+    cols.push("r_int".into());
+    cols.extend(each(&|s| format!("r_goal_{s}")));
+    cols.extend(each(&|s| format!("r_ap_{s}")));
+    cols.extend(each(&|s| format!("r_{s}")));
+    cols.extend(["distance_error", "object_x", "object_y", "object_theta"].map(String::from));
+    cols.join(",")
+}
 
 /// Runs `episodes` greedy episodes with environment randomness from `seed`'s evaluation
 /// stream, recording the first episode's trajectory. The robots are as they are after
@@ -90,6 +117,7 @@ fn evaluate_policy(
     env.set_malfunctioning(env_config.malfunction.active_after(trained));
     let mut runner = EpisodeRunner::new(env.as_ref());
     let prototype: RewardPrototype = env_config.reward;
+    let robots = env_config.robots();
     let dt = env_config.dt;
     let mut rewards = Vec::with_capacity(episodes);
     let mut trajectory = Vec::new();
@@ -112,20 +140,12 @@ fn evaluate_policy(
         let s = runner.run(env.as_mut(), learner, 0.0, false, |env, actions, r| {
             if record {
                 let info = env.info();
-                let [p, i] = env.robots();
-                let t = info.terms;
                 trajectory.push(TrajectoryStep {
                     time: info.t as f64 * dt,
-                    states: [p.to_array(), i.to_array()],
-                    actions,
-                    terms: [
-                        t.interaction,
-                        t.goal_p,
-                        t.goal_i,
-                        t.preference_p,
-                        t.preference_i,
-                    ],
-                    rewards: r,
+                    states: env.robots().iter().map(RobotState::to_array).collect(),
+                    actions: actions.to_vec(),
+                    terms: info.terms,
+                    rewards: r.to_vec(),
                     distance_error: info.distance_error,
                     object: env.object_pose(),
                 });
@@ -141,7 +161,7 @@ fn evaluate_policy(
         report.failed_length += !o.long_enough as usize;
         report.dropped += o.terminated as usize;
         lengths += s.length;
-        rewards.push(prototype.reported(s.rewards));
+        rewards.push(prototype.reported(&s.rewards[..robots]));
     }
     let n = episodes.max(1) as f64;
     report.success_ratio = report.successes as f64 / n;
@@ -176,7 +196,8 @@ pub enum EvalError {
 
 /// A recorded episode as CSV: the header, then one line per step.
 pub fn trajectory_csv(steps: &[TrajectoryStep], actions: &crate::env::ActionSet) -> String {
-    let mut text = format!("{TRAJECTORY_HEADER}\n");
+    let robots = steps.first().map_or(2, |s| s.states.len());
+    let mut text = format!("{}\n", trajectory_header(robots));
     for (t, step) in steps.iter().enumerate() {
         text.push_str(&step.csv(t + 1, actions));
         text.push('\n');
@@ -215,34 +236,41 @@ pub fn read_trajectory_csv(
         .split(',')
         .collect();
     let find = |name: &str| header.iter().position(|h| *h == name);
-    let required = [
-        "time",
-        "x_p",
-        "y_p",
-        "theta_p",
-        "v_p",
-        "x_i",
-        "y_i",
-        "theta_i",
-        "v_i",
-        "distance_error",
-    ];
-    let idx = required
+    // The pair's columns end in `_i`; a team's in `_i1`, `_i2`, ..
+    let robots = if find("x_i").is_some() {
+        2
+    } else {
+        1 + (1..crate::env::MAX_ROBOTS)
+            .take_while(|j| find(&format!("x_i{j}")).is_some())
+            .count()
+    };
+    let sfx = robot_suffixes(robots);
+    let column = |name: String| {
+        find(&name).ok_or_else(|| {
+            fail(format!(
+                "no column `{name}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?"
+            ))
+        })
+    };
+    let time = column("time".into())?;
+    let states = sfx
         .iter()
-        .map(|n| {
-            find(n).ok_or_else(|| {
-                fail(format!(
-                    "no column `{n}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?"
-                ))
-            })
+        .map(|s| {
+            ["x", "y", "theta", "v"]
+                .iter()
+                .map(|q| column(format!("{q}_{s}")))
+                .collect::<Result<Vec<_>, _>>()
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let optional = |names: &[&'static str]| -> Vec<(Option<usize>, &'static str)> {
-        names.iter().map(|n| (find(n), *n)).collect()
+    let distance = column("distance_error".into())?;
+    let optional = |f: &dyn Fn(&str) -> String| -> Vec<(Option<usize>, String)> {
+        sfx.iter().map(|s| (find(&f(s)), f(s))).collect()
     };
-    let action_cols = optional(&["action_p", "action_i"]);
-    let term_cols = optional(&["r_int", "r_goal_p", "r_goal_i", "r_ap_p", "r_ap_i"]);
-    let reward_cols = optional(&["r_p", "r_i"]);
+    let action_cols = optional(&|s| format!("action_{s}"));
+    let goal_cols = optional(&|s| format!("r_goal_{s}"));
+    let preference_cols = optional(&|s| format!("r_ap_{s}"));
+    let reward_cols = optional(&|s| format!("r_{s}"));
+    let interaction_col = (find("r_int"), "r_int".to_owned());
     let object_cols: Option<Vec<usize>> = ["object_x", "object_y", "object_theta"]
         .iter()
         .map(|n| find(n))
@@ -264,32 +292,46 @@ pub fn read_trajectory_csv(
                     ))
                 })
         };
-        let v = |k: usize| finite(idx[k], required[k]);
-        let maybe = |(col, name): (Option<usize>, &str)| col.map_or(Ok(0.0), |c| finite(c, name));
-        let action = |k: usize| -> Result<usize, TrajectoryFileError> {
-            match action_cols[k] {
-                (Some(c), name) => f.get(c).and_then(|s| s.parse().ok()).ok_or_else(|| {
+        let header_name = |c: usize| header[c];
+        let maybe =
+            |(col, name): &(Option<usize>, String)| col.map_or(Ok(0.0), |c| finite(c, name));
+        let action = |(col, name): &(Option<usize>, String)| -> Result<usize, TrajectoryFileError> {
+            match col {
+                Some(c) => f.get(*c).and_then(|s| s.parse().ok()).ok_or_else(|| {
                     fail(format!(
                         "line {}, column {} (`{name}`): `{}` is not an action index",
                         n + 2,
                         c + 1,
-                        f.get(c).unwrap_or(&"")
+                        f.get(*c).unwrap_or(&"")
                     ))
                 }),
-                (None, _) => Ok(0),
+                None => Ok(0),
             }
         };
-        let mut terms = [0.0; 5];
-        for (t, &c) in terms.iter_mut().zip(&term_cols) {
-            *t = maybe(c)?;
+        let mut terms = RewardTerms {
+            robots,
+            interaction: maybe(&interaction_col)?,
+            ..RewardTerms::default()
+        };
+        for k in 0..robots {
+            terms.goal[k] = maybe(&goal_cols[k])?;
+            terms.preference[k] = maybe(&preference_cols[k])?;
+        }
+        let mut robot_states = Vec::with_capacity(robots);
+        for cols in &states {
+            let mut q = [0.0; 4];
+            for (v, &c) in q.iter_mut().zip(cols) {
+                *v = finite(c, header_name(c))?;
+            }
+            robot_states.push(q);
         }
         steps.push(TrajectoryStep {
-            time: v(0)?,
-            states: [[v(1)?, v(2)?, v(3)?, v(4)?], [v(5)?, v(6)?, v(7)?, v(8)?]],
-            actions: [action(0)?, action(1)?],
+            time: finite(time, "time")?,
+            states: robot_states,
+            actions: action_cols.iter().map(action).collect::<Result<_, _>>()?,
             terms,
-            rewards: [maybe(reward_cols[0])?, maybe(reward_cols[1])?],
-            distance_error: v(9)?,
+            rewards: reward_cols.iter().map(maybe).collect::<Result<_, _>>()?,
+            distance_error: finite(distance, "distance_error")?,
             object: match &object_cols {
                 Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => Some([
                     finite(c[0], "object_x")?,
@@ -307,37 +349,26 @@ pub fn read_trajectory_csv(
 }
 
 impl TrajectoryStep {
-    /// The CSV line for step `t` (1-based), with action names from `actions`.
+    /// The CSV line for step `t` (1-based), with action names from `actions`, in the columns
+    /// of [`trajectory_header`].
     pub fn csv(&self, t: usize, names: &crate::env::ActionSet) -> String {
-        let s = &self.states;
-        let object = match self.object {
-            Some([x, y, theta]) => format!("{x},{y},{theta}"),
-            None => ",,".to_owned(),
-        };
-        format!(
-            "{t},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{object}",
-            self.time,
-            s[0][0],
-            s[0][1],
-            s[0][2],
-            s[0][3],
-            s[1][0],
-            s[1][1],
-            s[1][2],
-            s[1][3],
-            self.actions[0],
-            self.actions[1],
-            names.name(self.actions[0]),
-            names.name(self.actions[1]),
-            self.terms[0],
-            self.terms[1],
-            self.terms[2],
-            self.terms[3],
-            self.terms[4],
-            self.rewards[0],
-            self.rewards[1],
-            self.distance_error
-        )
+        let n = self.states.len();
+        let mut f: Vec<String> = vec![t.to_string(), self.time.to_string()];
+        for s in &self.states {
+            f.extend(s.iter().map(f64::to_string));
+        }
+        f.extend(self.actions.iter().map(usize::to_string));
+        f.extend(self.actions.iter().map(|&a| names.name(a).to_string()));
+        f.push(self.terms.interaction.to_string());
+        f.extend(self.terms.goal[..n].iter().map(f64::to_string));
+        f.extend(self.terms.preference[..n].iter().map(f64::to_string));
+        f.extend(self.rewards.iter().map(f64::to_string));
+        f.push(self.distance_error.to_string());
+        match self.object {
+            Some(pose) => f.extend(pose.iter().map(f64::to_string)),
+            None => f.extend([String::new(), String::new(), String::new()]),
+        }
+        f.join(",")
     }
 }
 
@@ -349,10 +380,10 @@ mod tests {
     fn a_trajectory_reads_back_as_it_was_written() {
         let step = |k: f64, object| TrajectoryStep {
             time: 0.1 * k,
-            states: [[k, -0.25 * k, 0.785, 0.15], [k + 1e-9, 0.25, -3.1, 0.0]],
-            actions: [3, 8],
-            terms: [-0.01 * k, -0.3, -0.2, 0.05, -0.02],
-            rewards: [-0.26, -0.17],
+            states: vec![[k, -0.25 * k, 0.785, 0.15], [k + 1e-9, 0.25, -3.1, 0.0]],
+            actions: vec![3, 8],
+            terms: RewardTerms::pair(-0.01 * k, [-0.3, -0.2], [0.05, -0.02]),
+            rewards: vec![-0.26, -0.17],
             distance_error: 0.0123,
             object,
         };

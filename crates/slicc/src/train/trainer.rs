@@ -28,9 +28,10 @@ fn check_memory_within(
     agents: &[crate::env::AgentSpec],
     available: f64,
 ) -> Result<(), ConfigError> {
-    let obs = [agents[0].observation_size, agents[1].observation_size];
-    // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network.
-    let per_slot = learn::ReplayBuffer::bytes_per_transition(obs) + 2 * 16;
+    let obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
+    // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network (at
+    // most one network per agent).
+    let per_slot = learn::ReplayBuffer::bytes_per_transition(&obs) + agents.len() * 16;
     let needed = config.learn.replay_capacity as f64 * per_slot as f64;
     if needed > available {
         let gb = |b: f64| b / 1e9;
@@ -144,9 +145,16 @@ impl Trainer {
             .info()
             .outcome
             .expect("a finished episode has an outcome");
+        // With k followers, `reward_i` and `td_loss_i` are over all of them: the sum of
+        // their rewards, the mean of their networks' losses.
+        let robots = self.config.env.robots();
+        let followers = (robots - 1) as f64;
         let (td_loss_p, td_loss_i, td_loss_c) = match self.config.learner {
             LearnerKind::Centralized => (f64::NAN, f64::NAN, s.mean_losses[0]),
-            _ => (s.mean_losses[0], s.mean_losses[1], f64::NAN),
+            _ => {
+                let loss_i = s.mean_losses[1..robots].iter().sum::<f64>() / followers;
+                (s.mean_losses[0], loss_i, f64::NAN)
+            }
         };
         Ok(EpisodeRecord {
             episode: self.episode,
@@ -154,8 +162,8 @@ impl Trainer {
             total_steps: self.total_steps,
             updates: s.updates,
             reward_p: s.rewards[0],
-            reward_i: s.rewards[1],
-            reward: self.config.env.reward.reported(s.rewards),
+            reward_i: s.rewards[1..robots].iter().sum(),
+            reward: self.config.env.reward.reported(&s.rewards[..robots]),
             success: outcome.success(),
             kept_formation: outcome.kept_formation,
             reached_target: outcome.reached_target,
@@ -233,7 +241,7 @@ mod tests {
         let mut config = RunConfig::default();
         let agents = crate::env::task::agent_specs(&config.env);
         let obs = [agents[0].observation_size, agents[1].observation_size];
-        let per_slot = (learn::ReplayBuffer::bytes_per_transition(obs) + 32) as f64;
+        let per_slot = (learn::ReplayBuffer::bytes_per_transition(&obs) + 32) as f64;
         // 4 GB available: 100 000 transitions fit, 100 million do not.
         let available = 4e9;
         check_memory_within(&config, &agents, available).unwrap();
