@@ -45,6 +45,13 @@ enum Experiment {
     /// equilibrium), over many seeds: the share of seeds ending at an optimum, at a Nash
     /// equilibrium and at the Stackelberg outcome. Takes seconds.
     Matrix(crate::matrix_cmd::MatrixArgs),
+    /// One leader and several followers: SLiCC, centralized Q-learning and independent DQN
+    /// with 1, 2 and 3 introspective robots carrying one object (`env.followers`), over
+    /// several seeds, with the settings that keep P's 9^(k+1) outputs affordable (sparse
+    /// Adam, P's best reply from one column, the online network as the policy); then the
+    /// report and a table of success and speed per team size. Finished runs are skipped and
+    /// partial ones resumed, so re-running continues.
+    Followers(crate::followers_cmd::FollowersArgs),
 }
 
 #[derive(Debug, Args)]
@@ -125,6 +132,7 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
         Experiment::Malfunction(m) => return crate::malfunction_cmd::run(m),
         Experiment::Communication(c) => return crate::communication_cmd::run(c),
         Experiment::Matrix(m) => return crate::matrix_cmd::run(m),
+        Experiment::Followers(f) => return crate::followers_cmd::run(f),
     };
     let names: Vec<&str> = if p.learners.is_empty() {
         slicc::experiment::paper::ALGORITHMS

@@ -6,6 +6,7 @@ mod communication_cmd;
 mod config_cmd;
 mod eval_cmd;
 mod experiment_cmd;
+mod followers_cmd;
 mod inspect_cmd;
 mod malfunction_cmd;
 mod matrix_cmd;

@@ -4,6 +4,7 @@
 //! communication, section IV-A).
 
 pub mod communication;
+pub mod followers;
 pub mod malfunction;
 pub mod matrix;
 pub mod paper;

@@ -24,6 +24,42 @@ pub enum FollowerSource {
     Target,
 }
 
+/// How SLiCC's leader P picks its action from its table, given the followers' best responses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LeaderChoice {
+    /// Eqs. 5 and 6 as the paper writes them: the expected joint action is the argmax of P's
+    /// whole table, and P's action the one whose payoff against the best responses is
+    /// closest to that maximum. Needs every output of P's network (81, 729, 6561). The
+    /// default.
+    #[default]
+    Eq6,
+    /// P's best reply to the best responses, `argmax_u Q^P(o^P, u, b_1, .., b_k)`: the same
+    /// action as eq. 6 (the maximum of the whole table is at or above every entry, so the
+    /// entry closest to it from below is the column's largest), computed from the n_P outputs
+    /// of that column only. It differs from eq. 6 only where rounding makes two gaps equal,
+    /// and it does not look at the rest of the table (a NaN there goes unseen until the
+    /// targets meet it).
+    BestReply,
+}
+
+/// How a network's parameters follow their gradient.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Optimizer {
+    /// Adam (PyTorch's `torch.optim.Adam`): every parameter moves every update, by its
+    /// moments, whether or not this minibatch gave it a gradient. The default.
+    #[default]
+    Adam,
+    /// Adam on the rows that have a gradient only, as PyTorch's `torch.optim.SparseAdam`
+    /// (TensorFlow's "lazy Adam"): the moments and weights of an output row no joint action
+    /// of the minibatch took stay as they are. An update then costs what the minibatch
+    /// touches, not the whole output layer: with k followers P's layer has 9^(k+1) rows and
+    /// an update touches at most a minibatch of them (docs/learning.md, "More than one
+    /// follower").
+    SparseAdam,
+}
+
 /// Hyperparameters of the deep Q-learning updates (Algorithm 1, lines 8-12).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,6 +85,11 @@ pub struct LearnConfig {
     pub learning_rate_decay_episodes: usize,
     /// Where the decay ends (used only with `learning_rate_decay_episodes > 0`).
     pub learning_rate_final: f64,
+    /// SLiCC's leader action: `eq6` (the paper's eqs. 5-6 over P's whole table) or
+    /// `best_reply` (the same action from P's outputs against the followers' responses only).
+    pub leader_choice: LeaderChoice,
+    /// `adam` (every parameter every update) or `sparse_adam` (the rows with a gradient).
+    pub optimizer: Optimizer,
     /// Adam's `β1`.
     pub adam_beta1: f64,
     /// Adam's `β2`.
@@ -91,6 +132,8 @@ impl Default for LearnConfig {
             learning_rate: 2e-3,
             learning_rate_decay_episodes: 0,
             learning_rate_final: 0.0,
+            leader_choice: LeaderChoice::Eq6,
+            optimizer: Optimizer::Adam,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,

@@ -22,7 +22,7 @@ pub mod vdn;
 
 pub use bi_dqn::BiDqn;
 pub use centralized::Centralized;
-pub use config::{FollowerSource, LearnConfig};
+pub use config::{FollowerSource, LeaderChoice, LearnConfig, Optimizer};
 pub use experience::Experience;
 pub use independent::Independent;
 pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};

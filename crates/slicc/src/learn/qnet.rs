@@ -3,7 +3,7 @@
 //! bootstrapping and fitting.
 
 use super::bootstrap_cache::BootstrapCache;
-use super::config::LearnConfig;
+use super::config::{LearnConfig, Optimizer};
 use super::learner::LearnError;
 use super::replay::Batch;
 use crate::checkpoint::{StateError, StateReader, StateWriter};
@@ -56,6 +56,8 @@ pub struct QNetwork {
     /// Acting (`q_values`) uses `policy` rather than `online` (greedy evaluation).
     act_with_policy: bool,
     adam: Adam,
+    /// Dense Adam or the lazy one (`learn.optimizer`).
+    optimizer: Optimizer,
     loss: LossKind,
     huber_delta: f32,
     grad_clip: f64,
@@ -107,6 +109,7 @@ impl QNetwork {
             // Adam, the gradient and target copies run over the stored parameters, pads
             // included (they stay zero).
             adam: Adam::new(config.adam(), shape.storage_len()),
+            optimizer: config.optimizer,
             online,
             target,
             policy,
@@ -246,6 +249,20 @@ impl QNetwork {
     /// changes.
     fn bootstrap_version(&self) -> Option<u64> {
         self.target.as_ref().map(|_| self.target_version)
+    }
+
+    /// The outputs `cols` only for one observation, into `out` (the same values as those
+    /// entries of [`QNetwork::q_values`]): of the online network, or of the policy weights
+    /// after `act_with_policy(true)`.
+    pub fn q_values_at(&mut self, obs: &[f32], cols: &[usize], out: &mut [f32]) {
+        let net = match &self.policy {
+            Some(p) if self.act_with_policy => p,
+            _ => &self.online,
+        };
+        let x = net.scaled_inputs(obs, &mut self.scaled);
+        net.forward_hidden(x, 1, &mut self.act_hidden);
+        let row = net.hidden_row(&self.act_hidden, 0);
+        net.outputs_at(row, cols, out);
     }
 
     /// All outputs for one observation: of the online network, or of the policy weights
@@ -522,7 +539,18 @@ impl QNetwork {
             &mut self.grad_rows,
         );
         drop(hidden);
-        if self.grad_clip > 0.0 {
+        if self.optimizer == Optimizer::SparseAdam {
+            // Only the rows of `W2` the minibatch took (and the hidden layer) move.
+            let ranges = self
+                .online
+                .shape()
+                .ranges_with_gradient(self.grad_rows.written());
+            if self.grad_clip > 0.0 {
+                clip_grad_norm(&mut self.grads, self.grad_clip);
+            }
+            self.adam
+                .step_lazy(self.online.params_mut(), &self.grads, ranges);
+        } else if self.grad_clip > 0.0 {
             clip_grad_norm(&mut self.grads, self.grad_clip);
             self.adam.step(self.online.params_mut(), &self.grads);
         } else {

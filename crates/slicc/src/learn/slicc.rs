@@ -4,7 +4,7 @@
 //! followers (`env.followers`) each follower has its own `Q^I_j`, and P's table covers the
 //! joint action of all robots (`game::team`).
 
-use super::config::{FollowerSource, LearnConfig};
+use super::config::{FollowerSource, LeaderChoice, LearnConfig};
 use super::experience::{Experience, team_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
@@ -41,6 +41,11 @@ pub struct Slicc {
     joint_cols: Vec<usize>,
     /// The followers' best responses of the last [`Learner::act`].
     responses: Vec<usize>,
+    /// P's outputs against the responses, `n_P (Π n_j) u + c` for every u
+    /// (`learn.leader_choice = "best_reply"`).
+    reply_cols: Vec<usize>,
+    /// Their values.
+    reply_values: Vec<f32>,
 }
 
 impl Slicc {
@@ -70,6 +75,8 @@ impl Slicc {
             targets_i: vec![vec![0.0; b]; followers],
             joint_cols: vec![0; b],
             responses: vec![0; followers],
+            reply_cols: vec![0; n_p],
+            reply_values: vec![0.0; n_p],
         }
     }
 
@@ -196,13 +203,27 @@ impl Learner for Slicc {
             *b = crate::game::best_response(q_i).map_err(|e| LearnError::from_game("I", e))?; // eq. 7
             column = column * n + *b;
         }
-        let q_p = p.q_values(obs[0]);
-        let m = PayoffMatrix::new(q_p, self.n_p, self.columns)
-            .map_err(|e| LearnError::from_game("P", e))?;
-        let (e_p, e_i) =
-            crate::game::expected_pair(&m).map_err(|e| LearnError::from_game("P", e))?; // eq. 5
-        let (leader, _) = crate::game::leader_action(&m, column, m.get(e_p, e_i))
-            .map_err(|e| LearnError::from_game("P", e))?; // eq. 6
+        let leader = match self.config.leader_choice {
+            LeaderChoice::Eq6 => {
+                let q_p = p.q_values(obs[0]);
+                let m = PayoffMatrix::new(q_p, self.n_p, self.columns)
+                    .map_err(|e| LearnError::from_game("P", e))?;
+                let (e_p, e_i) =
+                    crate::game::expected_pair(&m).map_err(|e| LearnError::from_game("P", e))?; // eq. 5
+                crate::game::leader_action(&m, column, m.get(e_p, e_i))
+                    .map_err(|e| LearnError::from_game("P", e))?
+                    .0 // eq. 6
+            }
+            LeaderChoice::BestReply => {
+                // Eq. 6 as P's best reply: only the column of the followers' responses.
+                for (u, c) in self.reply_cols.iter_mut().enumerate() {
+                    *c = self.columns * u + column;
+                }
+                p.q_values_at(obs[0], &self.reply_cols, &mut self.reply_values);
+                crate::game::argmax(&self.reply_values, "Q^P")
+                    .map_err(|e| LearnError::from_game("P", e))?
+            }
+        };
         let rng = &mut self.experience.explore_rng;
         actions[0] = explore(rng, epsilon, self.n_p, leader);
         for (k, (&b, &n)) in self.responses.iter().zip(&self.follower_counts).enumerate() {

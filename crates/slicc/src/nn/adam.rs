@@ -134,6 +134,37 @@ impl Adam {
         }
     }
 
+    /// One lazy update (PyTorch's `SparseAdam`): only the parameters in the ranges
+    /// `with_grad` (sorted, disjoint) move, by the step [`Adam::step`] gives them; the others
+    /// and their moments stay as they are. The step count advances as for every update, so
+    /// the bias corrections are those of the update's number.
+    ///
+    /// # Panics
+    /// If the ranges are unsorted, overlap or reach past `params`.
+    pub fn step_lazy(
+        &mut self,
+        params: &mut [f32],
+        grads: &[f32],
+        with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
+    ) {
+        let n = params.len();
+        assert!(
+            grads.len() == n && self.m.len() == n,
+            "a gradient per parameter"
+        );
+        let s = self.next_step();
+        let mut at = 0;
+        for r in with_grad {
+            assert!(
+                at <= r.start && r.start <= r.end && r.end <= n,
+                "sorted ranges in 0..{n}"
+            );
+            at = r.end;
+            let (p, g) = (&mut params[r.clone()], &grads[r.clone()]);
+            super::kernels::adam(p, g, &mut self.m[r.clone()], &mut self.v[r], s);
+        }
+    }
+
     /// Advances the step count and returns this step's scalars.
     fn next_step(&mut self) -> super::kernels::AdamStep {
         self.t += 1;
