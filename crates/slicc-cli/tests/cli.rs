@@ -223,6 +223,103 @@ fn eval_and_inspect_give_well_formed_output() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// A team of P and two followers, end to end: train, evaluate with a trajectory, inspect
+/// (the followers' best responses and P's slice, eq. 6 by hand), render three robots.
+#[test]
+fn a_team_with_two_followers_trains_evaluates_inspects_and_renders() {
+    let dir = scratch("team");
+    let d = dir.display().to_string();
+    let mut args = vec![
+        "train",
+        "--episodes",
+        "3",
+        "--seed",
+        "1",
+        "--out",
+        &d,
+        "-q",
+        "--set",
+        "env.followers=2",
+    ];
+    args.extend(SMALL);
+    ok(&args);
+    let traj = dir.join("traj.csv").display().to_string();
+    ok(&[
+        "eval",
+        "--run",
+        &d,
+        "--episodes",
+        "2",
+        "--trajectory",
+        &traj,
+    ]);
+    let header = String::from_utf8(read(&dir.join("traj.csv"))).unwrap();
+    assert!(
+        header.starts_with("t,time,x_p,y_p,theta_p,v_p,x_i1,"),
+        "{header}"
+    );
+    let obs = "0,0.25,0,0.1,0,-0.25,0,0.1,-0.43,0,0,0.1";
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&["inspect", "--run", &d, "--obs", obs, "--json"])).unwrap();
+    assert_eq!(v["agents"], serde_json::json!(["P", "I1", "I2"]));
+    assert_eq!(v["q_p"].as_array().unwrap().len(), 729);
+    let responses: Vec<usize> = v["best_responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_u64().unwrap() as usize)
+        .collect();
+    for (j, &b) in responses.iter().enumerate() {
+        let q: Vec<f64> = v["q_i"][j]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!(q.iter().all(|&x| x <= q[b]), "follower {j}'s best response");
+    }
+    // P's slice is its payoffs against both responses; its action is the slice's best.
+    let q_p = |i: usize| v["q_p"][i].as_f64().unwrap();
+    let column = 9 * responses[0] + responses[1];
+    let leader = v["leader_action"].as_u64().unwrap() as usize;
+    for u in 0..9 {
+        assert_eq!(v["p_slice"][u].as_f64().unwrap(), q_p(81 * u + column));
+        assert!(q_p(81 * leader + column) >= q_p(81 * u + column));
+    }
+    assert_eq!(v["joint_action"][0].as_u64().unwrap() as usize, leader);
+    let table = ok(&["inspect", "--run", &d, "--obs", obs]);
+    assert!(table.contains("Q^I2") && table.contains("eq. 6") && table.contains("played"));
+    let err = fails(&[
+        "inspect",
+        "--run",
+        &d,
+        "--obs",
+        "0,0.25,0,0.1,0,-0.25,0,0.1",
+    ]);
+    assert!(err.contains("12 comma-separated numbers"), "{err}");
+    let out = dir.join("team.png").display().to_string();
+    slicc(&["render", "--trajectory", &traj, "--out", &out]);
+    assert!(read(&dir.join("team.png")).starts_with(b"\x89PNG"));
+    // A learner written for the pair says so.
+    let err = fails(&[
+        "train",
+        "--out",
+        &d,
+        "--set",
+        "learner=vdn",
+        "--set",
+        "env.reward=global",
+        "--set",
+        "env.followers=2",
+        "--force",
+    ]);
+    assert!(
+        err.contains("env.followers") && err.contains("slicc, centralized or independent"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn config_errors_name_the_file_and_the_key() {
     let dir = scratch("cfg");

@@ -361,3 +361,38 @@ fn standing_still_is_scored_like_the_kinematic_task() {
     };
     assert!(p.v.abs() < 1e-6 && (p.y - 0.25).abs() < 1e-6 && (i.y + 0.25).abs() < 1e-6);
 }
+
+/// A team of P and three followers carries its plate: it starts where the kinematic task
+/// starts, drives forward together without dropping it, and the plate moves with the team.
+#[test]
+fn a_team_of_four_starts_as_the_kinematic_task_and_carries_its_plate_forward() {
+    let config = TransportConfig {
+        followers: 3,
+        ..physics_config(false)
+    };
+    let mut physics = PhysicsEnv::new(config.clone(), 3).unwrap();
+    let mut kinematic = slicc::env::TransportEnv::new(config, 3).unwrap();
+    physics.reset(None);
+    kinematic.reset(None);
+    let (a, b) = (physics.robots().to_vec(), kinematic.robots().to_vec());
+    assert_eq!(a.len(), 4);
+    for k in 0..4 {
+        assert!((a[k].x - b[k].x).abs() < 1e-6 && (a[k].y - b[k].y).abs() < 1e-6);
+    }
+    let start = physics.object_pose().expect("a carried plate");
+    let mut rewards = [0.0; 4];
+    // Speed up together (+dv each step for 5 steps), then hold for 40 steps.
+    for t in 0..45 {
+        let a = if t < 5 { 3 } else { 0 };
+        let status = physics.step(&[a; 4], &mut rewards).unwrap();
+        assert!(
+            !status.terminated,
+            "dropped at step {t}: {:?}",
+            physics.info()
+        );
+    }
+    assert!(physics.info().distance_error < 0.1, "{:?}", physics.info());
+    let end = physics.object_pose().unwrap();
+    let moved = (end[0] - start[0]).hypot(end[1] - start[1]);
+    assert!(moved > 0.1, "the plate moved {moved} m");
+}

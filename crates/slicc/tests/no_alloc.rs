@@ -35,11 +35,26 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn training_episodes_allocate_nothing_after_warm_up() {
-    for learner in LearnerKind::ALL {
+    // Every learner on the pair; those that take followers with two of them, on the dense
+    // and on the lazy optimizer with the best-reply leader.
+    let mut cases: Vec<(LearnerKind, usize, bool)> =
+        LearnerKind::ALL.iter().map(|&l| (l, 1, false)).collect();
+    for learner in LearnerKind::ALL
+        .into_iter()
+        .filter(|l| l.supports_followers())
+    {
+        cases.extend([(learner, 2, false), (learner, 2, true)]);
+    }
+    for (learner, followers, lazy) in cases {
         let mut config = RunConfig {
             learner,
             ..RunConfig::default()
         };
+        config.env.followers = followers;
+        if lazy {
+            config.learn.optimizer = slicc::learn::Optimizer::SparseAdam;
+            config.learn.leader_choice = slicc::learn::LeaderChoice::BestReply;
+        }
         config.learn.hidden = 256; // the paper's layout, smaller for test time
         config.learn.replay_capacity = 5000;
         if learner.learns_team_reward() {
@@ -59,7 +74,8 @@ fn training_episodes_allocate_nothing_after_warm_up() {
         assert!(steps > 100, "{learner:?}: {steps} steps is too few to tell");
         assert_eq!(
             allocations, 0,
-            "{learner:?}: {allocations} allocations in {steps} training steps"
+            "{learner:?} with {followers} followers (lazy Adam: {lazy}): {allocations} \
+             allocations in {steps} training steps"
         );
     }
 }

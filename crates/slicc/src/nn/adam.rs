@@ -289,6 +289,38 @@ mod tests {
     }
 
     #[test]
+    fn step_lazy_moves_only_its_ranges_as_a_dense_step_moves_them() {
+        // SparseAdam: inside the ranges, the bits of a dense step by the same gradient (the
+        // step count shared); outside, weights and moments untouched.
+        let n = 203;
+        let ranges = [3..40, 90..91, 150..203];
+        let config = AdamConfig {
+            learning_rate: 0.01,
+            ..AdamConfig::default()
+        };
+        let (mut dense, mut lazy) = (Adam::new(config, n), Adam::new(config, n));
+        let mut p1: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut p2 = p1.clone();
+        let inside = |i: usize| ranges.iter().any(|r| r.contains(&i));
+        for t in 0..4 {
+            let g: Vec<f32> = (0..n).map(|i| ((i + 5 * t) as f32 * 0.61).cos()).collect();
+            let (before, m_before) = (p2.clone(), lazy.m.to_vec());
+            dense.step(&mut p1, &g);
+            lazy.step_lazy(&mut p2, &g, ranges.iter().cloned());
+            for i in 0..n {
+                if inside(i) {
+                    // Both saw the same gradients at i on every step so far.
+                    assert_eq!(p1[i].to_bits(), p2[i].to_bits(), "step {t}, {i}");
+                } else {
+                    assert_eq!(p2[i].to_bits(), before[i].to_bits(), "step {t}, {i}");
+                    assert_eq!(lazy.m[i].to_bits(), m_before[i].to_bits());
+                }
+            }
+        }
+        assert_eq!(lazy.steps(), 4);
+    }
+
+    #[test]
     #[should_panic(expected = "sorted ranges")]
     fn step_sparse_refuses_overlapping_ranges() {
         let mut a = Adam::new(AdamConfig::default(), 10);

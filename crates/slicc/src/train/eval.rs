@@ -377,6 +377,47 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_pairs_header_is_the_published_one_and_a_teams_reads_back() {
+        assert_eq!(
+            trajectory_header(2),
+            "t,time,x_p,y_p,theta_p,v_p,x_i,y_i,theta_i,v_i,action_p,action_i,action_p_name,\
+action_i_name,r_int,r_goal_p,r_goal_i,r_ap_p,r_ap_i,r_p,r_i,distance_error,object_x,object_y,object_theta"
+        );
+        let mut terms = RewardTerms {
+            robots: 3,
+            interaction: -0.05,
+            ..RewardTerms::default()
+        };
+        terms.goal[..3].copy_from_slice(&[-0.1, -0.2, -0.3]);
+        terms.preference[..3].copy_from_slice(&[0.05, -0.02, 0.05]);
+        let steps = [TrajectoryStep {
+            time: 0.1,
+            states: vec![
+                [0.0, 0.25, 0.1, 0.02],
+                [0.0, -0.25, 0.0, 0.0],
+                [-0.43, 0.0, -0.1, 0.04],
+            ],
+            actions: vec![3, 0, 8],
+            terms,
+            rewards: vec![-0.1, -0.22, -0.25],
+            distance_error: 0.01,
+            object: None,
+        }];
+        let text = trajectory_csv(&steps, &Default::default());
+        assert!(
+            text.starts_with("t,time,x_p,y_p,theta_p,v_p,x_i1,"),
+            "{text}"
+        );
+        assert!(text.contains(",r_goal_p,r_goal_i1,r_goal_i2,"), "{text}");
+        let dir = std::env::temp_dir().join(format!("slicc-team-traj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.csv");
+        std::fs::write(&path, text).unwrap();
+        assert_eq!(read_trajectory_csv(&path).unwrap(), steps);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
     fn a_trajectory_reads_back_as_it_was_written() {
         let step = |k: f64, object| TrajectoryStep {
             time: 0.1 * k,
