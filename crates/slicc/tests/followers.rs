@@ -111,8 +111,8 @@ fn each_follower_earns_its_own_goal_and_preference_and_the_team_reward_counts_al
         match proto {
             RewardPrototype::RpAlpha => {
                 assert_eq!(r[0], t.goal[0] + t.interaction + t.preference[0]);
-                for j in 1..4 {
-                    assert_eq!(r[j], t.goal[j] + t.preference[j], "follower {j}");
+                for (j, &r_j) in r.iter().enumerate().skip(1) {
+                    assert_eq!(r_j, t.goal[j] + t.preference[j], "follower {j}");
                 }
             }
             _ => {
