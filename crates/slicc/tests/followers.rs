@@ -69,7 +69,7 @@ fn a_team_starts_at_its_places_and_each_robot_observes_as_specified() {
 }
 
 #[test]
-fn the_formation_term_sums_every_pair_and_the_worst_pair_drops_the_object() {
+fn the_formation_term_averages_every_pair_and_the_worst_pair_drops_the_object() {
     let mut config = team(2);
     config.noise = slicc::env::config::NoiseConfig::zero();
     let mut env = TransportEnv::new(config, 0).unwrap();
@@ -86,7 +86,7 @@ fn the_formation_term_sums_every_pair_and_the_worst_pair_drops_the_object() {
     let s = env.step(&[0, 0, 0], &mut r).unwrap();
     let e = |a: usize, b: usize| (distance(&robots[a], &robots[b]) - 0.5).abs();
     let info = env.info();
-    assert!((info.terms.interaction + (e(0, 1) + e(0, 2) + e(1, 2))).abs() < 1e-12);
+    assert!((info.terms.interaction + (e(0, 1) + e(0, 2) + e(1, 2)) / 3.0).abs() < 1e-12);
     assert!((info.distance_error - e(0, 2).max(e(1, 2))).abs() < 1e-12);
     assert!(!s.terminated && info.distance_error > 0.1);
     // 0.25 m back: beyond the 0.2 m that drops the object.

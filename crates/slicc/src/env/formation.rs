@@ -7,10 +7,14 @@
 //! ```text
 //! e_ab   = | ||p_a - p_b|| - σ_ab |         σ_ab = ||o_a - o_b||, o_P = 0
 //! e_j    = Σ_{a < j} e_aj                    follower j's error: its links to P and to I_1..I_{j-1}
-//! r_int  = -Σ_j e_j = -Σ_{a < b} e_ab        P's formation term, over all followers
+//! r_int  = -(Σ_j e_j) / |pairs|              P's formation term over all followers: the mean
+//!        = -mean_{a < b} e_ab                pair error (k(k+1)/2 pairs)
 //! error  = max_{a < b} e_ab                  what the drop (termination) and success (1) test
 //! ```
 //! With `k = 1` these are the paper's `r_int = -| ||p^P - p^I|| - σ |` and its distance error.
+//! The mean, not the sum: P's formation term keeps the pair task's scale whatever k, so a
+//! larger team does not make ending the episode (dropping the object, after which no reward
+//! is negative) more attractive to P than holding it.
 
 use super::config::TransportConfig;
 use super::dynamics::{RobotState, distance};
@@ -69,13 +73,13 @@ impl Formation {
         &self.pairs
     }
 
-    /// `r_int = -Σ_{a<b} | ||p_a - p_b|| - σ_ab |` (for `k = 1`, `-| ||p^P - p^I|| - σ |`).
+    /// `r_int = -mean_{a<b} | ||p_a - p_b|| - σ_ab |` (for `k = 1`, `-| ||p^P - p^I|| - σ |`).
     pub fn interaction(&self, robots: &[RobotState]) -> f64 {
         let mut sum = 0.0;
         for &(a, b, sigma) in &self.pairs {
             sum += pair_error(&robots[a], &robots[b], sigma);
         }
-        -sum
+        -sum / self.pairs.len() as f64
     }
 
     /// The largest pair error, `max_{a<b} | ||p_a - p_b|| - σ_ab |`: the object drops when it
@@ -154,7 +158,7 @@ mod tests {
     }
 
     #[test]
-    fn errors_sum_for_the_reward_and_take_the_worst_for_the_drop() {
+    fn errors_average_for_the_reward_and_take_the_worst_for_the_drop() {
         // A triangle: P and I_1 0.1 too far apart, I_2 in place relative to both is impossible
         // to arrange exactly, so place it and compute each pair error by hand.
         let f = Formation::of(&TransportConfig {
@@ -165,7 +169,7 @@ mod tests {
         let e01 = (0.6f64 - 0.5).abs();
         let e02 = ((0.5f64).hypot(0.25) - 0.5).abs();
         let e12 = ((0.5f64).hypot(0.35) - 0.5).abs();
-        assert!((f.interaction(&robots) + (e01 + e02 + e12)).abs() < 1e-12);
+        assert!((f.interaction(&robots) + (e01 + e02 + e12) / 3.0).abs() < 1e-12);
         assert!((f.distance_error(&robots) - e01.max(e02).max(e12)).abs() < 1e-12);
     }
 }
