@@ -35,9 +35,54 @@ pub struct BenchArgs {
     /// vector of work; what docs/performance.md reads to find each kernel's bound).
     #[arg(long, conflicts_with = "peer")]
     kernels: bool,
+    /// What a team costs instead: for 1, 2 and 3 followers, each learner that takes
+    /// followers (SLiCC also with the defaults) with the followers study's settings: training
+    /// steps per second, the step time against the one-follower team's, the parameters and
+    /// the memory its training holds. `--steps` steps each (k = 3 with the defaults is slow:
+    /// about 100 steps/s).
+    #[arg(long, conflicts_with_all = ["peer", "kernels"])]
+    followers: bool,
     /// The peer's launcher script (relative to the directory the command runs in).
     #[arg(long, value_name = "FILE", default_value = "bench/run_peer.sh")]
     peer_script: std::path::PathBuf,
+}
+
+/// `slicc bench --followers`.
+fn team_costs(steps: usize) -> CliResult {
+    println!(
+        "slicc bench --followers: {steps} training steps each after warm-up, one thread; \
+         study = sparse_adam, best_reply, no policy average"
+    );
+    println!(
+        "\n{:<14} {:>2} {:<9} {:>12} {:>11} {:>8} {:>12} {:>10}",
+        "learner", "k", "settings", "env steps/s", "step", "vs k=1", "parameters", "memory"
+    );
+    let cases = [
+        (LearnerKind::Slicc, false),
+        (LearnerKind::Slicc, true),
+        (LearnerKind::Centralized, true),
+        (LearnerKind::Independent, true),
+    ];
+    for (kind, study) in cases {
+        let mut first = None;
+        for k in 1..=slicc::env::MAX_FOLLOWERS {
+            let c = bench::team_cost(kind, k, study, steps)?;
+            let step = 1.0 / c.steps_per_s;
+            let base = *first.get_or_insert(step);
+            println!(
+                "{:<14} {:>2} {:<9} {:>12.0} {:>8.1} us {:>7.2}x {:>12} {:>7.0} MB",
+                kind.name(),
+                k,
+                if study { "study" } else { "defaults" },
+                c.steps_per_s,
+                step * 1e6,
+                step / base,
+                c.parameters,
+                c.memory_bytes as f64 / 1e6
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn row(c: &Component) {
@@ -68,6 +113,9 @@ pub fn run(a: BenchArgs) -> CliResult {
         hidden: learn.hidden,
         output: agents[0].action_count * agents[1].action_count,
     };
+    if a.followers {
+        return team_costs(steps);
+    }
     if a.kernels {
         let obs = (agents[0].observation_size, agents[1].observation_size);
         let actions = (agents[0].action_count, agents[1].action_count);

@@ -15,7 +15,9 @@ mod training_loop;
 pub use components::{Component, StepTimes, time_step};
 pub use kernels::{KernelTime, time_kernels};
 pub use timing::{Rates, median_by, time};
-pub use training_loop::{LoopRate, ParallelRound, loop_rate, parallel_rounds};
+pub use training_loop::{
+    LoopRate, ParallelRound, TeamCost, loop_rate, loop_rate_of, parallel_rounds, team_cost,
+};
 
 use thiserror::Error;
 
@@ -35,4 +37,7 @@ pub enum BenchError {
     /// A training episode failed.
     #[error(transparent)]
     Episode(#[from] EpisodeError),
+    /// A setting could not be applied.
+    #[error(transparent)]
+    ConfigFile(#[from] crate::train::ConfigFileError),
 }

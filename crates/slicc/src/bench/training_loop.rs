@@ -25,15 +25,27 @@ pub struct LoopRate {
 /// learn), from step `WARM_UP_STEPS` on, for `steps` environment steps, with
 /// `learn.bootstrap_cache` set to `cache`.
 pub fn loop_rate(kind: LearnerKind, steps: usize, cache: bool) -> Result<LoopRate, BenchError> {
+    let mut config = learner_config(kind);
+    config.learn.bootstrap_cache = cache;
+    loop_rate_of(config, steps)
+}
+
+/// The defaults for `kind` (centralized DQN and VDN on the global reward, as they learn).
+fn learner_config(kind: LearnerKind) -> RunConfig {
     let mut config = RunConfig {
         learner: kind,
         episodes: usize::MAX / 2,
         ..RunConfig::default()
     };
-    config.learn.bootstrap_cache = cache;
     if kind.learns_team_reward() {
         config.env.reward = RewardPrototype::Global;
     }
+    config
+}
+
+/// [`loop_rate`] of the training `config` describes (its episode count is ignored).
+pub fn loop_rate_of(mut config: RunConfig, steps: usize) -> Result<LoopRate, BenchError> {
+    config.episodes = usize::MAX / 2;
     let mut trainer = Trainer::new(config)?;
     while trainer.total_steps() < WARM_UP_STEPS {
         trainer.train_episode()?;
@@ -51,6 +63,62 @@ pub fn loop_rate(kind: LearnerKind, steps: usize, cache: bool) -> Result<LoopRat
     Ok(LoopRate {
         steps_per_s,
         cached,
+    })
+}
+
+/// What one learner's training costs with a team of `followers` followers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamCost {
+    /// The learner.
+    pub kind: LearnerKind,
+    /// Followers `k`.
+    pub followers: usize,
+    /// With the followers study's settings (`experiment::followers::STUDY_SETTINGS`: sparse
+    /// Adam, P's best reply, no policy average), or the defaults.
+    pub study_settings: bool,
+    /// Environment steps per second of its training loop ([`loop_rate_of`]).
+    pub steps_per_s: f64,
+    /// Parameters of its networks (one copy of each).
+    pub parameters: usize,
+    /// Bytes its training holds: online, target, Adam's two moments and the gradient of
+    /// every network (and the policy average's copy, where on), and the replay buffer.
+    pub memory_bytes: usize,
+}
+
+/// [`TeamCost`] of `kind` with `followers` followers, timed over `steps` steps.
+pub fn team_cost(
+    kind: LearnerKind,
+    followers: usize,
+    study_settings: bool,
+    steps: usize,
+) -> Result<TeamCost, BenchError> {
+    let mut config = learner_config(kind);
+    config.env.followers = followers;
+    if study_settings {
+        for set in crate::experiment::followers::STUDY_SETTINGS {
+            config = config.with_override(set)?;
+        }
+    }
+    let agents = crate::env::task::agent_specs(&config.env);
+    let learner = crate::learn::build(kind, &config.learn, &agents, 0);
+    let parameters: usize = learner
+        .networks()
+        .iter()
+        .map(|(_, n)| n.shape().parameter_count())
+        .sum();
+    let copies = 5 + usize::from(config.learn.policy_average > 0.0);
+    let sizes: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
+    let replay =
+        config.learn.replay_capacity * crate::learn::ReplayBuffer::bytes_per_transition(&sizes);
+    drop(learner);
+    let rate = loop_rate_of(config, steps)?;
+    Ok(TeamCost {
+        kind,
+        followers,
+        study_settings,
+        steps_per_s: rate.steps_per_s,
+        parameters,
+        memory_bytes: parameters * 4 * copies + replay,
     })
 }
 
