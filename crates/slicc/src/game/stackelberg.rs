@@ -80,8 +80,14 @@ pub fn solve(q_p: &PayoffMatrix, q_i: &[f32]) -> Result<StackelbergDecision, Gam
             expected: q_p.cols(),
         });
     }
-    let expected = expected_pair(q_p)?; // eq. 5
     let b = best_response(q_i)?; // eq. 7
+    leader_decision(q_p, b)
+}
+
+/// Eqs. 5 and 6 against the follower's best response `b` (a column of `q_p`; with several
+/// followers, their joint action's column: `game::team`).
+pub fn leader_decision(q_p: &PayoffMatrix, b: usize) -> Result<StackelbergDecision, GameError> {
+    let expected = expected_pair(q_p)?; // eq. 5
     let target = q_p.get(expected.0, expected.1);
     let (leader, gap) = leader_action(q_p, b, target)?; // eq. 6
     Ok(StackelbergDecision {

@@ -18,7 +18,7 @@
 //! independent of one another and of P.
 
 use super::payoff::{GameError, PayoffMatrix};
-use super::stackelberg::{StackelbergDecision, best_response, expected_pair, leader_action};
+use super::stackelberg::{StackelbergDecision, best_response, leader_decision};
 
 /// The index of the joint action `actions` in the mixed radix `counts` (first entry most
 /// significant): `((a_0 n_1 + a_1) n_2 + a_2) ..`.
@@ -64,15 +64,7 @@ pub fn solve(
     for (&b, q) in responses.iter().zip(q_followers) {
         column = column * q.len() + b;
     }
-    let expected = expected_pair(q_p)?; // eq. 5
-    let target = q_p.get(expected.0, expected.1);
-    let (leader, gap) = leader_action(q_p, column, target)?; // eq. 6
-    Ok(StackelbergDecision {
-        expected,
-        best_response: column,
-        leader,
-        gap,
-    })
+    leader_decision(q_p, column) // eqs. 5-6 against the followers' column
 }
 
 #[cfg(test)]

@@ -96,16 +96,45 @@ impl Adam {
         grads: &[f32],
         with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
     ) {
-        let n = params.len();
-        assert!(
-            grads.len() == n && self.m.len() == n,
-            "a gradient per parameter"
-        );
         // A zero gradient's terms `(1 - β) · 0` are +0 only for β <= 1 (and not NaN).
         let c = self.config;
         assert!(
             (0.0..=1.0).contains(&c.beta1) && (0.0..=1.0).contains(&c.beta2),
             "step_sparse needs 0 <= β1, β2 <= 1"
+        );
+        self.step_ranges(params, grads, with_grad, true);
+    }
+
+    /// One lazy update (PyTorch's `SparseAdam`): only the parameters in the ranges
+    /// `with_grad` (sorted, disjoint) move, by the step [`Adam::step`] gives them; the others
+    /// and their moments stay as they are. The step count advances as for every update, so
+    /// the bias corrections are those of the update's number.
+    ///
+    /// # Panics
+    /// If the ranges are unsorted, overlap or reach past `params`.
+    pub fn step_lazy(
+        &mut self,
+        params: &mut [f32],
+        grads: &[f32],
+        with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
+    ) {
+        self.step_ranges(params, grads, with_grad, false);
+    }
+
+    /// One step of the parameters in `with_grad` by their gradient and, with `between`, of
+    /// the others by a zero one ([`Adam::step_sparse`]); without, the others stay
+    /// ([`Adam::step_lazy`]).
+    fn step_ranges(
+        &mut self,
+        params: &mut [f32],
+        grads: &[f32],
+        with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
+        between: bool,
+    ) {
+        let n = params.len();
+        assert!(
+            grads.len() == n && self.m.len() == n,
+            "a gradient per parameter"
         );
         let s = self.next_step();
         let (m, v) = (&mut self.m[..], &mut self.v[..]);
@@ -123,45 +152,14 @@ impl Adam {
                 at <= r.start && r.start <= r.end && r.end <= n,
                 "sorted ranges in 0..{n}"
             );
-            if at < r.start {
+            if between && at < r.start {
                 update(at..r.start, None);
             }
             at = r.end;
             update(r, Some(grads));
         }
-        if at < n {
+        if between && at < n {
             update(at..n, None);
-        }
-    }
-
-    /// One lazy update (PyTorch's `SparseAdam`): only the parameters in the ranges
-    /// `with_grad` (sorted, disjoint) move, by the step [`Adam::step`] gives them; the others
-    /// and their moments stay as they are. The step count advances as for every update, so
-    /// the bias corrections are those of the update's number.
-    ///
-    /// # Panics
-    /// If the ranges are unsorted, overlap or reach past `params`.
-    pub fn step_lazy(
-        &mut self,
-        params: &mut [f32],
-        grads: &[f32],
-        with_grad: impl IntoIterator<Item = std::ops::Range<usize>>,
-    ) {
-        let n = params.len();
-        assert!(
-            grads.len() == n && self.m.len() == n,
-            "a gradient per parameter"
-        );
-        let s = self.next_step();
-        let mut at = 0;
-        for r in with_grad {
-            assert!(
-                at <= r.start && r.start <= r.end && r.end <= n,
-                "sorted ranges in 0..{n}"
-            );
-            at = r.end;
-            let (p, g) = (&mut params[r.clone()], &grads[r.clone()]);
-            super::kernels::adam(p, g, &mut self.m[r.clone()], &mut self.v[r], s);
         }
     }
 
