@@ -199,8 +199,9 @@ impl Learner for Slicc {
             .zip(&obs[1..])
             .zip(self.responses.iter_mut().zip(&self.follower_counts))
         {
+            let name = net.name();
             let q_i = net.q_values(o);
-            *b = crate::game::best_response(q_i).map_err(|e| LearnError::from_game("I", e))?; // eq. 7
+            *b = crate::game::best_response(q_i).map_err(|e| LearnError::from_game(name, e))?; // eq. 7
             column = column * n + *b;
         }
         let leader = match self.config.leader_choice {
