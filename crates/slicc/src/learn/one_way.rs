@@ -132,6 +132,13 @@ pub fn split(learner: &dyn Learner) -> Result<(ProsocialAgent, IntrospectiveAgen
         ));
     }
     let nets = learner.networks();
+    if nets.len() != 2 {
+        return Err(format!(
+            "one-way execution is written for the pair P and I: this run's team has {} \
+             followers (env.followers)",
+            nets.len() - 1
+        ));
+    }
     let find = |name: &str| {
         nets.iter()
             .find(|(n, _)| *n == name)
