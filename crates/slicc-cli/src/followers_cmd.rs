@@ -24,7 +24,7 @@ pub struct FollowersArgs {
     #[arg(long, default_value_t = 5)]
     seeds: u64,
     /// Training episodes per run.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 3000)]
     episodes: usize,
     /// Runs in parallel [default: the number of cores].
     #[arg(long)]

@@ -21,12 +21,15 @@ pub const FOLLOWERS: [usize; 3] = [1, 2, 3];
 /// every output every step, and would make a k = 3 run take hours. `sparse_adam` updates the
 /// rows a minibatch took, `best_reply` takes SLiCC's action from one column (the same action
 /// as eq. 6), and the policy is the online network, as in the paper. Checkpoints every 500
-/// episodes keep P's 100 MB state (k = 3) from being written every 100.
-pub const STUDY_SETTINGS: [&str; 4] = [
+/// episodes keep P's 100 MB state (k = 3) from being written every 100, and greedy
+/// evaluations every 100 episodes halve what acting on a 6561-output table costs there (they
+/// do not change the training).
+pub const STUDY_SETTINGS: [&str; 5] = [
     "learn.optimizer=sparse_adam",
     "learn.leader_choice=best_reply",
     "learn.policy_average=0",
     "output.checkpoint_every=500",
+    "eval.every=100",
 ];
 
 /// The group name of `learner` with `followers` followers: `slicc-rp-alpha-k2`.
