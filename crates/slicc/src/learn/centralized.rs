@@ -3,7 +3,7 @@
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
 use super::config::LearnConfig;
-use super::experience::{Experience, team_columns};
+use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
@@ -109,7 +109,7 @@ impl Learner for Centralized {
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         self.compute_targets(batch)?;
-        team_columns(&batch.actions, &self.counts, &mut self.joint_cols);
+        joint_columns(&batch.actions, &self.counts, &mut self.joint_cols);
         let (obs, cols) = (&batch.obs[0], &self.joint_cols);
         let loss = self.nets[0].fit(obs, batch.len, cols, &self.targets)?;
         let mut stats = LearnStats::default();

@@ -79,18 +79,11 @@ impl Experience {
     }
 }
 
-/// The output index of each row's joint action in a `n_P x n_I` table: `n_I a^P + a^I`.
-pub fn joint_columns(actions_p: &[usize], actions_i: &[usize], n_i: usize, out: &mut [usize]) {
-    for (c, (&a_p, &a_i)) in out.iter_mut().zip(actions_p.iter().zip(actions_i)) {
-        *c = n_i * a_p + a_i;
-    }
-}
-
 /// The output index of each row's joint action `(a^P, a^I_1, .., a^I_k)` in a table over
 /// the joint actions of every agent (`actions[k]` holds agent k's, one per row), in the mixed
 /// radix of `counts` with P most significant ([`crate::game::team::joint_index`]); for two
-/// agents, [`joint_columns`].
-pub fn team_columns(actions: &[Vec<usize>], counts: &[usize], out: &mut [usize]) {
+/// agents in a `n_P x n_I` table, `n_I a^P + a^I`.
+pub fn joint_columns(actions: &[Vec<usize>], counts: &[usize], out: &mut [usize]) {
     for (row, c) in out.iter_mut().enumerate() {
         let mut index = 0;
         for (a, &n) in actions.iter().zip(counts) {

@@ -170,7 +170,7 @@ impl<R: JointRule> Learner for JointTables<R> {
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         self.compute_targets(batch)?;
         let (bsz, a) = (batch.len, &batch.actions);
-        joint_columns(&a[0], &a[1], self.n_i, &mut self.joint_cols);
+        joint_columns(a, &[self.n_p, self.n_i], &mut self.joint_cols);
         let mut stats = LearnStats::default();
         for (k, net) in self.nets.iter_mut().enumerate() {
             let loss = net.fit(&batch.obs[k], bsz, &self.joint_cols, &self.targets[k])?;

@@ -5,7 +5,7 @@
 //! joint action of all robots (`game::team`).
 
 use super::config::{FollowerSource, LeaderChoice, LearnConfig};
-use super::experience::{Experience, team_columns};
+use super::experience::{Experience, joint_columns};
 use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
@@ -134,7 +134,7 @@ impl Slicc {
             }
         }
         // The followers' joint column of each row (for one follower, F^I itself).
-        team_columns(
+        joint_columns(
             &self.follower_next,
             &self.follower_counts,
             &mut self.follower_column,
@@ -170,7 +170,7 @@ impl Slicc {
         let (bsz, a) = (batch.len, &batch.actions);
         let mut stats = LearnStats::default();
         let (p, followers) = self.nets.split_first_mut().expect("P's network");
-        team_columns(a, &self.counts, &mut self.joint_cols);
+        joint_columns(a, &self.counts, &mut self.joint_cols);
         stats.losses[0] = Some(p.fit(&batch.obs[0], bsz, &self.joint_cols, &self.targets_p)?);
         for (j, net) in followers.iter_mut().enumerate() {
             let k = j + 1;
