@@ -11,4 +11,6 @@ pub mod team;
 pub use joint::joint_argmax;
 pub use nash::{Equilibrium, NashSolver, pure_equilibria};
 pub use payoff::{GameError, PayoffMatrix, argmax};
-pub use stackelberg::{StackelbergDecision, best_response, expected_pair, leader_action, solve};
+pub use stackelberg::{
+    StackelbergDecision, best_response, expected_pair, leader_action, leader_decision, solve,
+};

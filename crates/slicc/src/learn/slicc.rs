@@ -209,11 +209,10 @@ impl Learner for Slicc {
                 let q_p = p.q_values(obs[0]);
                 let m = PayoffMatrix::new(q_p, self.n_p, self.columns)
                     .map_err(|e| LearnError::from_game("P", e))?;
-                let (e_p, e_i) =
-                    crate::game::expected_pair(&m).map_err(|e| LearnError::from_game("P", e))?; // eq. 5
-                crate::game::leader_action(&m, column, m.get(e_p, e_i))
+                // Eqs. 5-6 against the followers' column.
+                crate::game::leader_decision(&m, column)
                     .map_err(|e| LearnError::from_game("P", e))?
-                    .0 // eq. 6
+                    .leader
             }
             LeaderChoice::BestReply => {
                 // Eq. 6 as P's best reply: only the column of the followers' responses.
