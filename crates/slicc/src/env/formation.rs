@@ -135,6 +135,10 @@ mod tests {
         let paper = -(distance(&p, &i) - 0.5).abs();
         assert_eq!(f.interaction(&[p, i]).to_bits(), paper.to_bits());
         assert_eq!(f.distance_error(&[p, i]).to_bits(), (-paper).to_bits());
+        // r_int is minus the distance error: 0.6 apart is 0.1 off; 0.5 apart is in place.
+        assert!((f.interaction(&[p, i]) + 0.1).abs() < 1e-12);
+        let i = at(0.3, -0.1); // distance 0.5
+        assert!(f.interaction(&[p, i]).abs() < 1e-12);
     }
 
     #[test]

@@ -1,11 +1,11 @@
 //! The reward terms of paper section V-A and the two reward prototypes (RP_alpha, RP_beta), plus
-//! the centralized baseline's `r^g`.
+//! the centralized baseline's `r^g`. `r_int` is the formation's (`env/formation.rs`).
 
 use serde::{Deserialize, Serialize};
 
 use super::config::{PreferenceConfig, TargetConfig};
 use super::dynamics::{RobotState, wrap_angle};
-use super::formation::{MAX_ROBOTS, pair_error};
+use super::formation::MAX_ROBOTS;
 
 /// Which reward each agent gets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,12 +31,6 @@ pub struct RewardTerms {
     pub goal: [f64; MAX_ROBOTS],
     /// `r_ap^k` of each robot.
     pub preference: [f64; MAX_ROBOTS],
-}
-
-/// `r_int = -| ||p^P - p^I|| - σ |`, the paper's two-robot form of
-/// [`super::formation::Formation::interaction`].
-pub fn interaction(p: &RobotState, i: &RobotState, sigma: f64) -> f64 {
-    -pair_error(p, i, sigma)
 }
 
 /// `r_goal^k = -|| (v^k, θ^k) - (v*, θ*) ||`, the heading difference wrapped to `(-π, π]`.
@@ -139,15 +133,6 @@ mod tests {
 
     fn at(x: f64, y: f64, theta: f64, v: f64) -> RobotState {
         RobotState { x, y, theta, v }
-    }
-
-    #[test]
-    fn interaction_is_minus_the_distance_error() {
-        let p = at(0.0, 0.3, 0.0, 0.0);
-        let i = at(0.0, -0.3, 0.0, 0.0);
-        assert!((interaction(&p, &i, 0.5) + 0.1).abs() < 1e-12);
-        let i = at(0.3, -0.1, 0.0, 0.0); // distance 0.5
-        assert!(interaction(&p, &i, 0.5).abs() < 1e-12);
     }
 
     #[test]
