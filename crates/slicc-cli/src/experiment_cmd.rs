@@ -153,7 +153,7 @@ pub fn run_experiment(a: ExperimentArgs) -> CliResult {
     if execute_with_progress(&sweep, p.jobs, p.quiet, &what, &p.out)? == Finished::Stopped {
         return Ok(ExitCode::from(crate::signals::INTERRUPTED));
     }
-    let path = crate::report_cmd::write_report(
+    let (path, _) = crate::report_cmd::write_report(
         std::slice::from_ref(&p.out),
         &p.out.join("report"),
         ReportConfig::default(),

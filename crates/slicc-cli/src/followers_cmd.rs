@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use slicc::experiment::followers;
-use slicc::experiment::report::{self, ReportConfig};
+use slicc::experiment::report::ReportConfig;
 
 use crate::CliResult;
 use crate::experiment_cmd::{Finished, execute_with_progress};
@@ -61,13 +61,8 @@ pub fn run(a: FollowersArgs) -> CliResult {
     }
     let cfg = ReportConfig::default();
     let out = a.out.join("report");
-    let path = crate::report_cmd::write_report(std::slice::from_ref(&a.out), &out, cfg)?;
-    // The study's own table, from the same runs.
-    let runs = report::find_runs(std::slice::from_ref(&a.out))
-        .iter()
-        .map(|d| report::load_run(d))
-        .collect::<Result<Vec<_>, _>>()?;
-    let groups = report::summarize(&report::prepare(runs).runs, cfg);
+    let (path, groups) = crate::report_cmd::write_report(std::slice::from_ref(&a.out), &out, cfg)?;
+    // The study's own table, from the report's groups.
     let table = followers::markdown(&followers::rows(&groups), cfg.window);
     let followers_md = out.join("followers.md");
     slicc::fsio::write_atomic(&followers_md, table.as_bytes())

@@ -27,12 +27,13 @@ pub struct ReportArgs {
     resamples: usize,
 }
 
-/// Writes the report for `runs` into `out`; returns the report.md path.
+/// Writes the report for `runs` into `out`; returns the report.md path and the groups it
+/// summarised (for a caller that adds tables of its own).
 pub fn write_report(
     runs: &[PathBuf],
     out: &Path,
     cfg: ReportConfig,
-) -> Result<PathBuf, Box<dyn std::error::Error>> {
+) -> Result<(PathBuf, Vec<report::GroupSummary>), Box<dyn std::error::Error>> {
     let dirs = report::find_runs(runs);
     if dirs.is_empty() {
         return Err(format!(
@@ -66,7 +67,7 @@ pub fn write_report(
     let path = out.join("report.md");
     slicc::fsio::write_atomic(&path, md.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(path)
+    Ok((path, groups))
 }
 
 pub fn run(a: ReportArgs) -> CliResult {
@@ -85,7 +86,7 @@ pub fn run(a: ReportArgs) -> CliResult {
         window: a.window,
         resamples: a.resamples,
     };
-    let path = write_report(&a.runs, &out, cfg)?;
+    let (path, _) = write_report(&a.runs, &out, cfg)?;
     print!("{}", std::fs::read_to_string(&path)?);
     eprintln!("report: {} (figures beside it)", path.display());
     Ok(ExitCode::SUCCESS)
