@@ -122,13 +122,14 @@ fn frame<DB: DrawingBackend>(
         RGBColor(255, 127, 14),
         RGBColor(148, 103, 189),
     ];
-    let labels: Vec<String> = if robots <= 2 {
-        vec!["P (prosocial)".into(), "I (introspective)".into()]
-    } else {
-        std::iter::once("P (prosocial)".to_owned())
-            .chain((1..robots).map(|j| format!("I{j} (introspective)")))
-            .collect()
-    };
+    let labels: Vec<String> = slicc::env::task::agent_names(robots.saturating_sub(1).max(1))
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let role = if k == 0 { "prosocial" } else { "introspective" };
+            format!("{name} ({role})")
+        })
+        .collect();
     // Target heading, from the start (the robots' centroid).
     let n = robots as f64;
     let (sx, sy) = (

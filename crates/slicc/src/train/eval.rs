@@ -55,14 +55,15 @@ pub struct TrajectoryStep {
     pub object: Option<[f64; 3]>,
 }
 
-/// The column suffix of each robot in a trajectory CSV: `p`, `i` for the paper's pair, `p`,
-/// `i1`, `i2`, .. for more followers.
-pub fn robot_suffixes(robots: usize) -> &'static [&'static str] {
-    if robots <= 2 {
-        &["p", "i"]
-    } else {
-        &["p", "i1", "i2", "i3"][..robots.min(crate::env::MAX_ROBOTS)]
-    }
+/// The column suffix of each robot in a trajectory CSV, its agent's name in lower case
+/// (`env::task::agent_names`): `p`, `i` for the paper's pair, `p`, `i1`, `i2`, .. for more
+/// followers.
+pub fn robot_suffixes(robots: usize) -> Vec<String> {
+    let followers = robots.saturating_sub(1).max(1);
+    crate::env::task::agent_names(followers)
+        .iter()
+        .map(|n| n.to_lowercase())
+        .collect()
 }
 
 /// The header of a trajectory CSV of `robots` robots. For the pair:
@@ -73,7 +74,7 @@ pub fn trajectory_header(robots: usize) -> String {
     let sfx = robot_suffixes(robots);
     let each = |f: &dyn Fn(&str) -> String| sfx.iter().map(|s| f(s)).collect::<Vec<_>>();
     let mut cols = vec!["t".to_owned(), "time".to_owned()];
-    for s in sfx {
+    for s in &sfx {
         cols.extend(["x", "y", "theta", "v"].map(|q| format!("{q}_{s}")));
     }
     cols.extend(each(&|s| format!("action_{s}")));
