@@ -44,21 +44,30 @@ fn learner_config(kind: LearnerKind) -> RunConfig {
 }
 
 /// [`loop_rate`] of the training `config` describes (its episode count is ignored).
-pub fn loop_rate_of(mut config: RunConfig, steps: usize) -> Result<LoopRate, BenchError> {
+pub fn loop_rate_of(config: RunConfig, steps: usize) -> Result<LoopRate, BenchError> {
+    time_loop(&mut trainer_for(config)?, steps)
+}
+
+/// A trainer of `config` that does not stop by itself.
+fn trainer_for(mut config: RunConfig) -> Result<Trainer, BenchError> {
     config.episodes = usize::MAX / 2;
-    let mut trainer = Trainer::new(config)?;
+    Ok(Trainer::new(config)?)
+}
+
+/// `trainer`'s steps per second from step `WARM_UP_STEPS` on, over `steps` steps.
+fn time_loop(trainer: &mut Trainer, steps: usize) -> Result<LoopRate, BenchError> {
     while trainer.total_steps() < WARM_UP_STEPS {
         trainer.train_episode()?;
     }
     let cache_hits = |t: &Trainer| QNetwork::cache_hits_of(t.learner().q_networks());
-    let (hits0, lookups0) = cache_hits(&trainer);
+    let (hits0, lookups0) = cache_hits(trainer);
     let start = Instant::now();
     let first = trainer.total_steps();
     while trainer.total_steps() - first < steps as u64 {
         trainer.train_episode()?;
     }
     let steps_per_s = (trainer.total_steps() - first) as f64 / start.elapsed().as_secs_f64();
-    let (hits, lookups) = cache_hits(&trainer);
+    let (hits, lookups) = cache_hits(trainer);
     let cached = (hits - hits0) as f64 / ((lookups - lookups0) as f64).max(1.0);
     Ok(LoopRate {
         steps_per_s,
@@ -100,18 +109,18 @@ pub fn team_cost(
         }
     }
     let agents = crate::env::task::agent_specs(&config.env);
-    let learner = crate::learn::build(kind, &config.learn, &agents, 0);
-    let parameters: usize = learner
-        .networks()
-        .iter()
-        .map(|(_, n)| n.shape().parameter_count())
-        .sum();
     let copies = 5 + usize::from(config.learn.policy_average > 0.0);
     let sizes: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
     let replay =
         config.learn.replay_capacity * crate::learn::ReplayBuffer::bytes_per_transition(&sizes);
-    drop(learner);
-    let rate = loop_rate_of(config, steps)?;
+    let mut trainer = trainer_for(config)?;
+    let parameters: usize = trainer
+        .learner()
+        .networks()
+        .iter()
+        .map(|(_, n)| n.shape().parameter_count())
+        .sum();
+    let rate = time_loop(&mut trainer, steps)?;
     Ok(TeamCost {
         kind,
         followers,
