@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use serde_json::json;
 use slicc::learn::Decision;
 use slicc::train::run::load_trained;
 
@@ -99,65 +98,13 @@ pub fn run(a: InspectArgs) -> CliResult {
     let mut obs: Vec<&[f32]> = vec![&wrapped];
     obs.extend(wrapped[4..].chunks(4));
     let decision = learner.explain(&obs)?;
-    if config.env.followers > 1 {
-        return team(&decision, agents, &name, n, a.json);
-    }
     if a.json {
-        let mut v = match &decision {
-            Decision::Slicc {
-                q_p, q_i, decision, ..
-            } => json!({
-                "learner": "slicc",
-                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
-                "q_i": q_i[0],
-                "expected_pair": [decision.expected.0, decision.expected.1],
-                "best_response": decision.best_response,
-                "leader_action": decision.leader,
-                "gap": decision.gap,
-            }),
-            Decision::Centralized { q, .. } => json!({
-                "learner": "centralized",
-                "q": q.chunks(n).collect::<Vec<_>>(),
-            }),
-            Decision::Independent { q, .. } => json!({
-                "learner": "independent",
-                "q_p": q[0],
-                "q_i": q[1],
-            }),
-            Decision::Nash {
-                q_p, q_i, row, col, ..
-            } => json!({
-                "learner": "nash_dqn",
-                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
-                "q_i": q_i.chunks(n).collect::<Vec<_>>(),
-                "strategy_p": row,
-                "strategy_i": col,
-            }),
-            Decision::BiLevel {
-                q_p,
-                q_i,
-                responses,
-                ..
-            } => json!({
-                "learner": "bi_dqn",
-                "q_p": q_p.chunks(n).collect::<Vec<_>>(),
-                "q_i": q_i.chunks(n).collect::<Vec<_>>(),
-                "responses": responses,
-            }),
-            Decision::Vdn { q_p, q_i, .. } => json!({
-                "learner": "vdn",
-                "q_p": q_p,
-                "q_i": q_i,
-            }),
-            Decision::Scripted { .. } => json!({
-                "learner": "scripted",
-            }),
-        };
-        // What every learner's decision has: the joint action played and the actions' names.
-        let joint = decision.joint();
-        v["joint_action"] = json!(joint);
-        v["action_names"] = json!((0..n).map(name).collect::<Vec<_>>());
+        let v = decision.to_json(agents, &actions);
         println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    if config.env.followers > 1 {
+        team(&decision, agents, &name, n);
         return Ok(ExitCode::SUCCESS);
     }
     println!(
@@ -294,17 +241,11 @@ pub fn run(a: InspectArgs) -> CliResult {
 /// P's slice of its joint table against them, and the joint action played. P's and the
 /// centralized learner's whole tables have 9^(k+1) values, too many to print; `--json` has
 /// them as one flat list (index `game::team::joint_index`).
-fn team(
-    decision: &Decision,
-    agents: &[&str],
-    name: &dyn Fn(usize) -> String,
-    n: usize,
-    as_json: bool,
-) -> CliResult {
+fn team(decision: &Decision, agents: &[&str], name: &dyn Fn(usize) -> String, n: usize) {
     let joint = decision.joint();
     let names = |a: &[usize]| a.iter().map(|&k| name(k)).collect::<Vec<_>>().join(", ");
     let tuple = agents.join(", a^");
-    let mut v = match decision {
+    match decision {
         Decision::Slicc {
             q_p,
             q_i,
@@ -314,71 +255,44 @@ fn team(
         } => {
             let columns = q_p.len() / n;
             // Q^P(o^P, u, b_1, .., b_k) for every u: the column eq. 6 searches.
-            let slice: Vec<f32> = (0..n).map(|u| q_p[u * columns + d.best_response]).collect();
-            if !as_json {
-                for (j, q) in q_i.iter().enumerate() {
-                    println!(
-                        "Q^{}(o^{0}, a)  (* = best response, eq. 7)\n  {}",
-                        agents[j + 1],
-                        vector(q, name, responses[j])
-                    );
-                }
+            let slice = decision.leader_slice(n).expect("a SLiCC decision");
+            for (j, q) in q_i.iter().enumerate() {
                 println!(
-                    "\nQ^P(o^P, a^P, b_1..b_k)  (P's slice against the best responses; * = played, eq. 6)\n  {}",
-                    vector(&slice, name, d.leader)
-                );
-                println!(
-                    "\neq. 5  P's expected joint action (a^{tuple}) = ({}), Q^P = {:.4}",
-                    names(expected),
-                    q_p[d.expected.0 * columns + d.expected.1]
-                );
-                println!(
-                    "eq. 7  the followers' best responses   ({})",
-                    names(responses)
-                );
-                println!(
-                    "eq. 6  P's action  a^P = {}  (Q^P = {:.4}, gap {:.4})",
-                    name(d.leader),
-                    slice[d.leader],
-                    d.gap
+                    "Q^{}(o^{0}, a)  (* = best response, eq. 7)\n  {}",
+                    agents[j + 1],
+                    vector(q, name, responses[j])
                 );
             }
-            json!({
-                "learner": "slicc",
-                "q_p": q_p,
-                "q_i": q_i,
-                "expected": expected,
-                "best_responses": responses,
-                "p_slice": slice,
-                "leader_action": d.leader,
-                "gap": d.gap,
-            })
+            println!(
+                "\nQ^P(o^P, a^P, b_1..b_k)  (P's slice against the best responses; * = played, eq. 6)\n  {}",
+                vector(&slice, name, d.leader)
+            );
+            println!(
+                "\neq. 5  P's expected joint action (a^{tuple}) = ({}), Q^P = {:.4}",
+                names(expected),
+                q_p[d.expected.0 * columns + d.expected.1]
+            );
+            println!(
+                "eq. 7  the followers' best responses   ({})",
+                names(responses)
+            );
+            println!(
+                "eq. 6  P's action  a^P = {}  (Q^P = {:.4}, gap {:.4})",
+                name(d.leader),
+                slice[d.leader],
+                d.gap
+            );
         }
         Decision::Centralized { q, .. } => {
-            if !as_json {
-                let best = slicc::game::team::joint_index(&joint, &vec![n; joint.len()]);
-                println!("Q(o^P, a^{tuple}): joint argmax {:.4}", q[best]);
-            }
-            json!({ "learner": "centralized", "q": q })
+            let best = slicc::game::team::joint_index(&joint, &vec![n; joint.len()]);
+            println!("Q(o^P, a^{tuple}): joint argmax {:.4}", q[best]);
         }
         Decision::Independent { q, .. } => {
-            if !as_json {
-                for (k, q) in q.iter().enumerate() {
-                    println!("Q^{}(o^{0}, a)  {}", agents[k], vector(q, name, joint[k]));
-                }
+            for (k, q) in q.iter().enumerate() {
+                println!("Q^{}(o^{0}, a)  {}", agents[k], vector(q, name, joint[k]));
             }
-            json!({ "learner": "independent", "q": q })
         }
-        Decision::Scripted { .. } => json!({ "learner": "scripted" }),
-        _ => unreachable!("only slicc, centralized and independent learners take followers"),
-    };
-    if as_json {
-        v["agents"] = json!(agents);
-        v["joint_action"] = json!(joint);
-        v["action_names"] = json!((0..n).map(name).collect::<Vec<_>>());
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        println!("played: (a^{tuple}) = ({})", names(&joint));
+        _ => {}
     }
-    Ok(ExitCode::SUCCESS)
+    println!("played: (a^{tuple}) = ({})", names(&joint));
 }

@@ -6,6 +6,7 @@ mod communication_cmd;
 mod config_cmd;
 mod eval_cmd;
 mod experiment_cmd;
+mod export_cmd;
 mod followers_cmd;
 mod inspect_cmd;
 mod malfunction_cmd;
@@ -40,6 +41,7 @@ enum Command {
     Train(train_cmd::TrainArgs),
     Eval(eval_cmd::EvalArgs),
     Inspect(inspect_cmd::InspectArgs),
+    Export(export_cmd::ExportArgs),
     Experiment(experiment_cmd::ExperimentArgs),
     Sweep(experiment_cmd::SweepArgs),
     Report(report_cmd::ReportArgs),
@@ -84,6 +86,7 @@ fn main() -> ExitCode {
         Command::Train(a) => train_cmd::run(a),
         Command::Eval(a) => eval_cmd::run(a),
         Command::Inspect(a) => inspect_cmd::run(a),
+        Command::Export(a) => export_cmd::run(a),
         Command::Experiment(a) => experiment_cmd::run_experiment(a),
         Command::Sweep(a) => experiment_cmd::run_sweep(a),
         Command::Report(a) => report_cmd::run(a),

@@ -18,7 +18,8 @@
 //! | [`rng`] | the seeded randomness streams that make a run a pure function of (config, seed) |
 //!
 //! Also [`bench`](mod@bench) (what a training step costs, for `slicc bench`), [`checkpoint`] (the state
-//! format a learner saves into) and [`fsio`] (atomic writes).
+//! format a learner saves into), [`fsio`] (atomic writes) and [`onnx`] (a run's networks as ONNX
+//! models, for `slicc export`).
 //!
 //! The public items of these modules are the supported API: a learner of your own implements
 //! [`learn::Learner`] on [`learn::QNetwork`]s built by [`learn::parts::build`]; a simulator
@@ -71,6 +72,7 @@ pub mod fuzzing;
 pub mod game;
 pub mod learn;
 pub mod nn;
+pub mod onnx;
 pub mod rng;
 pub mod train;
 

@@ -7,6 +7,7 @@ pub mod bi_dqn;
 pub(crate) mod bootstrap_cache;
 pub mod centralized;
 pub mod config;
+mod decision_json;
 pub mod experience;
 pub mod independent;
 pub mod joint_tables;
