@@ -1,0 +1,191 @@
+//! A trained run's greedy policy: `slicc.load_run` wraps it.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use numpy::{PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use slicc::env::task::agent_names;
+use slicc::learn::Learner;
+use slicc::train::RunConfig;
+use slicc::train::run::{load_trained, trained_episodes};
+
+use crate::{config_error, slicc_error};
+
+/// The policy of a trained run directory (`weights.safetensors`, the weights `slicc eval`
+/// and `slicc inspect` use), acting greedily.
+#[pyclass(module = "slicc._core")]
+pub struct Policy {
+    // A Mutex only to make the class `Sync` as pyo3 requires: every method holds `&mut self`.
+    learner: Mutex<Box<dyn Learner>>,
+    config: RunConfig,
+    dir: PathBuf,
+    episodes: usize,
+}
+
+impl Policy {
+    fn learner(&mut self) -> &mut Box<dyn Learner> {
+        self.learner.get_mut().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The rows of one batch: every agent's observations, checked against its size and
+    /// copied with each heading wrapped to `(-π, π]` as the task observes it (as `slicc
+    /// inspect --obs` does), one flat `batch x size` vector per agent.
+    fn rows(&self, obs: &[PyReadonlyArray2<'_, f32>]) -> PyResult<(usize, Vec<Vec<f32>>)> {
+        let agents = agent_names(self.config.env.followers);
+        if obs.len() != agents.len() {
+            return Err(config_error(format!(
+                "this {} policy takes {} observation arrays (of {}), got {}",
+                self.config.learner.name(),
+                agents.len(),
+                agents.join(", "),
+                obs.len()
+            )));
+        }
+        let specs = slicc::env::task::agent_specs(&self.config.env);
+        let batch = obs[0].shape()[0];
+        let mut flat = Vec::with_capacity(obs.len());
+        for (k, (o, spec)) in obs.iter().zip(&specs).enumerate() {
+            let shape = o.shape();
+            if shape[1] != spec.observation_size || shape[0] != batch {
+                return Err(config_error(format!(
+                    "observation {k} ({}) has shape {shape:?}: expected ({batch}, {})",
+                    agents[k], spec.observation_size
+                )));
+            }
+            let values = o.as_array();
+            let mut rows = Vec::with_capacity(batch * spec.observation_size);
+            for (i, &v) in values.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(config_error(format!(
+                        "observation {k} ({}), row {}, value {}: {v} is not finite",
+                        agents[k],
+                        i / spec.observation_size,
+                        i % spec.observation_size,
+                    )));
+                }
+                rows.push(if i % 4 == 2 {
+                    slicc::env::dynamics::wrap_angle(v as f64) as f32
+                } else {
+                    v
+                });
+            }
+            flat.push(rows);
+        }
+        Ok((batch, flat))
+    }
+}
+
+#[pymethods]
+impl Policy {
+    /// Loads the run in `run_dir` (its config.toml and weights.safetensors).
+    #[new]
+    fn new(run_dir: PathBuf) -> PyResult<Self> {
+        let (config, mut learner) = load_trained(&run_dir).map_err(slicc_error)?;
+        let episodes = trained_episodes(&run_dir, &config).map_err(slicc_error)?;
+        learner.act_with_policy(true);
+        Ok(Self {
+            learner: Mutex::new(learner),
+            config,
+            dir: run_dir,
+            episodes,
+        })
+    }
+
+    /// The learner's name (`slicc`, `centralized`, ...).
+    #[getter]
+    fn learner_name(&self) -> &'static str {
+        self.config.learner.name()
+    }
+
+    /// The agents' names, P's first.
+    #[getter]
+    fn agents(&self) -> Vec<&'static str> {
+        agent_names(self.config.env.followers).to_vec()
+    }
+
+    /// The actions' names, by index.
+    #[getter]
+    fn action_names(&self) -> Vec<String> {
+        let a = self.config.env.actions;
+        (0..a.count()).map(|k| a.name(k)).collect()
+    }
+
+    /// The training episodes behind the weights.
+    #[getter]
+    fn episodes(&self) -> usize {
+        self.episodes
+    }
+
+    /// The run directory.
+    #[getter]
+    fn run_dir(&self) -> PathBuf {
+        self.dir.clone()
+    }
+
+    /// The run's config as TOML.
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.config.to_toml()
+    }
+
+    /// The greedy joint action for each row of a batch: `obs` holds one `(batch, size)`
+    /// float32 array per agent; returns a `(batch, agents)` int64 array.
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: Vec<PyReadonlyArray2<'py, f32>>,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        let (batch, flat) = self.rows(&obs)?;
+        let sizes: Vec<usize> = obs.iter().map(|o| o.shape()[1]).collect();
+        let agents = flat.len();
+        let mut out = vec![0i64; batch * agents];
+        let mut joint = vec![0usize; agents];
+        let learner = self.learner();
+        for r in 0..batch {
+            let row: Vec<&[f32]> = flat
+                .iter()
+                .zip(&sizes)
+                .map(|(o, &s)| &o[r * s..(r + 1) * s])
+                .collect();
+            learner.act(&row, 0.0, &mut joint).map_err(slicc_error)?;
+            for (o, &a) in out[r * agents..(r + 1) * agents].iter_mut().zip(&joint) {
+                *o = a as i64;
+            }
+        }
+        PyArray2::from_vec2(
+            py,
+            &out.chunks(agents).map(<[i64]>::to_vec).collect::<Vec<_>>(),
+        )
+        .map_err(slicc_error)
+    }
+
+    /// The greedy decision behind each row's joint action as JSON text, keyed as `slicc
+    /// inspect --json` prints it (`slicc.load_run(...).decide` turns it into numpy arrays).
+    fn decide_json(&mut self, obs: Vec<PyReadonlyArray2<'_, f32>>) -> PyResult<Vec<String>> {
+        let (batch, flat) = self.rows(&obs)?;
+        let sizes: Vec<usize> = obs.iter().map(|o| o.shape()[1]).collect();
+        let agents = agent_names(self.config.env.followers);
+        let actions = self.config.env.actions;
+        let learner = self.learner();
+        (0..batch)
+            .map(|r| {
+                let row: Vec<&[f32]> = flat
+                    .iter()
+                    .zip(&sizes)
+                    .map(|(o, &s)| &o[r * s..(r + 1) * s])
+                    .collect();
+                let decision = learner.explain(&row).map_err(slicc_error)?;
+                Ok(decision.to_json(agents, &actions).to_string())
+            })
+            .collect()
+    }
+
+    /// Writes each policy network as an ONNX model `{network}.onnx` into `dir`
+    /// (`slicc export --onnx`); returns the files written.
+    fn to_onnx(&mut self, dir: PathBuf) -> PyResult<Vec<PathBuf>> {
+        let config = self.config.clone();
+        let learner = self.learner();
+        slicc::onnx::export(&config, learner.as_ref(), &dir).map_err(slicc_error)
+    }
+}
