@@ -204,3 +204,46 @@ impl TransportEnv {
         PyArray2::from_vec2(py, &rows).expect("rows of four")
     }
 }
+
+/// The Rust environment's own rate, for `python -m slicc.bench`: `steps` steps of the task of
+/// `config`/`overrides` with uniformly random joint actions, resetting at the end of each
+/// episode, all in Rust. Returns `(steps, seconds)`.
+#[pyfunction]
+#[pyo3(signature = (steps, config=None, overrides=Vec::new(), seed=0))]
+pub fn native_random_steps(
+    py: Python<'_>,
+    steps: usize,
+    config: Option<PathBuf>,
+    overrides: Vec<String>,
+    seed: u64,
+) -> PyResult<(usize, f64)> {
+    let config = RunConfig::resolve(config.as_deref(), &overrides).map_err(config_error)?;
+    let mut task = slicc::env::build_task(&config.env, seed).map_err(config_error)?;
+    let agents = task.agents().len();
+    let n = config.env.actions.count();
+    py.detach(|| {
+        let mut rng = slicc::rng::stream(seed, slicc::rng::Stream::Exploration);
+        let mut obs: Vec<Vec<f32>> = task
+            .agents()
+            .iter()
+            .map(|a| vec![0.0; a.observation_size])
+            .collect();
+        let (mut actions, mut rewards) = (vec![0usize; agents], vec![0.0f64; agents]);
+        let start = std::time::Instant::now();
+        task.reset(Some(seed));
+        for _ in 0..steps {
+            for a in actions.iter_mut() {
+                *a = slicc::rng::index(&mut rng, n);
+            }
+            let status = task.step(&actions, &mut rewards).map_err(slicc_error)?;
+            // The observations a Python caller gets, so both loops do the same work.
+            for (k, o) in obs.iter_mut().enumerate() {
+                task.observe(k, o);
+            }
+            if status.done() {
+                task.reset(None);
+            }
+        }
+        Ok((steps, start.elapsed().as_secs_f64()))
+    })
+}

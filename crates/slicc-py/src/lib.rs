@@ -16,13 +16,13 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 create_exception!(
-    _core,
+    slicc,
     ConfigError,
     PyValueError,
     "A config file, a `--set`-style override or an argument that slicc refuses; the message names the field and the allowed range."
 );
 create_exception!(
-    _core,
+    slicc,
     SliccError,
     PyRuntimeError,
     "A run that could not be created, loaded, trained or written; the message names the file."
@@ -47,6 +47,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SliccError", m.py().get_type::<SliccError>())?;
     m.add_class::<env::TransportEnv>()?;
     m.add_class::<policy::Policy>()?;
+    m.add_function(wrap_pyfunction!(env::native_random_steps, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_runs, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_run, m)?)?;

@@ -183,9 +183,8 @@ impl Policy {
 
     /// Writes each policy network as an ONNX model `{network}.onnx` into `dir`
     /// (`slicc export --onnx`); returns the files written.
-    fn to_onnx(&mut self, dir: PathBuf) -> PyResult<Vec<PathBuf>> {
-        let config = self.config.clone();
-        let learner = self.learner();
-        slicc::onnx::export(&config, learner.as_ref(), &dir).map_err(slicc_error)
+    fn to_onnx(&self, dir: PathBuf) -> PyResult<Vec<PathBuf>> {
+        let learner = self.learner.lock().unwrap_or_else(|p| p.into_inner());
+        slicc::onnx::export(&self.config, learner.as_ref(), &dir).map_err(slicc_error)
     }
 }

@@ -22,8 +22,9 @@ pub fn resolve_config(config: Option<PathBuf>, overrides: Vec<String>) -> PyResu
 
 /// Trains a run into `out` (as `slicc train`), or with `resume` continues the run in `out`
 /// from its newest checkpoint. `progress(episode, episodes, reward, success)` is called
-/// after every episode. Between episodes Python's signal handlers run: Ctrl-C writes a
-/// checkpoint and raises KeyboardInterrupt (resume it with `resume=True`). Returns `out`.
+/// after every episode. Between episodes Python's signal handlers run: Ctrl-C (or an
+/// exception from `progress`) writes a checkpoint and raises KeyboardInterrupt (or that
+/// exception); `resume=True` continues the run. Returns `out`.
 #[pyfunction]
 #[pyo3(signature = (out, config=None, overrides=Vec::new(), resume=false, episodes=None, force=false, progress=None))]
 #[allow(clippy::too_many_arguments)]
@@ -58,13 +59,16 @@ pub fn train(
     let total = run.trainer().config().episodes;
     while !run.is_done() {
         let rec = py.detach(|| run.train_episode()).map_err(slicc_error)?;
-        if let Some(f) = &progress {
-            f.call1((rec.episode, total, rec.reward, rec.success))?;
+        // A Ctrl-C while Rust trained is seen here; one during the callback is raised by it.
+        let stopped = match &progress {
+            Some(f) => f.call1((rec.episode, total, rec.reward, rec.success)).err(),
+            None => None,
         }
-        if let Err(interrupt) = py.check_signals() {
+        .or_else(|| py.check_signals().err());
+        if let Some(interrupt) = stopped {
             let path = py.detach(|| run.checkpoint()).map_err(slicc_error)?;
             eprintln!(
-                "interrupted after episode {}: checkpoint {}\ncontinue with: slicc.train({:?}, resume=True)",
+                "stopped after episode {}: checkpoint {}\ncontinue with: slicc.train(out={:?}, resume=True)",
                 run.trainer().episode(),
                 path.display(),
                 out.display().to_string()

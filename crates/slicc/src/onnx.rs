@@ -142,7 +142,6 @@ pub fn model(net: &Mlp, meaning: &NetworkMeaning, metadata: &BTreeMap<String, St
             name: "transB".into(),
             i: 1,
             r#type: proto::ATTRIBUTE_INT,
-            ..Default::default()
         }]
     };
     node.push(op(

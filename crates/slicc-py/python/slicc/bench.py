@@ -1,0 +1,127 @@
+"""What a step of the environment costs from Python: ``python -m slicc.bench``.
+
+Four loops of the same random policy (uniform joint actions drawn in advance, a reset at the
+end of every episode) on the paper's kinematic task:
+
+1. ``rust``: the Rust environment stepping itself (no Python in the loop): the floor;
+2. ``core``: ``slicc.TransportEnv.step`` called from Python, one call per step;
+3. ``pettingzoo``: ``slicc.parallel_env()`` through PettingZoo's dict API;
+4. ``N envs``: N PettingZoo envs stepped in turn from one Python thread;
+5. ``pure python``: ``slicc._reference``, the same step (eqs. 1-4 and the rewards) in numpy.
+
+Reported as steps per second and as ratios to the pure-Python step measured in the same run,
+so the numbers compare across machines; the per-call overhead is ``core`` minus ``rust``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Callable
+
+import numpy as np
+
+import slicc
+from slicc import _core
+from slicc._reference import ReferenceTransportEnv
+
+
+def _actions(steps: int, agents: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, 9, size=(steps, agents)).tolist()
+
+
+def _time(loop: Callable[[], int], repeats: int) -> float:
+    """Best steps/s over ``repeats`` runs of ``loop`` (which returns its step count)."""
+    best = 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        steps = loop()
+        best = max(best, steps / (time.perf_counter() - start))
+    return best
+
+
+def measure(steps: int = 20000, envs: int = 8, repeats: int = 3, seed: int = 0) -> dict:
+    """Steps per second of each loop (see the module's docstring)."""
+    joint = _actions(steps, 2, seed)
+
+    def rust() -> int:
+        n, _seconds = _core.native_random_steps(steps, seed=seed)
+        return n
+
+    def core() -> int:
+        env = slicc.TransportEnv(seed=seed)
+        env.reset(seed)
+        for a in joint:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return steps
+
+    def pettingzoo() -> int:
+        env = slicc.parallel_env(seed=seed)
+        env.reset(seed=seed)
+        names = env.possible_agents
+        for a in joint:
+            env.step(dict(zip(names, a)))
+            if not env.agents:
+                env.reset()
+        return steps
+
+    def many() -> int:
+        pool = [slicc.parallel_env(seed=seed + k) for k in range(envs)]
+        for k, env in enumerate(pool):
+            env.reset(seed=seed + k)
+        names = pool[0].possible_agents
+        for t in range(0, steps, envs):
+            for k, env in enumerate(pool):
+                env.step(dict(zip(names, joint[(t + k) % steps])))
+                if not env.agents:
+                    env.reset()
+        return steps - steps % envs if steps % envs else steps
+
+    def reference() -> int:
+        env = ReferenceTransportEnv(seed)
+        env.reset(seed)
+        names = ("prosocial", "introspective")
+        for a in joint:
+            _, _, term, trunc, _ = env.step(dict(zip(names, a)))
+            if term["prosocial"] or trunc["prosocial"]:
+                env.reset()
+        return steps
+
+    rates = {
+        "rust": _time(rust, repeats),
+        "core": _time(core, repeats),
+        "pettingzoo": _time(pettingzoo, repeats),
+        f"{envs} envs": _time(many, repeats),
+        "pure python": _time(reference, repeats),
+    }
+    return rates
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m slicc.bench",
+        description="Steps per second of the slicc environment from Python, against the same "
+        "step in pure Python (numpy) measured in the same run.",
+    )
+    parser.add_argument("--steps", type=int, default=20000, help="steps per loop (20000)")
+    parser.add_argument("--envs", type=int, default=8, help="envs stepped in turn (8)")
+    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs (3)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    args = parser.parse_args()
+    rates = measure(args.steps, args.envs, args.repeats)
+    if args.json:
+        print(json.dumps(rates, indent=2))
+        return
+    floor = rates["pure python"]
+    print(f"{'loop':<14}{'steps/s':>12}{'x pure python':>16}{'us/step':>10}")
+    for name, rate in rates.items():
+        print(f"{name:<14}{rate:>12,.0f}{rate / floor:>16.1f}{1e6 / rate:>10.2f}")
+    overhead = 1e6 / rates["core"] - 1e6 / rates["rust"]
+    print(f"\nPython call overhead per step (core - rust): {overhead:.2f} us")
+
+
+if __name__ == "__main__":
+    main()
