@@ -9,7 +9,7 @@ use slicc::train::run::load_trained;
 use crate::CliResult;
 
 /// Write a trained run's policy networks as ONNX models, one file per network (SLiCC:
-/// P.onnx and I.onnx; centralized: Q.onnx), for onnxruntime or a robot's own runtime.
+/// P.onnx and I.onnx; centralized: C.onnx), for onnxruntime or a robot's own runtime.
 ///
 /// Each model is obs -> [Mul(input_scale)] -> Gemm -> Tanh -> Gemm -> Q-values, batch
 /// dimension dynamic, the weights greedy evaluation uses. Input and output names say what
