@@ -46,7 +46,7 @@ pub enum ExportError {
 /// What the exported network computes, for the model's metadata and input/output names.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetworkMeaning {
-    /// The network's name in the run (`P`, `I`, `I1`, `Q`, ...).
+    /// The network's name in the run (`P`, `I`, `I1`, `C`, ...).
     pub network: String,
     /// The input's name: `obs_p` for P's observation of every robot, `obs_i` for a follower's.
     pub input: String,
@@ -507,5 +507,29 @@ mod tests {
         let mi = meaning(nets[1].0, i_net, 1, 9);
         assert_eq!((mi.input.as_str(), mi.output.as_str()), ("obs_i", "q_i"));
         assert_eq!(mi.observation, ["x_I", "y_I", "theta_I", "v_I"]);
+    }
+
+    #[test]
+    fn names_and_layouts_say_what_each_learners_networks_compute() {
+        let mut config = RunConfig::default();
+        config.learn.hidden = 8;
+        let agents = crate::env::task::agent_specs(&config.env);
+        let central = crate::learn::build(LearnerKind::Centralized, &config.learn, &agents, 1);
+        let (name, net) = central.networks()[0];
+        let m = meaning(name, net, 1, 9);
+        assert_eq!((m.input.as_str(), m.output.as_str()), ("obs_p", "q_c"));
+        assert_eq!(m.output_layout, "9 * a_P + a_I");
+        // Two followers: P's 729 outputs, P's action most significant (game::team).
+        config.env.followers = 2;
+        let agents = crate::env::task::agent_specs(&config.env);
+        let team = crate::learn::build(LearnerKind::Slicc, &config.learn, &agents, 1);
+        let nets = team.networks();
+        let p = meaning(nets[0].0, nets[0].1, 2, 9);
+        assert_eq!(p.output_layout, "81 * a_P + 9 * a_I1 + a_I2");
+        assert_eq!(p.observation.len(), 12);
+        let i2 = meaning(nets[2].0, nets[2].1, 2, 9);
+        assert_eq!((i2.input.as_str(), i2.output.as_str()), ("obs_i2", "q_i2"));
+        assert_eq!(i2.observation[0], "x_I2");
+        assert_eq!(i2.output_layout, "a_I2: one value per action of I2");
     }
 }
