@@ -105,6 +105,12 @@ pub fn evaluate(
     result
 }
 
+/// The seed of the environment [`evaluate`] builds for a run seeded `seed`: its episodes are
+/// this environment's, from its first `reset(None)` on (the ROS simulator bridge replays them).
+pub fn environment_seed(seed: u64) -> u64 {
+    rand::Rng::next_u64(&mut rng::stream(seed, Stream::Evaluation))
+}
+
 /// [`evaluate`] with the learner acting as it is set to.
 fn evaluate_policy(
     env_config: &TransportConfig,
@@ -113,8 +119,7 @@ fn evaluate_policy(
     seed: u64,
     trained: usize,
 ) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
-    let eval_seed = rand::Rng::next_u64(&mut rng::stream(seed, Stream::Evaluation));
-    let mut env = crate::env::build_task(env_config, eval_seed)?;
+    let mut env = crate::env::build_task(env_config, environment_seed(seed))?;
     env.set_malfunctioning(env_config.malfunction.active_after(trained));
     let mut runner = EpisodeRunner::new(env.as_ref());
     let prototype: RewardPrototype = env_config.reward;

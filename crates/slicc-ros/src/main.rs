@@ -1,0 +1,216 @@
+//! `slicc-ros`: a trained SLiCC pair on ROS 2 robots (docs/ros.md).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Parser, Subcommand, ValueEnum};
+use slicc::env::{RobotProfile, Scaling};
+use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, domain_from_env, run_robot, run_sim};
+use slicc_ros::robot::{Origin, RobotSettings, Role};
+
+/// ROS 2 nodes for a trained SLiCC run: one policy node per robot, and the simulators as ROS
+/// robots. Honours ROS_DOMAIN_ID. Needs no ROS installation.
+#[derive(Debug, Parser)]
+#[command(name = "slicc-ros", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum RoleArg {
+    Prosocial,
+    Introspective,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ScalingArg {
+    /// The policy's commands unchanged.
+    None,
+    /// `slicc transfer`'s `-scaled`: the training robot's velocity ranges mapped onto this one's.
+    Between,
+    /// `slicc transfer`'s `-fitted`: shrunk only where this robot cannot follow the policy.
+    Fit,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The policy node of one robot: odom in, cmd_vel out at the task's rate (10 Hz); the
+    /// introspective robot publishes its state and best response on the partner topic, the
+    /// prosocial robot listens to it. Zero velocity when odometry or the partner's message is
+    /// older than --watchdog, when the object would be dropped, on bad input and on shutdown.
+    Robot {
+        /// The trained SLiCC run directory.
+        #[arg(long, value_name = "DIR")]
+        run: PathBuf,
+        /// Which robot this node drives.
+        #[arg(long, value_enum)]
+        role: RoleArg,
+        /// The robot's namespace: its topics are NAMESPACE/odom and NAMESPACE/cmd_vel
+        /// [default: /robot_p or /robot_i].
+        #[arg(long)]
+        namespace: Option<String>,
+        /// The introspective robot's message (std_msgs/Float32MultiArray: seq, x, y, theta, v, b).
+        #[arg(long, default_value = "/slicc/introspective")]
+        partner_topic: String,
+        /// The robot's profile: speed limits, and the target of --scaling.
+        #[arg(long, default_value = "burger", value_parser = ["burger", "kobuki", "locobot"])]
+        robot: String,
+        /// How the policy's commands are scaled to the robot (slicc transfer).
+        #[arg(long, value_enum, default_value = "between")]
+        scaling: ScalingArg,
+        /// Publish cmd_vel as geometry_msgs/Twist (Humble, Kobuki) instead of TwistStamped.
+        #[arg(long)]
+        twist: bool,
+        /// The odometry's frame is the task frame (the simulator bridge), instead of the robot's
+        /// first pose being its start in the task (P at (0, σ/2), I at (0, -σ/2)).
+        #[arg(long)]
+        odom_is_task_frame: bool,
+        /// Zero velocity when an input is older than this (s); the Kobuki's own command
+        /// timeout is 0.6 s.
+        #[arg(long, default_value_t = 0.5)]
+        watchdog: f64,
+        /// An odometry jump larger than this (m) between two messages stops the robot.
+        #[arg(long, default_value_t = 0.5)]
+        max_jump: f64,
+        /// Decide once per simulator step (with `sim --lockstep`) instead of at 10 Hz.
+        #[arg(long)]
+        lockstep: bool,
+    },
+    /// The run's simulator (kinematic or physics, as its config says) as two ROS robots:
+    /// NAMESPACE/odom out per robot, each robot node's decision in. One episode, then the
+    /// trajectory in `slicc eval --trajectory` format.
+    Sim {
+        /// The run whose task, simulator and seed are simulated.
+        #[arg(long, value_name = "DIR")]
+        run: PathBuf,
+        /// Step when both robots decided the current step: the episode is then `slicc eval
+        /// --run DIR --trajectory`'s, bit for bit.
+        #[arg(long)]
+        lockstep: bool,
+        /// Write the episode's trajectory here (CSV).
+        #[arg(long, value_name = "FILE")]
+        trajectory: Option<PathBuf>,
+        /// Give up when no step happened for this long (s).
+        #[arg(long, default_value_t = 30.0)]
+        timeout: f64,
+    },
+}
+
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst)) {
+        eprintln!(
+            "warning: no Ctrl-C handler ({e}): stop the node with SIGKILL only as a last resort"
+        );
+    }
+    stop
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    let domain = domain_from_env()?;
+    let stop = stop_flag();
+    match cli.command {
+        Command::Robot {
+            run,
+            role,
+            namespace,
+            partner_topic,
+            robot,
+            scaling,
+            twist,
+            odom_is_task_frame,
+            watchdog,
+            max_jump,
+            lockstep,
+        } => {
+            let role = match role {
+                RoleArg::Prosocial => Role::Prosocial,
+                RoleArg::Introspective => Role::Introspective,
+            };
+            let config = slicc::train::RunConfig::load_run(&run.join("config.toml"))
+                .map_err(|e| e.to_string())?;
+            let profile = RobotProfile::named(&robot).expect("clap checked the name");
+            let trained_on = match config.env.simulator {
+                slicc::env::Simulator::Physics => config.env.physics.robot.clone(),
+                _ => RobotProfile::burger(),
+            };
+            let scaling = match scaling {
+                ScalingArg::None => Scaling::NONE,
+                ScalingArg::Between => Scaling::between(&trained_on, &profile),
+                ScalingArg::Fit => Scaling::fit(&config.env, &profile),
+            };
+            let origin = if odom_is_task_frame {
+                Origin::Odom
+            } else {
+                Origin::Start(role.nominal_start(&config.env))
+            };
+            let cfg = RobotNodeConfig {
+                run,
+                settings: RobotSettings {
+                    role,
+                    origin,
+                    profile,
+                    scaling,
+                    watchdog,
+                    max_jump,
+                },
+                namespace: namespace.unwrap_or_else(|| match role {
+                    Role::Prosocial => "/robot_p".into(),
+                    Role::Introspective => "/robot_i".into(),
+                }),
+                partner_topic,
+                stamped: !twist,
+                lockstep,
+                domain,
+            };
+            eprintln!(
+                "{} robot: {}/odom -> {}/cmd_vel ({}), domain {domain}, k_v {:.3}, k_w {:.3}",
+                role.name(),
+                cfg.namespace,
+                cfg.namespace,
+                if cfg.stamped { "TwistStamped" } else { "Twist" },
+                scaling.linear,
+                scaling.angular
+            );
+            run_robot(&cfg, &stop)
+        }
+        Command::Sim {
+            run,
+            lockstep,
+            trajectory,
+            timeout,
+        } => {
+            let cfg = SimNodeConfig {
+                run,
+                namespaces: ["/robot_p".into(), "/robot_i".into()],
+                lockstep,
+                domain,
+                timeout,
+            };
+            let result = run_sim(&cfg, &stop)?;
+            if let Some(path) = trajectory {
+                slicc::fsio::write_atomic(&path, result.trajectory_csv.as_bytes())
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+            }
+            println!(
+                "episode: {} steps, success {}",
+                result.steps, result.success
+            );
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

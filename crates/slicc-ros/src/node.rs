@@ -1,0 +1,401 @@
+//! The ROS wiring: a DDS participant per node, the topics, and the loops that feed
+//! [`RobotLogic`] and [`SimLogic`] and publish what they decide.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use ros2_client::{
+    Context, ContextOptions, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
+};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::msgs::{Float32MultiArray, Header, Odometry, Time, Twist, TwistStamped, types};
+use crate::robot::{Output, RobotLogic, RobotSettings, Role, decision_message};
+use crate::sim::SimLogic;
+
+/// The DDS domain: `ROS_DOMAIN_ID` as ROS reads it (0 when unset). ros2-client does not read
+/// it; this does, and refuses a value outside 0..=232.
+pub fn domain_from_env() -> Result<u16, String> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(text) if text.trim().is_empty() => Ok(0),
+        Ok(text) => text
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| {
+                format!("ROS_DOMAIN_ID = `{text}`: it must be a whole number in 0..=232")
+            }),
+    }
+}
+
+fn context(domain: u16) -> Result<Context, String> {
+    Context::with_options(ContextOptions::new().domain_id(domain))
+        .map_err(|e| format!("DDS domain {domain}: {e}"))
+}
+
+/// Commands: reliable, depth 1 (ROS conventions for `cmd_vel`).
+fn command_qos() -> QosProfile {
+    QosProfile::publisher_default()
+}
+
+/// Odometry is subscribed best effort, which matches reliable and best-effort publishers.
+fn sensor_qos() -> QosProfile {
+    QosProfile::subscription_default()
+}
+
+/// A topic name under `namespace` (`/robot_p` + `odom` = `/robot_p/odom`).
+pub fn topic_in(namespace: &str, name: &str) -> String {
+    format!("{}/{name}", namespace.trim_end_matches('/'))
+}
+
+struct Ros {
+    node: ros2_client::Node,
+}
+
+impl Ros {
+    fn new(ctx: &Context, namespace: &str, name: &str) -> Result<Self, String> {
+        let ns = if namespace.is_empty() { "/" } else { namespace };
+        let node = ctx
+            .new_node(
+                NodeName::new(ns, name).map_err(|e| format!("node {ns}/{name}: {e:?}"))?,
+                NodeOptions::new()
+                    .enable_rosout(false)
+                    .start_parameter_services(false),
+            )
+            .map_err(|e| format!("node {ns}/{name}: {e}"))?;
+        Ok(Self { node })
+    }
+
+    fn publisher<M: Serialize>(
+        &mut self,
+        topic: &str,
+        kind: ros2_client::MessageTypeName,
+        qos: QosProfile,
+    ) -> Result<Publisher<M>, String> {
+        let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+        let t = self
+            .node
+            .create_topic(&name, kind, &qos)
+            .map_err(|e| format!("topic {topic}: {e}"))?;
+        self.node
+            .create_publisher(&t, None)
+            .map_err(|e| format!("publisher {topic}: {e}"))
+    }
+
+    fn subscription<M: 'static>(
+        &mut self,
+        topic: &str,
+        kind: ros2_client::MessageTypeName,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, String> {
+        let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+        let t = self
+            .node
+            .create_topic(&name, kind, &qos)
+            .map_err(|e| format!("topic {topic}: {e}"))?;
+        self.node
+            .create_subscription(&t, None)
+            .map_err(|e| format!("subscription {topic}: {e}"))
+    }
+}
+
+/// Everything that arrived on a subscription since the last call, oldest first; a message
+/// that does not decode is reported through `bad`.
+fn drain<M: 'static + DeserializeOwned>(
+    sub: &Subscription<M>,
+    bad: &mut dyn FnMut(String),
+) -> Vec<M> {
+    let mut out = Vec::new();
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => out.push(m),
+            Ok(None) => return out,
+            Err(e) => bad(format!("a message that does not decode: {e}")),
+        }
+    }
+}
+
+/// `cmd_vel` as `TwistStamped` (Jazzy TurtleBot3, diff_drive_controller) or `Twist`
+/// (Humble, Kobuki).
+enum CommandPublisher {
+    Stamped(Publisher<TwistStamped>),
+    Plain(Publisher<Twist>),
+}
+
+impl CommandPublisher {
+    fn publish(&self, twist: Twist, frame: &str) {
+        let result = match self {
+            Self::Stamped(p) => p
+                .publish(TwistStamped {
+                    header: Header {
+                        stamp: Time::now(),
+                        frame_id: frame.to_owned(),
+                    },
+                    twist,
+                })
+                .map_err(|e| e.to_string()),
+            Self::Plain(p) => p.publish(twist).map_err(|e| e.to_string()),
+        };
+        if let Err(e) = result {
+            eprintln!("cmd_vel not sent: {e}");
+        }
+    }
+}
+
+/// A policy node's ROS settings.
+#[derive(Debug, Clone)]
+pub struct RobotNodeConfig {
+    /// The trained run.
+    pub run: PathBuf,
+    /// The robot's settings (role, frame, profile, scaling, watchdog).
+    pub settings: RobotSettings,
+    /// The robot's namespace (`/robot_p`): `odom` and `cmd_vel` live under it.
+    pub namespace: String,
+    /// The introspective robot's message topic.
+    pub partner_topic: String,
+    /// `cmd_vel` as `TwistStamped` (true) or `Twist`.
+    pub stamped: bool,
+    /// Decide once per odometry step (with the simulator bridge's lockstep) instead of at the
+    /// task's rate.
+    pub lockstep: bool,
+    /// The DDS domain.
+    pub domain: u16,
+}
+
+/// Runs a policy node until `stop` is raised (Ctrl-C, SIGTERM), then publishes zero velocity.
+pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String> {
+    let mut logic = RobotLogic::new(&cfg.run, cfg.settings.clone())?;
+    let role = cfg.settings.role;
+    let ctx = context(cfg.domain)?;
+    let mut ros = Ros::new(&ctx, &cfg.namespace, &format!("slicc_{}", role.name()))?;
+    let odom_sub: Subscription<Odometry> = ros.subscription(
+        &topic_in(&cfg.namespace, "odom"),
+        types::odometry(),
+        sensor_qos(),
+    )?;
+    let cmd_topic = topic_in(&cfg.namespace, "cmd_vel");
+    let cmd = if cfg.stamped {
+        CommandPublisher::Stamped(ros.publisher(
+            &cmd_topic,
+            types::twist_stamped(),
+            command_qos(),
+        )?)
+    } else {
+        CommandPublisher::Plain(ros.publisher(&cmd_topic, types::twist(), command_qos())?)
+    };
+    let decision_pub: Publisher<Float32MultiArray> = ros.publisher(
+        &topic_in(&cfg.namespace, "slicc/decision"),
+        types::float32_multi_array(),
+        command_qos(),
+    )?;
+    let (partner_pub, partner_sub) = match role {
+        Role::Introspective => (
+            Some(ros.publisher::<Float32MultiArray>(
+                &cfg.partner_topic,
+                types::float32_multi_array(),
+                command_qos(),
+            )?),
+            None,
+        ),
+        Role::Prosocial => (
+            None,
+            Some(ros.subscription::<Float32MultiArray>(
+                &cfg.partner_topic,
+                types::float32_multi_array(),
+                command_qos(),
+            )?),
+        ),
+    };
+    let start = Instant::now();
+    let now = || start.elapsed().as_secs_f64();
+    let dt = logic.task().dt;
+    let frame = "base_footprint";
+    let mut next_tick = 0.0;
+    let mut last: Option<Output> = None;
+    let mut last_sent = f64::NEG_INFINITY;
+    let mut last_log = String::new();
+    let mut log = |line: String| {
+        if line != last_log {
+            eprintln!("[{}] {line}", role.name());
+            last_log = line;
+        }
+    };
+    let publish = |out: &Output| {
+        cmd.publish(out.command, frame);
+        let _ = decision_pub.publish(decision_message(out));
+        if let (Some(p), Some(m)) = (&partner_pub, &out.partner) {
+            let _ = p.publish(m.clone());
+        }
+    };
+    while !stop.load(Ordering::SeqCst) {
+        let mut faults = Vec::new();
+        for odom in drain(&odom_sub, &mut |e| faults.push(e)) {
+            if let Err(e) = logic.on_odom(now(), &odom) {
+                faults.push(e);
+            }
+        }
+        if let Some(sub) = &partner_sub {
+            for m in drain(sub, &mut |e| faults.push(e)) {
+                if let Err(e) = logic.on_partner(now(), &m) {
+                    faults.push(e);
+                }
+            }
+        }
+        for f in faults {
+            log(f);
+        }
+        if cfg.lockstep {
+            // One decision per step of the simulator, once its inputs are here; the bridge
+            // re-publishes odometry while it waits, and gets the same answer again.
+            if let Some(seq) = logic.latest_seq() {
+                let answered = last
+                    .as_ref()
+                    .is_some_and(|o| o.seq == seq && o.action.is_some());
+                if !answered && logic.has_inputs_of(seq) {
+                    let out = logic.decide(now());
+                    if let Some(why) = &out.stopped {
+                        log(why.clone());
+                    }
+                    publish(&out);
+                    last_sent = now();
+                    last = Some(out);
+                } else if answered && now() - last_sent > 0.1 {
+                    publish(last.as_ref().expect("answered"));
+                    last_sent = now();
+                }
+            }
+        } else if now() >= next_tick {
+            next_tick += dt;
+            if now() > next_tick + dt {
+                next_tick = now() + dt; // fell behind (a stall): no burst of catch-up steps
+            }
+            let out = logic.decide(now());
+            if let Some(why) = &out.stopped {
+                log(why.clone());
+            }
+            publish(&out);
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    // Shutdown: zero velocity, a few times in case the first is lost.
+    let halt = logic.stop("shutdown".into());
+    for _ in 0..3 {
+        publish(&halt);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(())
+}
+
+/// The simulator bridge's settings.
+#[derive(Debug, Clone)]
+pub struct SimNodeConfig {
+    /// The run whose config (task, simulator, seed) is simulated.
+    pub run: PathBuf,
+    /// The namespaces of P and I.
+    pub namespaces: [String; 2],
+    /// Step when both robots decided the current step (reproduces `slicc eval`), instead of
+    /// at the task's rate.
+    pub lockstep: bool,
+    /// The DDS domain.
+    pub domain: u16,
+    /// Give up when no step happened for this long (s).
+    pub timeout: f64,
+}
+
+/// What a simulated episode gave.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// Steps taken.
+    pub steps: u64,
+    /// Whether it succeeded (the paper's three conditions).
+    pub success: bool,
+    /// The episode as `slicc eval --trajectory` writes it.
+    pub trajectory_csv: String,
+}
+
+/// Runs one episode of the run's task with the robots as ROS nodes; returns it when it ends
+/// (or an error when `stop` is raised or nothing happened for `timeout`).
+pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, String> {
+    let config = slicc::train::RunConfig::load_run(&cfg.run.join("config.toml"))
+        .map_err(|e| e.to_string())?;
+    let mut sim = SimLogic::new(config)?;
+    let ctx = context(cfg.domain)?;
+    let mut ros = Ros::new(&ctx, "/", "slicc_sim")?;
+    let mut odom_pubs = Vec::new();
+    let mut decision_subs = Vec::new();
+    for ns in &cfg.namespaces {
+        odom_pubs.push(ros.publisher::<Odometry>(
+            &topic_in(ns, "odom"),
+            types::odometry(),
+            command_qos(),
+        )?);
+        decision_subs.push(ros.subscription::<Float32MultiArray>(
+            &topic_in(ns, "slicc/decision"),
+            types::float32_multi_array(),
+            command_qos(),
+        )?);
+    }
+    let dt = sim.config().env.dt;
+    let start = Instant::now();
+    let now = || start.elapsed().as_secs_f64();
+    let publish_odom = |sim: &SimLogic| {
+        for (k, p) in odom_pubs.iter().enumerate() {
+            let _ = p.publish(sim.odometry(k));
+        }
+    };
+    publish_odom(&sim);
+    let (mut last_publish, mut last_step) = (now(), now());
+    let mut latest: Vec<Option<usize>> = vec![None; 2];
+    while !sim.done() {
+        if stop.load(Ordering::SeqCst) {
+            return Err(format!("stopped at step {}", sim.seq()));
+        }
+        if now() - last_step > cfg.timeout {
+            return Err(format!(
+                "no decision from the robots for {} s at step {} (are both robot nodes running, on domain {}?)",
+                cfg.timeout,
+                sim.seq(),
+                cfg.domain
+            ));
+        }
+        let mut stepped = false;
+        for (k, sub) in decision_subs.iter().enumerate() {
+            for m in drain(sub, &mut |e| eprintln!("[sim] {e}")) {
+                if m.data.len() != 4 || m.data[1] < 0.0 {
+                    continue; // a stopped robot, or not a decision
+                }
+                let (seq, action) = (m.data[0] as u64, m.data[1] as usize);
+                if cfg.lockstep {
+                    stepped |= sim.on_decision(k, seq, action)?;
+                } else {
+                    latest[k] = Some(action);
+                }
+            }
+        }
+        if !cfg.lockstep && now() - last_step >= dt {
+            // Free-running: each robot's latest decision, or `none` (keep speed, no turn).
+            let actions: Vec<usize> = latest.iter().map(|a| a.unwrap_or(0)).collect();
+            latest.iter_mut().for_each(|a| *a = None);
+            sim.step(&actions)?;
+            stepped = true;
+        }
+        if stepped {
+            last_step = now();
+            publish_odom(&sim);
+            last_publish = now();
+        } else if cfg.lockstep && now() - last_publish > 0.05 {
+            publish_odom(&sim); // a message lost before discovery completed
+            last_publish = now();
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    Ok(SimResult {
+        steps: sim.seq(),
+        success: sim.success().unwrap_or(false),
+        trajectory_csv: sim.trajectory_csv(),
+    })
+}

@@ -1,0 +1,418 @@
+//! One robot's policy node, as logic without a network: odometry in, the partner message in
+//! (P) or out (I), a decision per step, the command out, and the watchdog. `node.rs` wires
+//! it to ROS topics; the tests drive it directly.
+
+use std::path::Path;
+
+use slicc::env::dynamics::{RobotState, wrap_angle};
+use slicc::env::{RobotProfile, Scaling, TransportConfig};
+use slicc::learn::one_way::{IntrospectiveAgent, IntrospectiveMessage, ProsocialAgent, split};
+use slicc::train::run::load_trained;
+
+use crate::msgs::{Float32MultiArray, Odometry, Quaternion, Twist};
+
+/// Which robot of the pair a node drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// P: observes itself and hears I; plays eqs. 5-6.
+    Prosocial,
+    /// I: observes only itself; plays its best response (eq. 7) and sends P its state and b.
+    Introspective,
+}
+
+impl Role {
+    /// `prosocial` or `introspective`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Prosocial => "prosocial",
+            Self::Introspective => "introspective",
+        }
+    }
+
+    /// Where the task's start places this robot: P at `(0, σ/2)`, I at `(0, -σ/2)`, both
+    /// heading along x (`env/task.rs`, before the start jitter).
+    pub fn nominal_start(self, task: &TransportConfig) -> [f64; 3] {
+        let y = task.sigma / 2.0;
+        match self {
+            Self::Prosocial => [0.0, y, 0.0],
+            Self::Introspective => [0.0, -y, 0.0],
+        }
+    }
+}
+
+/// Where the task frame is, for the odometry a robot reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Origin {
+    /// The odometry's frame is the task frame (the simulator bridge publishes it so).
+    Odom,
+    /// The robot's first odometry pose is this task pose `[x, y, θ]`: its start (each real
+    /// robot's odometry starts at its own zero).
+    Start([f64; 3]),
+}
+
+/// The settings of a policy node.
+#[derive(Debug, Clone)]
+pub struct RobotSettings {
+    /// The robot it drives.
+    pub role: Role,
+    /// The task frame.
+    pub origin: Origin,
+    /// The robot's profile: its speed limits are never exceeded.
+    pub profile: RobotProfile,
+    /// `k_v`, `k_w` of `slicc transfer`: the policy's commands times these.
+    pub scaling: Scaling,
+    /// Zero velocity when odometry (or, for P, the partner's message) is older than this (s).
+    pub watchdog: f64,
+    /// A jump of the odometry position larger than this between two messages (m) is a fault.
+    pub max_jump: f64,
+}
+
+/// The policy's half of the pair.
+enum Agent {
+    Prosocial(Box<ProsocialAgent>),
+    Introspective(Box<IntrospectiveAgent>),
+}
+
+/// A value with the time it arrived (the caller's clock, s) and its step number.
+#[derive(Debug, Clone, Copy)]
+struct Stamped<T> {
+    at: f64,
+    seq: u64,
+    value: T,
+}
+
+/// What one decision produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// The velocity command (zero when stopped).
+    pub command: Twist,
+    /// The step it answers (the odometry's step number).
+    pub seq: u64,
+    /// The action played, or `None` when stopped.
+    pub action: Option<usize>,
+    /// I's message to P (state and b), for the introspective robot.
+    pub partner: Option<Float32MultiArray>,
+    /// Why the robot was stopped, when it was.
+    pub stopped: Option<String>,
+}
+
+/// The label of the partner message's values.
+pub const PARTNER_LABEL: &str = "seq,x,y,theta,v,b";
+/// The label of a decision message's values.
+pub const DECISION_LABEL: &str = "seq,action,linear,angular";
+
+/// A step number as a float32 value, exact (modulo 2^24).
+fn seq_value(seq: u64) -> f32 {
+    (seq % (1 << 24)) as f32
+}
+
+/// The policy node's state.
+pub struct RobotLogic {
+    settings: RobotSettings,
+    task: TransportConfig,
+    agent: Agent,
+    /// Task pose = `offset ∘ odometry pose`, fixed at the first odometry message.
+    offset: Option<[f64; 3]>,
+    own: Option<Stamped<RobotState>>,
+    partner: Option<Stamped<IntrospectiveMessage>>,
+    commanded: f64,
+    /// A fault that holds the robot until the node is restarted (an odometry jump).
+    latched: Option<String>,
+}
+
+impl RobotLogic {
+    /// The node for `settings.role` of the SLiCC run in `run_dir`. Refuses other learners and
+    /// teams: the one-way split of the policy is SLiCC's, for the pair.
+    pub fn new(run_dir: &Path, settings: RobotSettings) -> Result<Self, String> {
+        let (config, learner) = load_trained(run_dir).map_err(|e| e.to_string())?;
+        let (p, i) = split(learner.as_ref()).map_err(|e| {
+            format!(
+                "{}: {e}; the ROS nodes drive a SLiCC pair",
+                run_dir.display()
+            )
+        })?;
+        if !(settings.watchdog > 0.0 && settings.watchdog.is_finite()) {
+            return Err(format!(
+                "watchdog = {}: it must be a positive number of seconds (default 0.5)",
+                settings.watchdog
+            ));
+        }
+        let agent = match settings.role {
+            Role::Prosocial => Agent::Prosocial(Box::new(p)),
+            Role::Introspective => Agent::Introspective(Box::new(i)),
+        };
+        Ok(Self {
+            settings,
+            task: config.env,
+            agent,
+            offset: None,
+            own: None,
+            partner: None,
+            commanded: 0.0,
+            latched: None,
+        })
+    }
+
+    /// The task's configuration (dt, v_max, ...).
+    pub fn task(&self) -> &TransportConfig {
+        &self.task
+    }
+
+    /// The step number of an odometry stamp: its time over the task's `dt`.
+    pub fn seq_of(&self, odom: &Odometry) -> u64 {
+        let t = odom.header.stamp.to_nanos() as f64 * 1e-9;
+        (t / self.task.dt).round().max(0.0) as u64
+    }
+
+    /// Takes an odometry message that arrived at `now`. A message with a non-finite value, or
+    /// whose position jumped more than `max_jump`, is refused with the reason (a jump also
+    /// holds the robot stopped until the node restarts).
+    pub fn on_odom(&mut self, now: f64, odom: &Odometry) -> Result<(), String> {
+        let p = &odom.pose.pose;
+        let values = [
+            p.position.x,
+            p.position.y,
+            p.orientation.x,
+            p.orientation.y,
+            p.orientation.z,
+            p.orientation.w,
+            odom.twist.twist.linear.x,
+        ];
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "odometry with a non-finite value refused: {values:?}"
+            ));
+        }
+        let pose = [p.position.x, p.position.y, p.orientation.yaw()];
+        let offset = *self
+            .offset
+            .get_or_insert_with(|| match self.settings.origin {
+                Origin::Odom => [0.0, 0.0, 0.0],
+                Origin::Start(start) => relative(start, pose),
+            });
+        let [x, y, theta] = compose(offset, pose);
+        let state = RobotState {
+            x,
+            y,
+            theta: wrap_angle(theta),
+            v: odom.twist.twist.linear.x,
+        };
+        if let Some(before) = &self.own {
+            let jump = (state.x - before.value.x).hypot(state.y - before.value.y);
+            if jump > self.settings.max_jump {
+                let why = format!(
+                    "odometry jumped {jump:.2} m in one message (limit {} m): stopped; restart the node once the robot is placed again",
+                    self.settings.max_jump
+                );
+                self.latched = Some(why.clone());
+                return Err(why);
+            }
+        }
+        self.own = Some(Stamped {
+            at: now,
+            seq: self.seq_of(odom),
+            value: state,
+        });
+        Ok(())
+    }
+
+    /// Takes the introspective robot's message (P only). A message of another length or
+    /// with a non-finite value is refused with the reason.
+    pub fn on_partner(&mut self, now: f64, msg: &Float32MultiArray) -> Result<(), String> {
+        let d = &msg.data;
+        if d.len() != 6 {
+            return Err(format!(
+                "partner message of {} values refused: expected 6 ({PARTNER_LABEL})",
+                d.len()
+            ));
+        }
+        if d.iter().any(|v| !v.is_finite()) || d[5] < 0.0 || d[5] > 255.0 || d[5].fract() != 0.0 {
+            return Err(format!("partner message refused: {d:?} ({PARTNER_LABEL})"));
+        }
+        self.partner = Some(Stamped {
+            at: now,
+            seq: d[0] as u64,
+            value: IntrospectiveMessage {
+                state: [d[1], d[2], d[3], d[4]],
+                best_response: d[5] as u8,
+            },
+        });
+        Ok(())
+    }
+
+    /// Whether the inputs of step `seq` are all here (lockstep): the odometry of that step,
+    /// and for P the partner's message of that step.
+    pub fn has_inputs_of(&self, seq: u64) -> bool {
+        let own = self.own.is_some_and(|o| o.seq == seq);
+        match self.agent {
+            Agent::Introspective(_) => own,
+            Agent::Prosocial(_) => {
+                own && self.partner.is_some_and(|p| p.seq as f32 == seq_value(seq))
+            }
+        }
+    }
+
+    /// The step number of the latest odometry, if any arrived.
+    pub fn latest_seq(&self) -> Option<u64> {
+        self.own.map(|o| o.seq)
+    }
+
+    /// Zero velocity, with the reason.
+    pub fn stop(&mut self, why: String) -> Output {
+        self.commanded = 0.0;
+        Output {
+            command: Twist::default(),
+            seq: self.own.map_or(0, |o| o.seq),
+            action: None,
+            partner: None,
+            stopped: Some(why),
+        }
+    }
+
+    /// One decision at time `now` on the latest inputs, or zero velocity with the reason when
+    /// the watchdog or a safety check says so.
+    pub fn decide(&mut self, now: f64) -> Output {
+        if let Some(why) = &self.latched {
+            return self.stop(why.clone());
+        }
+        let limit = self.settings.watchdog;
+        let Some(own) = self.own else {
+            return self.stop("no odometry yet".into());
+        };
+        if now - own.at > limit {
+            return self.stop(format!(
+                "odometry is {:.2} s old (watchdog {limit} s)",
+                now - own.at
+            ));
+        }
+        let s = own.value;
+        let obs = [s.x as f32, s.y as f32, s.theta as f32, s.v as f32];
+        let (action, partner) = match &mut self.agent {
+            Agent::Introspective(i) => match i.act(&obs) {
+                Ok((b, message)) => {
+                    let [x, y, theta, v] = message.state;
+                    let data = vec![seq_value(own.seq), x, y, theta, v, b as f32];
+                    (b, Some(Float32MultiArray::labelled(PARTNER_LABEL, data)))
+                }
+                Err(e) => return self.stop(format!("the policy failed: {e}")),
+            },
+            Agent::Prosocial(p) => {
+                let Some(heard) = self.partner else {
+                    return self.stop("no message from the introspective robot yet".into());
+                };
+                if now - heard.at > limit {
+                    return self.stop(format!(
+                        "the introspective robot's message is {:.2} s old (watchdog {limit} s)",
+                        now - heard.at
+                    ));
+                }
+                let [xi, yi, ..] = heard.value.state;
+                let error = ((s.x - xi as f64).hypot(s.y - yi as f64) - self.task.sigma).abs();
+                if error > self.task.episode.break_distance {
+                    return self.stop(format!(
+                        "the object would be dropped: distance error {error:.3} m > {} m",
+                        self.task.episode.break_distance
+                    ));
+                }
+                match p.act(&obs, &heard.value) {
+                    Ok(a) => (a, None),
+                    Err(e) => return self.stop(format!("the policy failed: {e}")),
+                }
+            }
+        };
+        let command = self.command_of(action);
+        Output {
+            command,
+            seq: own.seq,
+            action: Some(action),
+            partner,
+            stopped: None,
+        }
+    }
+
+    /// The command of `action`, as the simulators integrate it (`slicc-physics/src/env.rs`):
+    /// the linear increment accumulates into the commanded speed (eq. 4, clamped to
+    /// `v_max`), the angular action is the turn rate (eq. 3); both scaled by `k_v`, `k_w` and
+    /// clamped to the robot's limits.
+    fn command_of(&mut self, action: usize) -> Twist {
+        let inc = self
+            .task
+            .actions
+            .decode(action)
+            .expect("the policy's actions are the task's");
+        let v_max = self.task.v_max;
+        self.commanded = (self.commanded + inc.linear).clamp(-v_max, v_max);
+        let p = &self.settings.profile;
+        let k = self.settings.scaling;
+        Twist::planar(
+            (k.linear * self.commanded).clamp(-p.max_linear, p.max_linear),
+            (k.angular * inc.angular).clamp(-p.max_angular, p.max_angular),
+        )
+    }
+}
+
+/// A decision as a message: `[seq, action, linear, angular]` (action -1 when stopped).
+pub fn decision_message(out: &Output) -> Float32MultiArray {
+    Float32MultiArray::labelled(
+        DECISION_LABEL,
+        vec![
+            seq_value(out.seq),
+            out.action.map_or(-1.0, |a| a as f32),
+            out.command.linear.x as f32,
+            out.command.angular.z as f32,
+        ],
+    )
+}
+
+/// `a ∘ b` of planar poses `[x, y, θ]`.
+fn compose(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    let (s, c) = a[2].sin_cos();
+    [
+        a[0] + c * b[0] - s * b[1],
+        a[1] + s * b[0] + c * b[1],
+        a[2] + b[2],
+    ]
+}
+
+/// The pose `t` with `t ∘ b = a`: the offset that takes the odometry pose `b` to `a`.
+fn relative(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    let theta = a[2] - b[2];
+    let (s, c) = theta.sin_cos();
+    [
+        a[0] - (c * b[0] - s * b[1]),
+        a[1] - (s * b[0] + c * b[1]),
+        theta,
+    ]
+}
+
+/// Checks that a quaternion is a rotation about z only (a planar robot), for warnings.
+pub fn is_planar(q: &Quaternion) -> bool {
+    q.x.abs() < 0.05 && q.y.abs() < 0.05
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_offset_takes_the_first_odometry_pose_to_the_start() {
+        let start = [0.0, 0.25, 0.0];
+        let first = [1.0, -2.0, 0.7];
+        let t = relative(start, first);
+        let got = compose(t, first);
+        for k in 0..3 {
+            assert!((got[k] - start[k]).abs() < 1e-12, "{got:?}");
+        }
+        // Moving 1 m forward in odometry moves 1 m along the start heading (x).
+        let ahead = [first[0] + 0.7f64.cos(), first[1] + 0.7f64.sin(), 0.7];
+        let moved = compose(t, ahead);
+        assert!((moved[0] - 1.0).abs() < 1e-12 && (moved[1] - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn yaw_survives_a_quaternion() {
+        for yaw in [-3.0, -1.0, 0.0, 0.5, 3.1] {
+            assert!((Quaternion::from_yaw(yaw).yaw() - yaw).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,33 @@
+//! A small trained run for the tests.
+
+use std::path::{Path, PathBuf};
+
+use slicc::learn::LearnerKind;
+use slicc::train::{Run, RunConfig};
+
+/// Trains `learner` for a few episodes of a small network into a fresh directory.
+pub fn small_run(name: &str, learner: LearnerKind) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("slicc-ros-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut config = RunConfig {
+        learner,
+        episodes: 30,
+        ..RunConfig::default()
+    };
+    config.learn.hidden = 32;
+    config.learn.batch_size = 16;
+    if learner == LearnerKind::Centralized {
+        config.env.reward = slicc::env::RewardPrototype::Global;
+    }
+    let mut run = Run::create(&dir, config, false).expect("a new run");
+    while !run.is_done() {
+        run.train_episode().expect("an episode");
+    }
+    dir
+}
+
+/// Removes a test's run directory.
+#[allow(dead_code)]
+pub fn remove(dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -1,0 +1,75 @@
+//! The whole stack over RustDDS on this machine: the simulator bridge and both policy nodes
+//! in lockstep play `slicc eval`'s first episode of the run, bit for bit.
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use slicc::env::{RobotProfile, Scaling};
+use slicc::learn::LearnerKind;
+use slicc::train::run::{load_trained, trained_episodes};
+use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, run_robot, run_sim};
+use slicc_ros::robot::{Origin, RobotSettings, Role};
+
+#[test]
+fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
+    let run = common::small_run("lockstep", LearnerKind::Slicc);
+    // `slicc eval --run DIR --trajectory`: the first greedy episode.
+    let (config, mut learner) = load_trained(&run).unwrap();
+    let trained = trained_episodes(&run, &config).unwrap();
+    let (_, steps) =
+        slicc::train::eval::evaluate(&config.env, learner.as_mut(), 1, config.seed, trained)
+            .unwrap();
+    let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
+
+    // A domain of its own, so other tests' (or a user's) DDS traffic stays apart.
+    let domain = 100 + (std::process::id() % 100) as u16;
+    let stop = Arc::new(AtomicBool::new(false));
+    let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
+        .into_iter()
+        .map(|role| {
+            let cfg = RobotNodeConfig {
+                run: run.clone(),
+                settings: RobotSettings {
+                    role,
+                    origin: Origin::Odom,
+                    profile: RobotProfile::burger(),
+                    scaling: Scaling::NONE,
+                    watchdog: 0.5,
+                    max_jump: 0.5,
+                },
+                namespace: match role {
+                    Role::Prosocial => "/robot_p".into(),
+                    Role::Introspective => "/robot_i".into(),
+                },
+                partner_topic: "/slicc/introspective".into(),
+                stamped: true,
+                lockstep: true,
+                domain,
+            };
+            let stop = stop.clone();
+            std::thread::spawn(move || run_robot(&cfg, &stop))
+        })
+        .collect();
+    let sim = SimNodeConfig {
+        run: run.clone(),
+        namespaces: ["/robot_p".into(), "/robot_i".into()],
+        lockstep: true,
+        domain,
+        timeout: 60.0,
+    };
+    let result = run_sim(&sim, &AtomicBool::new(false));
+    stop.store(true, Ordering::SeqCst);
+    for r in robots {
+        r.join().expect("no panic").expect("the node ran");
+    }
+    let result = result.expect("the episode ran");
+    eprintln!(
+        "lockstep episode over DDS: {} steps, success {}",
+        result.steps, result.success
+    );
+    assert_eq!(result.steps as usize, steps.len());
+    assert_eq!(result.trajectory_csv, expected);
+    common::remove(&run);
+}
