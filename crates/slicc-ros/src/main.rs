@@ -96,6 +96,10 @@ enum Command {
         /// Give up when no step happened for this long (s).
         #[arg(long, default_value_t = 30.0)]
         timeout: f64,
+        /// Start at the start pose of this evaluation episode (0: `slicc eval`'s first, the
+        /// only one lockstep reproduces bit for bit).
+        #[arg(long, default_value_t = 0)]
+        episode: usize,
     },
 }
 
@@ -183,6 +187,7 @@ fn run(cli: Cli) -> Result<(), String> {
             lockstep,
             trajectory,
             timeout,
+            episode,
         } => {
             let cfg = SimNodeConfig {
                 run,
@@ -190,6 +195,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 lockstep,
                 domain,
                 timeout,
+                episode,
             };
             let result = run_sim(&cfg, &stop)?;
             if let Some(path) = trajectory {

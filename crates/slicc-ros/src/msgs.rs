@@ -230,3 +230,52 @@ pub mod types {
         MessageTypeName::new("std_msgs", "Float32MultiArray")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use byteorder::LittleEndian;
+    use ros2_client::dds::rustdds::cdr_encoding::{from_bytes, to_vec};
+
+    fn size<T: Serialize>(m: &T) -> usize {
+        to_vec::<T, LittleEndian>(m).expect("serialisable").len()
+    }
+
+    #[test]
+    fn the_wire_layout_is_the_msg_definitions() {
+        // Twist: six float64, no headers. A covariance: 36 float64 with no length prefix.
+        assert_eq!(size(&Twist::planar(0.1, 0.2)), 48);
+        assert_eq!(size(&PoseWithCovariance::default()), 7 * 8 + 36 * 8);
+        let mut odom = Odometry::default();
+        odom.header.frame_id = "odom".into();
+        odom.child_frame_id = "base_footprint".into();
+        odom.pose.pose.position.x = 1.5;
+        odom.pose.covariance[5][5] = 0.25;
+        let bytes = to_vec::<Odometry, LittleEndian>(&odom).unwrap();
+        let (back, _) = from_bytes::<Odometry, LittleEndian>(&bytes).unwrap();
+        assert_eq!(back, odom);
+        let partner = Float32MultiArray::labelled("seq,x,y,theta,v,b", vec![0.0; 6]);
+        let (back, _) = from_bytes::<Float32MultiArray, LittleEndian>(
+            &to_vec::<Float32MultiArray, LittleEndian>(&partner).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(back, partner);
+        eprintln!(
+            "CDR payload bytes: Odometry {}, TwistStamped {}, Twist {}, partner {}, decision {}",
+            bytes.len(),
+            size(&TwistStamped {
+                header: Header {
+                    stamp: Time::ZERO,
+                    frame_id: "base_footprint".into()
+                },
+                twist: Twist::default()
+            }),
+            size(&Twist::default()),
+            size(&partner),
+            size(&Float32MultiArray::labelled(
+                "seq,action,linear,angular",
+                vec![0.0; 4]
+            )),
+        );
+    }
+}

@@ -224,6 +224,8 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
             last_log = line;
         }
     };
+    // Decision latency: from the arrival of the odometry a command answers to its publication.
+    let mut latencies: Vec<f64> = Vec::new();
     let publish = |out: &Output| {
         cmd.publish(out.command, frame);
         let _ = decision_pub.publish(decision_message(out));
@@ -262,6 +264,9 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                     }
                     publish(&out);
                     last_sent = now();
+                    if let Some(at) = logic.latest_arrival() {
+                        latencies.push(last_sent - at);
+                    }
                     last = Some(out);
                 } else if answered && now() - last_sent > 0.1 {
                     publish(last.as_ref().expect("answered"));
@@ -278,8 +283,22 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                 log(why.clone());
             }
             publish(&out);
+            if let (Some(at), true) = (logic.latest_arrival(), out.action.is_some()) {
+                latencies.push(now() - at);
+            }
         }
         std::thread::sleep(Duration::from_micros(500));
+    }
+    if !latencies.is_empty() {
+        latencies.sort_by(f64::total_cmp);
+        let at = |q: f64| latencies[((latencies.len() - 1) as f64 * q).round() as usize] * 1e3;
+        eprintln!(
+            "[{}] {} decisions; odometry to cmd_vel: median {:.2} ms, p99 {:.2} ms",
+            role.name(),
+            latencies.len(),
+            at(0.5),
+            at(0.99)
+        );
     }
     // Shutdown: zero velocity, a few times in case the first is lost.
     let halt = logic.stop("shutdown".into());
@@ -304,6 +323,8 @@ pub struct SimNodeConfig {
     pub domain: u16,
     /// Give up when no step happened for this long (s).
     pub timeout: f64,
+    /// Start at the start pose of this evaluation episode (0: `slicc eval`'s first).
+    pub episode: usize,
 }
 
 /// What a simulated episode gave.
@@ -322,7 +343,7 @@ pub struct SimResult {
 pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, String> {
     let config = slicc::train::RunConfig::load_run(&cfg.run.join("config.toml"))
         .map_err(|e| e.to_string())?;
-    let mut sim = SimLogic::new(config)?;
+    let mut sim = SimLogic::new(config, cfg.episode)?;
     let ctx = context(cfg.domain)?;
     let mut ros = Ros::new(&ctx, "/", "slicc_sim")?;
     let mut odom_pubs = Vec::new();

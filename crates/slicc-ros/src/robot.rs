@@ -252,6 +252,11 @@ impl RobotLogic {
         }
     }
 
+    /// When the latest odometry arrived (the caller's clock), if any did.
+    pub fn latest_arrival(&self) -> Option<f64> {
+        self.own.map(|o| o.at)
+    }
+
     /// The step number of the latest odometry, if any arrived.
     pub fn latest_seq(&self) -> Option<u64> {
         self.own.map(|o| o.seq)

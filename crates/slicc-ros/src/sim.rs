@@ -24,8 +24,10 @@ pub struct SimLogic {
 
 impl SimLogic {
     /// The task of `config` (its simulator: kinematic or physics) with the environment
-    /// randomness `slicc eval` uses for the run's seed, at the start of its first episode.
-    pub fn new(config: RunConfig) -> Result<Self, String> {
+    /// randomness `slicc eval` uses for the run's seed, at the start of its first episode;
+    /// with `skip > 0`, at the start pose of its episode `skip` (the noise that follows is
+    /// not that episode's: `slicc eval` spent it on the episodes before).
+    pub fn new(config: RunConfig, skip: usize) -> Result<Self, String> {
         if config.env.followers != 1 {
             return Err(format!(
                 "env.followers = {}: the ROS bridge drives the pair",
@@ -34,7 +36,9 @@ impl SimLogic {
         }
         let eval_seed = slicc::train::eval::environment_seed(config.seed);
         let mut task = slicc::env::build_task(&config.env, eval_seed).map_err(|e| e.to_string())?;
-        task.reset(None);
+        for _ in 0..=skip {
+            task.reset(None);
+        }
         let robots = task.agents().len();
         Ok(Self {
             config,

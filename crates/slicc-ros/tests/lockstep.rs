@@ -58,6 +58,7 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
         lockstep: true,
         domain,
         timeout: 60.0,
+        episode: 0,
     };
     let result = run_sim(&sim, &AtomicBool::new(false));
     stop.store(true, Ordering::SeqCst);
