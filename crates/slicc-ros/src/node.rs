@@ -214,7 +214,7 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let now = || start.elapsed().as_secs_f64();
     let dt = logic.task().dt;
     let frame = "base_footprint";
-    let mut next_tick = 0.0;
+    let mut last_decision = f64::NEG_INFINITY;
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
     let mut last_log = String::new();
@@ -273,18 +273,29 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                     last_sent = now();
                 }
             }
-        } else if now() >= next_tick {
-            next_tick += dt;
-            if now() > next_tick + dt {
-                next_tick = now() + dt; // fell behind (a stall): no burst of catch-up steps
-            }
-            let out = logic.decide(now());
-            if let Some(why) = &out.stopped {
-                log(why.clone());
-            }
-            publish(&out);
-            if let (Some(at), true) = (logic.latest_arrival(), out.action.is_some()) {
-                latencies.push(now() - at);
+        } else {
+            // At the task's rate, as soon as new odometry is here (P: and I's message of the
+            // same moment, or 20 ms after the odometry without it); without new odometry, one
+            // step after the last decision, so the watchdog still speaks.
+            let t = now();
+            let fresh = logic.latest_arrival().is_some_and(|at| at > last_decision);
+            let heard = !logic.listens()
+                || logic
+                    .partner_arrival()
+                    .zip(logic.latest_arrival())
+                    .is_some_and(|(p, o)| p >= o)
+                || logic.latest_arrival().is_some_and(|o| t - o > 0.02);
+            let due = t - last_decision >= 0.95 * dt;
+            if (due && fresh && heard) || t - last_decision >= 1.5 * dt {
+                last_decision = t;
+                let out = logic.decide(t);
+                if let Some(why) = &out.stopped {
+                    log(why.clone());
+                }
+                publish(&out);
+                if let (Some(at), true) = (logic.latest_arrival(), out.action.is_some()) {
+                    latencies.push(now() - at);
+                }
             }
         }
         std::thread::sleep(Duration::from_micros(500));

@@ -257,6 +257,16 @@ impl RobotLogic {
         self.own.map(|o| o.at)
     }
 
+    /// When the latest partner message arrived (P), if any did.
+    pub fn partner_arrival(&self) -> Option<f64> {
+        self.partner.map(|p| p.at)
+    }
+
+    /// Whether this node waits for the partner's message (P).
+    pub fn listens(&self) -> bool {
+        matches!(self.agent, Agent::Prosocial(_))
+    }
+
     /// The step number of the latest odometry, if any arrived.
     pub fn latest_seq(&self) -> Option<u64> {
         self.own.map(|o| o.seq)
