@@ -10,5 +10,6 @@
 
 pub mod msgs;
 pub mod node;
+pub mod params;
 pub mod robot;
 pub mod sim;

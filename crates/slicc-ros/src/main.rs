@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Parser, Subcommand, ValueEnum};
 use slicc::env::{RobotProfile, Scaling};
 use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, domain_from_env, run_robot, run_sim};
+use slicc_ros::params::RobotParams;
 use slicc_ros::robot::{Origin, RobotSettings, Role};
 
 /// ROS 2 nodes for a trained SLiCC run: one policy node per robot, and the simulators as ROS
@@ -25,6 +26,15 @@ enum RoleArg {
     Introspective,
 }
 
+impl RoleArg {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Prosocial => "prosocial",
+            Self::Introspective => "introspective",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum ScalingArg {
     /// The policy's commands unchanged.
@@ -35,32 +45,49 @@ enum ScalingArg {
     Fit,
 }
 
+impl ScalingArg {
+    fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Between => "between",
+            Self::Fit => "fit",
+        }
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// The policy node of one robot: odom in, cmd_vel out at the task's rate (10 Hz); the
     /// introspective robot publishes its state and best response on the partner topic, the
     /// prosocial robot listens to it. Zero velocity when odometry or the partner's message is
     /// older than --watchdog, when the object would be dropped, on bad input and on shutdown.
+    /// Every option can also come from a ROS 2 params file (--params); the command line wins.
     Robot {
+        /// A ROS 2 params file (YAML): the section of this node (`slicc_prosocial`,
+        /// `/robot_p/slicc_prosocial`) over `/**`, with the options' names as parameters.
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
         /// The trained SLiCC run directory.
         #[arg(long, value_name = "DIR")]
-        run: PathBuf,
+        run: Option<PathBuf>,
         /// Which robot this node drives.
         #[arg(long, value_enum)]
-        role: RoleArg,
+        role: Option<RoleArg>,
         /// The robot's namespace: its topics are NAMESPACE/odom and NAMESPACE/cmd_vel
         /// [default: /robot_p or /robot_i].
         #[arg(long)]
         namespace: Option<String>,
-        /// The introspective robot's message (std_msgs/Float32MultiArray: seq, x, y, theta, v, b).
-        #[arg(long, default_value = "/slicc/introspective")]
-        partner_topic: String,
-        /// The robot's profile: speed limits, and the target of --scaling.
-        #[arg(long, default_value = "burger", value_parser = ["burger", "kobuki", "locobot"])]
-        robot: String,
-        /// How the policy's commands are scaled to the robot (slicc transfer).
-        #[arg(long, value_enum, default_value = "between")]
-        scaling: ScalingArg,
+        /// The introspective robot's message (std_msgs/Float32MultiArray: seq, x, y, theta, v,
+        /// b) [default: /slicc/introspective].
+        #[arg(long)]
+        partner_topic: Option<String>,
+        /// The robot's profile: speed limits, and the target of --scaling [default: burger].
+        #[arg(long, value_parser = ["burger", "kobuki", "locobot"])]
+        robot: Option<String>,
+        /// How the policy's commands are scaled to the robot (slicc transfer) [default:
+        /// between].
+        #[arg(long, value_enum)]
+        scaling: Option<ScalingArg>,
         /// Publish cmd_vel as geometry_msgs/Twist (Humble, Kobuki) instead of TwistStamped.
         #[arg(long)]
         twist: bool,
@@ -69,12 +96,13 @@ enum Command {
         #[arg(long)]
         odom_is_task_frame: bool,
         /// Zero velocity when an input is older than this (s); the Kobuki's own command
-        /// timeout is 0.6 s.
-        #[arg(long, default_value_t = 0.5)]
-        watchdog: f64,
-        /// An odometry jump larger than this (m) between two messages stops the robot.
-        #[arg(long, default_value_t = 0.5)]
-        max_jump: f64,
+        /// timeout is 0.6 s [default: 0.5].
+        #[arg(long, allow_negative_numbers = true)]
+        watchdog: Option<f64>,
+        /// An odometry jump larger than this (m) between two messages stops the robot
+        /// [default: 0.5].
+        #[arg(long, allow_negative_numbers = true)]
+        max_jump: Option<f64>,
         /// Decide once per simulator step (with `sim --lockstep`) instead of at 10 Hz.
         #[arg(long)]
         lockstep: bool,
@@ -119,6 +147,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let stop = stop_flag();
     match cli.command {
         Command::Robot {
+            params,
             run,
             role,
             namespace,
@@ -131,21 +160,105 @@ fn run(cli: Cli) -> Result<(), String> {
             max_jump,
             lockstep,
         } => {
-            let role = match role {
-                RoleArg::Prosocial => Role::Prosocial,
-                RoleArg::Introspective => Role::Introspective,
+            let given = RobotParams {
+                run,
+                role: role.map(|r| r.name().to_owned()),
+                namespace,
+                partner_topic,
+                robot,
+                scaling: scaling.map(|s| s.name().to_owned()),
+                twist: twist.then_some(true),
+                odom_is_task_frame: odom_is_task_frame.then_some(true),
+                watchdog,
+                max_jump,
+                lockstep: lockstep.then_some(true),
             };
+            let p = match &params {
+                None => given,
+                Some(file) => {
+                    // The node's name needs the role; the namespace may come from either.
+                    let role_name = given.role.clone().or_else(|| {
+                        // The section that names its own role (`slicc_prosocial: role: prosocial`).
+                        let found: Vec<&str> = ["prosocial", "introspective"]
+                            .into_iter()
+                            .filter(|r| {
+                                slicc_ros::params::load(
+                                    file,
+                                    &format!("slicc_{r}"),
+                                    given.namespace.as_deref(),
+                                )
+                                .is_ok_and(|p| p.role.as_deref() == Some(*r))
+                            })
+                            .collect();
+                        (found.len() == 1).then(|| found[0].to_owned())
+                    });
+                    let node = format!("slicc_{}", role_name.as_deref().unwrap_or("robot"));
+                    let from_file =
+                        slicc_ros::params::load(file, &node, given.namespace.as_deref())?;
+                    given.over(from_file)
+                }
+            };
+            let shown = params.as_ref().map_or("the command line".to_owned(), |f| {
+                format!("the command line or {}", f.display())
+            });
+            let run = p
+                .run
+                .ok_or_else(|| format!("no run: give --run DIR (in {shown})"))?;
+            let role = match p.role.as_deref() {
+                Some("prosocial") => Role::Prosocial,
+                Some("introspective") => Role::Introspective,
+                Some(other) => {
+                    return Err(format!(
+                        "role = `{other}` (in {shown}): allowed are prosocial, introspective"
+                    ));
+                }
+                None => {
+                    return Err(format!(
+                        "no role: give --role prosocial|introspective (in {shown})"
+                    ));
+                }
+            };
+            let robot = p.robot.unwrap_or_else(|| "burger".into());
+            let Some(profile) = RobotProfile::named(&robot) else {
+                return Err(format!(
+                    "robot = `{robot}` (in {shown}): allowed are {}",
+                    RobotProfile::NAMES.join(", ")
+                ));
+            };
+            let scaling = p.scaling.unwrap_or_else(|| "between".into());
+            let watchdog = p.watchdog.unwrap_or(0.5);
+            let max_jump = p.max_jump.unwrap_or(0.5);
+            for (name, v) in [("watchdog", watchdog), ("max_jump", max_jump)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(format!(
+                        "{name} = {v} (in {shown}): it must be a positive number"
+                    ));
+                }
+            }
+            let (twist, odom_is_task_frame, lockstep) = (
+                p.twist.unwrap_or(false),
+                p.odom_is_task_frame.unwrap_or(false),
+                p.lockstep.unwrap_or(false),
+            );
+            let namespace = p.namespace;
+            let partner_topic = p
+                .partner_topic
+                .unwrap_or_else(|| "/slicc/introspective".into());
             let config = slicc::train::RunConfig::load_run(&run.join("config.toml"))
                 .map_err(|e| e.to_string())?;
-            let profile = RobotProfile::named(&robot).expect("clap checked the name");
             let trained_on = match config.env.simulator {
                 slicc::env::Simulator::Physics => config.env.physics.robot.clone(),
                 _ => RobotProfile::burger(),
             };
-            let scaling = match scaling {
-                ScalingArg::None => Scaling::NONE,
-                ScalingArg::Between => Scaling::between(&trained_on, &profile),
-                ScalingArg::Fit => Scaling::fit(&config.env, &profile),
+            let scaling = match scaling.as_str() {
+                "none" => Scaling::NONE,
+                "between" => Scaling::between(&trained_on, &profile),
+                "fit" => Scaling::fit(&config.env, &profile),
+                other => {
+                    return Err(format!(
+                        "scaling = `{other}` (in {shown}): allowed are none, between, fit"
+                    ));
+                }
             };
             let origin = if odom_is_task_frame {
                 Origin::Odom

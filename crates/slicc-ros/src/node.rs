@@ -218,10 +218,12 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
     let mut last_log = String::new();
+    // Each reason once while it lasts (its numbers, such as an age, change every step).
     let mut log = |line: String| {
-        if line != last_log {
+        let kind: String = line.chars().filter(|c| !c.is_ascii_digit()).collect();
+        if kind != last_log {
             eprintln!("[{}] {line}", role.name());
-            last_log = line;
+            last_log = kind;
         }
     };
     // Decision latency: from the arrival of the odometry a command answers to its publication.
