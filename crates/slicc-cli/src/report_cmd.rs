@@ -34,40 +34,23 @@ pub fn write_report(
     out: &Path,
     cfg: ReportConfig,
 ) -> Result<(PathBuf, Vec<report::GroupSummary>), Box<dyn std::error::Error>> {
-    let dirs = report::find_runs(runs);
-    if dirs.is_empty() {
-        return Err(format!(
-            "no runs found under {} (a run directory holds config.toml and metrics.csv)",
-            runs.iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-        .into());
-    }
-    let loaded = dirs
-        .iter()
-        .map(|d| report::load_run(d))
-        .collect::<Result<Vec<_>, _>>()?;
-    let prepared = report::prepare(loaded);
-    for w in &prepared.warnings {
+    let summary = report::summarize_runs(runs, cfg)?;
+    for w in &summary.warnings {
         eprintln!("warning: {w}");
     }
-    let data = prepared.runs;
-    if data.is_empty() {
-        return Err("no run has a single episode row to report".into());
-    }
-    let groups = report::summarize(&data, cfg);
-    let verdicts = report::verdicts(&groups, cfg.window);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let figures = crate::plots::report_figures(out, &groups, cfg.window)?;
-    // The line to beat, on the first run's task (500 episodes of its evaluation stream's seed 0).
-    let reference = report::scripted_reference(&data[0].config.env, 500, 0)?;
-    let md = report::markdown(&groups, &verdicts, cfg, Some(&reference), &figures);
+    let figures = crate::plots::report_figures(out, &summary.groups, cfg.window)?;
+    let md = report::markdown(
+        &summary.groups,
+        &summary.verdicts,
+        cfg,
+        Some(&summary.reference),
+        &figures,
+    );
     let path = out.join("report.md");
     slicc::fsio::write_atomic(&path, md.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok((path, groups))
+    Ok((path, summary.groups))
 }
 
 pub fn run(a: ReportArgs) -> CliResult {

@@ -127,32 +127,18 @@ pub fn write_report(
     resamples: usize,
 ) -> PyResult<PathBuf> {
     py.detach(|| -> Result<PathBuf, String> {
-        let dirs = report::find_runs(&runs);
-        if dirs.is_empty() {
-            return Err(format!(
-                "no runs found under {:?} (a run directory holds config.toml and metrics.csv)",
-                runs
-            ));
-        }
-        let loaded = dirs
-            .iter()
-            .map(|d| report::load_run(d))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| e.to_string())?;
-        let prepared = report::prepare(loaded);
-        for w in &prepared.warnings {
+        let cfg = ReportConfig { window, resamples };
+        let summary = report::summarize_runs(&runs, cfg)?;
+        for w in &summary.warnings {
             eprintln!("warning: {w}");
         }
-        let data = prepared.runs;
-        if data.is_empty() {
-            return Err("no run has a single episode row to report".into());
-        }
-        let cfg = ReportConfig { window, resamples };
-        let groups = report::summarize(&data, cfg);
-        let verdicts = report::verdicts(&groups, cfg.window);
-        let reference =
-            report::scripted_reference(&data[0].config.env, 500, 0).map_err(|e| e.to_string())?;
-        let md = report::markdown(&groups, &verdicts, cfg, Some(&reference), &[]);
+        let md = report::markdown(
+            &summary.groups,
+            &summary.verdicts,
+            cfg,
+            Some(&summary.reference),
+            &[],
+        );
         std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
         let path = out.join("report.md");
         slicc::fsio::write_atomic(&path, md.as_bytes())

@@ -70,17 +70,25 @@ impl Ros {
         Ok(Self { node })
     }
 
+    fn topic(
+        &self,
+        topic: &str,
+        kind: ros2_client::MessageTypeName,
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, String> {
+        let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+        self.node
+            .create_topic(&name, kind, qos)
+            .map_err(|e| format!("topic {topic}: {e}"))
+    }
+
     fn publisher<M: Serialize>(
         &mut self,
         topic: &str,
         kind: ros2_client::MessageTypeName,
         qos: QosProfile,
     ) -> Result<Publisher<M>, String> {
-        let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
-        let t = self
-            .node
-            .create_topic(&name, kind, &qos)
-            .map_err(|e| format!("topic {topic}: {e}"))?;
+        let t = self.topic(topic, kind, &qos)?;
         self.node
             .create_publisher(&t, None)
             .map_err(|e| format!("publisher {topic}: {e}"))
@@ -92,11 +100,7 @@ impl Ros {
         kind: ros2_client::MessageTypeName,
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
-        let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
-        let t = self
-            .node
-            .create_topic(&name, kind, &qos)
-            .map_err(|e| format!("topic {topic}: {e}"))?;
+        let t = self.topic(topic, kind, &qos)?;
         self.node
             .create_subscription(&t, None)
             .map_err(|e| format!("subscription {topic}: {e}"))

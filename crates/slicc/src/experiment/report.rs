@@ -268,6 +268,62 @@ pub(crate) fn estimate(samples: &[f64], resamples: usize, rng: &mut crate::rng::
     }
 }
 
+/// What a report says before its figures: the groups, the verdicts on the paper's claims, the
+/// scripted reference, and the warnings of [`prepare`].
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// One summary per group of runs.
+    pub groups: Vec<GroupSummary>,
+    /// The verdicts on the paper's claims.
+    pub verdicts: Vec<Verdict>,
+    /// The line to beat: the scripted controller on the first run's task (500 episodes of its
+    /// evaluation stream's seed 0).
+    pub reference: Reference,
+    /// Runs left out or groups renamed, one line each, for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Finds the run directories under `roots`, loads, prepares and summarises them, judges the
+/// paper's claims and evaluates the scripted reference: everything `slicc report` (and
+/// Python's `slicc._core.report`) writes but the figures.
+pub fn summarize_runs(roots: &[PathBuf], cfg: ReportConfig) -> Result<Summary, String> {
+    let dirs = find_runs(roots);
+    if dirs.is_empty() {
+        return Err(format!(
+            "no runs found under {} (a run directory holds config.toml and metrics.csv)",
+            roots
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let loaded = dirs
+        .iter()
+        .map(|d| load_run(d))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    let PreparedRuns { runs, warnings } = prepare(loaded);
+    if runs.is_empty() {
+        return Err(format!(
+            "no run has a single episode row to report{}",
+            warnings
+                .iter()
+                .map(|w| format!("\n  {w}"))
+                .collect::<String>()
+        ));
+    }
+    let groups = summarize(&runs, cfg);
+    let verdicts = verdicts(&groups, cfg.window);
+    let reference = scripted_reference(&runs[0].config.env, 500, 0).map_err(|e| e.to_string())?;
+    Ok(Summary {
+        groups,
+        verdicts,
+        reference,
+        warnings,
+    })
+}
+
 /// Runs made ready to aggregate, with what was set aside and why.
 #[derive(Debug, Clone, Default)]
 pub struct PreparedRuns {
