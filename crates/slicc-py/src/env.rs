@@ -27,14 +27,22 @@ pub struct TransportEnv {
     over: bool,
 }
 
+/// Every agent's observation, P's first.
+type Observations<'py> = Vec<Bound<'py, PyArray1<f32>>>;
+
+/// The task inside its Mutex (taken by field, so the other fields stay borrowable).
+fn task_of(task: &mut Mutex<Box<dyn TransportTask>>) -> &mut Box<dyn TransportTask> {
+    task.get_mut().unwrap_or_else(|p| p.into_inner())
+}
+
 impl TransportEnv {
     fn task(&mut self) -> &mut Box<dyn TransportTask> {
-        self.task.get_mut().unwrap_or_else(|p| p.into_inner())
+        task_of(&mut self.task)
     }
 
     /// Every agent's observation, as fresh numpy arrays.
-    fn observations<'py>(&mut self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f32>>> {
-        let task = self.task.get_mut().unwrap_or_else(|p| p.into_inner());
+    fn observations<'py>(&mut self, py: Python<'py>) -> Observations<'py> {
+        let task = task_of(&mut self.task);
         for (k, o) in self.obs.iter_mut().enumerate() {
             task.observe(k, o);
         }
@@ -148,12 +156,12 @@ impl TransportEnv {
         &mut self,
         py: Python<'py>,
         seed: Option<u64>,
-    ) -> (Vec<Bound<'py, PyArray1<f32>>>, Bound<'py, PyDict>) {
+    ) -> PyResult<(Observations<'py>, Bound<'py, PyDict>)> {
         self.task().reset(seed);
         self.over = false;
         let robots = self.obs.len();
-        let info = info_dict(py, self.task().info(), robots).expect("a dict of plain values");
-        (self.observations(py), info)
+        let info = info_dict(py, self.task().info(), robots)?;
+        Ok((self.observations(py), info))
     }
 
     /// Applies one joint action (one action index per agent, P's first). Returns
@@ -164,22 +172,15 @@ impl TransportEnv {
         &mut self,
         py: Python<'py>,
         actions: Vec<usize>,
-    ) -> PyResult<(
-        Vec<Bound<'py, PyArray1<f32>>>,
-        Vec<f64>,
-        bool,
-        bool,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<(Observations<'py>, Vec<f64>, bool, bool, Bound<'py, PyDict>)> {
         if self.over {
             return Err(slicc_error(
                 "the episode is over (or was never started): call reset() before step()",
             ));
         }
-        let mut rewards = std::mem::take(&mut self.rewards);
-        let status = self.task().step(&actions, &mut rewards);
-        self.rewards = rewards;
-        let status = status.map_err(config_error)?;
+        let status = task_of(&mut self.task)
+            .step(&actions, &mut self.rewards)
+            .map_err(config_error)?;
         self.over = status.done();
         let robots = self.obs.len();
         let info = info_dict(py, self.task().info(), robots)?;

@@ -76,6 +76,16 @@ impl Policy {
     }
 }
 
+/// Row `r` of a batch: each agent's observation in it (`flat` as [`Policy::rows`] returns it).
+fn row(flat: &[Vec<f32>], batch: usize, r: usize) -> Vec<&[f32]> {
+    flat.iter()
+        .map(|o| {
+            let size = o.len() / batch;
+            &o[r * size..(r + 1) * size]
+        })
+        .collect()
+}
+
 #[pymethods]
 impl Policy {
     /// Loads the run in `run_dir` (its config.toml and weights.safetensors).
@@ -137,45 +147,30 @@ impl Policy {
         obs: Vec<PyReadonlyArray2<'py, f32>>,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let (batch, flat) = self.rows(&obs)?;
-        let sizes: Vec<usize> = obs.iter().map(|o| o.shape()[1]).collect();
-        let agents = flat.len();
-        let mut out = vec![0i64; batch * agents];
-        let mut joint = vec![0usize; agents];
+        let mut joint = vec![0usize; flat.len()];
         let learner = self.learner();
+        let mut out = Vec::with_capacity(batch);
         for r in 0..batch {
-            let row: Vec<&[f32]> = flat
-                .iter()
-                .zip(&sizes)
-                .map(|(o, &s)| &o[r * s..(r + 1) * s])
-                .collect();
-            learner.act(&row, 0.0, &mut joint).map_err(slicc_error)?;
-            for (o, &a) in out[r * agents..(r + 1) * agents].iter_mut().zip(&joint) {
-                *o = a as i64;
-            }
+            learner
+                .act(&row(&flat, batch, r), 0.0, &mut joint)
+                .map_err(slicc_error)?;
+            out.push(joint.iter().map(|&a| a as i64).collect::<Vec<_>>());
         }
-        PyArray2::from_vec2(
-            py,
-            &out.chunks(agents).map(<[i64]>::to_vec).collect::<Vec<_>>(),
-        )
-        .map_err(slicc_error)
+        PyArray2::from_vec2(py, &out).map_err(slicc_error)
     }
 
     /// The greedy decision behind each row's joint action as JSON text, keyed as `slicc
     /// inspect --json` prints it (`slicc.load_run(...).decide` turns it into numpy arrays).
     fn decide_json(&mut self, obs: Vec<PyReadonlyArray2<'_, f32>>) -> PyResult<Vec<String>> {
         let (batch, flat) = self.rows(&obs)?;
-        let sizes: Vec<usize> = obs.iter().map(|o| o.shape()[1]).collect();
         let agents = agent_names(self.config.env.followers);
         let actions = self.config.env.actions;
         let learner = self.learner();
         (0..batch)
             .map(|r| {
-                let row: Vec<&[f32]> = flat
-                    .iter()
-                    .zip(&sizes)
-                    .map(|(o, &s)| &o[r * s..(r + 1) * s])
-                    .collect();
-                let decision = learner.explain(&row).map_err(slicc_error)?;
+                let decision = learner
+                    .explain(&row(&flat, batch, r))
+                    .map_err(slicc_error)?;
                 Ok(decision.to_json(agents, &actions).to_string())
             })
             .collect()

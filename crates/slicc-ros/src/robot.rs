@@ -9,7 +9,7 @@ use slicc::env::{RobotProfile, Scaling, TransportConfig};
 use slicc::learn::one_way::{IntrospectiveAgent, IntrospectiveMessage, ProsocialAgent, split};
 use slicc::train::run::load_trained;
 
-use crate::msgs::{Float32MultiArray, Odometry, Quaternion, Twist};
+use crate::msgs::{Float32MultiArray, Odometry, Twist};
 
 /// Which robot of the pair a node drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -400,14 +400,10 @@ fn relative(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// Checks that a quaternion is a rotation about z only (a planar robot), for warnings.
-pub fn is_planar(q: &Quaternion) -> bool {
-    q.x.abs() < 0.05 && q.y.abs() < 0.05
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::msgs::Quaternion;
 
     #[test]
     fn an_offset_takes_the_first_odometry_pose_to_the_start() {

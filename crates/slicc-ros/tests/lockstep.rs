@@ -6,11 +6,10 @@ mod common;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use slicc::env::{RobotProfile, Scaling};
 use slicc::learn::LearnerKind;
 use slicc::train::run::{load_trained, trained_episodes};
 use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, run_robot, run_sim};
-use slicc_ros::robot::{Origin, RobotSettings, Role};
+use slicc_ros::robot::Role;
 
 #[test]
 fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
@@ -31,14 +30,7 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
         .map(|role| {
             let cfg = RobotNodeConfig {
                 run: run.clone(),
-                settings: RobotSettings {
-                    role,
-                    origin: Origin::Odom,
-                    profile: RobotProfile::burger(),
-                    scaling: Scaling::NONE,
-                    watchdog: 0.5,
-                    max_jump: 0.5,
-                },
+                settings: common::settings(role),
                 namespace: match role {
                     Role::Prosocial => "/robot_p".into(),
                     Role::Introspective => "/robot_i".into(),

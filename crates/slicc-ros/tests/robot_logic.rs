@@ -6,18 +6,7 @@ mod common;
 use slicc::env::{RobotProfile, Scaling};
 use slicc::learn::LearnerKind;
 use slicc_ros::msgs::{Float32MultiArray, Odometry, Quaternion, Time};
-use slicc_ros::robot::{Origin, RobotLogic, RobotSettings, Role};
-
-fn settings(role: Role) -> RobotSettings {
-    RobotSettings {
-        role,
-        origin: Origin::Odom,
-        profile: RobotProfile::burger(),
-        scaling: Scaling::NONE,
-        watchdog: 0.5,
-        max_jump: 0.5,
-    }
-}
+use slicc_ros::robot::{RobotLogic, Role};
 
 fn odom(x: f64, y: f64, yaw: f64, v: f64, step: i64) -> Odometry {
     let mut o = Odometry::default();
@@ -37,7 +26,7 @@ fn partner(seq: f32, x: f32, y: f32) -> Float32MultiArray {
 fn the_watchdog_stops_a_robot_whose_inputs_go_quiet() {
     let run = common::small_run("watchdog", LearnerKind::Slicc);
     // I: odometry fresh, then silent past the limit.
-    let mut i = RobotLogic::new(&run, settings(Role::Introspective)).unwrap();
+    let mut i = RobotLogic::new(&run, common::settings(Role::Introspective)).unwrap();
     assert!(i.decide(0.0).stopped.is_some(), "no odometry yet: stopped");
     i.on_odom(1.0, &odom(0.0, -0.25, 0.0, 0.0, 0)).unwrap();
     let moving = i.decide(1.2);
@@ -47,7 +36,7 @@ fn the_watchdog_stops_a_robot_whose_inputs_go_quiet() {
     assert_eq!(late.command, Default::default(), "zero velocity");
     assert!(late.stopped.unwrap().contains("odometry is 0.51 s old"));
     // P: its odometry fresh, the introspective robot's message gone (the node killed).
-    let mut p = RobotLogic::new(&run, settings(Role::Prosocial)).unwrap();
+    let mut p = RobotLogic::new(&run, common::settings(Role::Prosocial)).unwrap();
     p.on_odom(0.0, &odom(0.0, 0.25, 0.0, 0.0, 0)).unwrap();
     p.on_partner(0.0, &partner(0.0, 0.0, -0.25)).unwrap();
     assert!(p.decide(0.1).stopped.is_none());
@@ -66,7 +55,7 @@ fn the_watchdog_stops_a_robot_whose_inputs_go_quiet() {
 #[test]
 fn the_prosocial_robot_stops_before_the_object_drops() {
     let run = common::small_run("drop", LearnerKind::Slicc);
-    let mut p = RobotLogic::new(&run, settings(Role::Prosocial)).unwrap();
+    let mut p = RobotLogic::new(&run, common::settings(Role::Prosocial)).unwrap();
     p.on_odom(0.0, &odom(0.0, 0.25, 0.0, 0.0, 0)).unwrap();
     // I is 0.75 m away: the distance error 0.25 m is past the task's 0.2 m.
     p.on_partner(0.0, &partner(0.0, 0.0, -0.5)).unwrap();
@@ -79,7 +68,7 @@ fn the_prosocial_robot_stops_before_the_object_drops() {
 #[test]
 fn bad_input_is_refused_with_the_reason_and_never_moves_the_robot() {
     let run = common::small_run("bad", LearnerKind::Slicc);
-    let mut p = RobotLogic::new(&run, settings(Role::Prosocial)).unwrap();
+    let mut p = RobotLogic::new(&run, common::settings(Role::Prosocial)).unwrap();
     let e = p
         .on_odom(0.0, &odom(f64::NAN, 0.25, 0.0, 0.0, 0))
         .unwrap_err();
@@ -100,7 +89,7 @@ fn bad_input_is_refused_with_the_reason_and_never_moves_the_robot() {
     assert!(p.decide(0.2).stopped.unwrap().contains("jumped"));
     // A run of another learner: a clear error at start.
     let central = common::small_run("central", LearnerKind::Centralized);
-    let e = RobotLogic::new(&central, settings(Role::Prosocial))
+    let e = RobotLogic::new(&central, common::settings(Role::Prosocial))
         .err()
         .unwrap();
     assert!(e.contains("SLiCC") && e.contains("centralized"), "{e}");
@@ -111,7 +100,7 @@ fn bad_input_is_refused_with_the_reason_and_never_moves_the_robot() {
 #[test]
 fn commands_integrate_the_action_and_never_exceed_the_robot_limits() {
     let run = common::small_run("limits", LearnerKind::Slicc);
-    let mut s = settings(Role::Introspective);
+    let mut s = common::settings(Role::Introspective);
     // A slow robot and a generous scaling: the profile's limits still hold.
     s.profile = RobotProfile::kobuki();
     s.scaling = Scaling {

@@ -78,7 +78,7 @@ def measure(steps: int = 20000, envs: int = 8, repeats: int = 3, seed: int = 0) 
                 env.step(dict(zip(names, joint[(t + k) % steps])))
                 if not env.agents:
                     env.reset()
-        return steps - steps % envs if steps % envs else steps
+        return steps - steps % envs
 
     def reference() -> int:
         env = ReferenceTransportEnv(seed)

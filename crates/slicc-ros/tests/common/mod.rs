@@ -2,8 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use slicc::env::{RobotProfile, Scaling};
 use slicc::learn::LearnerKind;
 use slicc::train::{Run, RunConfig};
+use slicc_ros::robot::{Origin, RobotSettings, Role};
 
 /// Trains `learner` for a few episodes of a small network into a fresh directory.
 pub fn small_run(name: &str, learner: LearnerKind) -> PathBuf {
@@ -30,4 +32,17 @@ pub fn small_run(name: &str, learner: LearnerKind) -> PathBuf {
 #[allow(dead_code)]
 pub fn remove(dir: &Path) {
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A Burger's node in the task frame, unscaled, with the default watchdog and jump limit.
+#[allow(dead_code)]
+pub fn settings(role: Role) -> RobotSettings {
+    RobotSettings {
+        role,
+        origin: Origin::Odom,
+        profile: RobotProfile::burger(),
+        scaling: Scaling::NONE,
+        watchdog: 0.5,
+        max_jump: 0.5,
+    }
 }
