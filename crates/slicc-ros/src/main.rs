@@ -107,22 +107,33 @@ enum Command {
         #[arg(long)]
         lockstep: bool,
     },
-    /// The run's simulator (kinematic or physics, as its config says) as two ROS robots:
-    /// NAMESPACE/odom out per robot, each robot node's decision in. One episode, then the
-    /// trajectory in `slicc eval --trajectory` format.
+    /// The run's simulator (kinematic or physics, as its config says) as two ROS robots,
+    /// /robot_p and /robot_i: per robot NAMESPACE/odom out and NAMESPACE/cmd_vel in, stepped
+    /// at the task's rate (10 Hz). The task's robots take one action a step, so each cmd_vel
+    /// is followed as the task's nearest action: a policy node's command is its own action, a
+    /// teleop's is reached one increment a step. One episode, then the trajectory in `slicc
+    /// eval --trajectory` format.
     Sim {
         /// The run whose task, simulator and seed are simulated.
         #[arg(long, value_name = "DIR")]
         run: PathBuf,
-        /// Step when both robots decided the current step: the episode is then `slicc eval
-        /// --run DIR --trajectory`'s, bit for bit.
+        /// Step when both robots decided the current step, on the action each robot node
+        /// publishes on NAMESPACE/slicc/decision (start the robots with --lockstep too): the
+        /// episode is then `slicc eval --run DIR --trajectory`'s, bit for bit.
         #[arg(long)]
         lockstep: bool,
+        /// Read cmd_vel as geometry_msgs/Twist instead of TwistStamped.
+        #[arg(long)]
+        twist: bool,
+        /// A robot whose last cmd_vel is older than this (s) is commanded to stop, as a real
+        /// base's own timeout does (the Kobuki's is 0.6 s).
+        #[arg(long, default_value_t = 0.6, allow_negative_numbers = true)]
+        command_timeout: f64,
         /// Write the episode's trajectory here (CSV).
         #[arg(long, value_name = "FILE")]
         trajectory: Option<PathBuf>,
         /// Give up when no step happened for this long (s).
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
         timeout: f64,
         /// Start at the start pose of this evaluation episode (0: `slicc eval`'s first, the
         /// only one lockstep reproduces bit for bit).
@@ -298,14 +309,25 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Sim {
             run,
             lockstep,
+            twist,
+            command_timeout,
             trajectory,
             timeout,
             episode,
         } => {
+            for (name, v) in [("command-timeout", command_timeout), ("timeout", timeout)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(format!(
+                        "--{name} {v}: it must be a positive number of seconds"
+                    ));
+                }
+            }
             let cfg = SimNodeConfig {
                 run,
                 namespaces: ["/robot_p".into(), "/robot_i".into()],
                 lockstep,
+                stamped: !twist,
+                command_timeout,
                 domain,
                 timeout,
                 episode,

@@ -32,18 +32,19 @@ pub fn domain_from_env() -> Result<u16, String> {
     }
 }
 
-fn context(domain: u16) -> Result<Context, String> {
+/// A DDS participant on `domain`.
+pub fn context(domain: u16) -> Result<Context, String> {
     Context::with_options(ContextOptions::new().domain_id(domain))
         .map_err(|e| format!("DDS domain {domain}: {e}"))
 }
 
 /// Commands: reliable, depth 1 (ROS conventions for `cmd_vel`).
-fn command_qos() -> QosProfile {
+pub fn command_qos() -> QosProfile {
     QosProfile::publisher_default()
 }
 
 /// Odometry is subscribed best effort, which matches reliable and best-effort publishers.
-fn sensor_qos() -> QosProfile {
+pub fn sensor_qos() -> QosProfile {
     QosProfile::subscription_default()
 }
 
@@ -52,12 +53,14 @@ pub fn topic_in(namespace: &str, name: &str) -> String {
     format!("{}/{name}", namespace.trim_end_matches('/'))
 }
 
-struct Ros {
+/// A ROS node with the topic helpers the nodes share (tests use it to play a robot).
+pub struct Ros {
     node: ros2_client::Node,
 }
 
 impl Ros {
-    fn new(ctx: &Context, namespace: &str, name: &str) -> Result<Self, String> {
+    /// The node `name` under `namespace` (`/` for none).
+    pub fn new(ctx: &Context, namespace: &str, name: &str) -> Result<Self, String> {
         let ns = if namespace.is_empty() { "/" } else { namespace };
         let node = ctx
             .new_node(
@@ -82,7 +85,8 @@ impl Ros {
             .map_err(|e| format!("topic {topic}: {e}"))
     }
 
-    fn publisher<M: Serialize>(
+    /// A publisher of `topic`.
+    pub fn publisher<M: Serialize>(
         &mut self,
         topic: &str,
         kind: ros2_client::MessageTypeName,
@@ -94,7 +98,8 @@ impl Ros {
             .map_err(|e| format!("publisher {topic}: {e}"))
     }
 
-    fn subscription<M: 'static>(
+    /// A subscription to `topic`.
+    pub fn subscription<M: 'static>(
         &mut self,
         topic: &str,
         kind: ros2_client::MessageTypeName,
@@ -109,7 +114,7 @@ impl Ros {
 
 /// Everything that arrived on a subscription since the last call, oldest first; a message
 /// that does not decode is reported through `bad`.
-fn drain<M: 'static + DeserializeOwned>(
+pub fn drain<M: 'static + DeserializeOwned>(
     sub: &Subscription<M>,
     bad: &mut dyn FnMut(String),
 ) -> Vec<M> {
@@ -333,9 +338,14 @@ pub struct SimNodeConfig {
     pub run: PathBuf,
     /// The namespaces of P and I.
     pub namespaces: [String; 2],
-    /// Step when both robots decided the current step (reproduces `slicc eval`), instead of
-    /// at the task's rate.
+    /// Step when both robots decided the current step (reproduces `slicc eval`), on their
+    /// `slicc/decision` messages, instead of at the task's rate on their `cmd_vel`.
     pub lockstep: bool,
+    /// `cmd_vel` as `TwistStamped` (true) or `Twist`.
+    pub stamped: bool,
+    /// A robot whose last `cmd_vel` is older than this (s) is commanded to stop, as a real
+    /// base's own timeout does (the Kobuki's is 0.6 s).
+    pub command_timeout: f64,
     /// The DDS domain.
     pub domain: u16,
     /// Give up when no step happened for this long (s).
@@ -355,6 +365,21 @@ pub struct SimResult {
     pub trajectory_csv: String,
 }
 
+/// `cmd_vel` in, as `TwistStamped` or `Twist`.
+enum CommandSubscription {
+    Stamped(Subscription<TwistStamped>),
+    Plain(Subscription<Twist>),
+}
+
+impl CommandSubscription {
+    fn drain(&self, bad: &mut dyn FnMut(String)) -> Vec<Twist> {
+        match self {
+            Self::Stamped(s) => drain(s, bad).into_iter().map(|m| m.twist).collect(),
+            Self::Plain(s) => drain(s, bad),
+        }
+    }
+}
+
 /// Runs one episode of the run's task with the robots as ROS nodes; returns it when it ends
 /// (or an error when `stop` is raised or nothing happened for `timeout`).
 pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, String> {
@@ -365,17 +390,35 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
     let mut ros = Ros::new(&ctx, "/", "slicc_sim")?;
     let mut odom_pubs = Vec::new();
     let mut decision_subs = Vec::new();
+    let mut command_subs = Vec::new();
     for ns in &cfg.namespaces {
         odom_pubs.push(ros.publisher::<Odometry>(
             &topic_in(ns, "odom"),
             types::odometry(),
             command_qos(),
         )?);
-        decision_subs.push(ros.subscription::<Float32MultiArray>(
-            &topic_in(ns, "slicc/decision"),
-            types::float32_multi_array(),
-            command_qos(),
-        )?);
+        if cfg.lockstep {
+            decision_subs.push(ros.subscription::<Float32MultiArray>(
+                &topic_in(ns, "slicc/decision"),
+                types::float32_multi_array(),
+                command_qos(),
+            )?);
+        } else {
+            let topic = topic_in(ns, "cmd_vel");
+            command_subs.push(if cfg.stamped {
+                CommandSubscription::Stamped(ros.subscription(
+                    &topic,
+                    types::twist_stamped(),
+                    sensor_qos(),
+                )?)
+            } else {
+                CommandSubscription::Plain(ros.subscription(
+                    &topic,
+                    types::twist(),
+                    sensor_qos(),
+                )?)
+            });
+        }
     }
     let dt = sim.config().env.dt;
     let start = Instant::now();
@@ -387,16 +430,30 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
     };
     publish_odom(&sim);
     let (mut last_publish, mut last_step) = (now(), now());
-    let mut latest: Vec<Option<usize>> = vec![None; 2];
+    // Free-running: each robot's latest command and when it arrived.
+    let mut commands: Vec<Option<(f64, Twist)>> = vec![None; cfg.namespaces.len()];
+    // Free-running starts once every robot has sent a command (its node is up).
+    let mut started = false;
     while !sim.done() {
         if stop.load(Ordering::SeqCst) {
             return Err(format!("stopped at step {}", sim.seq()));
         }
-        if now() - last_step > cfg.timeout {
+        let quiet = if cfg.lockstep || !started {
+            now() - last_step
+        } else {
+            commands
+                .iter()
+                .flatten()
+                .map(|(at, _)| now() - at)
+                .fold(f64::INFINITY, f64::min)
+        };
+        if quiet > cfg.timeout {
+            let from = if cfg.lockstep { "decision" } else { "cmd_vel" };
             return Err(format!(
-                "no decision from the robots for {} s at step {} (are both robot nodes running, on domain {}?)",
+                "no {from} from the robots for {} s at step {} (are both robot nodes running{}, on domain {}?)",
                 cfg.timeout,
                 sim.seq(),
+                if cfg.lockstep { " with --lockstep" } else { "" },
                 cfg.domain
             ));
         }
@@ -407,17 +464,30 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
                     continue; // a stopped robot, or not a decision
                 }
                 let (seq, action) = (m.data[0] as u64, m.data[1] as usize);
-                if cfg.lockstep {
-                    stepped |= sim.on_decision(k, seq, action)?;
-                } else {
-                    latest[k] = Some(action);
-                }
+                stepped |= sim.on_decision(k, seq, action)?;
             }
         }
-        if !cfg.lockstep && now() - last_step >= dt {
-            // Free-running: each robot's latest decision, or `none` (keep speed, no turn).
-            let actions: Vec<usize> = latest.iter().map(|a| a.unwrap_or(0)).collect();
-            latest.iter_mut().for_each(|a| *a = None);
+        for (k, sub) in command_subs.iter().enumerate() {
+            if let Some(twist) = sub.drain(&mut |e| eprintln!("[sim] {e}")).pop() {
+                commands[k] = Some((now(), twist));
+            }
+        }
+        if !started && !cfg.lockstep && commands.iter().all(Option::is_some) {
+            started = true;
+            last_step = now() - dt;
+        }
+        if started && now() - last_step >= dt {
+            // Free-running: each robot's latest cmd_vel as the task's nearest action; a robot
+            // whose command is older than the timeout (or that sent none) stops, as a base does.
+            let t = now();
+            let actions: Vec<usize> = commands
+                .iter()
+                .enumerate()
+                .map(|(k, c)| match c {
+                    Some((at, twist)) if t - at <= cfg.command_timeout => sim.action_of(k, twist),
+                    _ => sim.action_of(k, &Twist::default()),
+                })
+                .collect();
             sim.step(&actions)?;
             stepped = true;
         }
@@ -425,8 +495,9 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
             last_step = now();
             publish_odom(&sim);
             last_publish = now();
-        } else if cfg.lockstep && now() - last_publish > 0.05 {
-            publish_odom(&sim); // a message lost before discovery completed
+        } else if now() - last_publish > 0.05 && !started {
+            // Until the robots answer: a message lost before discovery completed.
+            publish_odom(&sim);
             last_publish = now();
         }
         std::thread::sleep(Duration::from_micros(200));

@@ -1,9 +1,11 @@
 //! The simulators as ROS robots, as logic without a network: per robot odometry out, and a
 //! command in per step. In lockstep the task steps once every robot's decision of the
 //! current step has arrived, so a ROS episode is `slicc eval`'s first episode, bit for bit.
+//! Free-running, the task steps at its rate on each robot's latest `cmd_vel`, decoded to the
+//! task's nearest action ([`nearest_action`]).
 
-use slicc::env::TransportTask;
 use slicc::env::dynamics::RobotState;
+use slicc::env::{ActionSet, TransportTask};
 use slicc::train::RunConfig;
 use slicc::train::eval::{TrajectoryStep, trajectory_csv};
 
@@ -17,6 +19,9 @@ pub struct SimLogic {
     task: Box<dyn TransportTask>,
     seq: u64,
     pending: Vec<Option<usize>>,
+    /// Each robot's commanded speed, integrated from its actions as the policy nodes do
+    /// (eq. 4 without noise, clamped to `v_max`): what a `cmd_vel` is decoded against.
+    commanded: Vec<f64>,
     rewards: Vec<f64>,
     trajectory: Vec<TrajectoryStep>,
     done: bool,
@@ -45,6 +50,7 @@ impl SimLogic {
             task,
             seq: 0,
             pending: vec![None; robots],
+            commanded: vec![0.0; robots],
             rewards: vec![0.0; robots],
             trajectory: Vec::new(),
             done: false,
@@ -110,6 +116,12 @@ impl SimLogic {
         Ok(false)
     }
 
+    /// The action robot `k`'s velocity command `twist` asks for: see [`nearest_action`].
+    pub fn action_of(&self, k: usize, twist: &Twist) -> usize {
+        let env = &self.config.env;
+        nearest_action(&env.actions, self.commanded[k], env.v_max, twist)
+    }
+
     /// Steps the task with one action per robot, recording the step as `slicc eval
     /// --trajectory` does.
     pub fn step(&mut self, actions: &[usize]) -> Result<(), String> {
@@ -117,6 +129,11 @@ impl SimLogic {
             .task
             .step(actions, &mut self.rewards)
             .map_err(|e| e.to_string())?;
+        let env = &self.config.env;
+        for (c, &a) in self.commanded.iter_mut().zip(actions) {
+            let inc = env.actions.decode(a).unwrap_or_default();
+            *c = (*c + inc.linear).clamp(-env.v_max, env.v_max);
+        }
         let info = self.task.info();
         self.trajectory.push(TrajectoryStep {
             time: info.t as f64 * self.config.env.dt,
@@ -146,5 +163,102 @@ impl SimLogic {
     /// Whether the finished episode succeeded.
     pub fn success(&self) -> Option<bool> {
         self.task.info().outcome.map(|o| o.success())
+    }
+}
+
+/// The task action a velocity command asks of a robot whose commanded speed is `commanded`.
+/// An action of the task either adds a linear increment to the commanded speed (eq. 4) or
+/// turns at a rate for one step (eq. 3), never both; so a turn rate of at least half the
+/// smallest step `dw` picks the turn nearest it, and otherwise the increment (or none) that
+/// brings the commanded speed nearest `linear.x` is taken, the smaller on a tie. A policy
+/// node's command decodes to its own action, but where `v_max` clamps the speed (then an
+/// increment and none move the robot alike); any other command, a teleop's say, is followed
+/// at the task's acceleration, one step at a time. A non-finite command is none.
+pub fn nearest_action(actions: &ActionSet, commanded: f64, v_max: f64, twist: &Twist) -> usize {
+    let (v, w) = (twist.linear.x, twist.angular.z);
+    if !(v.is_finite() && w.is_finite()) {
+        return 0;
+    }
+    let turn = actions.angular_levels > 0 && w.abs() >= actions.dw / 2.0;
+    let mut best = (0, f64::INFINITY, f64::INFINITY);
+    for a in 0..actions.count() {
+        let inc = actions.decode(a).expect("within count");
+        let (miss, size) = if turn {
+            if inc.angular == 0.0 {
+                continue;
+            }
+            ((inc.angular - w).abs(), inc.angular.abs())
+        } else {
+            if inc.angular != 0.0 {
+                continue;
+            }
+            let speed = (commanded + inc.linear).clamp(-v_max, v_max);
+            ((speed - v).abs(), inc.linear.abs())
+        };
+        if miss < best.1 - 1e-12 || (miss <= best.1 + 1e-12 && size < best.2) {
+            best = (a, miss, size);
+        }
+    }
+    best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_policy_command_decodes_to_its_action() {
+        let actions = ActionSet::default();
+        let v_max = 0.22;
+        for commanded in [0.0, 0.02, 0.1, -0.06, 0.19] {
+            for a in 0..actions.count() {
+                let inc = actions.decode(a).unwrap();
+                let speed = (commanded + inc.linear).clamp(-v_max, v_max);
+                let twist = Twist::planar(speed, inc.angular);
+                assert_eq!(
+                    nearest_action(&actions, commanded, v_max, &twist),
+                    a,
+                    "commanded {commanded}, action {a}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn other_commands_are_followed_one_step_at_a_time() {
+        let actions = ActionSet::default();
+        // A teleop's 0.2 m/s from standstill: the largest increment, v+2 (index 4).
+        assert_eq!(
+            nearest_action(&actions, 0.0, 0.22, &Twist::planar(0.2, 0.0)),
+            4
+        );
+        // Already at the speed: none.
+        assert_eq!(
+            nearest_action(&actions, 0.2, 0.22, &Twist::planar(0.2, 0.0)),
+            0
+        );
+        // At v_max, asking for more: none (the clamp makes v+1 the same move).
+        assert_eq!(
+            nearest_action(&actions, 0.22, 0.22, &Twist::planar(0.3, 0.0)),
+            0
+        );
+        // A fast left turn: w+2 (index 8); a slight one below dw/2 is no turn.
+        assert_eq!(
+            nearest_action(&actions, 0.1, 0.22, &Twist::planar(0.1, 1.5)),
+            8
+        );
+        assert_eq!(
+            nearest_action(&actions, 0.1, 0.22, &Twist::planar(0.1, 0.05)),
+            0
+        );
+        // Stop from 0.1 m/s: v-2 (index 1); NaN: none.
+        assert_eq!(
+            nearest_action(&actions, 0.1, 0.22, &Twist::planar(0.0, 0.0)),
+            1
+        );
+        assert_eq!(
+            nearest_action(&actions, 0.1, 0.22, &Twist::planar(f64::NAN, 0.0)),
+            0
+        );
     }
 }

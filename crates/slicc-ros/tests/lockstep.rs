@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use slicc::learn::LearnerKind;
 use slicc::train::run::{load_trained, trained_episodes};
-use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, run_robot, run_sim};
+use slicc_ros::node::{SimNodeConfig, run_robot, run_sim};
 use slicc_ros::robot::Role;
 
 #[test]
@@ -22,24 +22,12 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
             .unwrap();
     let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
 
-    // A domain of its own, so other tests' (or a user's) DDS traffic stays apart.
-    let domain = 100 + (std::process::id() % 100) as u16;
+    let domain = common::domain(100);
     let stop = Arc::new(AtomicBool::new(false));
     let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
         .into_iter()
         .map(|role| {
-            let cfg = RobotNodeConfig {
-                run: run.clone(),
-                settings: common::settings(role),
-                namespace: match role {
-                    Role::Prosocial => "/robot_p".into(),
-                    Role::Introspective => "/robot_i".into(),
-                },
-                partner_topic: "/slicc/introspective".into(),
-                stamped: true,
-                lockstep: true,
-                domain,
-            };
+            let cfg = common::node(&run, role, domain, true);
             let stop = stop.clone();
             std::thread::spawn(move || run_robot(&cfg, &stop))
         })
@@ -48,6 +36,8 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
         run: run.clone(),
         namespaces: ["/robot_p".into(), "/robot_i".into()],
         lockstep: true,
+        stamped: true,
+        command_timeout: 0.6,
         domain,
         timeout: 60.0,
         episode: 0,

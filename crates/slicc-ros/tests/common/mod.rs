@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 use slicc::env::{RobotProfile, Scaling};
 use slicc::learn::LearnerKind;
 use slicc::train::{Run, RunConfig};
+use slicc_ros::node::RobotNodeConfig;
 use slicc_ros::robot::{Origin, RobotSettings, Role};
 
+#[allow(dead_code)]
 /// Trains `learner` for a few episodes of a small network into a fresh directory.
 pub fn small_run(name: &str, learner: LearnerKind) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("slicc-ros-test-{name}-{}", std::process::id()));
@@ -44,5 +46,36 @@ pub fn settings(role: Role) -> RobotSettings {
         scaling: Scaling::NONE,
         watchdog: 0.5,
         max_jump: 0.5,
+    }
+}
+
+/// The trained pair of `tests/fixtures/rp-alpha` (its README says how it was made).
+#[allow(dead_code)]
+pub fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rp-alpha")
+}
+
+/// A DDS domain of the test's own (`base` plus the process id), so other tests' or a user's
+/// traffic stays apart.
+#[allow(dead_code)]
+pub fn domain(base: u16) -> u16 {
+    base + (std::process::id() % 40) as u16
+}
+
+/// The policy node of `role` for `run`: `/robot_p` or `/robot_i`, TwistStamped, in the task
+/// frame, unscaled.
+#[allow(dead_code)]
+pub fn node(run: &Path, role: Role, domain: u16, lockstep: bool) -> RobotNodeConfig {
+    RobotNodeConfig {
+        run: run.to_path_buf(),
+        settings: settings(role),
+        namespace: match role {
+            Role::Prosocial => "/robot_p".into(),
+            Role::Introspective => "/robot_i".into(),
+        },
+        partner_topic: "/slicc/introspective".into(),
+        stamped: true,
+        lockstep,
+        domain,
     }
 }
