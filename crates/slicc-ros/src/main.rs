@@ -106,6 +106,11 @@ enum Command {
         /// Decide once per simulator step (with `sim --lockstep`) instead of at 10 Hz.
         #[arg(long)]
         lockstep: bool,
+        /// Take time from /clock (rosgraph_msgs/Clock, which `slicc-ros sim` and Gazebo
+        /// publish) for the watchdog, the task's rate and the command stamps, as ROS's
+        /// `use_sim_time` does; the node waits for the first /clock message.
+        #[arg(long)]
+        use_sim_time: bool,
     },
     /// The run's simulator (kinematic or physics, as its config says) as two ROS robots,
     /// /robot_p and /robot_i: per robot NAMESPACE/odom out and NAMESPACE/cmd_vel in, stepped
@@ -170,6 +175,7 @@ fn run(cli: Cli) -> Result<(), String> {
             watchdog,
             max_jump,
             lockstep,
+            use_sim_time,
         } => {
             let given = RobotParams {
                 run,
@@ -183,6 +189,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 watchdog,
                 max_jump,
                 lockstep: lockstep.then_some(true),
+                use_sim_time: use_sim_time.then_some(true),
             };
             let p = match &params {
                 None => given,
@@ -246,10 +253,11 @@ fn run(cli: Cli) -> Result<(), String> {
                     ));
                 }
             }
-            let (twist, odom_is_task_frame, lockstep) = (
+            let (twist, odom_is_task_frame, lockstep, use_sim_time) = (
                 p.twist.unwrap_or(false),
                 p.odom_is_task_frame.unwrap_or(false),
                 p.lockstep.unwrap_or(false),
+                p.use_sim_time.unwrap_or(false),
             );
             let namespace = p.namespace;
             let partner_topic = p
@@ -293,6 +301,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 partner_topic,
                 stamped: !twist,
                 lockstep,
+                use_sim_time,
                 domain,
             };
             eprintln!(

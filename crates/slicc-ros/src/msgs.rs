@@ -209,6 +209,13 @@ impl Float32MultiArray {
     }
 }
 
+/// `rosgraph_msgs/Clock`: the simulated time on `/clock`, for nodes with `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The time now.
+    pub clock: Time,
+}
+
 /// The ROS type names, as DDS sees them (`geometry_msgs::msg::dds_::Twist_`, ...).
 pub mod types {
     use super::MessageTypeName;
@@ -228,6 +235,10 @@ pub mod types {
     /// `std_msgs/msg/Float32MultiArray`.
     pub fn float32_multi_array() -> MessageTypeName {
         MessageTypeName::new("std_msgs", "Float32MultiArray")
+    }
+    /// `rosgraph_msgs/msg/Clock`.
+    pub fn clock() -> MessageTypeName {
+        MessageTypeName::new("rosgraph_msgs", "Clock")
     }
 }
 

@@ -11,7 +11,7 @@ use ros2_client::{
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::msgs::{Float32MultiArray, Header, Odometry, Time, Twist, TwistStamped, types};
+use crate::msgs::{Clock, Float32MultiArray, Header, Odometry, Time, Twist, TwistStamped, types};
 use crate::robot::{Output, RobotLogic, RobotSettings, Role, decision_message};
 use crate::sim::SimLogic;
 
@@ -136,12 +136,12 @@ enum CommandPublisher {
 }
 
 impl CommandPublisher {
-    fn publish(&self, twist: Twist, frame: &str) {
+    fn publish(&self, twist: Twist, frame: &str, stamp: Time) {
         let result = match self {
             Self::Stamped(p) => p
                 .publish(TwistStamped {
                     header: Header {
-                        stamp: Time::now(),
+                        stamp,
                         frame_id: frame.to_owned(),
                     },
                     twist,
@@ -171,6 +171,9 @@ pub struct RobotNodeConfig {
     /// Decide once per odometry step (with the simulator bridge's lockstep) instead of at the
     /// task's rate.
     pub lockstep: bool,
+    /// Time from `/clock` (the simulator's) instead of the wall clock, as ROS's
+    /// `use_sim_time`.
+    pub use_sim_time: bool,
     /// The DDS domain.
     pub domain: u16,
 }
@@ -219,11 +222,28 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
             )?),
         ),
     };
+    let clock_sub: Option<Subscription<Clock>> = if cfg.use_sim_time {
+        Some(ros.subscription("/clock", types::clock(), sensor_qos())?)
+    } else {
+        None
+    };
     let start = Instant::now();
-    let now = || start.elapsed().as_secs_f64();
+    // The wall clock paces the loop and measures latency; ROS time (the wall clock's, or
+    // /clock's with use_sim_time) is what the watchdog, the task's rate and the stamps use.
+    let wall = || start.elapsed().as_secs_f64();
+    let mut sim_time: Option<f64> = None;
+    let stamp_of = |t: f64| {
+        if cfg.use_sim_time {
+            Time::from_nanos((t * 1e9).round() as i64)
+        } else {
+            Time::now()
+        }
+    };
     let dt = logic.task().dt;
     let frame = "base_footprint";
     let mut last_decision = f64::NEG_INFINITY;
+    let mut last_decision_wall = f64::NEG_INFINITY;
+    let (mut odom_wall, mut partner_wall): (Option<f64>, Option<f64>) = (None, None);
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
     let mut last_log = String::new();
@@ -237,8 +257,8 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     };
     // Decision latency: from the arrival of the odometry a command answers to its publication.
     let mut latencies: Vec<f64> = Vec::new();
-    let publish = |out: &Output| {
-        cmd.publish(out.command, frame);
+    let publish = |out: &Output, t: f64| {
+        cmd.publish(out.command, frame, stamp_of(t));
         let _ = decision_pub.publish(decision_message(out));
         if let (Some(p), Some(m)) = (&partner_pub, &out.partner) {
             let _ = p.publish(m.clone());
@@ -246,15 +266,42 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     };
     while !stop.load(Ordering::SeqCst) {
         let mut faults = Vec::new();
+        if let Some(sub) = &clock_sub
+            && let Some(c) = drain(sub, &mut |e| faults.push(e)).pop()
+        {
+            sim_time = Some(c.clock.to_nanos() as f64 * 1e-9);
+        }
+        let now = if cfg.use_sim_time {
+            sim_time
+        } else {
+            Some(wall())
+        };
+        let Some(t) = now else {
+            for f in faults {
+                log(f);
+            }
+            log("waiting for /clock (use_sim_time)".into());
+            std::thread::sleep(Duration::from_millis(1));
+            continue;
+        };
+        if t < last_decision {
+            // The clock went back (a simulator restarted): start the rate over.
+            log(format!(
+                "time went back from {last_decision:.3} s to {t:.3} s"
+            ));
+            last_decision = f64::NEG_INFINITY;
+        }
         for odom in drain(&odom_sub, &mut |e| faults.push(e)) {
-            if let Err(e) = logic.on_odom(now(), &odom) {
-                faults.push(e);
+            match logic.on_odom(t, &odom) {
+                Ok(()) => odom_wall = Some(wall()),
+                Err(e) => faults.push(e),
             }
         }
         if let Some(sub) = &partner_sub {
             for m in drain(sub, &mut |e| faults.push(e)) {
-                if let Err(e) = logic.on_partner(now(), &m) {
-                    faults.push(e);
+                match logic.on_partner(t, &m) {
+                    Ok(()) => partner_wall = Some(wall()),
+                    Err(e) => faults.push(e),
                 }
             }
         }
@@ -269,43 +316,40 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                     .as_ref()
                     .is_some_and(|o| o.seq == seq && o.action.is_some());
                 if !answered && logic.has_inputs_of(seq) {
-                    let out = logic.decide(now());
+                    let out = logic.decide(t);
                     if let Some(why) = &out.stopped {
                         log(why.clone());
                     }
-                    publish(&out);
-                    last_sent = now();
-                    if let Some(at) = logic.latest_arrival() {
+                    publish(&out, t);
+                    last_sent = wall();
+                    if let Some(at) = odom_wall {
                         latencies.push(last_sent - at);
                     }
                     last = Some(out);
-                } else if answered && now() - last_sent > 0.1 {
-                    publish(last.as_ref().expect("answered"));
-                    last_sent = now();
+                } else if answered && wall() - last_sent > 0.1 {
+                    publish(last.as_ref().expect("answered"), t);
+                    last_sent = wall();
                 }
             }
         } else {
             // At the task's rate, as soon as new odometry is here (P: and I's message of the
             // same moment, or 20 ms after the odometry without it); without new odometry, one
             // step after the last decision, so the watchdog still speaks.
-            let t = now();
-            let fresh = logic.latest_arrival().is_some_and(|at| at > last_decision);
+            let fresh = odom_wall.is_some_and(|at| at > last_decision_wall);
             let heard = !logic.listens()
-                || logic
-                    .partner_arrival()
-                    .zip(logic.latest_arrival())
-                    .is_some_and(|(p, o)| p >= o)
-                || logic.latest_arrival().is_some_and(|o| t - o > 0.02);
+                || partner_wall.zip(odom_wall).is_some_and(|(p, o)| p >= o)
+                || odom_wall.is_some_and(|o| wall() - o > 0.02);
             let due = t - last_decision >= 0.95 * dt;
             if (due && fresh && heard) || t - last_decision >= 1.5 * dt {
                 last_decision = t;
+                last_decision_wall = wall();
                 let out = logic.decide(t);
                 if let Some(why) = &out.stopped {
                     log(why.clone());
                 }
-                publish(&out);
-                if let (Some(at), true) = (logic.latest_arrival(), out.action.is_some()) {
-                    latencies.push(now() - at);
+                publish(&out, t);
+                if let (Some(at), true) = (odom_wall, out.action.is_some()) {
+                    latencies.push(wall() - at);
                 }
             }
         }
@@ -324,8 +368,13 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     }
     // Shutdown: zero velocity, a few times in case the first is lost.
     let halt = logic.stop("shutdown".into());
+    let t = if cfg.use_sim_time {
+        sim_time.unwrap_or(0.0)
+    } else {
+        wall()
+    };
     for _ in 0..3 {
-        publish(&halt);
+        publish(&halt, t);
         std::thread::sleep(Duration::from_millis(20));
     }
     Ok(())
@@ -388,6 +437,8 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
     let mut sim = SimLogic::new(config, cfg.episode)?;
     let ctx = context(cfg.domain)?;
     let mut ros = Ros::new(&ctx, "/", "slicc_sim")?;
+    // The simulated time, for nodes with use_sim_time.
+    let clock_pub: Publisher<Clock> = ros.publisher("/clock", types::clock(), command_qos())?;
     let mut odom_pubs = Vec::new();
     let mut decision_subs = Vec::new();
     let mut command_subs = Vec::new();
@@ -424,6 +475,7 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
     let start = Instant::now();
     let now = || start.elapsed().as_secs_f64();
     let publish_odom = |sim: &SimLogic| {
+        let _ = clock_pub.publish(Clock { clock: sim.time() });
         for (k, p) in odom_pubs.iter().enumerate() {
             let _ = p.publish(sim.odometry(k));
         }

@@ -44,6 +44,8 @@ pub struct RobotParams {
     pub max_jump: Option<f64>,
     /// Decide once per simulator step.
     pub lockstep: Option<bool>,
+    /// Time from `/clock` (the simulator's) instead of the wall clock.
+    pub use_sim_time: Option<bool>,
 }
 
 impl RobotParams {
@@ -61,6 +63,7 @@ impl RobotParams {
             watchdog: self.watchdog.or(under.watchdog),
             max_jump: self.max_jump.or(under.max_jump),
             lockstep: self.lockstep.or(under.lockstep),
+            use_sim_time: self.use_sim_time.or(under.use_sim_time),
         }
     }
 }
@@ -88,7 +91,7 @@ pub fn parse(
 ) -> Result<RobotParams, String> {
     let sections: BTreeMap<String, Section> = serde_norway::from_str(text).map_err(|e| {
         format!(
-            "{shown}: {e} (a ROS 2 params file: `<node or /**>: ros__parameters: {{name: value}}`, parameters: run, role, namespace, partner_topic, robot, scaling, twist, odom_is_task_frame, watchdog, max_jump, lockstep)"
+            "{shown}: {e} (a ROS 2 params file: `<node or /**>: ros__parameters: {{name: value}}`, parameters: run, role, namespace, partner_topic, robot, scaling, twist, odom_is_task_frame, watchdog, max_jump, lockstep, use_sim_time)"
         )
     })?;
     let mut names = vec![node.to_owned(), format!("/{node}")];

@@ -72,14 +72,18 @@ impl SimLogic {
         &self.config
     }
 
+    /// The simulated time: the step number times `dt` (what `/clock` says).
+    pub fn time(&self) -> Time {
+        Time::from_nanos((self.seq as f64 * self.config.env.dt * 1e9).round() as i64)
+    }
+
     /// Robot `k`'s odometry now: its pose in the task frame (frame `odom`), its speed in the
-    /// body frame, stamped with the step's simulated time `seq · dt`.
+    /// body frame, stamped with the simulated time.
     pub fn odometry(&self, k: usize) -> Odometry {
         let s: RobotState = self.task.robots()[k];
-        let nanos = (self.seq as f64 * self.config.env.dt * 1e9).round() as i64;
         Odometry {
             header: Header {
-                stamp: Time::from_nanos(nanos),
+                stamp: self.time(),
                 frame_id: "odom".into(),
             },
             child_frame_id: "base_footprint".into(),

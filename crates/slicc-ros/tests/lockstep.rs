@@ -13,7 +13,18 @@ use slicc_ros::robot::Role;
 
 #[test]
 fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
-    let run = common::small_run("lockstep", LearnerKind::Slicc);
+    lockstep_episode("lockstep", false);
+}
+
+/// The same, the nodes on the bridge's `/clock` (use_sim_time): their watchdog and stamps on
+/// simulated time change nothing they decide.
+#[test]
+fn a_lockstep_episode_on_simulated_time_is_the_same() {
+    lockstep_episode("lockstep-sim-time", true);
+}
+
+fn lockstep_episode(name: &str, use_sim_time: bool) {
+    let run = common::small_run(name, LearnerKind::Slicc);
     // `slicc eval --run DIR --trajectory`: the first greedy episode.
     let (config, mut learner) = load_trained(&run).unwrap();
     let trained = trained_episodes(&run, &config).unwrap();
@@ -22,12 +33,13 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
             .unwrap();
     let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
 
-    let domain = common::domain(100);
+    let domain = common::domain(if use_sim_time { 60 } else { 100 });
     let stop = Arc::new(AtomicBool::new(false));
     let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
         .into_iter()
         .map(|role| {
-            let cfg = common::node(&run, role, domain, true);
+            let mut cfg = common::node(&run, role, domain, true);
+            cfg.use_sim_time = use_sim_time;
             let stop = stop.clone();
             std::thread::spawn(move || run_robot(&cfg, &stop))
         })
@@ -49,7 +61,7 @@ fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
     }
     let result = result.expect("the episode ran");
     eprintln!(
-        "lockstep episode over DDS: {} steps, success {}",
+        "lockstep episode over DDS (use_sim_time {use_sim_time}): {} steps, success {}",
         result.steps, result.success
     );
     assert_eq!(result.steps as usize, steps.len());

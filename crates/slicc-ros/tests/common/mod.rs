@@ -76,6 +76,7 @@ pub fn node(run: &Path, role: Role, domain: u16, lockstep: bool) -> RobotNodeCon
         partner_topic: "/slicc/introspective".into(),
         stamped: true,
         lockstep,
+        use_sim_time: false,
         domain,
     }
 }
