@@ -242,8 +242,12 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let dt = logic.task().dt;
     let frame = "base_footprint";
     let mut last_decision = f64::NEG_INFINITY;
-    let mut last_decision_wall = f64::NEG_INFINITY;
+    let mut last_publish = f64::NEG_INFINITY;
     let (mut odom_wall, mut partner_wall): (Option<f64>, Option<f64>) = (None, None);
+    // The stamp of the latest odometry, of the one last decided on, and how many messages in
+    // a row came with the same stamp (a driver that does not stamp is told so).
+    let (mut odom_stamp, mut decided_stamp): (Option<i64>, Option<i64>) = (None, None);
+    let mut same_stamp = 0usize;
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
     let mut last_log = String::new();
@@ -290,10 +294,25 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                 "time went back from {last_decision:.3} s to {t:.3} s"
             ));
             last_decision = f64::NEG_INFINITY;
+            last_publish = f64::NEG_INFINITY;
         }
         for odom in drain(&odom_sub, &mut |e| faults.push(e)) {
             match logic.on_odom(t, &odom) {
-                Ok(()) => odom_wall = Some(wall()),
+                Ok(()) => {
+                    odom_wall = Some(wall());
+                    let stamp = odom.header.stamp.to_nanos();
+                    same_stamp = if odom_stamp == Some(stamp) {
+                        same_stamp + 1
+                    } else {
+                        0
+                    };
+                    odom_stamp = Some(stamp);
+                    if same_stamp == 50 && !cfg.lockstep {
+                        faults.push(format!(
+                            "50 odometry messages in a row with the same stamp {stamp} ns: the node decides once per new stamp, so a driver must stamp its odometry"
+                        ));
+                    }
+                }
                 Err(e) => faults.push(e),
             }
         }
@@ -332,25 +351,34 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                 }
             }
         } else {
-            // At the task's rate, as soon as new odometry is here (P: and I's message of the
-            // same moment, or 20 ms after the odometry without it); without new odometry, one
-            // step after the last decision, so the watchdog still speaks.
-            let fresh = odom_wall.is_some_and(|at| at > last_decision_wall);
+            // A decision per new odometry stamp, at most at the task's rate, as soon as it is
+            // here (P: with I's message of the same moment, or 20 ms after the odometry
+            // without it): one action per step, as the policy learned. Without new odometry
+            // for 1.5 steps the last command holds (and the watchdog speaks).
+            let fresh = odom_stamp.is_some() && odom_stamp != decided_stamp;
             let heard = !logic.listens()
                 || partner_wall.zip(odom_wall).is_some_and(|(p, o)| p >= o)
                 || odom_wall.is_some_and(|o| wall() - o > 0.02);
             let due = t - last_decision >= 0.95 * dt;
-            if (due && fresh && heard) || t - last_decision >= 1.5 * dt {
+            let out = if due && fresh && heard {
                 last_decision = t;
-                last_decision_wall = wall();
+                decided_stamp = odom_stamp;
                 let out = logic.decide(t);
+                if let (Some(at), true) = (odom_wall, out.action.is_some()) {
+                    latencies.push(wall() - at);
+                }
+                Some(out)
+            } else if t - last_publish >= 1.5 * dt {
+                Some(logic.hold(t))
+            } else {
+                None
+            };
+            if let Some(out) = out {
                 if let Some(why) = &out.stopped {
                     log(why.clone());
                 }
                 publish(&out, t);
-                if let (Some(at), true) = (odom_wall, out.action.is_some()) {
-                    latencies.push(wall() - at);
-                }
+                last_publish = t;
             }
         }
         std::thread::sleep(Duration::from_micros(500));

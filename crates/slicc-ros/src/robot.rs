@@ -116,6 +116,8 @@ pub struct RobotLogic {
     own: Option<Stamped<RobotState>>,
     partner: Option<Stamped<IntrospectiveMessage>>,
     commanded: f64,
+    /// The last output, for [`RobotLogic::hold`].
+    last: Option<Output>,
     /// A fault that holds the robot until the node is restarted (an odometry jump).
     latched: Option<String>,
 }
@@ -149,6 +151,7 @@ impl RobotLogic {
             own: None,
             partner: None,
             commanded: 0.0,
+            last: None,
             latched: None,
         })
     }
@@ -275,31 +278,77 @@ impl RobotLogic {
     /// Zero velocity, with the reason.
     pub fn stop(&mut self, why: String) -> Output {
         self.commanded = 0.0;
-        Output {
+        let out = Output {
             command: Twist::default(),
             seq: self.own.map_or(0, |o| o.seq),
             action: None,
             partner: None,
             stopped: Some(why),
+        };
+        self.last = Some(out.clone());
+        out
+    }
+
+    /// Why the robot must not move at time `now`, if it must not: a latched fault, missing or
+    /// stale inputs (the watchdog), or for P a coming drop.
+    fn fault(&self, now: f64) -> Option<String> {
+        if let Some(why) = &self.latched {
+            return Some(why.clone());
+        }
+        let limit = self.settings.watchdog;
+        let Some(own) = self.own else {
+            return Some("no odometry yet".into());
+        };
+        if now - own.at > limit {
+            return Some(format!(
+                "odometry is {:.2} s old (watchdog {limit} s)",
+                now - own.at
+            ));
+        }
+        if !self.listens() {
+            return None;
+        }
+        let Some(heard) = self.partner else {
+            return Some("no message from the introspective robot yet".into());
+        };
+        if now - heard.at > limit {
+            return Some(format!(
+                "the introspective robot's message is {:.2} s old (watchdog {limit} s)",
+                now - heard.at
+            ));
+        }
+        let s = own.value;
+        let [xi, yi, ..] = heard.value.state;
+        let error = ((s.x - xi as f64).hypot(s.y - yi as f64) - self.task.sigma).abs();
+        if error > self.task.episode.break_distance {
+            return Some(format!(
+                "the object would be dropped: distance error {error:.3} m > {} m",
+                self.task.episode.break_distance
+            ));
+        }
+        None
+    }
+
+    /// The last command again at time `now`, without a new decision (no new odometry came
+    /// for a while: the command holds, and I's message goes on as a heartbeat); zero velocity
+    /// instead when the watchdog or a safety check says so.
+    pub fn hold(&mut self, now: f64) -> Output {
+        if let Some(why) = self.fault(now) {
+            return self.stop(why);
+        }
+        match &self.last {
+            Some(out) => out.clone(),
+            None => self.stop("no decision yet".into()),
         }
     }
 
     /// One decision at time `now` on the latest inputs, or zero velocity with the reason when
     /// the watchdog or a safety check says so.
     pub fn decide(&mut self, now: f64) -> Output {
-        if let Some(why) = &self.latched {
-            return self.stop(why.clone());
+        if let Some(why) = self.fault(now) {
+            return self.stop(why);
         }
-        let limit = self.settings.watchdog;
-        let Some(own) = self.own else {
-            return self.stop("no odometry yet".into());
-        };
-        if now - own.at > limit {
-            return self.stop(format!(
-                "odometry is {:.2} s old (watchdog {limit} s)",
-                now - own.at
-            ));
-        }
+        let own = self.own.expect("checked by fault");
         let s = own.value;
         let obs = [s.x as f32, s.y as f32, s.theta as f32, s.v as f32];
         let (action, partner) = match &mut self.agent {
@@ -312,23 +361,7 @@ impl RobotLogic {
                 Err(e) => return self.stop(format!("the policy failed: {e}")),
             },
             Agent::Prosocial(p) => {
-                let Some(heard) = self.partner else {
-                    return self.stop("no message from the introspective robot yet".into());
-                };
-                if now - heard.at > limit {
-                    return self.stop(format!(
-                        "the introspective robot's message is {:.2} s old (watchdog {limit} s)",
-                        now - heard.at
-                    ));
-                }
-                let [xi, yi, ..] = heard.value.state;
-                let error = ((s.x - xi as f64).hypot(s.y - yi as f64) - self.task.sigma).abs();
-                if error > self.task.episode.break_distance {
-                    return self.stop(format!(
-                        "the object would be dropped: distance error {error:.3} m > {} m",
-                        self.task.episode.break_distance
-                    ));
-                }
+                let heard = self.partner.expect("checked by fault");
                 match p.act(&obs, &heard.value) {
                     Ok(a) => (a, None),
                     Err(e) => return self.stop(format!("the policy failed: {e}")),
@@ -336,13 +369,15 @@ impl RobotLogic {
             }
         };
         let command = self.command_of(action);
-        Output {
+        let out = Output {
             command,
             seq: own.seq,
             action: Some(action),
             partner,
             stopped: None,
-        }
+        };
+        self.last = Some(out.clone());
+        out
     }
 
     /// The command of `action`, as the simulators integrate it (`slicc-physics/src/env.rs`):

@@ -66,3 +66,103 @@ fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
         eval.success_ratio
     );
 }
+
+/// Any `cmd_vel` drives the bridge, a teleop's say: a constant 0.1 m/s (as `Twist`) is reached
+/// one increment a step, and once the commands stop the robots slow down to a stop.
+#[test]
+fn a_teleop_cmd_vel_drives_the_bridge_robots() {
+    use slicc_ros::msgs::{Odometry, Twist, types};
+    use slicc_ros::node::{Ros, command_qos, context, drain, sensor_qos, topic_in};
+    use std::time::{Duration, Instant};
+
+    let domain = common::domain(20);
+    let stop = Arc::new(AtomicBool::new(false));
+    let sim = SimNodeConfig {
+        run: common::fixture(),
+        namespaces: ["/robot_p".into(), "/robot_i".into()],
+        lockstep: false,
+        stamped: false,
+        command_timeout: 0.6,
+        domain,
+        timeout: 20.0,
+        episode: 0,
+    };
+    let bridge = {
+        let stop = stop.clone();
+        std::thread::spawn(move || run_sim(&sim, &stop))
+    };
+    let ctx = context(domain).unwrap();
+    let mut ros = Ros::new(&ctx, "/", "test_teleop").unwrap();
+    let namespaces = ["/robot_p", "/robot_i"];
+    let cmds: Vec<ros2_client::Publisher<Twist>> = namespaces
+        .iter()
+        .map(|ns| {
+            ros.publisher(&topic_in(ns, "cmd_vel"), types::twist(), command_qos())
+                .unwrap()
+        })
+        .collect();
+    let odoms: Vec<ros2_client::Subscription<Odometry>> = namespaces
+        .iter()
+        .map(|ns| {
+            ros.subscription(&topic_in(ns, "odom"), types::odometry(), sensor_qos())
+                .unwrap()
+        })
+        .collect();
+    let mut latest: Vec<Option<Odometry>> = vec![None, None];
+    // Drive for `seconds` (commanding `speed`, or nothing), then the latest odometry.
+    let mut drive = |speed: Option<f64>, seconds: f64| {
+        let start = Instant::now();
+        while start.elapsed().as_secs_f64() < seconds {
+            if let Some(v) = speed {
+                for p in &cmds {
+                    p.publish(Twist::planar(v, 0.0)).unwrap();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            for (k, sub) in odoms.iter().enumerate() {
+                if let Some(o) = drain(sub, &mut |e| panic!("{e}")).pop() {
+                    latest[k] = Some(o);
+                }
+            }
+        }
+        latest.clone()
+    };
+    // Discovery first: odometry at the start, nothing moving yet.
+    let start = drive(None, 2.0);
+    let x0: Vec<f64> = start
+        .iter()
+        .map(|o| {
+            o.as_ref()
+                .expect("the bridge's odometry")
+                .pose
+                .pose
+                .position
+                .x
+        })
+        .collect();
+    // 0.1 m/s is 2.5 steps of 2 dv: reached within a second, held after.
+    let driven = drive(Some(0.1), 2.5);
+    for (k, o) in driven.iter().enumerate() {
+        let o = o.as_ref().unwrap();
+        let (v, x) = (o.twist.twist.linear.x, o.pose.pose.position.x);
+        eprintln!("robot {k}: v {v:.3} m/s, moved {:.3} m", x - x0[k]);
+        assert!(
+            (v - 0.1).abs() < 0.05,
+            "robot {k} at {v} m/s, commanded 0.1"
+        );
+        assert!(x - x0[k] > 0.1, "robot {k} moved {} m", x - x0[k]);
+    }
+    // The commands stop: past the 0.6 s timeout the robots slow down to a stop.
+    let halted = drive(None, 2.5);
+    for (k, o) in halted.iter().enumerate() {
+        let v = o.as_ref().unwrap().twist.twist.linear.x;
+        eprintln!("robot {k}: {v:.3} m/s after the commands stopped");
+        assert!(v.abs() < 0.03, "robot {k} still at {v} m/s");
+    }
+    stop.store(true, Ordering::SeqCst);
+    let ended = bridge.join().expect("no panic");
+    assert!(
+        ended.is_err_and(|e| e.contains("stopped")),
+        "the bridge stopped on request"
+    );
+}

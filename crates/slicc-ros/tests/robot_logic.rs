@@ -117,3 +117,23 @@ fn commands_integrate_the_action_and_never_exceed_the_robot_limits() {
     }
     common::remove(&run);
 }
+
+#[test]
+fn holding_repeats_the_last_command_until_the_watchdog_speaks() {
+    let run = common::small_run("hold", LearnerKind::Slicc);
+    let mut i = RobotLogic::new(&run, common::settings(Role::Introspective)).unwrap();
+    assert!(
+        i.hold(0.0).stopped.is_some(),
+        "nothing decided yet: stopped"
+    );
+    i.on_odom(0.0, &odom(0.0, -0.25, 0.0, 0.0, 0)).unwrap();
+    let decided = i.decide(0.0);
+    assert!(decided.action.is_some());
+    // No new odometry: the same command, step and message to P, no new increment.
+    assert_eq!(i.hold(0.15), decided);
+    assert_eq!(i.hold(0.3), decided);
+    let late = i.hold(0.51);
+    assert_eq!(late.command, Default::default(), "zero velocity");
+    assert!(late.stopped.unwrap().contains("odometry is 0.51 s old"));
+    common::remove(&run);
+}
