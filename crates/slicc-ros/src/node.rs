@@ -241,7 +241,6 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     };
     let dt = logic.task().dt;
     let frame = "base_footprint";
-    let mut last_decision = f64::NEG_INFINITY;
     let mut last_publish = f64::NEG_INFINITY;
     let (mut odom_wall, mut partner_wall): (Option<f64>, Option<f64>) = (None, None);
     // The stamp of the latest odometry, of the one last decided on, and how many messages in
@@ -288,12 +287,11 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
             std::thread::sleep(Duration::from_millis(1));
             continue;
         };
-        if t < last_decision {
+        if t < last_publish {
             // The clock went back (a simulator restarted): start the rate over.
             log(format!(
-                "time went back from {last_decision:.3} s to {t:.3} s"
+                "time went back from {last_publish:.3} s to {t:.3} s"
             ));
-            last_decision = f64::NEG_INFINITY;
             last_publish = f64::NEG_INFINITY;
         }
         for odom in drain(&odom_sub, &mut |e| faults.push(e)) {
@@ -351,17 +349,21 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                 }
             }
         } else {
-            // A decision per new odometry stamp, at most at the task's rate, as soon as it is
-            // here (P: with I's message of the same moment, or 20 ms after the odometry
-            // without it): one action per step, as the policy learned. Without new odometry
-            // for 1.5 steps the last command holds (and the watchdog speaks).
-            let fresh = odom_stamp.is_some() && odom_stamp != decided_stamp;
+            // A decision once the odometry's stamp is a step (0.95 dt) past the one last
+            // decided on, as soon as it is here (P: with I's message of the same moment, or
+            // 20 ms after the odometry without it): one action per step of the odometry's
+            // own time, as the policy learned, in phase with it. A stamp that goes back (a
+            // restarted driver) is decided on at once. Without new odometry for 1.5 steps the
+            // last command holds (and the watchdog speaks).
+            let due = match (odom_stamp, decided_stamp) {
+                (Some(_), None) => true,
+                (Some(s), Some(d)) => s < d || (s - d) as f64 * 1e-9 >= 0.95 * dt,
+                (None, _) => false,
+            };
             let heard = !logic.listens()
                 || partner_wall.zip(odom_wall).is_some_and(|(p, o)| p >= o)
                 || odom_wall.is_some_and(|o| wall() - o > 0.02);
-            let due = t - last_decision >= 0.95 * dt;
-            let out = if due && fresh && heard {
-                last_decision = t;
+            let out = if due && heard {
                 decided_stamp = odom_stamp;
                 let out = logic.decide(t);
                 if let (Some(at), true) = (odom_wall, out.action.is_some()) {
