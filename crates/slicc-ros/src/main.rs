@@ -10,6 +10,7 @@ use slicc::env::{RobotProfile, Scaling};
 use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, domain_from_env, run_robot, run_sim};
 use slicc_ros::params::RobotParams;
 use slicc_ros::robot::{Origin, RobotSettings, Role};
+use slicc_ros::ros_args::RosArgs;
 
 /// ROS 2 nodes for a trained SLiCC run: one policy node per robot, and the simulators as ROS
 /// robots. Honours ROS_DOMAIN_ID. Needs no ROS installation.
@@ -62,6 +63,10 @@ enum Command {
     /// prosocial robot listens to it. Zero velocity when odometry or the partner's message is
     /// older than --watchdog, when the object would be dropped, on bad input and on shutdown.
     /// Every option can also come from a ROS 2 params file (--params); the command line wins.
+    /// ROS's own arguments work too, after --ros-args: -r FROM:=TO remaps a topic (odom,
+    /// cmd_vel, slicc/decision, /slicc/introspective, /clock) or sets __ns and __node,
+    /// -p NAME:=VALUE sets a parameter (below the options, over the file), --params-file FILE
+    /// is --params.
     Robot {
         /// A ROS 2 params file (YAML): the section of this node (`slicc_prosocial`,
         /// `/robot_p/slicc_prosocial`) over `/**`, with the options' names as parameters.
@@ -158,7 +163,7 @@ fn stop_flag() -> Arc<AtomicBool> {
     stop
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
     let domain = domain_from_env()?;
     let stop = stop_flag();
     match cli.command {
@@ -177,7 +182,7 @@ fn run(cli: Cli) -> Result<(), String> {
             lockstep,
             use_sim_time,
         } => {
-            let given = RobotParams {
+            let mut given = RobotParams {
                 run,
                 role: role.map(|r| r.name().to_owned()),
                 namespace,
@@ -190,6 +195,19 @@ fn run(cli: Cli) -> Result<(), String> {
                 max_jump,
                 lockstep: lockstep.then_some(true),
                 use_sim_time: use_sim_time.then_some(true),
+            };
+            // The command line, then `--ros-args`: `-r __ns:=` and `-p`, then a params file.
+            given.namespace = given.namespace.or(ros.namespace.clone());
+            let given = given.over(ros.params.clone());
+            let params = match (params, ros.params_file.clone()) {
+                (Some(a), Some(b)) => {
+                    return Err(format!(
+                        "two params files, --params {} and --ros-args --params-file {}: give one",
+                        a.display(),
+                        b.display()
+                    ));
+                }
+                (a, b) => a.or(b),
             };
             let p = match &params {
                 None => given,
@@ -210,7 +228,9 @@ fn run(cli: Cli) -> Result<(), String> {
                             .collect();
                         (found.len() == 1).then(|| found[0].to_owned())
                     });
-                    let node = format!("slicc_{}", role_name.as_deref().unwrap_or("robot"));
+                    let node = ros.node.clone().unwrap_or_else(|| {
+                        format!("slicc_{}", role_name.as_deref().unwrap_or("robot"))
+                    });
                     let from_file =
                         slicc_ros::params::load(file, &node, given.namespace.as_deref())?;
                     given.over(from_file)
@@ -303,17 +323,22 @@ fn run(cli: Cli) -> Result<(), String> {
                 lockstep,
                 use_sim_time,
                 domain,
+                node_name: ros.node.clone(),
+                remaps: ros.remaps.clone(),
             };
             eprintln!(
-                "{} robot: {}/odom -> {}/cmd_vel ({}), domain {domain}, k_v {:.3}, k_w {:.3}",
+                "{} robot: {} -> {} ({}), domain {domain}, k_v {:.3}, k_w {:.3}",
                 role.name(),
-                cfg.namespace,
-                cfg.namespace,
+                cfg.topic("odom"),
+                cfg.topic("cmd_vel"),
                 if cfg.stamped { "TwistStamped" } else { "Twist" },
                 scaling.linear,
                 scaling.angular
             );
             run_robot(&cfg, &stop)
+        }
+        Command::Sim { .. } if ros != RosArgs::default() => {
+            Err("--ros-args: only `slicc-ros robot` takes them".into())
         }
         Command::Sim {
             run,
@@ -356,7 +381,16 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let (own, ros) = slicc_ros::ros_args::split(std::env::args());
+    let cli = Cli::parse_from(own);
+    let ros = match slicc_ros::ros_args::parse(&ros) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli, ros) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -176,6 +176,18 @@ pub struct RobotNodeConfig {
     pub use_sim_time: bool,
     /// The DDS domain.
     pub domain: u16,
+    /// The node's name (`--ros-args -r __node:=`), instead of `slicc_<role>`.
+    pub node_name: Option<String>,
+    /// Topic remappings (`--ros-args -r from:=to`).
+    pub remaps: Vec<(String, String)>,
+}
+
+impl RobotNodeConfig {
+    /// The full name of the node's topic `name` (`odom`, `cmd_vel`, `slicc/decision`, the
+    /// partner topic, `/clock`), after the remappings.
+    pub fn topic(&self, name: &str) -> String {
+        crate::ros_args::resolve(&self.remaps, &self.namespace, name)
+    }
 }
 
 /// Runs a policy node until `stop` is raised (Ctrl-C, SIGTERM), then publishes zero velocity.
@@ -183,13 +195,14 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let mut logic = RobotLogic::new(&cfg.run, cfg.settings.clone())?;
     let role = cfg.settings.role;
     let ctx = context(cfg.domain)?;
-    let mut ros = Ros::new(&ctx, &cfg.namespace, &format!("slicc_{}", role.name()))?;
-    let odom_sub: Subscription<Odometry> = ros.subscription(
-        &topic_in(&cfg.namespace, "odom"),
-        types::odometry(),
-        sensor_qos(),
-    )?;
-    let cmd_topic = topic_in(&cfg.namespace, "cmd_vel");
+    let name = cfg
+        .node_name
+        .clone()
+        .unwrap_or_else(|| format!("slicc_{}", role.name()));
+    let mut ros = Ros::new(&ctx, &cfg.namespace, &name)?;
+    let odom_sub: Subscription<Odometry> =
+        ros.subscription(&cfg.topic("odom"), types::odometry(), sensor_qos())?;
+    let cmd_topic = cfg.topic("cmd_vel");
     let cmd = if cfg.stamped {
         CommandPublisher::Stamped(ros.publisher(
             &cmd_topic,
@@ -200,14 +213,14 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
         CommandPublisher::Plain(ros.publisher(&cmd_topic, types::twist(), command_qos())?)
     };
     let decision_pub: Publisher<Float32MultiArray> = ros.publisher(
-        &topic_in(&cfg.namespace, "slicc/decision"),
+        &cfg.topic("slicc/decision"),
         types::float32_multi_array(),
         command_qos(),
     )?;
     let (partner_pub, partner_sub) = match role {
         Role::Introspective => (
             Some(ros.publisher::<Float32MultiArray>(
-                &cfg.partner_topic,
+                &cfg.topic(&cfg.partner_topic),
                 types::float32_multi_array(),
                 command_qos(),
             )?),
@@ -216,14 +229,14 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
         Role::Prosocial => (
             None,
             Some(ros.subscription::<Float32MultiArray>(
-                &cfg.partner_topic,
+                &cfg.topic(&cfg.partner_topic),
                 types::float32_multi_array(),
                 command_qos(),
             )?),
         ),
     };
     let clock_sub: Option<Subscription<Clock>> = if cfg.use_sim_time {
-        Some(ros.subscription("/clock", types::clock(), sensor_qos())?)
+        Some(ros.subscription(&cfg.topic("/clock"), types::clock(), sensor_qos())?)
     } else {
         None
     };

@@ -78,5 +78,7 @@ pub fn node(run: &Path, role: Role, domain: u16, lockstep: bool) -> RobotNodeCon
         lockstep,
         use_sim_time: false,
         domain,
+        node_name: None,
+        remaps: Vec::new(),
     }
 }
