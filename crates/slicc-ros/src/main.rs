@@ -118,8 +118,9 @@ enum Command {
         use_sim_time: bool,
     },
     /// The run's simulator (kinematic or physics, as its config says) as two ROS robots,
-    /// /robot_p and /robot_i: per robot NAMESPACE/odom out and NAMESPACE/cmd_vel in, stepped
-    /// at the task's rate (10 Hz). The task's robots take one action a step, so each cmd_vel
+    /// /robot_p and /robot_i: per robot NAMESPACE/odom out and NAMESPACE/cmd_vel in, and the
+    /// simulated time on /clock (for nodes with --use-sim-time), stepped at the task's rate
+    /// (10 Hz) once both robots sent a command. The task's robots take one action a step, so each cmd_vel
     /// is followed as the task's nearest action: a policy node's command is its own action, a
     /// teleop's is reached one increment a step. One episode, then the trajectory in `slicc
     /// eval --trajectory` format.
@@ -142,7 +143,8 @@ enum Command {
         /// Write the episode's trajectory here (CSV).
         #[arg(long, value_name = "FILE")]
         trajectory: Option<PathBuf>,
-        /// Give up when no step happened for this long (s).
+        /// Give up when the robots sent nothing (cmd_vel, or with --lockstep a decision) for
+        /// this long (s).
         #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
         timeout: f64,
         /// Start at the start pose of this evaluation episode (0: `slicc eval`'s first, the
