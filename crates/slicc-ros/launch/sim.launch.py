@@ -4,7 +4,8 @@
 
 The bridge plays /robot_p and /robot_i (odom out, cmd_vel in, /clock) for one episode of the
 run's task at 10 Hz, from `slicc eval`'s start (`episode:=K` for its episode K); the policy
-nodes take the odometry frame as the task frame. `ros2 topic echo /robot_p/cmd_vel` shows the
+nodes take the odometry frame as the task frame and the task's own units (`--scaling none`:
+the bridge decodes commands in them). `ros2 topic echo /robot_p/cmd_vel` shows the
 commands. slicc-ros is not a ROS package, so this starts its binary (`slicc_ros:=PATH`).
 """
 
@@ -20,7 +21,7 @@ def generate_launch_description():
     def policy(role, namespace):
         return ExecuteProcess(
             cmd=[slicc_ros, "robot", "--run", run, "--role", role,
-                 "--namespace", namespace, "--odom-is-task-frame"],
+                 "--namespace", namespace, "--odom-is-task-frame", "--scaling", "none"],
             name=f"slicc_{role}",
             output="screen",
         )

@@ -6,11 +6,13 @@
 //! - [`robot`]: one robot's node as logic: odometry to the task frame, the decision, the
 //!   command as the simulators integrate it, the watchdog and the safety stops;
 //! - [`sim`]: the simulator bridge as logic, stepping in lockstep with the robots;
-//! - [`node`]: the DDS participants, topics and loops;
+//! - [`node`]: the DDS participants, topics and loops; [`pace`]: the task's rate in the
+//!   odometry's own time;
 //! - [`params`], [`ros_args`]: parameters from a ROS 2 params file and `--ros-args`.
 
 pub mod msgs;
 pub mod node;
+pub mod pace;
 pub mod params;
 pub mod robot;
 pub mod ros_args;

@@ -12,7 +12,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use crate::msgs::{Clock, Float32MultiArray, Header, Odometry, Time, Twist, TwistStamped, types};
-use crate::robot::{Output, RobotLogic, RobotSettings, Role, decision_message};
+use crate::robot::{DECISION_LABEL, Output, RobotLogic, RobotSettings, Role, decision_message};
 use crate::sim::SimLogic;
 
 /// The DDS domain: `ROS_DOMAIN_ID` as ROS reads it (0 when unset). ros2-client does not read
@@ -256,9 +256,11 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let frame = "base_footprint";
     let mut last_publish = f64::NEG_INFINITY;
     let (mut odom_wall, mut partner_wall): (Option<f64>, Option<f64>) = (None, None);
-    // The stamp of the latest odometry, of the one last decided on, and how many messages in
-    // a row came with the same stamp (a driver that does not stamp is told so).
-    let (mut odom_stamp, mut decided_stamp): (Option<i64>, Option<i64>) = (None, None);
+    // The stamp of the latest odometry, the grid point of the last decision, and how many
+    // messages in a row came with the same stamp (a driver that does not stamp is told so).
+    let mut odom_stamp: Option<i64> = None;
+    let mut pacer = crate::pace::StepPacer::new(dt);
+    let mut wall_stop = f64::NEG_INFINITY;
     let mut same_stamp = 0usize;
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
@@ -338,13 +340,30 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
         for f in faults {
             log(f);
         }
+        if cfg.use_sim_time && odom_wall.is_none_or(|o| wall() - o > cfg.settings.watchdog) {
+            // Simulated time stands still when the simulator stops: the wall clock backs the
+            // watchdog up, so a simulator gone for good does not leave a command in force.
+            if let Some(at) = odom_wall
+                && wall() - wall_stop >= 1.5 * dt
+            {
+                let why = format!(
+                    "no odometry for {:.2} s of wall-clock time (use_sim_time; watchdog {} s)",
+                    wall() - at,
+                    cfg.settings.watchdog
+                );
+                let halt = logic.stop(why.clone());
+                log(why);
+                publish(&halt, t);
+                wall_stop = wall();
+            }
+            std::thread::sleep(Duration::from_micros(500));
+            continue;
+        }
         if cfg.lockstep {
             // One decision per step of the simulator, once its inputs are here; the bridge
             // re-publishes odometry while it waits, and gets the same answer again.
             if let Some(seq) = logic.latest_seq() {
-                let answered = last
-                    .as_ref()
-                    .is_some_and(|o| o.seq == seq && o.action.is_some());
+                let answered = last.as_ref().is_some_and(|o| o.seq == seq);
                 if !answered && logic.has_inputs_of(seq) {
                     let out = logic.decide(t);
                     if let Some(why) = &out.stopped {
@@ -357,27 +376,30 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
                     }
                     last = Some(out);
                 } else if answered && wall() - last_sent > 0.1 {
-                    publish(last.as_ref().expect("answered"), t);
+                    // Again, in case it was lost before discovery completed; zero velocity
+                    // instead once an input is stale (the bridge is gone).
+                    let again = match logic.fault(t) {
+                        Some(why) => logic.stop(why),
+                        None => last.clone().expect("answered"),
+                    };
+                    if let Some(why) = &again.stopped {
+                        log(why.clone());
+                    }
+                    publish(&again, t);
                     last_sent = wall();
                 }
             }
         } else {
-            // A decision once the odometry's stamp is a step (0.95 dt) past the one last
-            // decided on, as soon as it is here (P: with I's message of the same moment, or
-            // 20 ms after the odometry without it): one action per step of the odometry's
-            // own time, as the policy learned, in phase with it. A stamp that goes back (a
-            // restarted driver) is decided on at once. Without new odometry for 1.5 steps the
-            // last command holds (and the watchdog speaks).
-            let due = match (odom_stamp, decided_stamp) {
-                (Some(_), None) => true,
-                (Some(s), Some(d)) => s < d || (s - d) as f64 * 1e-9 >= 0.95 * dt,
-                (None, _) => false,
-            };
+            // A decision once the odometry's stamp reaches the next step of the task's rate
+            // in its own time (`pace`), as soon as it is here (P: with I's message of the
+            // same moment, or 20 ms after the odometry without it). Without new odometry for
+            // 1.5 steps the last command holds (and the watchdog speaks).
+            let due = odom_stamp.is_some_and(|s| pacer.due(s));
             let heard = !logic.listens()
                 || partner_wall.zip(odom_wall).is_some_and(|(p, o)| p >= o)
                 || odom_wall.is_some_and(|o| wall() - o > 0.02);
             let out = if due && heard {
-                decided_stamp = odom_stamp;
+                pacer.decided(odom_stamp.expect("due"));
                 let out = logic.decide(t);
                 if let (Some(at), true) = (odom_wall, out.action.is_some()) {
                     latencies.push(wall() - at);
@@ -555,8 +577,14 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
         let mut stepped = false;
         for (k, sub) in decision_subs.iter().enumerate() {
             for m in drain(sub, &mut |e| eprintln!("[sim] {e}")) {
-                if m.data.len() != 4 || m.data[1] < 0.0 {
-                    continue; // a stopped robot, or not a decision
+                let count = sim.config().env.actions.count() as f32;
+                let whole = |v: f32| v.is_finite() && v.fract() == 0.0 && v >= 0.0;
+                if m.data.len() != 4 || m.data[1] == -1.0 {
+                    continue; // not a decision, or a stopped robot
+                }
+                if !(whole(m.data[0]) && whole(m.data[1]) && m.data[1] < count) {
+                    eprintln!("[sim] a decision refused: {:?} ({DECISION_LABEL})", m.data);
+                    continue;
                 }
                 let (seq, action) = (m.data[0] as u64, m.data[1] as usize);
                 stepped |= sim.on_decision(k, seq, action)?;

@@ -118,6 +118,8 @@ pub struct RobotLogic {
     commanded: f64,
     /// The last output, for [`RobotLogic::hold`].
     last: Option<Output>,
+    /// When the last decision that moved the robot was made (the caller's clock).
+    decided_at: f64,
     /// A fault that holds the robot until the node is restarted (an odometry jump).
     latched: Option<String>,
 }
@@ -152,6 +154,7 @@ impl RobotLogic {
             partner: None,
             commanded: 0.0,
             last: None,
+            decided_at: f64::NEG_INFINITY,
             latched: None,
         })
     }
@@ -291,7 +294,7 @@ impl RobotLogic {
 
     /// Why the robot must not move at time `now`, if it must not: a latched fault, missing or
     /// stale inputs (the watchdog), or for P a coming drop.
-    fn fault(&self, now: f64) -> Option<String> {
+    pub fn fault(&self, now: f64) -> Option<String> {
         if let Some(why) = &self.latched {
             return Some(why.clone());
         }
@@ -331,12 +334,22 @@ impl RobotLogic {
 
     /// The last command again at time `now`, without a new decision (no new odometry came
     /// for a while: the command holds, and I's message goes on as a heartbeat); zero velocity
-    /// instead when the watchdog or a safety check says so.
+    /// instead when the watchdog or a safety check says so, or when the last decision is
+    /// older than the watchdog (odometry that keeps arriving with a stamp that never moves
+    /// on must not hold a command for ever).
     pub fn hold(&mut self, now: f64) -> Output {
         if let Some(why) = self.fault(now) {
             return self.stop(why);
         }
+        let limit = self.settings.watchdog;
         match &self.last {
+            Some(out) if out.action.is_some() && now - self.decided_at > limit => {
+                let why = format!(
+                    "no new decision for {:.2} s (watchdog {limit} s): is the odometry's stamp moving on?",
+                    now - self.decided_at
+                );
+                self.stop(why)
+            }
             Some(out) => out.clone(),
             None => self.stop("no decision yet".into()),
         }
@@ -377,6 +390,7 @@ impl RobotLogic {
             stopped: None,
         };
         self.last = Some(out.clone());
+        self.decided_at = now;
         out
     }
 

@@ -46,7 +46,6 @@ fn pair<'a>(flag: &str, text: &'a str) -> Result<(&'a str, &'a str), String> {
 /// Parses the ROS arguments [`split`] found.
 pub fn parse(args: &[String]) -> Result<RosArgs, String> {
     let mut out = RosArgs::default();
-    let mut yaml = String::new();
     let mut it = args.iter();
     while let Some(flag) = it.next() {
         let mut value = || {
@@ -71,7 +70,10 @@ pub fn parse(args: &[String]) -> Result<RosArgs, String> {
             "-p" | "--param" => {
                 let text = value()?;
                 let (name, v) = pair(flag, text)?;
-                yaml.push_str(&format!("{name}: {v}\n"));
+                // A YAML value, as ROS reads it; the last of a name wins.
+                let one: RobotParams = serde_norway::from_str(&format!("{name}: {v}"))
+                    .map_err(|e| format!("--ros-args -p `{text}`: {e}"))?;
+                out.params = one.over(std::mem::take(&mut out.params));
             }
             "--params-file" => out.params_file = Some(PathBuf::from(value()?)),
             other => {
@@ -80,9 +82,6 @@ pub fn parse(args: &[String]) -> Result<RosArgs, String> {
                 ));
             }
         }
-    }
-    if !yaml.is_empty() {
-        out.params = serde_norway::from_str(&yaml).map_err(|e| format!("--ros-args -p: {e}"))?;
     }
     Ok(out)
 }
@@ -125,6 +124,8 @@ mod tests {
             vec![("odom".to_owned(), "wheel/odom".to_owned())]
         );
         assert_eq!(args.params.watchdog, Some(0.4));
+        let twice = parse(&strings("-p watchdog:=0.4 -p watchdog:=0.3")).unwrap();
+        assert_eq!(twice.params.watchdog, Some(0.3), "the last wins");
         assert_eq!(args.params.twist, Some(true));
         assert_eq!(args.params_file, Some(PathBuf::from("p.yaml")));
     }

@@ -19,7 +19,7 @@ fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
     let (eval, _) =
         slicc::train::eval::evaluate(&config.env, learner.as_mut(), 20, config.seed, trained)
             .unwrap();
-    let domain = common::domain(140);
+    let domain = common::domain(42);
     let episodes = 3;
     let mut successes = 0;
     for k in 0..episodes {
@@ -75,7 +75,7 @@ fn a_teleop_cmd_vel_drives_the_bridge_robots() {
     use slicc_ros::node::{Ros, command_qos, context, drain, sensor_qos, topic_in};
     use std::time::{Duration, Instant};
 
-    let domain = common::domain(20);
+    let domain = common::domain(58);
     let stop = Arc::new(AtomicBool::new(false));
     let sim = SimNodeConfig {
         run: common::fixture(),

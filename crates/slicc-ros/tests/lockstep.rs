@@ -33,7 +33,7 @@ fn lockstep_episode(name: &str, use_sim_time: bool) {
             .unwrap();
     let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
 
-    let domain = common::domain(if use_sim_time { 60 } else { 100 });
+    let domain = common::domain(if use_sim_time { 26 } else { 10 });
     let stop = Arc::new(AtomicBool::new(false));
     let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
         .into_iter()

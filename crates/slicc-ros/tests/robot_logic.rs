@@ -135,5 +135,21 @@ fn holding_repeats_the_last_command_until_the_watchdog_speaks() {
     let late = i.hold(0.51);
     assert_eq!(late.command, Default::default(), "zero velocity");
     assert!(late.stopped.unwrap().contains("odometry is 0.51 s old"));
+    // Odometry that keeps coming with a stamp that never moves on (no new decision): the
+    // command holds only as long as the watchdog.
+    i.on_odom(0.55, &odom(0.0, -0.25, 0.0, 0.0, 0)).unwrap();
+    let decided = i.decide(0.6);
+    assert!(decided.action.is_some());
+    i.on_odom(0.7, &odom(0.0, -0.25, 0.0, 0.0, 0)).unwrap();
+    assert_eq!(i.hold(0.8), decided);
+    i.on_odom(1.05, &odom(0.0, -0.25, 0.0, 0.0, 0)).unwrap();
+    let stuck = i.hold(1.15);
+    assert_eq!(stuck.command, Default::default(), "zero velocity");
+    assert!(
+        stuck
+            .stopped
+            .unwrap()
+            .contains("no new decision for 0.55 s")
+    );
     common::remove(&run);
 }

@@ -93,7 +93,7 @@ fn stopped(seen: &[f32]) -> bool {
 #[test]
 fn a_robot_stops_when_its_odometry_or_its_partner_goes_quiet() {
     let run = common::small_run("watchdog-dds", LearnerKind::Slicc);
-    let domain = common::domain(180);
+    let domain = common::domain(74);
     let ctx = context(domain).unwrap();
     let mut ros = Ros::new(&ctx, "/", "test_robots").unwrap();
     let mut robots = Robots {

@@ -55,11 +55,12 @@ pub fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rp-alpha")
 }
 
-/// A DDS domain of the test's own (`base` plus the process id), so other tests' or a user's
-/// traffic stays apart.
+/// A DDS domain of the test's own (`base` plus the process id modulo 16), so other tests' or
+/// a user's traffic stays apart. The tests' bases are 10, 26, 42, 58 and 74: every domain
+/// stays at most 101, whose ports lie below Linux's ephemeral range (ROS's advice).
 #[allow(dead_code)]
 pub fn domain(base: u16) -> u16 {
-    base + (std::process::id() % 40) as u16
+    base + (std::process::id() % 16) as u16
 }
 
 /// The policy node of `role` for `run`: `/robot_p` or `/robot_i`, TwistStamped, in the task
