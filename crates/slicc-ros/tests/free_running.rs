@@ -8,8 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use slicc::train::run::{load_trained, trained_episodes};
-use slicc_ros::node::{SimNodeConfig, run_robot, run_sim};
-use slicc_ros::robot::Role;
+use slicc_ros::node::run_sim;
 
 #[test]
 fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
@@ -23,30 +22,9 @@ fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
     let episodes = 3;
     let mut successes = 0;
     for k in 0..episodes {
-        let stop = Arc::new(AtomicBool::new(false));
-        let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
-            .into_iter()
-            .map(|role| {
-                let cfg = common::node(&run, role, domain, false);
-                let stop = stop.clone();
-                std::thread::spawn(move || run_robot(&cfg, &stop))
-            })
-            .collect();
-        let sim = SimNodeConfig {
-            run: run.clone(),
-            namespaces: ["/robot_p".into(), "/robot_i".into()],
-            lockstep: false,
-            stamped: true,
-            command_timeout: 0.6,
-            domain,
-            timeout: 20.0,
-            episode: k,
-        };
-        let result = run_sim(&sim, &AtomicBool::new(false));
-        stop.store(true, Ordering::SeqCst);
-        for r in robots {
-            r.join().expect("no panic").expect("the node ran");
-        }
+        let mut sim = common::bridge(&run, domain, false, k);
+        sim.timeout = 20.0;
+        let result = common::episode(&sim, |_| {});
         let result = result.expect("the episode ran");
         eprintln!(
             "free-running episode {k} over DDS at 10 Hz: {} steps, success {}",
@@ -77,16 +55,9 @@ fn a_teleop_cmd_vel_drives_the_bridge_robots() {
 
     let domain = common::domain(58);
     let stop = Arc::new(AtomicBool::new(false));
-    let sim = SimNodeConfig {
-        run: common::fixture(),
-        namespaces: ["/robot_p".into(), "/robot_i".into()],
-        lockstep: false,
-        stamped: false,
-        command_timeout: 0.6,
-        domain,
-        timeout: 20.0,
-        episode: 0,
-    };
+    let mut sim = common::bridge(&common::fixture(), domain, false, 0);
+    sim.stamped = false;
+    sim.timeout = 20.0;
     let bridge = {
         let stop = stop.clone();
         std::thread::spawn(move || run_sim(&sim, &stop))

@@ -3,13 +3,8 @@
 
 mod common;
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use slicc::learn::LearnerKind;
 use slicc::train::run::{load_trained, trained_episodes};
-use slicc_ros::node::{SimNodeConfig, run_robot, run_sim};
-use slicc_ros::robot::Role;
 
 #[test]
 fn a_lockstep_ros_episode_is_slicc_evals_first_episode() {
@@ -34,31 +29,8 @@ fn lockstep_episode(name: &str, use_sim_time: bool) {
     let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
 
     let domain = common::domain(if use_sim_time { 26 } else { 10 });
-    let stop = Arc::new(AtomicBool::new(false));
-    let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
-        .into_iter()
-        .map(|role| {
-            let mut cfg = common::node(&run, role, domain, true);
-            cfg.use_sim_time = use_sim_time;
-            let stop = stop.clone();
-            std::thread::spawn(move || run_robot(&cfg, &stop))
-        })
-        .collect();
-    let sim = SimNodeConfig {
-        run: run.clone(),
-        namespaces: ["/robot_p".into(), "/robot_i".into()],
-        lockstep: true,
-        stamped: true,
-        command_timeout: 0.6,
-        domain,
-        timeout: 60.0,
-        episode: 0,
-    };
-    let result = run_sim(&sim, &AtomicBool::new(false));
-    stop.store(true, Ordering::SeqCst);
-    for r in robots {
-        r.join().expect("no panic").expect("the node ran");
-    }
+    let sim = common::bridge(&run, domain, true, 0);
+    let result = common::episode(&sim, |cfg| cfg.use_sim_time = use_sim_time);
     let result = result.expect("the episode ran");
     eprintln!(
         "lockstep episode over DDS (use_sim_time {use_sim_time}): {} steps, success {}",

@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use slicc::env::{RobotProfile, Scaling};
 use slicc::learn::LearnerKind;
 use slicc::train::{Run, RunConfig};
-use slicc_ros::node::RobotNodeConfig;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use slicc_ros::node::{RobotNodeConfig, SimNodeConfig, SimResult, run_robot, run_sim};
 use slicc_ros::robot::{Origin, RobotSettings, Role};
 
 #[allow(dead_code)]
@@ -82,4 +85,45 @@ pub fn node(run: &Path, role: Role, domain: u16, lockstep: bool) -> RobotNodeCon
         node_name: None,
         remaps: Vec::new(),
     }
+}
+
+/// The bridge for `run` on `domain`: `/robot_p` and `/robot_i`, TwistStamped, a 0.6 s
+/// command timeout, giving up after 60 s without the robots.
+#[allow(dead_code)]
+pub fn bridge(run: &Path, domain: u16, lockstep: bool, episode: usize) -> SimNodeConfig {
+    SimNodeConfig {
+        run: run.to_path_buf(),
+        namespaces: ["/robot_p".into(), "/robot_i".into()],
+        lockstep,
+        stamped: true,
+        command_timeout: 0.6,
+        domain,
+        timeout: 60.0,
+        episode,
+    }
+}
+
+/// One episode of `sim` with both policy nodes of `sim.run` as threads (`node` as
+/// [`node`] gives them, then `tweak`ed), stopped once it ends.
+#[allow(dead_code)]
+pub fn episode(
+    sim: &SimNodeConfig,
+    tweak: impl Fn(&mut RobotNodeConfig),
+) -> Result<SimResult, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let robots: Vec<_> = [Role::Prosocial, Role::Introspective]
+        .into_iter()
+        .map(|role| {
+            let mut cfg = node(&sim.run, role, sim.domain, sim.lockstep);
+            tweak(&mut cfg);
+            let stop = stop.clone();
+            std::thread::spawn(move || run_robot(&cfg, &stop))
+        })
+        .collect();
+    let result = run_sim(sim, &AtomicBool::new(false));
+    stop.store(true, Ordering::SeqCst);
+    for r in robots {
+        r.join().expect("no panic").expect("the node ran");
+    }
+    result
 }
