@@ -256,12 +256,13 @@ pub fn run_robot(cfg: &RobotNodeConfig, stop: &AtomicBool) -> Result<(), String>
     let frame = "base_footprint";
     let mut last_publish = f64::NEG_INFINITY;
     let (mut odom_wall, mut partner_wall): (Option<f64>, Option<f64>) = (None, None);
-    // The stamp of the latest odometry, the grid point of the last decision, and how many
-    // messages in a row came with the same stamp (a driver that does not stamp is told so).
+    // The stamp of the latest odometry, the task's rate in its time, and how many messages
+    // in a row came with the same stamp (a driver that does not stamp is told so).
     let mut odom_stamp: Option<i64> = None;
     let mut pacer = crate::pace::StepPacer::new(dt);
-    let mut wall_stop = f64::NEG_INFINITY;
     let mut same_stamp = 0usize;
+    // With use_sim_time: when the wall-clock backstop last stopped the robot.
+    let mut wall_stop = f64::NEG_INFINITY;
     let mut last: Option<Output> = None;
     let mut last_sent = f64::NEG_INFINITY;
     let mut last_log = String::new();
@@ -551,6 +552,9 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
     let mut commands: Vec<Option<(f64, Twist)>> = vec![None; cfg.namespaces.len()];
     // Free-running starts once every robot has sent a command (its node is up).
     let mut started = false;
+    // A decision message names a step and an action of the task: whole numbers, in range.
+    let count = sim.config().env.actions.count() as f32;
+    let whole = |v: f32| v.is_finite() && v.fract() == 0.0 && v >= 0.0;
     while !sim.done() {
         if stop.load(Ordering::SeqCst) {
             return Err(format!("stopped at step {}", sim.seq()));
@@ -577,8 +581,6 @@ pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, Stri
         let mut stepped = false;
         for (k, sub) in decision_subs.iter().enumerate() {
             for m in drain(sub, &mut |e| eprintln!("[sim] {e}")) {
-                let count = sim.config().env.actions.count() as f32;
-                let whole = |v: f32| v.is_finite() && v.fract() == 0.0 && v >= 0.0;
                 if m.data.len() != 4 || m.data[1] == -1.0 {
                     continue; // not a decision, or a stopped robot
                 }

@@ -258,16 +258,6 @@ impl RobotLogic {
         }
     }
 
-    /// When the latest odometry arrived (the caller's clock), if any did.
-    pub fn latest_arrival(&self) -> Option<f64> {
-        self.own.map(|o| o.at)
-    }
-
-    /// When the latest partner message arrived (P), if any did.
-    pub fn partner_arrival(&self) -> Option<f64> {
-        self.partner.map(|p| p.at)
-    }
-
     /// Whether this node waits for the partner's message (P).
     pub fn listens(&self) -> bool {
         matches!(self.agent, Agent::Prosocial(_))

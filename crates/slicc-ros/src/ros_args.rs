@@ -93,7 +93,7 @@ pub fn resolve(remaps: &[(String, String)], namespace: &str, name: &str) -> Stri
         if n.starts_with('/') {
             n.to_owned()
         } else {
-            format!("{}/{n}", namespace.trim_end_matches('/'))
+            crate::node::topic_in(namespace, n)
         }
     };
     let topic = full(name);
