@@ -14,7 +14,8 @@ use slicc::ConfigError;
 use slicc::env::dynamics::{RobotState, wrap_angle};
 use slicc::env::task::{self, EnvRngs, StepInfo, TaskScorer, sample_start};
 use slicc::env::{
-    AgentSpec, EnvError, Malfunction, MultiAgentEnv, StepStatus, TransportConfig, TransportTask,
+    AgentSpec, EnvError, Malfunction, MultiAgentEnv, Outcome, StepStatus, TransportConfig,
+    TransportTask,
 };
 
 use slicc::checkpoint::{StateError, StateReader, StateWriter};
@@ -102,8 +103,6 @@ impl PhysicsEnv {
 }
 
 impl MultiAgentEnv for PhysicsEnv {
-    type Info = StepInfo;
-
     fn agents(&self) -> &[AgentSpec] {
         &self.agents
     }
@@ -157,12 +156,37 @@ impl MultiAgentEnv for PhysicsEnv {
         Ok(status)
     }
 
-    fn info(&self) -> &StepInfo {
-        self.scorer.info()
+    fn outcome(&self) -> Outcome {
+        task::outcome_of(self.scorer.info())
+    }
+
+    fn team_return(&self, returns: &[f64]) -> f64 {
+        self.config.reward.reported(returns)
+    }
+
+    fn begin_episode(&mut self, episode: usize) {
+        let broken = self.config.malfunction.active_after(episode);
+        self.malfunction.set_active(broken);
+    }
+
+    fn continues_streams(&self) -> bool {
+        true
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        self.rngs.save(w);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.rngs.load(r)
     }
 }
 
 impl TransportTask for PhysicsEnv {
+    fn info(&self) -> &StepInfo {
+        self.scorer.info()
+    }
+
     fn config(&self) -> &TransportConfig {
         &self.config
     }
@@ -181,13 +205,5 @@ impl TransportTask for PhysicsEnv {
 
     fn object_pose(&self) -> Option<[f64; 3]> {
         self.world.object_pose()
-    }
-
-    fn save_state(&self, w: &mut StateWriter) {
-        self.rngs.save(w);
-    }
-
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.rngs.load(r)
     }
 }

@@ -42,7 +42,7 @@ impl Policy {
                 obs.len()
             )));
         }
-        let specs = slicc::env::task::agent_specs(&self.config.env);
+        let specs = self.config.agents();
         let batch = obs[0].shape()[0];
         let mut flat = Vec::with_capacity(obs.len());
         for (k, (o, spec)) in obs.iter().zip(&specs).enumerate() {

@@ -32,6 +32,18 @@ pub enum Stream {
     Link = 6,
 }
 
+/// The seed of episode `episode` (0-based) of a task that is reseeded every episode (a user's
+/// task without saved streams): SplitMix64's output for `base` advanced by `episode + 1`
+/// steps, where `base` is drawn from the run's stream (training: [`Stream::EnvInit`];
+/// evaluation: [`Stream::Evaluation`]). A pure function of both, so a resumed run meets the
+/// episodes it would have met.
+pub fn episode_seed(base: u64, episode: u64) -> u64 {
+    let mut z = base.wrapping_add(episode.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// The generator for `stream` of a run seeded with `seed`.
 pub fn stream(seed: u64, stream: Stream) -> Rng64 {
     let mut rng = Rng64::seed_from_u64(seed);

@@ -1,9 +1,12 @@
 //! A small multi-agent environment API in the shape of PettingZoo's parallel API: reset with an
 //! optional seed, step with a joint action, per-agent observations and rewards, and termination
-//! kept apart from time-limit truncation. The kinematic task and the physics simulator both
-//! implement it, so learners and the training driver never know which one they drive.
+//! kept apart from time-limit truncation. The kinematic task, the physics simulator, the
+//! matrix games and a user's own task all implement it, so learners and the trainer never know
+//! which one they drive (`crates/slicc/examples/custom_task.rs` trains a task of its own).
 
 use thiserror::Error;
+
+use crate::checkpoint::{StateError, StateReader, StateWriter};
 
 /// What one agent sees and can do.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,11 +65,26 @@ pub enum EnvError {
     EpisodeOver,
 }
 
-/// A partially observable multi-agent environment with discrete actions.
-pub trait MultiAgentEnv {
-    /// Per-step diagnostics (reward terms, distances, success).
-    type Info;
+/// How an episode ended, as far as the task can judge it: read by the trainer and by
+/// evaluation on the step that ends the episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Outcome {
+    /// Whether the episode succeeded, where the task defines success (`None` where it does
+    /// not: `metrics.csv` then leaves the success columns empty).
+    pub success: Option<bool>,
+    /// The transport task's success conditions (1)-(3) of paper section V-A (the formation
+    /// held, the target reached, long enough), behind `success`; `None` for other tasks.
+    pub conditions: Option<[bool; 3]>,
+}
 
+/// A partially observable multi-agent environment with discrete actions.
+///
+/// Four methods are required (the agents, `reset`, `observe`, `step`); the rest have defaults
+/// that suit a task with no notion of success, whose team return is the sum of its agents'
+/// returns and whose randomness is reseeded for every episode. A task implementing
+/// [`MultiAgentEnv::save_state`] and [`MultiAgentEnv::load_state`] says so with
+/// [`MultiAgentEnv::continues_streams`], and its episodes are then one seeded sequence.
+pub trait MultiAgentEnv: Send {
     /// The agents, in the order of joint actions, rewards and observations.
     fn agents(&self) -> &[AgentSpec];
 
@@ -80,6 +98,38 @@ pub trait MultiAgentEnv {
     /// Applies one joint action, writing each agent's reward into `rewards`.
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError>;
 
-    /// Diagnostics of the last step (or of the reset, before any step).
-    fn info(&self) -> &Self::Info;
+    /// How the episode ended, once a step has ended it (success where the task has it).
+    fn outcome(&self) -> Outcome {
+        Outcome::default()
+    }
+
+    /// The episode's return reported for the team (`metrics.csv`'s `reward`, evaluation's
+    /// mean) from each agent's summed reward: their sum by default. The transport task reports
+    /// the paper's sum, or `r^g` once where every robot is paid the team reward.
+    fn team_return(&self, returns: &[f64]) -> f64 {
+        returns.iter().sum()
+    }
+
+    /// Called before each episode with its 0-based index among training episodes (evaluation
+    /// passes the number of training episodes behind the policy): the transport task switches
+    /// a configured malfunction on here. Nothing by default.
+    fn begin_episode(&mut self, _episode: usize) {}
+
+    /// Whether [`MultiAgentEnv::save_state`] and [`MultiAgentEnv::load_state`] carry the
+    /// environment's randomness across a checkpoint. Then the trainer resets with `None`, so
+    /// a run's episodes are one seeded sequence; otherwise (the default) it reseeds every
+    /// episode from the run's seed and the episode's index, and a checkpoint at an episode's
+    /// end is enough for an exact resume.
+    fn continues_streams(&self) -> bool {
+        false
+    }
+
+    /// Saves the state to carry across a checkpoint (taken between episodes). Nothing by
+    /// default.
+    fn save_state(&self, _w: &mut StateWriter) {}
+
+    /// Restores what [`MultiAgentEnv::save_state`] saved.
+    fn load_state(&mut self, _r: &StateReader) -> Result<(), StateError> {
+        Ok(())
+    }
 }

@@ -2,7 +2,7 @@
 //! an object of length `σ`; P observes both robots, I only itself. With `env.followers = k`,
 //! k introspective robots follow P in a formation (`env/formation.rs`), each observing itself.
 
-use super::api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
+use super::api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StepStatus};
 use super::config::TransportConfig;
 use super::dynamics::{Noise, RobotState};
 use super::malfunction::Malfunction;
@@ -40,14 +40,9 @@ impl TransportEnv {
         })
     }
 
-    /// Saves the generator states (between episodes, that is all the environment's state).
-    pub fn save_state(&self, w: &mut StateWriter) {
-        self.rngs.save(w);
-    }
-
-    /// Restores what [`TransportEnv::save_state`] saved.
-    pub fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        self.rngs.load(r)
+    /// Diagnostics of the last step (or of the reset, before any step).
+    pub fn info(&self) -> &StepInfo {
+        self.scorer.info()
     }
 
     /// The task's configuration.
@@ -92,8 +87,6 @@ impl TransportEnv {
 }
 
 impl MultiAgentEnv for TransportEnv {
-    type Info = StepInfo;
-
     fn agents(&self) -> &[AgentSpec] {
         &self.agents
     }
@@ -136,7 +129,29 @@ impl MultiAgentEnv for TransportEnv {
         Ok(status)
     }
 
-    fn info(&self) -> &StepInfo {
-        self.scorer.info()
+    fn outcome(&self) -> Outcome {
+        super::task::outcome_of(self.scorer.info())
+    }
+
+    fn team_return(&self, returns: &[f64]) -> f64 {
+        self.config.reward.reported(returns)
+    }
+
+    fn begin_episode(&mut self, episode: usize) {
+        let broken = self.config.malfunction.active_after(episode);
+        self.malfunction.set_active(broken);
+    }
+
+    fn continues_streams(&self) -> bool {
+        true
+    }
+
+    /// Saves the generator states (between episodes, that is all the environment's state).
+    fn save_state(&self, w: &mut StateWriter) {
+        self.rngs.save(w);
+    }
+
+    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
+        self.rngs.load(r)
     }
 }

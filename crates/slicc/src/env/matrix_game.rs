@@ -42,9 +42,14 @@ impl MatrixGame {
     }
 }
 
-impl MultiAgentEnv for MatrixGame {
-    type Info = [f64; 2];
+impl MatrixGame {
+    /// The payoffs of the last step, `[r^P, r^I]`.
+    pub fn info(&self) -> &[f64; 2] {
+        &self.last
+    }
+}
 
+impl MultiAgentEnv for MatrixGame {
     fn agents(&self) -> &[AgentSpec] {
         &self.agents
     }
@@ -78,9 +83,5 @@ impl MultiAgentEnv for MatrixGame {
             terminated: true,
             truncated: false,
         })
-    }
-
-    fn info(&self) -> &[f64; 2] {
-        &self.last
     }
 }

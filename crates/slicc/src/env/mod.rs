@@ -1,9 +1,10 @@
-//! The cooperative-transport task of paper section III and the multi-agent environment API it
-//! implements.
+//! The cooperative-transport task of paper section III, the multi-agent environment API it
+//! implements, and a user's own task behind the same API (`custom.rs`, `roles.rs`).
 
 pub mod actions;
 pub mod api;
 pub mod config;
+pub mod custom;
 pub mod dynamics;
 pub mod formation;
 pub mod kinematic;
@@ -12,12 +13,14 @@ pub mod matrix_game;
 pub mod physics_config;
 pub mod reward;
 pub mod robot;
+pub mod roles;
 pub mod simulator;
 pub mod task;
 
 pub use actions::{ActionSet, Increment};
-pub use api::{AgentSpec, EnvError, MultiAgentEnv, StepStatus};
+pub use api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StepStatus};
 pub use config::TransportConfig;
+pub use custom::{EnvFactory, LeaderObserves, RecordedAgent, TaskArgs, TaskConfig, TaskReward};
 pub use dynamics::RobotState;
 pub use formation::{Formation, MAX_FOLLOWERS, MAX_ROBOTS};
 pub use kinematic::{EpisodeOutcome, StepInfo, TransportEnv};
@@ -26,4 +29,5 @@ pub use matrix_game::MatrixGame;
 pub use physics_config::{PhysicsConfig, Scaling, Simulator};
 pub use reward::{RewardPrototype, RewardTerms};
 pub use robot::RobotProfile;
+pub use roles::RoleView;
 pub use simulator::{TransportTask, build as build_task};

@@ -11,12 +11,14 @@ use super::dynamics::RobotState;
 use super::kinematic::TransportEnv;
 use super::physics_config::Simulator;
 use super::task::StepInfo;
-use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::error::ConfigError;
 
 /// An environment of the transport task: the [`MultiAgentEnv`] the learners drive, plus what
 /// training, evaluation and checkpoints need from it.
-pub trait TransportTask: MultiAgentEnv<Info = StepInfo> + Send {
+pub trait TransportTask: MultiAgentEnv {
+    /// Diagnostics of the last step (or of the reset, before any step): the reward terms,
+    /// the formation's error and, on the last step, the three success conditions.
+    fn info(&self) -> &StepInfo;
     /// The task's configuration.
     fn config(&self) -> &TransportConfig;
     /// The robots' states `[P, I]` (`[P, I_1, .., I_k]`), in the policy's space (as
@@ -31,13 +33,12 @@ pub trait TransportTask: MultiAgentEnv<Info = StepInfo> + Send {
     fn object_pose(&self) -> Option<[f64; 3]> {
         None
     }
-    /// Saves the state to carry across a checkpoint (taken between episodes).
-    fn save_state(&self, w: &mut StateWriter);
-    /// Restores what [`TransportTask::save_state`] saved.
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError>;
 }
 
 impl TransportTask for TransportEnv {
+    fn info(&self) -> &StepInfo {
+        TransportEnv::info(self)
+    }
     fn config(&self) -> &TransportConfig {
         TransportEnv::config(self)
     }
@@ -49,12 +50,6 @@ impl TransportTask for TransportEnv {
     }
     fn malfunctioning(&self) -> bool {
         TransportEnv::malfunctioning(self)
-    }
-    fn save_state(&self, w: &mut StateWriter) {
-        TransportEnv::save_state(self, w)
-    }
-    fn load_state(&mut self, r: &StateReader) -> Result<(), StateError> {
-        TransportEnv::load_state(self, r)
     }
 }
 

@@ -46,6 +46,18 @@ impl EpisodeOutcome {
     }
 }
 
+/// The generic [`Outcome`](super::api::Outcome) of the episode `info` ended (none before its
+/// last step).
+pub fn outcome_of(info: &StepInfo) -> super::api::Outcome {
+    match info.outcome {
+        Some(o) => super::api::Outcome {
+            success: Some(o.success()),
+            conditions: Some([o.kept_formation, o.reached_target, o.long_enough]),
+        },
+        None => super::api::Outcome::default(),
+    }
+}
+
 /// Diagnostics of the last step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepInfo {

@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::env::{RewardPrototype, TransportConfig};
+use crate::env::{RewardPrototype, TaskConfig, TaskReward, TransportConfig};
 use crate::error::{ConfigError, check};
 use crate::learn::{LearnConfig, LearnerKind};
 
@@ -93,7 +93,10 @@ pub struct RunConfig {
     pub seed: u64,
     /// Training episodes `M` of Algorithm 1.
     pub episodes: usize,
-    /// The task.
+    /// Which task: the built-in transport task (the default) or one of the user's own, its
+    /// leader, what the leader observes, and the user factory's arguments.
+    pub task: TaskConfig,
+    /// The transport task's settings (unused by a task of the user's own).
     pub env: TransportConfig,
     /// The Q-learning updates.
     pub learn: LearnConfig,
@@ -111,6 +114,7 @@ impl Default for RunConfig {
             learner: LearnerKind::Slicc,
             seed: 0,
             episodes: 3000,
+            task: TaskConfig::default(),
             env: TransportConfig::default(),
             learn: LearnConfig::default(),
             explore: ExploreConfig::default(),
@@ -255,7 +259,8 @@ impl RunConfig {
 
     /// Applies one `key.path=value` override. The value is read as a TOML value (`0.5`,
     /// `true`, `"huber"`); a bare word that is not valid TOML is taken as a string, so
-    /// `learn.loss=huber` works. Unknown keys are rejected with the known ones listed.
+    /// `learn.loss=huber` works. Unknown keys are rejected with the known ones listed, except
+    /// under `task.args` (a user task's own arguments: `task.args.size=8`).
     pub fn with_override(&self, expr: &str) -> Result<Self, ConfigFileError> {
         let fail = |message: String| ConfigFileError::Override {
             expr: expr.to_owned(),
@@ -282,6 +287,11 @@ impl RunConfig {
                     parts[..depth].join(".")
                 ))
             })?;
+            // The user factory's arguments are the user's to name.
+            let free = parts[..depth] == ["task", "args"] && depth + 1 == parts.len();
+            if free && !table.contains_key(*part) {
+                table.insert((*part).to_owned(), value.clone());
+            }
             if !table.contains_key(*part) {
                 let mut known: Vec<&String> = table.keys().collect();
                 known.sort();
@@ -335,7 +345,11 @@ impl RunConfig {
         }
         check::at_least("keep_checkpoints", self.output.keep_checkpoints, 1)
             .map_err(|e| e.within("output"))?;
+        self.task.validate()?;
         let team = self.learner.learns_team_reward();
+        if !self.task.is_transport() {
+            return self.validate_custom_task(team);
+        }
         if team && self.env.reward != RewardPrototype::Global {
             return Err(ConfigError::Inconsistent {
                 field: "env.reward".into(),
@@ -370,6 +384,53 @@ impl RunConfig {
             });
         }
         Ok(())
+    }
+
+    /// The checks of a user's task that need no environment: the reward the learner learns
+    /// (the agents' shape is checked once the task is built, `Trainer::with_factory`).
+    fn validate_custom_task(&self, team: bool) -> Result<(), ConfigError> {
+        if team && self.task.reward != TaskReward::Team {
+            return Err(ConfigError::Inconsistent {
+                field: "task.reward".into(),
+                reason: format!(
+                    "the {} learner learns the team reward, but task.reward = \"own\"; set \
+                     task.reward = \"team\" (every agent is paid the sum of the rewards)",
+                    self.learner.name()
+                ),
+            });
+        }
+        if !self.task.agents.is_empty() {
+            self.check_shape(&self.task.recorded_specs())?;
+        }
+        Ok(())
+    }
+
+    /// Whether the learner takes a task of these agents (leader first): the pair's learners
+    /// refuse more than one follower.
+    pub fn check_shape(&self, agents: &[crate::env::AgentSpec]) -> Result<(), ConfigError> {
+        let followers = agents.len().saturating_sub(1);
+        if followers > 1 && !self.learner.supports_followers() {
+            return Err(ConfigError::Inconsistent {
+                field: "learner".into(),
+                reason: format!(
+                    "is {}, which is written for one leader and one follower, and task {:?} \
+                     has {followers} followers: use slicc, centralized or independent",
+                    self.learner.name(),
+                    self.task.name
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The agents the learner is built for, leader first: the transport task's (from `[env]`)
+    /// or, for a task of the user's own, those the run recorded when it started.
+    pub fn agents(&self) -> Vec<crate::env::AgentSpec> {
+        if self.task.is_transport() {
+            crate::env::task::agent_specs(&self.env)
+        } else {
+            self.task.recorded_specs()
+        }
     }
 
     /// The config as TOML (what `config.toml` in a run directory holds).

@@ -72,10 +72,23 @@ impl EpisodeRunner {
         learner: &mut dyn Learner,
         epsilon: f64,
         learn: bool,
+        on_step: impl FnMut(&E, &[usize], &[f64]),
+    ) -> Result<EpisodeSummary, EpisodeError> {
+        self.run_from(env, None, learner, epsilon, learn, on_step)
+    }
+
+    /// [`EpisodeRunner::run`] from `env.reset(seed)`.
+    pub fn run_from<E: MultiAgentEnv + ?Sized>(
+        &mut self,
+        env: &mut E,
+        seed: Option<u64>,
+        learner: &mut dyn Learner,
+        epsilon: f64,
+        learn: bool,
         mut on_step: impl FnMut(&E, &[usize], &[f64]),
     ) -> Result<EpisodeSummary, EpisodeError> {
         let n = self.actions.len();
-        env.reset(None);
+        env.reset(seed);
         for k in 0..n {
             env.observe(k, &mut self.obs[k]);
         }

@@ -14,7 +14,10 @@ use crate::rng::{self, Stream};
 pub struct EvalReport {
     /// Episodes run.
     pub episodes: usize,
-    /// Episodes meeting all three success conditions.
+    /// Whether the task reports success (a task of the user's own may not: then
+    /// `success_ratio` is NaN and the condition counts are 0).
+    pub has_success: bool,
+    /// Episodes meeting all three success conditions (the task's own success).
     pub successes: usize,
     /// `successes / episodes`.
     pub success_ratio: f64,
@@ -129,6 +132,7 @@ fn evaluate_policy(
     let mut trajectory = Vec::new();
     let mut report = EvalReport {
         episodes,
+        has_success: true,
         successes: 0,
         success_ratio: 0.0,
         reward_mean: 0.0,
@@ -174,6 +178,67 @@ fn evaluate_policy(
     report.length_mean = lengths as f64 / n;
     (report.reward_mean, report.reward_std, report.reward_ci95) = reward_summary(&rewards);
     Ok((report, trajectory))
+}
+
+/// Greedy evaluation of a user's task (for the transport task, [`evaluate`]): `episodes`
+/// episodes with the policy weights, ε = 0, on an environment `source` builds with
+/// [`environment_seed`]'s seed, each episode reset from its own seed off it where the task
+/// does not continue its streams; the task is told it is past `trained` training episodes.
+pub fn evaluate_task(
+    config: &super::RunConfig,
+    source: &super::EnvSource,
+    learner: &mut dyn Learner,
+    episodes: usize,
+    trained: usize,
+) -> Result<EvalReport, EvalError> {
+    let base = environment_seed(config.seed);
+    let mut env = source.build(config, base)?;
+    learner.act_with_policy(true);
+    let mut runner = EpisodeRunner::new(env.as_ref());
+    let mut returns = Vec::with_capacity(episodes);
+    let (mut successes, mut has_success, mut lengths) = (0, episodes > 0, 0);
+    let mut dropped = 0;
+    let mut result = Ok(());
+    for e in 0..episodes {
+        env.begin_episode(trained);
+        let seed = (!env.continues_streams()).then(|| rng::episode_seed(base, e as u64));
+        match runner.run_from(env.as_mut(), seed, learner, 0.0, false, |_, _, _| {}) {
+            Ok(s) => {
+                let outcome = env.outcome();
+                has_success &= outcome.success.is_some();
+                successes += outcome.success.unwrap_or(false) as usize;
+                dropped += s.terminated as usize;
+                lengths += s.length;
+                returns.push(env.team_return(&s.rewards[..env.agents().len()]));
+            }
+            Err(err) => {
+                result = Err(err);
+                break;
+            }
+        }
+    }
+    learner.act_with_policy(false);
+    result?;
+    let n = episodes.max(1) as f64;
+    let (reward_mean, reward_std, reward_ci95) = reward_summary(&returns);
+    Ok(EvalReport {
+        episodes,
+        has_success,
+        successes: if has_success { successes } else { 0 },
+        success_ratio: if has_success {
+            successes as f64 / n
+        } else {
+            f64::NAN
+        },
+        reward_mean,
+        reward_std,
+        reward_ci95,
+        length_mean: lengths as f64 / n,
+        failed_formation: 0,
+        failed_target: 0,
+        failed_length: 0,
+        dropped,
+    })
 }
 
 /// Mean, sample standard deviation and the half-width of the normal 95% interval of the mean

@@ -22,8 +22,14 @@ pub struct EpisodeRecord {
     pub reward_i: f64,
     /// The paper's reported episode reward: `Σ (r^P + r^I)`, or `Σ r^g` for centralized.
     pub reward: f64,
-    /// All three success conditions held.
+    /// Whether the task reports success (a task of the user's own may not): without, the
+    /// success column is written empty.
+    pub has_success: bool,
+    /// All three success conditions held (the task's own success, for a user's task).
     pub success: bool,
+    /// Whether the task reports the transport task's three conditions: without, their
+    /// columns are written empty.
+    pub has_conditions: bool,
     /// Success condition (1).
     pub kept_formation: bool,
     /// Success condition (2).
@@ -58,6 +64,7 @@ impl EpisodeRecord {
     /// The CSV line (no newline). Floats print in Rust's shortest round-trip form.
     pub fn csv(&self) -> String {
         let b = |x: bool| if x { "1" } else { "0" };
+        let or_empty = |has: bool, x: bool| if has { b(x) } else { "" };
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.episode,
@@ -67,10 +74,10 @@ impl EpisodeRecord {
             num(self.reward_p),
             num(self.reward_i),
             num(self.reward),
-            b(self.success),
-            b(self.kept_formation),
-            b(self.reached_target),
-            b(self.long_enough),
+            or_empty(self.has_success, self.success),
+            or_empty(self.has_conditions, self.kept_formation),
+            or_empty(self.has_conditions, self.reached_target),
+            or_empty(self.has_conditions, self.long_enough),
             b(self.terminated),
             num(self.epsilon),
             num(self.td_loss_p),

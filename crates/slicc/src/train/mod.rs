@@ -11,7 +11,7 @@ pub mod trainer;
 
 pub use config::{ConfigFileError, EvalConfig, ExploreConfig, OutputConfig, RunConfig};
 pub use episode::{EpisodeRunner, EpisodeSummary};
-pub use eval::{EvalReport, evaluate};
+pub use eval::{EvalReport, evaluate, evaluate_task};
 pub use metrics::EpisodeRecord;
 pub use run::{ResumeInfo, Run, RunError};
-pub use trainer::Trainer;
+pub use trainer::{EnvSource, Trainer};

@@ -23,7 +23,7 @@ use super::config::{ConfigFileError, RunConfig};
 use super::episode::EpisodeError;
 use super::metrics::{CsvAppender, EpisodeRecord, HEADER};
 use super::tensorboard::EventWriter;
-use super::trainer::Trainer;
+use super::trainer::{EnvSource, Trainer};
 use crate::checkpoint::{StateError, StateReader};
 use crate::error::ConfigError;
 use crate::learn::Learner;
@@ -233,9 +233,20 @@ impl Run {
     /// Starts a new run in `dir` (created if needed). Refuses a directory that holds a run,
     /// unless `force`, which removes that run's files (and nothing else).
     pub fn create(dir: &Path, config: RunConfig, force: bool) -> Result<Self, RunError> {
+        Self::create_with(dir, config, force, EnvSource::Transport)
+    }
+
+    /// [`Run::create`] for the task `source` builds (a user's task: its factory).
+    pub fn create_with(
+        dir: &Path,
+        mut config: RunConfig,
+        force: bool,
+        source: EnvSource,
+    ) -> Result<Self, RunError> {
         config.validate()?;
         // Before anything is deleted (with `force`) or written.
-        super::trainer::check_memory(&config, &crate::env::task::agent_specs(&config.env))?;
+        source.record_agents(&mut config)?;
+        super::trainer::check_memory(&config, &config.agents())?;
         let lock = DirLock::take(dir)?;
         let existing: Vec<&str> = [
             files::CONFIG,
@@ -270,13 +281,23 @@ impl Run {
         let cfg_path = dir.join(files::CONFIG);
         crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
             .map_err(io_error(&cfg_path))?;
-        let trainer = Trainer::new(config)?;
+        let trainer = Trainer::with_source(config, source)?;
         Self::open(lock, dir, trainer, None)
     }
 
     /// Continues the run in `dir` from its newest valid checkpoint, falling back to older ones
     /// if the newest is damaged. `episodes` raises the episode budget.
     pub fn resume(dir: &Path, episodes: Option<usize>) -> Result<(Self, ResumeInfo), RunError> {
+        Self::resume_with(dir, episodes, EnvSource::Transport)
+    }
+
+    /// [`Run::resume`] for the task `source` builds (a user's task: its factory, which must
+    /// build the task the run recorded).
+    pub fn resume_with(
+        dir: &Path,
+        episodes: Option<usize>,
+        source: EnvSource,
+    ) -> Result<(Self, ResumeInfo), RunError> {
         let cfg_path = dir.join(files::CONFIG);
         if !cfg_path.exists() {
             return Err(RunError::Io {
@@ -291,7 +312,8 @@ impl Run {
         let mut config = RunConfig::load_run(&cfg_path)?;
         // A machine that cannot hold the run is said so, not mistaken for damaged checkpoints
         // (each checkpoint below is tried with a fresh trainer).
-        super::trainer::check_memory(&config, &crate::env::task::agent_specs(&config.env))?;
+        source.record_agents(&mut config)?;
+        super::trainer::check_memory(&config, &config.agents())?;
         // A new budget is checked against the checkpoint and written only once the resume is
         // sure to go ahead: a refused resume leaves config.toml as it was.
         if let Some(n) = episodes {
@@ -305,7 +327,8 @@ impl Run {
                 .and_then(|bytes| {
                     let r = StateReader::from_bytes(&bytes, &path.display().to_string())
                         .map_err(|e| e.to_string())?;
-                    let mut t = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
+                    let mut t = Trainer::with_source(config.clone(), source.clone())
+                        .map_err(|e| e.to_string())?;
                     t.load_state(&r).map_err(|e| e.to_string())?;
                     Ok(t)
                 });
@@ -336,7 +359,7 @@ impl Run {
         // No checkpoint at all (killed before the first one): the run starts from episode 0.
         let trainer = match resumed {
             Some(t) => t,
-            None => Trainer::new(config)?,
+            None => Trainer::with_source(config, source)?,
         };
         if let Some(n) = episodes
             && n < trainer.episode()
@@ -661,7 +684,7 @@ pub fn trained_episodes(dir: &Path, config: &RunConfig) -> Result<usize, RunErro
 /// A trained run loaded for evaluation: its config and its learner with the saved weights.
 pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunError> {
     let config = RunConfig::load_run(&dir.join(files::CONFIG))?;
-    let agents = crate::env::task::agent_specs(&config.env);
+    let agents = config.agents();
     let mut learner = crate::learn::build(config.learner, &config.learn, &agents, config.seed);
     let weights = dir.join(files::WEIGHTS);
     {

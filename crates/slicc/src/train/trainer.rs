@@ -1,13 +1,120 @@
-//! Algorithm 1's outer loop (lines 2-13) for the transport task: one call, one episode, with
-//! the exploration schedule and episode bookkeeping. Owns the environment and the learner.
+//! Algorithm 1's outer loop (lines 2-13) for any task: one call, one episode, with the
+//! exploration schedule and episode bookkeeping. Owns the environment and the learner.
+
+use std::sync::Arc;
 
 use super::config::RunConfig;
 use super::episode::{EpisodeError, EpisodeRunner};
 use super::metrics::EpisodeRecord;
 use crate::checkpoint::{StateError, StateReader, StateWriter};
-use crate::env::{self, TransportTask};
+use crate::env::{self, EnvFactory, MultiAgentEnv, RoleView};
 use crate::error::ConfigError;
 use crate::learn::{self, Learner, LearnerKind};
+use crate::rng::{self, Stream};
+
+/// Where a run's environments come from: the built-in transport task (`task.name =
+/// "transport"`, its settings `[env]`), or a factory of the user's own task.
+#[derive(Clone, Default)]
+pub enum EnvSource {
+    /// The transport task: the kinematic model or the registered physics simulator.
+    #[default]
+    Transport,
+    /// A user's task, seen through [`RoleView`] (leader first) by `[task]`'s settings.
+    Factory(Arc<dyn EnvFactory>),
+}
+
+impl std::fmt::Debug for EnvSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Transport => "EnvSource::Transport",
+            Self::Factory(_) => "EnvSource::Factory(..)",
+        })
+    }
+}
+
+impl EnvSource {
+    /// A source from a user's factory.
+    pub fn factory(factory: impl EnvFactory + 'static) -> Self {
+        Self::Factory(Arc::new(factory))
+    }
+
+    /// An environment of `config`'s task, its randomness from `seed`. A user's task is seen
+    /// with the leader first; its agents are not yet checked against the run's record.
+    pub fn build(
+        &self,
+        config: &RunConfig,
+        seed: u64,
+    ) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
+        match self {
+            Self::Transport if config.task.is_transport() => {
+                Ok(env::build_task(&config.env, seed)?)
+            }
+            Self::Transport => Err(ConfigError::Inconsistent {
+                field: "task.name".into(),
+                reason: format!(
+                    "is {:?}, a task of your own: the program that trains, resumes or evaluates \
+                     it hands the trainer its factory (Trainer::with_source, Run::create_with, \
+                     Run::resume_with; from Python: slicc.train(env=...)); the `slicc` command \
+                     runs only the built-in \"transport\" task",
+                    config.task.name
+                ),
+            }),
+            Self::Factory(_) if config.task.is_transport() => Err(ConfigError::Inconsistent {
+                field: "task.name".into(),
+                reason: "is \"transport\", the built-in task, but a factory was given: set \
+                         task.name to your task's name"
+                    .into(),
+            }),
+            Self::Factory(f) => {
+                let inner = f.build(&config.task.args, seed)?;
+                Ok(Box::new(RoleView::new(inner, &config.task)?))
+            }
+        }
+    }
+
+    /// `config` with its task's agents recorded (`task.agents`), from a freshly built
+    /// environment, or checked against that record where the config has one: a run's files
+    /// then describe its networks without the program that built its task.
+    pub fn record_agents(&self, config: &mut RunConfig) -> Result<(), ConfigError> {
+        if config.task.is_transport() {
+            return Ok(());
+        }
+        let Self::Factory(f) = self else {
+            return self.build(config, 0).map(|_| ());
+        };
+        let view = RoleView::new(f.build(&config.task.args, 0)?, &config.task)?;
+        let found = view.recorded().to_vec();
+        if config.task.agents.is_empty() {
+            config.task.agents = found;
+        } else if config.task.agents != found {
+            return Err(ConfigError::Inconsistent {
+                field: "task.agents".into(),
+                reason: format!(
+                    "the run recorded {}, but task {:?} now has {}: the task changed since the \
+                     run started",
+                    describe(&config.task.agents),
+                    config.task.name,
+                    describe(&found)
+                ),
+            });
+        }
+        config.check_shape(&config.task.recorded_specs())
+    }
+}
+
+/// `P (leader) 8 values, 5 actions; I 4 values, 5 actions`.
+fn describe(agents: &[env::RecordedAgent]) -> String {
+    agents
+        .iter()
+        .map(|a| {
+            format!(
+                "{} as {} ({} values, {} actions)",
+                a.name, a.role, a.observation_size, a.action_count
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
 
 /// Refuses a replay buffer larger than the memory this machine has available, before
 /// allocating it (an allocation that fails aborts the process). Where the available memory
@@ -60,7 +167,11 @@ fn available_memory_bytes() -> Option<f64> {
 /// A training run in memory: a pure function of its [`RunConfig`].
 pub struct Trainer {
     config: RunConfig,
-    env: Box<dyn TransportTask>,
+    source: EnvSource,
+    env: Box<dyn MultiAgentEnv>,
+    /// Each episode's reset seed derives from this where the task does not continue its
+    /// streams across episodes ([`MultiAgentEnv::continues_streams`]).
+    episode_seed_base: u64,
     learner: Box<dyn Learner>,
     runner: EpisodeRunner,
     episode: usize,
@@ -70,16 +181,26 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A fresh run (validates the config).
+    /// A fresh run of the built-in transport task (validates the config).
     pub fn new(config: RunConfig) -> Result<Self, ConfigError> {
+        Self::with_source(config, EnvSource::Transport)
+    }
+
+    /// A fresh run of the task `source` builds (validates the config; records a user's
+    /// task's agents in it, or checks them against its record).
+    pub fn with_source(mut config: RunConfig, source: EnvSource) -> Result<Self, ConfigError> {
         config.validate()?;
-        let env = env::build_task(&config.env, config.seed)?;
+        source.record_agents(&mut config)?;
+        let env = source.build(&config, config.seed)?;
         check_memory(&config, env.agents())?;
         let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
         let runner = EpisodeRunner::new(env.as_ref());
+        let episode_seed_base = rand::Rng::next_u64(&mut rng::stream(config.seed, Stream::EnvInit));
         Ok(Self {
             config,
+            source,
             env,
+            episode_seed_base,
             learner,
             runner,
             episode: 0,
@@ -88,9 +209,14 @@ impl Trainer {
         })
     }
 
-    /// The configuration.
+    /// The configuration (with a user's task's agents recorded).
     pub fn config(&self) -> &RunConfig {
         &self.config
+    }
+
+    /// Where the environments come from.
+    pub fn source(&self) -> &EnvSource {
+        &self.source
     }
 
     /// Episodes completed.
@@ -116,14 +242,16 @@ impl Trainer {
     /// Runs the next training episode.
     pub fn train_episode(&mut self) -> Result<EpisodeRecord, EpisodeError> {
         let epsilon = self.config.explore.epsilon(self.episode);
-        let broken = self.config.env.malfunction.active_after(self.episode);
-        self.env.set_malfunctioning(broken);
+        self.env.begin_episode(self.episode);
+        let reset_seed = (!self.env.continues_streams())
+            .then(|| rng::episode_seed(self.episode_seed_base, self.episode as u64));
         self.learner
             .set_learning_rate(self.config.learn.learning_rate_at(self.episode));
         let (kill_at, steps_before, episode) = (self.kill_at_step, self.total_steps, self.episode);
         let mut t = 0;
-        let s = self.runner.run(
+        let s = self.runner.run_from(
             self.env.as_mut(),
+            reset_seed,
             self.learner.as_mut(),
             epsilon,
             true,
@@ -140,14 +268,11 @@ impl Trainer {
         )?;
         self.episode += 1;
         self.total_steps += s.length as u64;
-        let outcome = self
-            .env
-            .info()
-            .outcome
-            .expect("a finished episode has an outcome");
+        let outcome = self.env.outcome();
+        let conditions = outcome.conditions.unwrap_or_default();
         // With k followers, `reward_i` and `td_loss_i` are over all of them: the sum of
         // their rewards, the mean of their networks' losses.
-        let robots = self.config.env.robots();
+        let robots = self.env.agents().len();
         let followers = (robots - 1) as f64;
         let (td_loss_p, td_loss_i, td_loss_c) = match self.config.learner {
             LearnerKind::Centralized => (f64::NAN, f64::NAN, s.mean_losses[0]),
@@ -163,12 +288,14 @@ impl Trainer {
             updates: s.updates,
             reward_p: s.rewards[0],
             reward_i: s.rewards[1..robots].iter().sum(),
-            reward: self.config.env.reward.reported(&s.rewards[..robots]),
-            success: outcome.success(),
-            kept_formation: outcome.kept_formation,
-            reached_target: outcome.reached_target,
-            long_enough: outcome.long_enough,
-            terminated: outcome.terminated,
+            reward: self.env.team_return(&s.rewards[..robots]),
+            has_success: outcome.success.is_some(),
+            success: outcome.success.unwrap_or(false),
+            has_conditions: outcome.conditions.is_some(),
+            kept_formation: conditions[0],
+            reached_target: conditions[1],
+            long_enough: conditions[2],
+            terminated: s.terminated,
             epsilon,
             td_loss_p,
             td_loss_i,
@@ -185,14 +312,23 @@ impl Trainer {
         &mut self,
         episodes: usize,
     ) -> Result<super::eval::EvalReport, super::eval::EvalError> {
-        let (report, _) = super::eval::evaluate(
-            &self.config.env,
+        if self.config.task.is_transport() {
+            let (report, _) = super::eval::evaluate(
+                &self.config.env,
+                self.learner.as_mut(),
+                episodes,
+                self.config.seed,
+                self.episode,
+            )?;
+            return Ok(report);
+        }
+        super::eval::evaluate_task(
+            &self.config,
+            &self.source,
             self.learner.as_mut(),
             episodes,
-            self.config.seed,
             self.episode,
-        )?;
-        Ok(report)
+        )
     }
 
     /// Everything needed to continue exactly from here.

@@ -1,0 +1,198 @@
+//! A task of the user's own (`examples/custom_task/task.rs`, a corridor two movers carry a
+//! bench along) through the library's trainer: it learns, a killed run resumes exactly, the
+//! run records its agents and refuses a task that changed, and the shapes a learner cannot
+//! take are refused by name.
+
+#[path = "../examples/custom_task/task.rs"]
+mod task;
+
+use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TaskArgs, TaskReward};
+use slicc::learn::LearnerKind;
+use slicc::train::{EnvSource, Run, RunConfig, Trainer, evaluate_task};
+
+fn config(learner: LearnerKind, episodes: usize) -> RunConfig {
+    let mut c = RunConfig::default();
+    c.learner = learner;
+    c.seed = 3;
+    c.episodes = episodes;
+    c.task.name = "corridor".into();
+    c.task.leader = "front".into();
+    if learner.learns_team_reward() {
+        c.task.reward = TaskReward::Team;
+    }
+    c.learn.hidden = 64;
+    c.learn.batch_size = 32;
+    c.learn.replay_capacity = 20_000;
+    c.explore.epsilon_decay = 0.98;
+    c.eval.every = 0;
+    c.output.checkpoint_every = 20;
+    c.output.tensorboard = false;
+    c
+}
+
+fn corridor() -> EnvSource {
+    EnvSource::factory(|_: &TaskArgs, seed: u64| {
+        Ok(Box::new(task::Corridor::new(seed)) as Box<dyn MultiAgentEnv>)
+    })
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("slicc-custom-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn slicc_learns_the_corridor_through_the_trainer() {
+    let mut t = Trainer::with_source(config(LearnerKind::Slicc, 300), corridor()).unwrap();
+    while !t.is_done() {
+        t.train_episode().unwrap();
+    }
+    let greedy = t.evaluate(100).unwrap();
+    assert!(greedy.has_success);
+    assert!(
+        greedy.success_ratio >= 0.9,
+        "greedy success {} after 300 episodes",
+        greedy.success_ratio
+    );
+    // The team's return of a successful episode: 10 at the end, -0.1 for each step before.
+    assert!(greedy.reward_mean > 9.0, "{greedy:?}");
+}
+
+#[test]
+fn a_run_of_a_users_task_resumes_exactly_and_records_its_agents() {
+    let (straight, halves) = (temp_dir("straight"), temp_dir("halves"));
+    let mut run =
+        Run::create_with(&straight, config(LearnerKind::Slicc, 60), false, corridor()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let mut half = config(LearnerKind::Slicc, 60);
+    half.episodes = 30;
+    let mut run = Run::create_with(&halves, half, false, corridor()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let (mut run, info) = Run::resume_with(&halves, Some(60), corridor()).unwrap();
+    assert!(info.checkpoint.is_some());
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert_eq!(read(&straight, "metrics.csv"), read(&halves, "metrics.csv"));
+    assert_eq!(
+        read(&straight, "weights.safetensors"),
+        read(&halves, "weights.safetensors")
+    );
+    // Success is the task's; the transport task's three conditions are left empty.
+    let metrics = String::from_utf8(read(&straight, "metrics.csv")).unwrap();
+    let row: Vec<&str> = metrics.lines().nth(1).unwrap().split(',').collect();
+    assert!(row[7] == "0" || row[7] == "1", "{row:?}");
+    assert_eq!(&row[8..11], ["", "", ""]);
+
+    // The config records the agents as the learner sees them, so the run loads without the
+    // task: the policy acts on P's view (both movers) and the follower's (itself).
+    let toml = String::from_utf8(read(&straight, "config.toml")).unwrap();
+    assert!(
+        toml.contains("name = \"front\"") && toml.contains("role = \"P\""),
+        "{toml}"
+    );
+    let (loaded, learner) = slicc::train::run::load_trained(&straight).unwrap();
+    let sizes: Vec<usize> = learner
+        .networks()
+        .iter()
+        .map(|(_, n)| n.shape().input)
+        .collect();
+    assert_eq!(sizes, [3, 1]);
+    // Evaluation through the factory, on its own seeds.
+    let mut learner = learner;
+    let report = evaluate_task(&loaded, &corridor(), learner.as_mut(), 10, 60).unwrap();
+    assert_eq!(report.episodes, 10);
+
+    // A task whose agents changed since the run started is refused on resume.
+    let wider = EnvSource::factory(|_: &TaskArgs, _seed: u64| {
+        Ok(Box::new(Wide::default()) as Box<dyn MultiAgentEnv>)
+    });
+    let e = Run::resume_with(&straight, Some(80), wider)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("task.agents") && e.contains("changed"), "{e}");
+    for d in [straight, halves] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_users_task_needs_its_factory_and_a_learner_that_takes_its_shape() {
+    let e = Trainer::new(config(LearnerKind::Slicc, 5))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("task.name") && e.contains("factory"), "{e}");
+    let e = Trainer::with_source(config(LearnerKind::Centralized, 5), corridor());
+    assert!(e.is_ok(), "centralized on the team reward: {:?}", e.err());
+    let mut own = config(LearnerKind::Centralized, 5);
+    own.task.reward = TaskReward::Own;
+    let e = Trainer::with_source(own, corridor())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("task.reward") && e.contains("team"), "{e}");
+    // Nash-DQN is written for the pair: three agents are refused, naming the learners that
+    // take them.
+    let three = EnvSource::factory(|_: &TaskArgs, _seed: u64| {
+        Ok(Box::new(Wide {
+            agents: 3,
+            ..Wide::default()
+        }) as Box<dyn MultiAgentEnv>)
+    });
+    let mut c = config(LearnerKind::NashDqn, 5);
+    c.task.leader = String::new();
+    let e = Trainer::with_source(c, three).err().unwrap().to_string();
+    assert!(
+        e.contains("learner") && e.contains("slicc, centralized or independent"),
+        "{e}"
+    );
+}
+
+/// A task of `agents` agents observing 5 values each (so not the corridor's shape).
+struct Wide {
+    agents: usize,
+    specs: Vec<AgentSpec>,
+}
+
+impl Default for Wide {
+    fn default() -> Self {
+        let spec = |name| AgentSpec {
+            name,
+            observation_size: 5,
+            action_count: 3,
+            observation_scale: vec![1.0; 5],
+        };
+        Self {
+            agents: 2,
+            specs: vec![spec("front"), spec("back"), spec("side")],
+        }
+    }
+}
+
+impl MultiAgentEnv for Wide {
+    fn agents(&self) -> &[AgentSpec] {
+        &self.specs[..self.agents]
+    }
+    fn reset(&mut self, _seed: Option<u64>) {}
+    fn observe(&self, _agent: usize, out: &mut [f32]) {
+        out.fill(0.0);
+    }
+    fn step(&mut self, _actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        rewards.fill(0.0);
+        Ok(StepStatus {
+            terminated: true,
+            truncated: false,
+        })
+    }
+}
