@@ -23,6 +23,9 @@ fn config(learner: LearnerKind, episodes: usize) -> RunConfig {
     c.learn.hidden = 64;
     c.learn.batch_size = 32;
     c.learn.replay_capacity = 20_000;
+    c.learn.target_sync = 200; // a short task: sync the target every 200 updates
+    c.learn.policy_average = 0.0; // act with the online weights (no running average)
+    c.learn.scale_inputs = true; // positions 0..8 to about one unit
     c.explore.epsilon_decay = 0.98;
     c.eval.every = 0;
     c.output.checkpoint_every = 20;
@@ -55,8 +58,9 @@ fn slicc_learns_the_corridor_through_the_trainer() {
         "greedy success {} after 300 episodes",
         greedy.success_ratio
     );
-    // The team's return of a successful episode: 10 at the end, -0.1 for each step before.
-    assert!(greedy.reward_mean > 9.0, "{greedy:?}");
+    // A successful episode returns 5 at the end plus 1 a cell of progress (3.5 to 4.5 of
+    // them from the starts) less 0.1 a step.
+    assert!(greedy.reward_mean > 8.0, "{greedy:?}");
 }
 
 #[test]

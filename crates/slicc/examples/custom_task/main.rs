@@ -32,6 +32,9 @@ fn config(episodes: usize) -> RunConfig {
     c.learn.hidden = 64;
     c.learn.batch_size = 32;
     c.learn.replay_capacity = 20_000;
+    c.learn.target_sync = 200; // a short task: sync the target every 200 updates
+    c.learn.policy_average = 0.0; // act with the online weights (no running average)
+    c.learn.scale_inputs = true; // positions 0..8 to about one unit
     c.explore.epsilon_decay = 0.98;
     c.eval.every = 50;
     c.eval.episodes = 20;

@@ -1,8 +1,9 @@
 //! A small task of the user's own: two movers carry a bench along a corridor of cells to its
 //! far end. Each mover steps left, stays or steps right; the bench is 2 cells long and breaks
 //! if its ends move apart by more than a cell or come together. The leader (here "front")
-//! sees both movers; the follower ("back") sees only where it is. Every step costs a little,
-//! reaching the end pays, a broken bench costs more and ends the episode.
+//! sees both movers; the follower ("back") sees only where it is. A cell of progress of the
+//! bench's middle pays 1 (a potential-based shaping, so it changes no optimal policy), every
+//! step costs 0.1, reaching the end pays 5, a broken bench costs 5 and ends the episode.
 //!
 //! It implements `slicc::env::MultiAgentEnv` and nothing else of slicc's: the library's
 //! trainer, run folder, checkpoints, resume, evaluation, inspect and ONNX export take it as it
@@ -112,18 +113,20 @@ impl MultiAgentEnv for Corridor {
             }
         }
         let step = |a: usize| a as i32 - 1; // 0: left, 1: stay, 2: right
+        let middle = self.front + self.back;
         self.front = (self.front + step(actions[0])).clamp(0, LENGTH - 1);
         self.back = (self.back + step(actions[1])).clamp(0, LENGTH - 1);
         self.t += 1;
         let gap = self.front - self.back;
         let broken = !(BENCH - 1..=BENCH + 1).contains(&gap);
         let arrived = !broken && self.front == LENGTH - 1 && gap == BENCH;
+        let progress = (self.front + self.back - middle) as f64 / 2.0;
         let reward = if broken {
             -5.0
         } else if arrived {
-            10.0
+            5.0 + progress - 0.1
         } else {
-            -0.1
+            progress - 0.1
         };
         // Both movers are paid the same: a cooperative task.
         rewards[0] = reward;

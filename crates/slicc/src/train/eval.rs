@@ -35,7 +35,8 @@ pub struct EvalReport {
     pub failed_target: usize,
     /// Episodes failing condition (3): shorter than the minimum length.
     pub failed_length: usize,
-    /// Episodes that dropped the object (terminated).
+    /// Episodes that dropped the object (terminated; for a user's task, every episode that
+    /// ended in a terminal state).
     pub dropped: usize,
 }
 
