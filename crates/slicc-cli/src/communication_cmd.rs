@@ -46,6 +46,7 @@ pub fn run(a: CommunicationArgs) -> CliResult {
     let mut text = String::new();
     for dir in &a.runs {
         let (config, mut learner) = load_trained(dir)?;
+        config.require_transport("slicc experiment communication")?;
         let trained = trained_episodes(dir, &config)?;
         let seed = a.seed.unwrap_or(config.seed);
         let (joint, _) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;

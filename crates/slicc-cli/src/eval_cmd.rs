@@ -61,6 +61,7 @@ pub fn run(a: EvalArgs) -> CliResult {
             }
             (Policy::Learned, Some(run)) => {
                 let (config, learner) = load_trained(run)?;
+                config.require_transport("slicc eval")?;
                 // The robots as they were when these weights were saved (a malfunction may
                 // have begun).
                 let trained = trained_episodes(run, &config)?;

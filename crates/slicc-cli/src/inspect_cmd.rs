@@ -87,8 +87,71 @@ fn vector(q: &[f32], name: &dyn Fn(usize) -> String, mark: usize) -> String {
         .join("  ")
 }
 
+/// A run of a task of the user's own: `--obs` is every agent's own observation, leader first
+/// (P's view when it sees every agent); the decision is printed as JSON.
+fn custom_task(
+    a: &InspectArgs,
+    config: &slicc::train::RunConfig,
+    learner: &mut dyn slicc::learn::Learner,
+) -> CliResult {
+    let recorded = &config.task.agents;
+    let follower_sizes: usize = recorded[1..].iter().map(|r| r.observation_size).sum();
+    let sees_all = config.task.leader_observes == slicc::env::LeaderObserves::All;
+    let own_p = if sees_all {
+        recorded[0].observation_size - follower_sizes
+    } else {
+        recorded[0].observation_size
+    };
+    let values: Vec<f32> = a
+        .obs
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| format!("--obs {:?}: every value must be a finite number", a.obs))?;
+    let layout: Vec<String> = recorded
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let size = if k == 0 { own_p } else { r.observation_size };
+            format!("{} ({}): {size}", r.name, r.role)
+        })
+        .collect();
+    if values.len() != own_p + follower_sizes {
+        return Err(format!(
+            "--obs has {} values; task {:?} needs {}, each agent's own observation, leader first: {}",
+            values.len(),
+            config.task.name,
+            own_p + follower_sizes,
+            layout.join(", ")
+        )
+        .into());
+    }
+    let mut obs: Vec<&[f32]> = vec![if sees_all { &values } else { &values[..own_p] }];
+    let mut at = own_p;
+    for r in &recorded[1..] {
+        obs.push(&values[at..at + r.observation_size]);
+        at += r.observation_size;
+    }
+    let decision = learner.explain(&obs)?;
+    let roles: Vec<&str> = recorded.iter().map(|r| r.role.as_str()).collect();
+    let columns = recorded[1].action_count;
+    let most = recorded.iter().map(|r| r.action_count).max().unwrap_or(0);
+    let names = (0..most).map(|k| k.to_string()).collect();
+    let mut v = decision.to_json_named(&roles, columns, names);
+    v["task"] = serde_json::json!(config.task.name);
+    v["agent_names"] = serde_json::json!(recorded.iter().map(|r| &r.name).collect::<Vec<_>>());
+    if !a.json {
+        println!("task {:?}: {}", config.task.name, layout.join(", "));
+    }
+    println!("{}", serde_json::to_string_pretty(&v)?);
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn run(a: InspectArgs) -> CliResult {
     let (config, mut learner) = load_trained(&a.run)?;
+    if !config.task.is_transport() {
+        return custom_task(&a, &config, learner.as_mut());
+    }
     let agents = slicc::env::task::agent_names(config.env.followers);
     let wrapped = parse_obs(&a.obs, agents)?;
     let actions = config.env.actions;

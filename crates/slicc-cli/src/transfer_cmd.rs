@@ -155,6 +155,7 @@ fn transfer_one(
     bar: &ProgressBar,
 ) -> Result<(Vec<TransferRow>, String), Box<dyn std::error::Error>> {
     let (config, mut learner) = load_trained(run_dir)?;
+    config.require_transport("slicc transfer")?;
     let trained = trained_episodes(run_dir, &config)?;
     let seed = a.seed.unwrap_or(config.seed);
     let mut varied = config.clone();

@@ -104,6 +104,62 @@ pub fn meaning(name: &str, net: &Mlp, followers: usize, actions: usize) -> Netwo
     }
 }
 
+/// What a network of a user's task reads and writes: its inputs are the values its agent
+/// observes (P's: its own, then each follower's, where it sees them), named
+/// `{agent}[index]`; its outputs one per action, or per joint action (P's most significant).
+pub fn meaning_of_task(
+    name: &str,
+    net: &Mlp,
+    agents: &[crate::env::RecordedAgent],
+) -> NetworkMeaning {
+    let agent = agents.iter().find(|a| a.role == name).unwrap_or(&agents[0]);
+    let inputs = net.shape().input;
+    // P's input, where it sees every agent, is its own values then each follower's.
+    let follower_sizes: usize = agents[1..].iter().map(|a| a.observation_size).sum();
+    let own_p = agents[0].observation_size.saturating_sub(follower_sizes);
+    let sees_all = agent.role == agents[0].role && inputs == own_p + follower_sizes && own_p > 0;
+    let observation: Vec<String> = if sees_all {
+        let mut cols: Vec<String> = (0..own_p)
+            .map(|j| format!("{}[{j}]", agents[0].name))
+            .collect();
+        for a in &agents[1..] {
+            cols.extend((0..a.observation_size).map(|j| format!("{}[{j}]", a.name)));
+        }
+        cols
+    } else {
+        (0..inputs)
+            .map(|j| format!("{}[{j}]", agent.name))
+            .collect()
+    };
+    let outputs = net.shape().output;
+    let output_layout = if outputs == agent.action_count && agent.role != "C" {
+        format!("a_{name}: one value per action of {}", agent.name)
+    } else {
+        // The joint action, P's most significant (`game::team::joint_index`).
+        let mut radix = outputs;
+        let terms: Vec<String> = agents
+            .iter()
+            .map(|a| {
+                radix /= a.action_count.max(1);
+                if radix > 1 {
+                    format!("{radix} * a_{}", a.role)
+                } else {
+                    format!("a_{}", a.role)
+                }
+            })
+            .collect();
+        terms.join(" + ")
+    };
+    let lower = name.to_ascii_lowercase();
+    NetworkMeaning {
+        network: name.to_owned(),
+        input: format!("obs_{lower}"),
+        output: format!("q_{lower}"),
+        observation,
+        output_layout,
+    }
+}
+
 /// The ONNX model of one network.
 pub fn model(net: &Mlp, meaning: &NetworkMeaning, metadata: &BTreeMap<String, String>) -> Vec<u8> {
     let shape = net.shape();
@@ -205,6 +261,9 @@ pub fn export(
         path: dir.display().to_string(),
         source,
     })?;
+    if !config.task.is_transport() {
+        return export_task(config, learner, dir);
+    }
     let actions = config.env.actions;
     let n = actions.count();
     let metadata = BTreeMap::from([
@@ -223,6 +282,41 @@ pub fn export(
     let mut written = Vec::new();
     for (name, net) in learner.networks() {
         let m = meaning(name, net, config.env.followers, n);
+        let path = dir.join(format!("{name}.onnx"));
+        crate::fsio::write_atomic(&path, &model(net, &m, &metadata)).map_err(|source| {
+            ExportError::Io {
+                path: path.display().to_string(),
+                source,
+            }
+        })?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// [`export`] for a run of a user's task: the meanings from the agents the run recorded.
+fn export_task(
+    config: &RunConfig,
+    learner: &dyn Learner,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, ExportError> {
+    let agents = &config.task.agents;
+    let metadata = BTreeMap::from([
+        ("learner".to_owned(), learner.kind().name().to_owned()),
+        ("task".to_owned(), config.task.name.clone()),
+        (
+            "agents".to_owned(),
+            agents
+                .iter()
+                .map(|a| format!("{}={}", a.role, a.name))
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        ("seed".to_owned(), config.seed.to_string()),
+    ]);
+    let mut written = Vec::new();
+    for (name, net) in learner.networks() {
+        let m = meaning_of_task(name, net, agents);
         let path = dir.join(format!("{name}.onnx"));
         crate::fsio::write_atomic(&path, &model(net, &m, &metadata)).map_err(|source| {
             ExportError::Io {

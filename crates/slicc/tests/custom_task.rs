@@ -11,10 +11,12 @@ use slicc::learn::LearnerKind;
 use slicc::train::{EnvSource, Run, RunConfig, Trainer, evaluate_task};
 
 fn config(learner: LearnerKind, episodes: usize) -> RunConfig {
-    let mut c = RunConfig::default();
-    c.learner = learner;
-    c.seed = 3;
-    c.episodes = episodes;
+    let mut c = RunConfig {
+        learner,
+        seed: 3,
+        episodes,
+        ..RunConfig::default()
+    };
     c.task.name = "corridor".into();
     c.task.leader = "front".into();
     if learner.learns_team_reward() {

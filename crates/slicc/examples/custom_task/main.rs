@@ -22,10 +22,12 @@ use slicc::train::{EnvSource, Run, RunConfig, evaluate_task};
 
 /// The run's config: SLiCC on the corridor, small networks, short exploration.
 fn config(episodes: usize) -> RunConfig {
-    let mut c = RunConfig::default();
-    c.learner = LearnerKind::Slicc;
-    c.seed = 1;
-    c.episodes = episodes;
+    let mut c = RunConfig {
+        learner: LearnerKind::Slicc,
+        seed: 1,
+        episodes,
+        ..RunConfig::default()
+    };
     c.task.name = "corridor".into();
     c.task.leader = "front".into(); // P; "back" is the follower
     c.task.reward = TaskReward::Own; // each mover's own reward (here they are paid alike)

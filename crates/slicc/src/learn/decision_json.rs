@@ -31,6 +31,20 @@ impl Decision {
     /// `joint_action` and `action_names`.
     pub fn to_json(&self, agents: &[&str], actions: &ActionSet) -> Value {
         let n = actions.count();
+        let names = (0..n).map(|k| actions.name(k)).collect();
+        self.to_json_named(agents, n, names)
+    }
+
+    /// [`Decision::to_json`] for a task of the user's own: `columns` is a follower's action
+    /// count (the columns of P's pair table), `action_names` the actions' names (their
+    /// indices, for a task that has no names).
+    pub fn to_json_named(
+        &self,
+        agents: &[&str],
+        columns: usize,
+        action_names: Vec<String>,
+    ) -> Value {
+        let n = columns;
         let mut v = if agents.len() > 2 {
             self.team_json(n)
         } else {
@@ -40,7 +54,7 @@ impl Decision {
             v["agents"] = json!(agents);
         }
         v["joint_action"] = json!(self.joint());
-        v["action_names"] = json!((0..n).map(|k| actions.name(k)).collect::<Vec<_>>());
+        v["action_names"] = json!(action_names);
         v
     }
 

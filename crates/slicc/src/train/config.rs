@@ -423,6 +423,24 @@ impl RunConfig {
         Ok(())
     }
 
+    /// Refuses a run of a user's task where `what` (a command) needs the built-in transport
+    /// task, saying what to use instead.
+    pub fn require_transport(&self, what: &str) -> Result<(), ConfigError> {
+        if self.task.is_transport() {
+            return Ok(());
+        }
+        Err(ConfigError::Inconsistent {
+            field: "task.name".into(),
+            reason: format!(
+                "is {:?}, a task of your own: {what} runs the built-in transport task; evaluate \
+                 it from the program that builds it (slicc::train::evaluate_task with its \
+                 factory); `slicc inspect` and `slicc export` read \
+                 such a run as they are",
+                self.task.name
+            ),
+        })
+    }
+
     /// The agents the learner is built for, leader first: the transport task's (from `[env]`)
     /// or, for a task of the user's own, those the run recorded when it started.
     pub fn agents(&self) -> Vec<crate::env::AgentSpec> {

@@ -54,7 +54,7 @@ impl EnvSource {
                 reason: format!(
                     "is {:?}, a task of your own: the program that trains, resumes or evaluates \
                      it hands the trainer its factory (Trainer::with_source, Run::create_with, \
-                     Run::resume_with; from Python: slicc.train(env=...)); the `slicc` command \
+                     Run::resume_with: docs/custom-tasks.md); the `slicc` command \
                      runs only the built-in \"transport\" task",
                     config.task.name
                 ),
