@@ -3,7 +3,7 @@
 //! ratio (Fig. 6, training episodes and greedy evaluation) and episode length; a summary table;
 //! and a verdict on each of the paper's claims, computed from the numbers.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
@@ -153,9 +153,19 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     })
 }
 
-/// Every run directory (one holding `config.toml` and `metrics.csv`) under `roots`.
+/// Every run directory (one holding `config.toml` and `metrics.csv`) under `roots`, each once:
+/// a directory reached again by another path (a symbolic link back up the tree, a root given
+/// twice) is not walked again, so a link loop ends and a linked run is not counted twice.
 pub fn find_runs(roots: &[PathBuf]) -> Vec<PathBuf> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+    fn walk(dir: &Path, seen: &mut HashSet<PathBuf>, out: &mut Vec<PathBuf>) {
+        // The canonical path names a directory whatever links led to it; one that cannot be
+        // resolved (a dangling link) holds no run.
+        let Ok(canonical) = std::fs::canonicalize(dir) else {
+            return;
+        };
+        if !seen.insert(canonical) {
+            return;
+        }
         if dir.join(files::CONFIG).is_file() && dir.join(files::METRICS).is_file() {
             out.push(dir.to_path_buf());
             return;
@@ -167,13 +177,13 @@ pub fn find_runs(roots: &[PathBuf]) -> Vec<PathBuf> {
                 .collect();
             subdirs.sort();
             for d in subdirs {
-                walk(&d, out);
+                walk(&d, seen, out);
             }
         }
     }
-    let mut out = Vec::new();
+    let (mut seen, mut out) = (HashSet::new(), Vec::new());
     for r in roots {
-        walk(r, &mut out);
+        walk(r, &mut seen, &mut out);
     }
     out
 }
@@ -844,6 +854,26 @@ pub fn markdown(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_link_loop_ends_and_a_linked_run_counts_once() {
+        let root = std::env::temp_dir().join(format!("slicc-find-runs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let run = root.join("r/seed0");
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join(files::CONFIG), "").unwrap();
+        std::fs::write(run.join(files::METRICS), "").unwrap();
+        // `ln -s . r/x` (before, the run was found 40 times, once per link the kernel
+        // follows), and `r/zz` links the run itself; the root is given twice.
+        std::os::unix::fs::symlink(".", root.join("r/x")).unwrap();
+        std::os::unix::fs::symlink("seed0", root.join("r/zz")).unwrap();
+        let found = find_runs(&[root.join("r"), root.join("r")]);
+        assert_eq!(found, vec![run.clone()], "one run, once");
+        // A run found through its own directory first keeps that path.
+        assert_eq!(find_runs(&[run.clone(), root.clone()]), vec![run]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     fn run(
         label: &str,
