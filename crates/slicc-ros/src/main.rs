@@ -211,33 +211,17 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
                 }
                 (a, b) => a.or(b),
             };
-            let p = match &params {
-                None => given,
-                Some(file) => {
-                    // The node's name needs the role; the namespace may come from either.
-                    let role_name = given.role.clone().or_else(|| {
-                        // The section that names its own role (`slicc_prosocial: role: prosocial`).
-                        let found: Vec<&str> = ["prosocial", "introspective"]
-                            .into_iter()
-                            .filter(|r| {
-                                slicc_ros::params::load(
-                                    file,
-                                    &format!("slicc_{r}"),
-                                    given.namespace.as_deref(),
-                                )
-                                .is_ok_and(|p| p.role.as_deref() == Some(*r))
-                            })
-                            .collect();
-                        (found.len() == 1).then(|| found[0].to_owned())
-                    });
-                    let node = ros.node.clone().unwrap_or_else(|| {
-                        format!("slicc_{}", role_name.as_deref().unwrap_or("robot"))
-                    });
-                    let from_file =
-                        slicc_ros::params::load(file, &node, given.namespace.as_deref())?;
-                    given.over(from_file)
-                }
-            };
+            // The node's full name first (its namespace from wherever it is given), then its
+            // section of the params file.
+            let file = params
+                .as_deref()
+                .map(slicc_ros::params::ParamsFile::load)
+                .transpose()?;
+            let resolved = slicc_ros::params::resolve(&given, ros.node.as_deref(), file.as_ref())?;
+            for w in &resolved.warnings {
+                eprintln!("warning: {w}");
+            }
+            let p = resolved.params;
             let shown = params.as_ref().map_or("the command line".to_owned(), |f| {
                 format!("the command line or {}", f.display())
             });
@@ -316,10 +300,11 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
                     watchdog,
                     max_jump,
                 },
-                namespace: namespace.unwrap_or_else(|| match role {
-                    Role::Prosocial => "/robot_p".into(),
-                    Role::Introspective => "/robot_i".into(),
-                }),
+                namespace: namespace
+                    .or_else(|| {
+                        slicc_ros::params::default_namespace(Some(role.name())).map(Into::into)
+                    })
+                    .unwrap_or_else(|| "/".into()),
                 partner_topic,
                 stamped: !twist,
                 lockstep,

@@ -70,7 +70,10 @@ pub fn parse(args: &[String]) -> Result<RosArgs, String> {
             "-p" | "--param" => {
                 let text = value()?;
                 let (name, v) = pair(flag, text)?;
-                // A YAML value, as ROS reads it; the last of a name wins.
+                // A YAML value, as ROS reads it (nested no deeper than a params file); the
+                // last of a name wins.
+                crate::params::check_depth(v)
+                    .map_err(|e| format!("--ros-args -p `{name}`: {e}"))?;
                 let one: RobotParams = serde_norway::from_str(&format!("{name}: {v}"))
                     .map_err(|e| format!("--ros-args -p `{text}`: {e}"))?;
                 out.params = one.over(std::mem::take(&mut out.params));
@@ -151,6 +154,12 @@ mod tests {
         assert!(e.contains("watchdgo") && e.contains("`watchdog`"), "{e}");
         let e = parse(&strings("-r odom")).unwrap_err();
         assert!(e.contains("NAME:=VALUE"), "{e}");
+        let deep = format!("-p run:={}", "[".repeat(1000));
+        let e = parse(&strings(&deep)).unwrap_err();
+        assert!(
+            e.contains("`run`") && e.contains("more than 32 deep"),
+            "{e}"
+        );
         assert!(
             parse(&strings("-p"))
                 .unwrap_err()
