@@ -500,7 +500,7 @@ impl CommandSubscription {
 pub fn run_sim(cfg: &SimNodeConfig, stop: &AtomicBool) -> Result<SimResult, String> {
     let config = slicc::train::RunConfig::load_run(&cfg.run.join("config.toml"))
         .map_err(|e| e.to_string())?;
-    let mut sim = SimLogic::new(config, cfg.episode)?;
+    let mut sim = SimLogic::starting_at(config, cfg.episode, stop)?;
     let ctx = context(cfg.domain)?;
     let mut ros = Ros::new(&ctx, "/", "slicc_sim")?;
     // The simulated time, for nodes with use_sim_time.

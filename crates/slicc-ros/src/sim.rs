@@ -4,6 +4,8 @@
 //! Free-running, the task steps at its rate on each robot's latest `cmd_vel`, decoded to the
 //! task's nearest action ([`nearest_action`]).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use slicc::env::dynamics::RobotState;
 use slicc::env::{ActionSet, TransportTask};
 use slicc::train::RunConfig;
@@ -12,6 +14,10 @@ use slicc::train::eval::{TrajectoryStep, trajectory_csv};
 use crate::msgs::{
     Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist, TwistWithCovariance,
 };
+
+/// The largest `--episode` of the bridge: its start pose is drawn after those of every
+/// episode before it.
+pub const MAX_EPISODE: usize = 1_000_000;
 
 /// The task stepped by the robots' decisions.
 pub struct SimLogic {
@@ -31,17 +37,34 @@ impl SimLogic {
     /// The task of `config` (its simulator: kinematic or physics) with the environment
     /// randomness `slicc eval` uses for the run's seed, at the start of its first episode;
     /// with `skip > 0`, at the start pose of its episode `skip` (the noise that follows is
-    /// not that episode's: `slicc eval` spent it on the episodes before).
+    /// not that episode's: `slicc eval` spent it on the episodes before). `skip` is at most
+    /// [`MAX_EPISODE`].
     pub fn new(config: RunConfig, skip: usize) -> Result<Self, String> {
+        Self::starting_at(config, skip, &AtomicBool::new(false))
+    }
+
+    /// [`SimLogic::new`], giving up with an error once `stop` is raised (a signal while the
+    /// start poses before episode `skip` are drawn).
+    pub fn starting_at(config: RunConfig, skip: usize, stop: &AtomicBool) -> Result<Self, String> {
         if config.env.followers != 1 {
             return Err(format!(
                 "env.followers = {}: the ROS bridge drives the pair",
                 config.env.followers
             ));
         }
+        // The start poses come from one stream, episode after episode: reaching episode n
+        // takes n resets (about 45 ns each on the kinematic task), so n is bounded.
+        if skip > MAX_EPISODE {
+            return Err(format!(
+                "--episode {skip}: allowed is 0 to {MAX_EPISODE} (the start pose of episode n is drawn after those of the n episodes before it)"
+            ));
+        }
         let eval_seed = slicc::train::eval::environment_seed(config.seed);
         let mut task = slicc::env::build_task(&config.env, eval_seed).map_err(|e| e.to_string())?;
-        for _ in 0..=skip {
+        for k in 0..=skip {
+            if k % 1024 == 0 && stop.load(Ordering::SeqCst) {
+                return Err(format!("stopped while reaching episode {skip} (at {k})"));
+            }
             task.reset(None);
         }
         let robots = task.agents().len();
@@ -209,6 +232,26 @@ pub fn nearest_action(actions: &ActionSet, commanded: f64, v_max: f64, twist: &T
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_far_episode_is_refused_and_a_stop_is_heard() {
+        // Before: usize::MAX spun at 100% CPU, deaf to signals; 1e8 took 4.5 s.
+        for far in [MAX_EPISODE + 1, usize::MAX] {
+            let e = SimLogic::new(RunConfig::default(), far)
+                .err()
+                .expect("refused");
+            assert!(
+                e.contains(&format!("--episode {far}")) && e.contains("0 to 1000000"),
+                "{e}"
+            );
+        }
+        let stop = AtomicBool::new(true);
+        let e = SimLogic::starting_at(RunConfig::default(), MAX_EPISODE, &stop)
+            .err()
+            .expect("stopped");
+        assert!(e.contains("stopped"), "{e}");
+        assert!(SimLogic::new(RunConfig::default(), 3).is_ok());
+    }
 
     #[test]
     fn a_policy_command_decodes_to_its_action() {

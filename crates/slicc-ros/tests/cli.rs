@@ -70,6 +70,27 @@ fn a_nodes_own_section_is_used_without_a_namespace_on_the_command_line() {
 }
 
 #[test]
+fn a_far_episode_is_refused_at_once() {
+    let dir = scratch("episode");
+    let run = common::fixture();
+    let run = run.to_str().unwrap();
+    let start = Instant::now();
+    let out = slicc_ros(
+        &dir,
+        &["sim", "--run", run, "--episode", "18446744073709551615"],
+        LIMIT,
+    );
+    let e = stderr(&out);
+    assert!(!out.status.success(), "{e}");
+    assert!(
+        e.contains("--episode 18446744073709551615") && e.contains("0 to 1000000"),
+        "{e}"
+    );
+    eprintln!("refused in {:?}", start.elapsed());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_deeply_nested_params_file_is_refused_at_once() {
     let dir = scratch("deep");
     // The 200 KB of `run: [[[...]]]`: 76 s to refuse before, deaf to SIGTERM.
