@@ -269,8 +269,12 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
             let partner_topic = p
                 .partner_topic
                 .unwrap_or_else(|| "/slicc/introspective".into());
-            let config = slicc::train::RunConfig::load_run(&run.join("config.toml"))
-                .map_err(|e| e.to_string())?;
+            let config_file = run.join("config.toml");
+            let config =
+                slicc::train::RunConfig::load_run(&config_file).map_err(|e| e.to_string())?;
+            // The node's assumptions: a pair; P's start at (0, σ/2), I's at its place.
+            slicc_ros::robot::check_pair(&config.env)
+                .map_err(|e| format!("{}: {e}", config_file.display()))?;
             let trained_on = match config.env.simulator {
                 slicc::env::Simulator::Physics => config.env.physics.robot.clone(),
                 _ => RobotProfile::burger(),

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use slicc::env::dynamics::{RobotState, wrap_angle};
-use slicc::env::{RobotProfile, Scaling, TransportConfig};
+use slicc::env::{Formation, RobotProfile, Scaling, TransportConfig};
 use slicc::learn::one_way::{IntrospectiveAgent, IntrospectiveMessage, ProsocialAgent, split};
 use slicc::train::run::load_trained;
 
@@ -29,15 +29,35 @@ impl Role {
         }
     }
 
-    /// Where the task's start places this robot: P at `(0, σ/2)`, I at `(0, -σ/2)`, both
-    /// heading along x (`env/task.rs`, before the start jitter).
+    /// Where the task's start places this robot (`env/task.rs`, before the start jitter,
+    /// both heading along x): P at `(0, σ/2)`, I at `(0, -σ/2)` in the paper's pair, or at
+    /// its place `env.formation[0]` from P when the run gives one.
     pub fn nominal_start(self, task: &TransportConfig) -> [f64; 3] {
         let y = task.sigma / 2.0;
+        let [dx, dy] = Formation::of(task).places()[self.index()];
+        [dx, y + dy, 0.0]
+    }
+
+    /// The robot's index in the task: P 0, I 1.
+    fn index(self) -> usize {
         match self {
-            Self::Prosocial => [0.0, y, 0.0],
-            Self::Introspective => [0.0, -y, 0.0],
+            Self::Prosocial => 0,
+            Self::Introspective => 1,
         }
     }
+}
+
+/// Whether the policy nodes can drive the run of `task`: a pair (`env.followers = 1`), in
+/// the default formation or at its own `env.formation` (the start and the drop test follow
+/// it). A team is refused, naming the field.
+pub fn check_pair(task: &TransportConfig) -> Result<(), String> {
+    if task.followers != 1 {
+        return Err(format!(
+            "env.followers = {}: the ROS nodes drive the pair P and I (env.followers = 1); the one-way execution of the policy is written for one follower",
+            task.followers
+        ));
+    }
+    Ok(())
 }
 
 /// Where the task frame is, for the odometry a robot reports.
@@ -110,6 +130,8 @@ fn seq_value(seq: u64) -> f32 {
 pub struct RobotLogic {
     settings: RobotSettings,
     task: TransportConfig,
+    /// The distance P and I keep (`σ_PI` of `env/formation.rs`): the drop test's.
+    sigma: f64,
     agent: Agent,
     /// Task pose = `offset ∘ odometry pose`, fixed at the first odometry message.
     offset: Option<[f64; 3]>,
@@ -128,6 +150,10 @@ impl RobotLogic {
     /// The node for `settings.role` of the SLiCC run in `run_dir`. Refuses other learners and
     /// teams: the one-way split of the policy is SLiCC's, for the pair.
     pub fn new(run_dir: &Path, settings: RobotSettings) -> Result<Self, String> {
+        // The task first: a team's weights are no pair's.
+        let config_file = run_dir.join(slicc::train::run::files::CONFIG);
+        let config = slicc::train::RunConfig::load_run(&config_file).map_err(|e| e.to_string())?;
+        check_pair(&config.env).map_err(|e| format!("{}: {e}", config_file.display()))?;
         let (config, learner) = load_trained(run_dir).map_err(|e| e.to_string())?;
         let (p, i) = split(learner.as_ref()).map_err(|e| {
             format!(
@@ -145,8 +171,10 @@ impl RobotLogic {
             Role::Prosocial => Agent::Prosocial(Box::new(p)),
             Role::Introspective => Agent::Introspective(Box::new(i)),
         };
+        let sigma = Formation::of(&config.env).pairs()[0].2;
         Ok(Self {
             settings,
+            sigma,
             task: config.env,
             agent,
             offset: None,
@@ -312,7 +340,8 @@ impl RobotLogic {
         }
         let s = own.value;
         let [xi, yi, ..] = heard.value.state;
-        let error = ((s.x - xi as f64).hypot(s.y - yi as f64) - self.task.sigma).abs();
+        // The pair's distance: σ, or the distance of I's place in `env.formation` from P's.
+        let error = ((s.x - xi as f64).hypot(s.y - yi as f64) - self.sigma).abs();
         if error > self.task.episode.break_distance {
             return Some(format!(
                 "the object would be dropped: distance error {error:.3} m > {} m",

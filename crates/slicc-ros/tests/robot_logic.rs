@@ -153,3 +153,56 @@ fn holding_repeats_the_last_command_until_the_watchdog_speaks() {
     );
     common::remove(&run);
 }
+
+/// A copy of the fixture run with `from` in its config replaced by `to`.
+fn fixture_with(name: &str, from: &str, to: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("slicc-ros-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = common::fixture();
+    std::fs::copy(
+        src.join("weights.safetensors"),
+        dir.join("weights.safetensors"),
+    )
+    .unwrap();
+    let config = std::fs::read_to_string(src.join("config.toml")).unwrap();
+    assert!(config.contains(from));
+    std::fs::write(dir.join("config.toml"), config.replacen(from, to, 1)).unwrap();
+    dir
+}
+
+#[test]
+fn a_custom_pair_formation_moves_the_start_and_the_drop_test() {
+    // I's place 0.8 m to P's right, 0.3 m ahead: the pair keeps 0.854 m, not σ = 0.5.
+    let run = fixture_with("formation", "formation = []", "formation = [[0.3, -0.8]]");
+    let config = slicc::train::RunConfig::load_run(&run.join("config.toml")).unwrap();
+    assert_eq!(Role::Prosocial.nominal_start(&config.env), [0.0, 0.25, 0.0]);
+    let [x, y, _] = Role::Introspective.nominal_start(&config.env);
+    assert!(
+        (x - 0.3).abs() < 1e-12 && (y + 0.55).abs() < 1e-12,
+        "{x} {y}"
+    );
+    let mut p = RobotLogic::new(&run, common::settings(Role::Prosocial)).unwrap();
+    p.on_odom(0.0, &odom(0.0, 0.25, 0.0, 0.0, 0)).unwrap();
+    // I at its place: holding the object, no drop (before: error 0.354 m past 0.2 m).
+    p.on_partner(0.0, &partner(0.0, 0.3, -0.55)).unwrap();
+    let out = p.decide(0.0);
+    assert!(out.stopped.is_none(), "{:?}", out.stopped);
+    // I σ = 0.5 m away, 0.354 m nearer than its place: the object would drop.
+    p.on_partner(0.0, &partner(0.0, 0.0, -0.25)).unwrap();
+    assert!(p.decide(0.0).stopped.unwrap().contains("would be dropped"));
+    common::remove(&run);
+}
+
+#[test]
+fn a_team_run_is_refused_naming_the_field() {
+    let run = fixture_with("team", "followers = 1", "followers = 2");
+    let e = RobotLogic::new(&run, common::settings(Role::Prosocial))
+        .err()
+        .unwrap();
+    assert!(
+        e.contains("env.followers = 2") && e.contains("env.followers = 1"),
+        "{e}"
+    );
+    common::remove(&run);
+}
