@@ -9,7 +9,8 @@ publishes <name>/mobile_base/odom. Then, on any computer of that domain:
 
 with a Humble build of slicc-ros:
 `cargo build --release -p slicc-ros --no-default-features --features humble`. The policy's
-commands are scaled to the LoCoBot's speed limits (`--scaling between`, slicc transfer's).
+commands are fitted to the LoCoBot's speed limits (`--scaling fit`, the default: slicc
+transfer's `-fitted`, the scaling that transferred in docs/results/transfer).
 Ctrl-C stops both nodes, each with three zero commands. docs/ros.md has the checklist.
 """
 

@@ -89,8 +89,9 @@ enum Command {
         /// The robot's profile: speed limits, and the target of --scaling [default: burger].
         #[arg(long, value_parser = ["burger", "kobuki", "locobot"])]
         robot: Option<String>,
-        /// How the policy's commands are scaled to the robot (slicc transfer) [default:
-        /// between].
+        /// How the policy's commands are scaled to the robot (slicc transfer) [default: fit,
+        /// the scaling that transferred on every robot in docs/results/transfer; between is
+        /// known to drop the object on a Kobuki].
         #[arg(long, value_enum)]
         scaling: Option<ScalingArg>,
         /// Publish cmd_vel as geometry_msgs/Twist (Humble, Kobuki) instead of TwistStamped.
@@ -249,7 +250,9 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
                     RobotProfile::NAMES.join(", ")
                 ));
             };
-            let scaling = p.scaling.unwrap_or_else(|| "between".into());
+            let scaling = p
+                .scaling
+                .unwrap_or_else(|| slicc_ros::robot::DEFAULT_SCALING.into());
             let watchdog = p.watchdog.unwrap_or(0.5);
             let max_jump = p.max_jump.unwrap_or(0.5);
             for (name, v) in [("watchdog", watchdog), ("max_jump", max_jump)] {
@@ -279,16 +282,23 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
                 slicc::env::Simulator::Physics => config.env.physics.robot.clone(),
                 _ => RobotProfile::burger(),
             };
-            let scaling = match scaling.as_str() {
+            let fit = Scaling::fit(&config.env, &profile);
+            let factors = match scaling.as_str() {
                 "none" => Scaling::NONE,
                 "between" => Scaling::between(&trained_on, &profile),
-                "fit" => Scaling::fit(&config.env, &profile),
+                "fit" => fit,
                 other => {
                     return Err(format!(
                         "scaling = `{other}` (in {shown}): allowed are none, between, fit"
                     ));
                 }
             };
+            if let Some(w) =
+                slicc_ros::robot::scaling_warning(&robot, &trained_on.name, &scaling, factors, fit)
+            {
+                eprintln!("warning: {w}");
+            }
+            let scaling = factors;
             let origin = if odom_is_task_frame {
                 Origin::Odom
             } else {

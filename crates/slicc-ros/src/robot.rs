@@ -60,6 +60,55 @@ pub fn check_pair(task: &TransportConfig) -> Result<(), String> {
     Ok(())
 }
 
+/// The scaling a policy node uses unless told: `fit`, which docs/results/transfer found to
+/// transfer on every robot (success 0.99-1.00 on the physics Burger, Kobuki and LoCoBot); on
+/// the Burger and the Kobuki it is no scaling at all, on the LoCoBot `k_v` 0.909.
+pub const DEFAULT_SCALING: &str = "fit";
+
+/// What docs/results/transfer measured for `--scaling between` (top-speed scaling) of the
+/// Burger-trained policies: robot, success ratio, what went wrong, and `fit`'s success.
+const BETWEEN_MEASURED: [(&str, &str, &str); 2] = [
+    (
+        "kobuki",
+        "success 0.016, the object dropped in 329 of 500 episodes",
+        "0.992",
+    ),
+    (
+        "locobot",
+        "success 0.874, mean episode reward -83.9 (turns 5.7 times slower)",
+        "0.990 and -7.0",
+    ),
+];
+
+/// A warning for `scaling` (`k`, the factors it gives; `fit`, what `fit` would give) on
+/// `robot` of a run trained on `trained_on`, when docs/results/transfer found it to fail or
+/// it speeds the policy up where nothing was measured; `None` when the scaling is `fit`'s.
+pub fn scaling_warning(
+    robot: &str,
+    trained_on: &str,
+    scaling: &str,
+    k: Scaling,
+    fit: Scaling,
+) -> Option<String> {
+    if scaling != "between" || k == fit {
+        return None;
+    }
+    let factors = format!("k_v {:.3}, k_w {:.3}", k.linear, k.angular);
+    let measured = BETWEEN_MEASURED
+        .iter()
+        .find(|(r, ..)| *r == robot && trained_on == "burger");
+    Some(match measured {
+        Some((_, what, fitted)) => format!(
+            "--scaling between on a {robot} ({factors}) is known to fail: docs/results/transfer measured {what}, against {fitted} with --scaling fit (the default, k_v {:.3}, k_w {:.3})",
+            fit.linear, fit.angular
+        ),
+        None => format!(
+            "--scaling between on a {robot} of a run trained on a {trained_on} ({factors}) was never measured; top-speed scaling dropped the object on the Kobuki (docs/results/transfer), --scaling fit (the default, k_v {:.3}, k_w {:.3}) transferred on every robot",
+            fit.linear, fit.angular
+        ),
+    })
+}
+
 /// Where the task frame is, for the odometry a robot reports.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Origin {
@@ -486,6 +535,41 @@ mod tests {
         let ahead = [first[0] + 0.7f64.cos(), first[1] + 0.7f64.sin(), 0.7];
         let moved = compose(t, ahead);
         assert!((moved[0] - 1.0).abs() < 1e-12 && (moved[1] - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_default_scaling_is_the_one_that_transferred_and_between_is_warned_about() {
+        let task = TransportConfig::default();
+        let burger = RobotProfile::burger();
+        let fit = |r: &RobotProfile| Scaling::fit(&task, r);
+        assert_eq!(DEFAULT_SCALING, "fit");
+        // The table's rows: unscaled on the Burger and the Kobuki, 0.909 on the LoCoBot.
+        assert_eq!(fit(&burger), Scaling::NONE);
+        assert_eq!(fit(&RobotProfile::kobuki()), Scaling::NONE);
+        assert!((fit(&RobotProfile::locobot()).linear - 0.2 / 0.22).abs() < 1e-12);
+        let kobuki = RobotProfile::kobuki();
+        let between = Scaling::between(&burger, &kobuki);
+        let w = scaling_warning("kobuki", "burger", "between", between, fit(&kobuki)).unwrap();
+        assert!(w.contains("k_v 3.182") && w.contains("329 of 500"), "{w}");
+        let locobot = RobotProfile::locobot();
+        let between = Scaling::between(&burger, &locobot);
+        let w = scaling_warning("locobot", "burger", "between", between, fit(&locobot)).unwrap();
+        assert!(w.contains("0.874"), "{w}");
+        // Trained on a Kobuki, driven on a Burger: not measured, said so.
+        let between = Scaling::between(&kobuki, &burger);
+        let w = scaling_warning("burger", "kobuki", "between", between, fit(&burger)).unwrap();
+        assert!(w.contains("never measured"), "{w}");
+        for scaling in ["fit", "none"] {
+            assert_eq!(
+                scaling_warning("kobuki", "burger", scaling, Scaling::NONE, Scaling::NONE),
+                None
+            );
+        }
+        let same = Scaling::between(&burger, &burger);
+        assert_eq!(
+            scaling_warning("burger", "burger", "between", same, fit(&burger)),
+            None
+        );
     }
 
     #[test]

@@ -107,3 +107,66 @@ fn a_deeply_nested_params_file_is_refused_at_once() {
     eprintln!("refused in {:?}", start.elapsed());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The stderr of `slicc-ros args` up to its line that holds `until`, then the node is
+/// killed (a robot node runs until stopped); fails after `limit`.
+fn stderr_until(args: &[&str], until: &str, limit: Duration) -> String {
+    use std::io::{BufRead, BufReader};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slicc-ros"))
+        .args(args)
+        .env("ROS_DOMAIN_ID", common::domain(80).to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("slicc-ros runs");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let err = child.stderr.take().unwrap();
+    let until = until.to_owned();
+    std::thread::spawn(move || {
+        let mut text = String::new();
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            text.push_str(&line);
+            text.push('\n');
+            if line.contains(&until) {
+                break;
+            }
+        }
+        let _ = tx.send(text);
+    });
+    let text = rx.recv_timeout(limit);
+    let _ = child.kill();
+    let _ = child.wait();
+    text.expect("the line came in time")
+}
+
+#[test]
+fn a_kobuki_is_driven_unscaled_by_default_and_between_is_warned_about() {
+    let run = common::fixture();
+    let run = run.to_str().unwrap();
+    let args = [
+        "robot",
+        "--run",
+        run,
+        "--role",
+        "prosocial",
+        "--robot",
+        "kobuki",
+    ];
+    // Before: the default was `between`, k_v 3.182, which drops the object.
+    let e = stderr_until(&args, "k_v", LIMIT);
+    assert!(
+        e.contains("k_v 1.000, k_w 1.000") && !e.contains("warning"),
+        "{e}"
+    );
+    let between: Vec<&str> = args
+        .iter()
+        .copied()
+        .chain(["--scaling", "between"])
+        .collect();
+    let e = stderr_until(&between, "k_v", LIMIT);
+    assert!(
+        e.contains("warning: --scaling between on a kobuki") && e.contains("329 of 500"),
+        "{e}"
+    );
+}
