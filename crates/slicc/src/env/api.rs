@@ -63,6 +63,12 @@ pub enum EnvError {
     /// `step` after the episode ended, without `reset`.
     #[error("the episode is over: call reset before step")]
     EpisodeOver,
+    /// A task of the user's own failed (a Python environment raised, say).
+    #[error("the task failed: {message}")]
+    Task {
+        /// What the task said.
+        message: String,
+    },
 }
 
 /// How an episode ended, as far as the task can judge it: read by the trainer and by

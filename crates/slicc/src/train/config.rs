@@ -93,6 +93,10 @@ pub struct RunConfig {
     pub seed: u64,
     /// Training episodes `M` of Algorithm 1.
     pub episodes: usize,
+    /// Stop once this many environment steps are taken, at the end of the episode that
+    /// reaches them, if that comes before `episodes` (0: no step budget). Benchmarks count
+    /// steps (EPyMARL's 2M), the paper episodes.
+    pub steps: u64,
     /// Which task: the built-in transport task (the default) or one of the user's own, its
     /// leader, what the leader observes, and the user factory's arguments.
     pub task: TaskConfig,
@@ -114,6 +118,7 @@ impl Default for RunConfig {
             learner: LearnerKind::Slicc,
             seed: 0,
             episodes: 3000,
+            steps: 0,
             task: TaskConfig::default(),
             env: TransportConfig::default(),
             learn: LearnConfig::default(),

@@ -229,9 +229,10 @@ impl Trainer {
         self.total_steps
     }
 
-    /// All episodes done.
+    /// All episodes done (or the step budget, `steps`, reached).
     pub fn is_done(&self) -> bool {
-        self.episode >= self.config.episodes
+        let steps = self.config.steps;
+        self.episode >= self.config.episodes || (steps > 0 && self.total_steps >= steps)
     }
 
     /// The learner.
