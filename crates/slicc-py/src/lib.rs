@@ -4,12 +4,14 @@
 //! - [`env::TransportEnv`]: the cooperative-transport task (kinematic or physics simulator),
 //!   stepped from Python with one joint action at a time;
 //! - [`policy::Policy`]: a trained run's greedy policy and its Stackelberg decisions;
-//! - [`runs`]: training a run, running one index of a sweep, and a sweep's report, with the
+//! - [`task`]: a Python (PettingZoo) environment as a task the Rust trainer drives;
+//! - [`runs`]: training a run (of the transport task or a Python environment), running one index of a sweep, and a sweep's report, with the
 //!   GIL released while Rust works.
 
 mod env;
 mod policy;
 mod runs;
+mod task;
 
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -49,6 +51,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::Policy>()?;
     m.add_function(wrap_pyfunction!(env::native_random_steps, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::train_env, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::evaluate_env, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_runs, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_run, m)?)?;
     m.add_function(wrap_pyfunction!(runs::write_report, m)?)?;

@@ -32,7 +32,8 @@ impl Policy {
     /// copied with each heading wrapped to `(-π, π]` as the task observes it (as `slicc
     /// inspect --obs` does), one flat `batch x size` vector per agent.
     fn rows(&self, obs: &[PyReadonlyArray2<'_, f32>]) -> PyResult<(usize, Vec<Vec<f32>>)> {
-        let agents = agent_names(self.config.env.followers);
+        let specs = self.config.agents();
+        let agents: Vec<&str> = specs.iter().map(|s| s.name).collect();
         if obs.len() != agents.len() {
             return Err(config_error(format!(
                 "this {} policy takes {} observation arrays (of {}), got {}",
@@ -42,8 +43,8 @@ impl Policy {
                 obs.len()
             )));
         }
-        let specs = self.config.agents();
         let batch = obs[0].shape()[0];
+        let transport = self.config.task.is_transport();
         let mut flat = Vec::with_capacity(obs.len());
         for (k, (o, spec)) in obs.iter().zip(&specs).enumerate() {
             let shape = o.shape();
@@ -64,7 +65,8 @@ impl Policy {
                         i % spec.observation_size,
                     )));
                 }
-                rows.push(if i % 4 == 2 {
+                // The transport task observes headings wrapped; a user's task as it is.
+                rows.push(if transport && i % 4 == 2 {
                     slicc::env::dynamics::wrap_angle(v as f64) as f32
                 } else {
                     v
@@ -108,15 +110,53 @@ impl Policy {
         self.config.learner.name()
     }
 
-    /// The agents' names, P's first.
+    /// The agents' names, P's first (a user's task: its own names).
     #[getter]
-    fn agents(&self) -> Vec<&'static str> {
-        agent_names(self.config.env.followers).to_vec()
+    fn agents(&self) -> Vec<String> {
+        if self.config.task.is_transport() {
+            let names = agent_names(self.config.env.followers);
+            return names.iter().map(|n| (*n).to_owned()).collect();
+        }
+        self.config
+            .task
+            .agents
+            .iter()
+            .map(|a| a.name.clone())
+            .collect()
     }
 
-    /// The actions' names, by index.
+    /// A user's task's agents as the run recorded them, P's first: `(name, role,
+    /// observation size of the learner's view, actions)`; empty for the transport task.
+    #[getter]
+    fn task_agents(&self) -> Vec<(String, String, usize, usize)> {
+        let agents = &self.config.task.agents;
+        agents
+            .iter()
+            .map(|a| {
+                (
+                    a.name.clone(),
+                    a.role.clone(),
+                    a.observation_size,
+                    a.action_count,
+                )
+            })
+            .collect()
+    }
+
+    /// Whether P sees every agent's observation after its own (a user's task's
+    /// `task.leader_observes = "all"`; the transport task's P always does).
+    #[getter]
+    fn leader_sees_all(&self) -> bool {
+        self.config.task.leader_observes == slicc::env::LeaderObserves::All
+    }
+
+    /// The actions' names, by index (a user's task: the indices).
     #[getter]
     fn action_names(&self) -> Vec<String> {
+        if !self.config.task.is_transport() {
+            let most = self.config.task.agents.iter().map(|a| a.action_count).max();
+            return (0..most.unwrap_or(0)).map(|k| k.to_string()).collect();
+        }
         let a = self.config.env.actions;
         (0..a.count()).map(|k| a.name(k)).collect()
     }
@@ -163,15 +203,28 @@ impl Policy {
     /// inspect --json` prints it (`slicc.load_run(...).decide` turns it into numpy arrays).
     fn decide_json(&mut self, obs: Vec<PyReadonlyArray2<'_, f32>>) -> PyResult<Vec<String>> {
         let (batch, flat) = self.rows(&obs)?;
-        let agents = agent_names(self.config.env.followers);
+        let transport = self.config.task.is_transport();
+        let agents: Vec<&str> = if transport {
+            agent_names(self.config.env.followers).to_vec()
+        } else {
+            let roles = self.config.task.agents.iter();
+            roles.map(|a| a.role.as_str()).collect()
+        };
         let actions = self.config.env.actions;
-        let learner = self.learner();
+        let columns = self.config.task.agents.get(1).map_or(0, |a| a.action_count);
+        let names = self.action_names();
+        let learner = self.learner.get_mut().unwrap_or_else(|p| p.into_inner());
         (0..batch)
             .map(|r| {
                 let decision = learner
                     .explain(&row(&flat, batch, r))
                     .map_err(slicc_error)?;
-                Ok(decision.to_json(agents, &actions).to_string())
+                let v = if transport {
+                    decision.to_json(&agents, &actions)
+                } else {
+                    decision.to_json_named(&agents, columns, names.clone())
+                };
+                Ok(v.to_string())
             })
             .collect()
     }

@@ -6,8 +6,9 @@ use std::sync::atomic::AtomicBool;
 use pyo3::prelude::*;
 use slicc::experiment::report::{self, ReportConfig};
 use slicc::experiment::sweep::{self, Outcome, Start, Sweep};
-use slicc::train::{Run, RunConfig};
+use slicc::train::{EnvSource, Run, RunConfig};
 
+use crate::task::PythonFactory;
 use crate::{config_error, slicc_error};
 
 /// The resolved, validated run config of `config` (a TOML file, or None for the defaults)
@@ -56,12 +57,28 @@ pub fn train(
         py.detach(|| Run::create(&out, config, force))
             .map_err(slicc_error)?
     };
+    drive(py, &mut run, &out, progress)?;
+    Ok(out)
+}
+
+/// Trains `run` to its end, calling `progress(episode, episodes, reward, success)` after
+/// every episode (`success` is None where the task reports none); Ctrl-C (or an exception
+/// from `progress`) writes a checkpoint and raises.
+fn drive(
+    py: Python<'_>,
+    run: &mut Run,
+    out: &std::path::Path,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<()> {
     let total = run.trainer().config().episodes;
     while !run.is_done() {
         let rec = py.detach(|| run.train_episode()).map_err(slicc_error)?;
         // A Ctrl-C while Rust trained is seen here; one during the callback is raised by it.
         let stopped = match &progress {
-            Some(f) => f.call1((rec.episode, total, rec.reward, rec.success)).err(),
+            Some(f) => {
+                let success = rec.has_success.then_some(rec.success);
+                f.call1((rec.episode, total, rec.reward, success)).err()
+            }
             None => None,
         }
         .or_else(|| py.check_signals().err());
@@ -76,7 +93,84 @@ pub fn train(
             return Err(interrupt);
         }
     }
+    Ok(())
+}
+
+/// Trains a Python environment's run into `out`, or with `resume` continues it: `make(seed)`
+/// returns a `slicc.tasks.Adapter` of the environment; `overrides` (`key=value`) configure
+/// the run, `task.name` among them; `task_args_json` is `task.args` as JSON (the factory's
+/// keyword arguments, recorded in config.toml). The GIL is released while Rust trains and
+/// taken for each environment step.
+#[pyfunction]
+#[pyo3(signature = (out, make, overrides=Vec::new(), task_args_json=String::from("{}"), resume=false, episodes=None, force=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn train_env(
+    py: Python<'_>,
+    out: PathBuf,
+    make: Py<PyAny>,
+    overrides: Vec<String>,
+    task_args_json: String,
+    resume: bool,
+    episodes: Option<usize>,
+    force: bool,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<PathBuf> {
+    let source = EnvSource::factory(PythonFactory { make });
+    let mut run = if resume {
+        py.detach(|| Run::resume_with(&out, episodes, source))
+            .map_err(slicc_error)?
+            .0
+    } else {
+        let mut overrides = overrides;
+        if let Some(e) = episodes {
+            overrides.push(format!("episodes={e}"));
+        }
+        let mut config = RunConfig::resolve(None, &overrides).map_err(config_error)?;
+        config.task.args = task_args(&task_args_json)?;
+        py.detach(|| Run::create_with(&out, config, force, source))
+            .map_err(slicc_error)?
+    };
+    drive(py, &mut run, &out, progress)?;
     Ok(out)
+}
+
+/// `task.args` from JSON: an object of the factory's keyword arguments (TOML holds no null).
+fn task_args(json: &str) -> PyResult<slicc::env::TaskArgs> {
+    let value: serde_json::Value = serde_json::from_str(json).map_err(config_error)?;
+    match toml::Value::try_from(&value) {
+        Ok(toml::Value::Table(t)) => Ok(t),
+        Ok(_) => Err(config_error(
+            "task args: expected a dict of keyword arguments",
+        )),
+        Err(e) => Err(config_error(format!(
+            "task args {json}: {e} (TOML, which config.toml is, holds no None: leave such an argument out)"
+        ))),
+    }
+}
+
+/// Greedy evaluation of the run in `run_dir` on the Python environment `make(seed)` builds:
+/// `episodes` episodes with ε = 0 on the evaluation stream's seeds, as JSON text (the
+/// fields of `slicc.train.EvalReport`: success where the task reports it, the team's return
+/// and each agent's with 95% intervals).
+#[pyfunction]
+pub fn evaluate_env(
+    py: Python<'_>,
+    run_dir: PathBuf,
+    make: Py<PyAny>,
+    episodes: usize,
+) -> PyResult<String> {
+    let source = EnvSource::factory(PythonFactory { make });
+    py.detach(|| -> Result<String, String> {
+        let (config, mut learner) =
+            slicc::train::run::load_trained(&run_dir).map_err(|e| e.to_string())?;
+        let trained =
+            slicc::train::run::trained_episodes(&run_dir, &config).map_err(|e| e.to_string())?;
+        let report =
+            slicc::train::evaluate_task(&config, &source, learner.as_mut(), episodes, trained)
+                .map_err(|e| e.to_string())?;
+        serde_json::to_string(&report).map_err(|e| e.to_string())
+    })
+    .map_err(slicc_error)
 }
 
 /// The runs of a sweep file: `(index, config name, seed, out)` each, as `slicc sweep list`.

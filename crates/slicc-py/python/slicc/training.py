@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import sys
 import time
@@ -11,7 +13,7 @@ from typing import Any, Callable, Optional
 from slicc import _core
 from slicc._overrides import PathLike, override_list, path_or_none
 
-Progress = Callable[[int, int, float, bool], None]
+Progress = Callable[[int, int, float, Optional[bool]], None]
 
 
 class _ProgressLine:
@@ -23,17 +25,17 @@ class _ProgressLine:
         self.last = 0.0
         self.tty = sys.stderr.isatty()
 
-    def __call__(self, episode: int, total: int, reward: float, success: bool) -> None:
+    def __call__(self, episode: int, total: int, reward: float, success: Optional[bool]) -> None:
         self.rewards = (self.rewards + [reward])[-100:]
-        self.successes = (self.successes + [success])[-100:]
+        if success is not None:
+            self.successes = (self.successes + [success])[-100:]
         now = time.monotonic()
         if episode < total and now - self.last < (0.25 if self.tty else 30.0):
             return
         self.last = now
-        line = (
-            f"episode {episode}/{total} | reward(100) {sum(self.rewards) / len(self.rewards):.2f}"
-            f" | success(100) {sum(self.successes) / len(self.successes):.2f}"
-        )
+        line = f"episode {episode}/{total} | reward(100) {sum(self.rewards) / len(self.rewards):.2f}"
+        if self.successes:
+            line += f" | success(100) {sum(self.successes) / len(self.successes):.2f}"
         end = "\n" if episode == total or not self.tty else ""
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
@@ -41,9 +43,17 @@ class _ProgressLine:
 def train(
     config: Optional[PathLike] = None,
     *,
+    env: Any = None,
+    env_kwargs: Optional[dict] = None,
+    learner: Optional[str] = None,
+    leader: Optional[str] = None,
+    leader_observes: Optional[str] = None,
+    reward: Optional[str] = None,
+    success_key: str = "success",
     seed: Optional[int] = None,
     out: Optional[PathLike] = None,
     episodes: Optional[int] = None,
+    steps: Optional[int] = None,
     force: bool = False,
     resume: bool = False,
     progress: "bool | Progress" = True,
@@ -60,7 +70,34 @@ def train(
 
     Ctrl-C writes a checkpoint and raises KeyboardInterrupt; ``train(out=..., resume=True)``
     continues exactly where it stopped. The run is a pure function of (config, seed).
+
+    ``env`` trains on a PettingZoo environment instead of the transport task (see
+    :func:`train_env`).
     """
+    if env is not None or (resume and out is not None and _is_env_run(out)):
+        return train_env(
+            env,
+            env_kwargs=env_kwargs,
+            learner=learner,
+            leader=leader,
+            leader_observes=leader_observes,
+            reward=reward,
+            success_key=success_key,
+            seed=seed,
+            out=out,
+            episodes=episodes,
+            steps=steps,
+            force=force,
+            resume=resume,
+            progress=progress,
+            **overrides,
+        )
+    for name, value in (("learner", learner), ("steps", steps)):
+        if value is not None:
+            overrides[name] = value
+    for name, value in (("leader", leader), ("leader_observes", leader_observes), ("reward", reward)):
+        if value is not None:
+            raise ValueError(f"{name}= applies to a PettingZoo environment (env=...); the transport task's leader is P")
     items = override_list(overrides)
     if seed is not None:
         items.append(f"seed={int(seed)}")
@@ -89,3 +126,152 @@ def train(
             progress=callback,
         )
     )
+
+
+def _is_env_run(out: PathLike) -> bool:
+    """Whether the run in ``out`` trained on an environment of its own (``[task]``)."""
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        return False
+    path = Path(out) / "config.toml"
+    if not path.exists():
+        return False
+    task = tomllib.loads(path.read_text()).get("task", {})
+    return task.get("name", "transport") != "transport"
+
+
+def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
+    """The importable environment name, its keyword arguments and success key a run recorded."""
+    import tomllib
+
+    task = tomllib.loads((Path(out) / "config.toml").read_text()).get("task", {})
+    args = dict(task.get("args", {}))
+    kwargs = dict(args.get("kwargs", {}))
+    name = args.get("factory") or task.get("name", "")
+    if ":" not in name:
+        raise ValueError(
+            f"the run in {out} trained on {name!r}, which cannot be imported again: "
+            "pass the environment as env=..."
+        )
+    return name, kwargs, args.get("success_key", "success")
+
+
+def train_env(
+    env: Any,
+    *,
+    env_kwargs: Optional[dict] = None,
+    learner: Optional[str] = None,
+    leader: Optional[str] = None,
+    leader_observes: Optional[str] = None,
+    reward: Optional[str] = None,
+    success_key: str = "success",
+    seed: Optional[int] = None,
+    out: Optional[PathLike] = None,
+    episodes: Optional[int] = None,
+    steps: Optional[int] = None,
+    force: bool = False,
+    resume: bool = False,
+    progress: "bool | Progress" = True,
+    **overrides: Any,
+) -> Path:
+    """Trains a learner on a PettingZoo environment with the Rust trainer; returns the run.
+
+    ``env`` is a ``ParallelEnv`` or AEC env, a zero-argument factory, or an importable name
+    ``"package.module:factory"`` (called with ``env_kwargs``). A factory or name is recorded
+    in the run's config.toml (``task.args.factory``, ``task.args.kwargs``), so
+    ``train(out=..., resume=True)`` and :func:`evaluate` rebuild it; an instance or a lambda
+    must be given again. ``leader`` names the agent that leads (P; the first by default),
+    ``leader_observes`` is ``"all"`` (P sees its own observation then each follower's) or
+    ``"own"``; ``reward="team"`` pays every agent the sum (for ``centralized`` and ``vdn``,
+    which it defaults to). ``steps`` stops at the end of the episode that reaches that many
+    environment steps. Each episode is reset with a seed from (seed, episode), so a resume
+    is exact. The GIL is held only while the environment steps.
+    """
+    from slicc import tasks
+
+    if resume:
+        if out is None:
+            raise ValueError("resume=True needs the run directory: train(out=DIR, resume=True)")
+        if env is None:
+            name, kwargs, success_key = _recorded_env(out)
+            env, env_kwargs = name, kwargs
+        factory, _ = tasks.resolve(env, env_kwargs)
+        make = tasks.make_adapter_factory(factory, success_key)
+        callback = _ProgressLine() if progress is True else (progress or None)
+        return Path(_core.train_env(str(out), make, resume=True, episodes=episodes, progress=callback))
+    factory, name = tasks.resolve(env, env_kwargs)
+    probe = tasks.Adapter(factory(), success_key=success_key)
+    task_name = name or f"python:{tasks.describe(probe.env)}"
+    if learner is not None:
+        overrides["learner"] = learner
+    kind = str(overrides.get("learner", "slicc"))
+    if reward is None:
+        reward = "team" if kind in ("centralized", "vdn") else "own"
+    items = override_list(overrides)
+    items += [
+        f"task.name={_toml_string(task_name)}",
+        f"task.reward={_toml_string(reward)}",
+    ]
+    if leader is not None:
+        if leader not in probe.names:
+            raise ValueError(f"leader={leader!r}: the environment's agents are {probe.names}")
+        items.append(f"task.leader={_toml_string(leader)}")
+    if leader_observes is not None:
+        items.append(f"task.leader_observes={_toml_string(leader_observes)}")
+    if seed is not None:
+        items.append(f"seed={int(seed)}")
+    if steps is not None:
+        items.append(f"steps={int(steps)}")
+        if episodes is None:
+            episodes = 1 << 40  # the step budget ends the run
+    args: dict = {"success_key": success_key, "observation_scale": probe.scaled_by}
+    if name is not None:
+        args["factory"] = name
+        args["kwargs"] = dict(env_kwargs or {})
+    if out is None:
+        stem = task_name.split(":")[-1].replace(".", "-")
+        found = seed if seed is not None else 0
+        out = Path("runs") / f"{stem}-{kind}-seed{found}"
+    make = tasks.make_adapter_factory(factory, success_key)
+    callback = _ProgressLine() if progress is True else (progress or None)
+    return Path(
+        _core.train_env(
+            str(out),
+            make,
+            overrides=items,
+            task_args_json=json.dumps(args),
+            episodes=episodes,
+            force=force,
+            progress=callback,
+        )
+    )
+
+
+def _toml_string(value: str) -> str:
+    return json.dumps(str(value))
+
+
+def evaluate(
+    run: PathLike,
+    episodes: int = 100,
+    *,
+    env: Any = None,
+    env_kwargs: Optional[dict] = None,
+) -> dict:
+    """Greedy evaluation (ε = 0, the policy weights) of a run trained on a PettingZoo
+    environment: ``episodes`` episodes on the evaluation stream's seeds. Returns the team's
+    mean return with its 95% interval (``reward_mean``, ``reward_ci95``), each agent's
+    (``agent_returns``: ``(mean, ci95)`` per agent, the leader first), and ``success_ratio``
+    where the environment reports success (``has_success``). The environment is rebuilt
+    from the run's record unless given."""
+    from slicc import tasks
+
+    success_key = "success"
+    if env is None:
+        env, env_kwargs, success_key = _recorded_env(run)
+    factory, _ = tasks.resolve(env, env_kwargs)
+    make = tasks.make_adapter_factory(factory, success_key)
+    report = json.loads(_core.evaluate_env(os.fspath(run), make, int(episodes)))
+    report["agent_returns"] = [tuple(r) for r in report["agent_returns"]]
+    return report

@@ -29,6 +29,9 @@ pub struct EvalReport {
     pub reward_ci95: f64,
     /// Mean episode length.
     pub length_mean: f64,
+    /// Each agent's mean episode return and the half-width of its normal 95% interval, in
+    /// the learners' order (P first).
+    pub agent_returns: Vec<(f64, f64)>,
     /// Episodes failing condition (1): the distance error left 0.1 m at some step.
     pub failed_formation: usize,
     /// Episodes failing condition (2): not at the target speed and heading at the end.
@@ -140,12 +143,14 @@ fn evaluate_policy(
         reward_std: 0.0,
         reward_ci95: 0.0,
         length_mean: 0.0,
+        agent_returns: Vec::new(),
         failed_formation: 0,
         failed_target: 0,
         failed_length: 0,
         dropped: 0,
     };
     let mut lengths = 0usize;
+    let mut per_agent = vec![Vec::with_capacity(episodes); robots];
     for e in 0..episodes {
         let record = e == 0;
         let s = runner.run(env.as_mut(), learner, 0.0, false, |env, actions, r| {
@@ -173,7 +178,11 @@ fn evaluate_policy(
         report.dropped += o.terminated as usize;
         lengths += s.length;
         rewards.push(prototype.reported(&s.rewards[..robots]));
+        for (k, r) in per_agent.iter_mut().enumerate() {
+            r.push(s.rewards[k]);
+        }
     }
+    report.agent_returns = per_agent.iter().map(|r| mean_and_ci(r)).collect();
     let n = episodes.max(1) as f64;
     report.success_ratio = report.successes as f64 / n;
     report.length_mean = lengths as f64 / n;
@@ -197,6 +206,7 @@ pub fn evaluate_task(
     learner.act_with_policy(true);
     let mut runner = EpisodeRunner::new(env.as_ref());
     let mut returns = Vec::with_capacity(episodes);
+    let mut per_agent = vec![Vec::with_capacity(episodes); env.agents().len()];
     let (mut successes, mut has_success, mut lengths) = (0, episodes > 0, 0);
     let mut dropped = 0;
     let mut result = Ok(());
@@ -211,6 +221,9 @@ pub fn evaluate_task(
                 dropped += s.terminated as usize;
                 lengths += s.length;
                 returns.push(env.team_return(&s.rewards[..env.agents().len()]));
+                for (k, r) in per_agent.iter_mut().enumerate() {
+                    r.push(s.rewards[k]);
+                }
             }
             Err(err) => {
                 result = Err(err);
@@ -235,11 +248,18 @@ pub fn evaluate_task(
         reward_std,
         reward_ci95,
         length_mean: lengths as f64 / n,
+        agent_returns: per_agent.iter().map(|r| mean_and_ci(r)).collect(),
         failed_formation: 0,
         failed_target: 0,
         failed_length: 0,
         dropped,
     })
+}
+
+/// The mean of `values` and the half-width of its normal 95% interval.
+fn mean_and_ci(values: &[f64]) -> (f64, f64) {
+    let (mean, _, ci) = reward_summary(values);
+    (mean, ci)
 }
 
 /// Mean, sample standard deviation and the half-width of the normal 95% interval of the mean

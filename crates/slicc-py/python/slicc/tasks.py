@@ -1,0 +1,170 @@
+"""Any PettingZoo environment as a slicc task: requirements checked once, then one call per
+step from the Rust trainer.
+
+The Rust side (``slicc._core``) drives an :class:`Adapter`: ``specs()`` once, then
+``reset(seed)`` and ``step(actions)``, each returning every agent's observation flattened
+into one float32 array (agents in ``possible_agents`` order), so a step crosses into Python
+once.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Callable, Optional, Union
+
+import numpy as np
+
+EnvLike = Union[str, Callable[[], Any], Any]
+
+
+def _space_name(space: Any) -> str:
+    return f"{type(space).__module__}.{type(space).__name__}{getattr(space, 'shape', '')}"
+
+
+class Adapter:
+    """A PettingZoo ``ParallelEnv`` (an AEC env is converted) for the Rust trainer.
+
+    Requirements, checked here with the agent and space named: ``Discrete`` actions, ``Box``
+    observations (flatten others first: ``pettingzoo.utils.wrappers`` or SuperSuit's
+    ``flatten_v0``), a fixed ``possible_agents``. The joint episode ends when any agent's
+    does: an agent that terminates ends it as terminated (no bootstrap), a truncation as
+    truncated (the learners still bootstrap). ``success`` is read from the agents' infos
+    (``success_key``): true where any agent reports a true value on the last step.
+    """
+
+    def __init__(self, env: Any, success_key: str = "success") -> None:
+        try:
+            from pettingzoo.utils.env import AECEnv
+            from pettingzoo.utils.conversions import aec_to_parallel
+        except ImportError as e:  # pragma: no cover - pettingzoo is a dependency
+            raise ImportError("slicc's environments need pettingzoo: pip install pettingzoo") from e
+        if isinstance(env, AECEnv):
+            env = aec_to_parallel(env)
+        if not hasattr(env, "possible_agents") or not hasattr(env, "step"):
+            raise TypeError(
+                f"env: {type(env).__name__} is not a PettingZoo ParallelEnv or AEC env "
+                "(it needs possible_agents, reset, step, observation_space and action_space)"
+            )
+        self.env = env
+        self.names = list(env.possible_agents)
+        self.success_key = success_key
+        from gymnasium import spaces
+
+        self.sizes: list[int] = []
+        self.counts: list[int] = []
+        self.scales: list[list[float]] = []
+        self.scaled_by: list[str] = []
+        for name in self.names:
+            act = env.action_space(name)
+            if not isinstance(act, spaces.Discrete):
+                raise TypeError(
+                    f"env: agent {name!r} has action space {_space_name(act)}; slicc's learners "
+                    "take Discrete actions (discretise a Box, or flatten a MultiDiscrete to one "
+                    "Discrete, with a wrapper first)"
+                )
+            if int(act.start) != 0:
+                raise TypeError(f"env: agent {name!r}: Discrete actions must start at 0, not {act.start}")
+            obs = env.observation_space(name)
+            if not isinstance(obs, spaces.Box):
+                raise TypeError(
+                    f"env: agent {name!r} has observation space {_space_name(obs)}; slicc takes "
+                    "Box observations: flatten it first (gymnasium.spaces.flatten_space with "
+                    "a wrapper, or SuperSuit's flatten_v0)"
+                )
+            size = int(np.prod(obs.shape))
+            low = np.asarray(obs.low, dtype=np.float64).ravel()
+            high = np.asarray(obs.high, dtype=np.float64).ravel()
+            bound = np.maximum(np.abs(low), np.abs(high))
+            finite = np.isfinite(bound) & (bound > 0)
+            # The typical magnitude of each value (learn.scale_inputs): the Box's bound where
+            # it is finite, else 1.
+            self.scales.append(np.where(finite, bound, 1.0).astype(np.float32).tolist())
+            self.scaled_by.append("bounds" if finite.all() else ("partly bounds" if finite.any() else "none"))
+            self.sizes.append(size)
+            self.counts.append(int(act.n))
+        self._obs = np.zeros(sum(self.sizes), dtype=np.float32)
+        self._live: set = set()
+
+    def specs(self) -> list[tuple[str, int, int, list[float]]]:
+        return [
+            (name, size, count, scale)
+            for name, size, count, scale in zip(self.names, self.sizes, self.counts, self.scales)
+        ]
+
+    def _flatten(self, obs: dict) -> np.ndarray:
+        at = 0
+        for name, size in zip(self.names, self.sizes):
+            if name in obs:
+                self._obs[at : at + size] = np.asarray(obs[name], dtype=np.float32).ravel()
+            at += size
+        return self._obs
+
+    def reset(self, seed: Optional[int]) -> np.ndarray:
+        obs, _infos = self.env.reset(seed=None if seed is None else int(seed) % (2**63))
+        self._live = set(self.env.agents)
+        self._obs.fill(0.0)
+        return self._flatten(obs)
+
+    def step(self, actions: list[int]) -> tuple[np.ndarray, list[float], bool, bool, Optional[bool]]:
+        live = self._live
+        joint = {name: actions[k] for k, name in enumerate(self.names) if name in live}
+        obs, rewards, terms, truncs, infos = self.env.step(joint)
+        paid = [float(rewards.get(name, 0.0)) for name in self.names]
+        terminated = any(bool(terms.get(name, False)) for name in live)
+        truncated = any(bool(truncs.get(name, False)) for name in live)
+        # An agent that left without a flag, or no agents left, ends the episode too.
+        gone = live - set(self.env.agents)
+        if gone and not (terminated or truncated):
+            terminated = True
+        if not self.env.agents and not (terminated or truncated):
+            truncated = True
+        success: Optional[bool] = None
+        if terminated or truncated:
+            seen = [info[self.success_key] for info in infos.values() if self.success_key in info]
+            success = any(bool(v) for v in seen) if seen else None
+        self._live = set(self.env.agents)
+        return self._flatten(obs), paid, terminated, truncated, success
+
+
+def resolve(env: EnvLike, env_kwargs: Optional[dict] = None) -> tuple[Callable[[], Any], Optional[str]]:
+    """``env`` as a zero-argument factory and the importable name a run records for it
+    (``"package.module:factory"``), or None where it has none (an instance, a lambda)."""
+    kwargs = dict(env_kwargs or {})
+    if isinstance(env, str):
+        if ":" not in env:
+            raise ValueError(
+                f"env={env!r}: name a factory as 'package.module:function' "
+                "(e.g. 'mpe2.simple_speaker_listener_v4:parallel_env')"
+            )
+        module, _, attr = env.partition(":")
+        try:
+            factory = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as e:
+            raise ValueError(f"env={env!r}: cannot import it: {e}") from e
+        return (lambda: factory(**kwargs)), env
+    if callable(env) and not hasattr(env, "possible_agents"):
+        name = None
+        module, qual = getattr(env, "__module__", None), getattr(env, "__qualname__", "")
+        if module and qual and "<" not in qual and module != "__main__":
+            name = f"{module}:{qual}"
+        return (lambda: env(**kwargs)), name
+    if kwargs:
+        raise ValueError("env_kwargs apply to a factory or a name, not to an environment instance")
+    return (lambda: env), None
+
+
+def make_adapter_factory(factory: Callable[[], Any], success_key: str) -> Callable[[int], Adapter]:
+    """What the Rust trainer calls with a seed for each environment it needs: a fresh one
+    from ``factory`` (an instance given directly is reused: one environment at a time)."""
+
+    def make(_seed: int) -> Adapter:
+        return Adapter(factory(), success_key=success_key)
+
+    return make
+
+
+def describe(env: Any) -> str:
+    return getattr(env, "metadata", {}).get("name") or type(env).__name__
+
+
+__all__ = ["Adapter", "resolve", "make_adapter_factory", "describe"]

@@ -1,0 +1,205 @@
+//! A Python environment (a PettingZoo env behind `slicc.tasks.Adapter`) as a
+//! [`MultiAgentEnv`] the Rust trainer drives: the GIL is taken only for the environment's
+//! `reset` and `step`, and released again while the learner acts and learns.
+//!
+//! The adapter (Python) flattens the observations of every agent, in a fixed order, into one
+//! float32 array, so a step crosses into Python once and copies one buffer back.
+
+use std::collections::HashSet;
+use std::sync::Mutex;
+
+use numpy::{PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use slicc::ConfigError;
+use slicc::env::{AgentSpec, EnvError, EnvFactory, MultiAgentEnv, Outcome, StepStatus, TaskArgs};
+
+/// Agent names live as long as the process: [`AgentSpec::name`] is `&'static str`. Each
+/// distinct name is leaked once, however many environments use it.
+fn intern(name: &str) -> &'static str {
+    static NAMES: Mutex<Option<HashSet<&'static str>>> = Mutex::new(None);
+    let mut names = NAMES.lock().unwrap_or_else(|p| p.into_inner());
+    let set = names.get_or_insert_with(HashSet::new);
+    if let Some(known) = set.get(name) {
+        return known;
+    }
+    let leaked: &'static str = Box::leak(name.to_owned().into_boxed_str());
+    set.insert(leaked);
+    leaked
+}
+
+/// A Python environment, stepped through its adapter.
+pub struct PythonTask {
+    adapter: Py<PyAny>,
+    agents: Vec<AgentSpec>,
+    /// Where each agent's values start in the flat observation.
+    offsets: Vec<usize>,
+    obs: Vec<f32>,
+    actions: Vec<i64>,
+    success: Option<bool>,
+    /// A failure of `reset` (which cannot return one), reported by the next step.
+    failed: Option<String>,
+}
+
+impl PythonTask {
+    /// The task behind `adapter` (a `slicc.tasks.Adapter`): reads its agents' specs.
+    pub fn new(py: Python<'_>, adapter: Py<PyAny>) -> Result<Self, ConfigError> {
+        let fail = |e: PyErr| ConfigError::Inconsistent {
+            field: "env".into(),
+            reason: format!("the Python environment's adapter failed: {e}"),
+        };
+        let specs: Vec<(String, usize, usize, Vec<f32>)> = adapter
+            .call_method0(py, "specs")
+            .and_then(|s| s.extract(py))
+            .map_err(fail)?;
+        let mut agents = Vec::with_capacity(specs.len());
+        let mut offsets = Vec::with_capacity(specs.len());
+        let mut at = 0;
+        for (name, size, actions, scale) in specs {
+            offsets.push(at);
+            at += size;
+            agents.push(AgentSpec {
+                name: intern(&name),
+                observation_size: size,
+                action_count: actions,
+                observation_scale: scale,
+            });
+        }
+        let n = agents.len();
+        Ok(Self {
+            adapter,
+            agents,
+            offsets,
+            obs: vec![0.0; at],
+            actions: vec![0; n],
+            success: None,
+            failed: None,
+        })
+    }
+
+    /// Copies a flat float32 observation into `self.obs`.
+    fn take_obs(&mut self, flat: &Bound<'_, PyAny>) -> PyResult<()> {
+        let array: PyReadonlyArray1<'_, f32> = flat.extract()?;
+        let values = array.as_slice()?;
+        if values.len() != self.obs.len() {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "the adapter returned {} observed values, the agents have {}",
+                values.len(),
+                self.obs.len()
+            )));
+        }
+        if array.len() > 0 {
+            self.obs.copy_from_slice(values);
+        }
+        Ok(())
+    }
+}
+
+fn task_error(e: impl std::fmt::Display) -> EnvError {
+    EnvError::Task {
+        message: e.to_string(),
+    }
+}
+
+impl MultiAgentEnv for PythonTask {
+    fn agents(&self) -> &[AgentSpec] {
+        &self.agents
+    }
+
+    fn reset(&mut self, seed: Option<u64>) {
+        self.success = None;
+        self.failed = Python::attach(|py| -> PyResult<()> {
+            let flat = self.adapter.call_method1(py, "reset", (seed,))?;
+            self.take_obs(flat.bind(py))
+        })
+        .err()
+        .map(|e| format!("reset: {e}"));
+    }
+
+    fn observe(&self, agent: usize, out: &mut [f32]) {
+        let at = self.offsets[agent];
+        out.copy_from_slice(&self.obs[at..at + out.len()]);
+    }
+
+    fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        if let Some(why) = self.failed.take() {
+            return Err(task_error(why));
+        }
+        let n = self.agents.len();
+        if actions.len() != n {
+            return Err(EnvError::WrongArity {
+                expected: n,
+                got: actions.len(),
+            });
+        }
+        for (k, (&a, spec)) in actions.iter().zip(&self.agents).enumerate() {
+            if a >= spec.action_count {
+                return Err(EnvError::InvalidAction {
+                    agent: k,
+                    action: a,
+                    count: spec.action_count,
+                });
+            }
+            self.actions[k] = a as i64;
+        }
+        let (status, success) = Python::attach(|py| -> PyResult<(StepStatus, Option<bool>)> {
+            let result = self
+                .adapter
+                .call_method1(py, "step", (self.actions.clone(),))?;
+            let (flat, paid, terminated, truncated, success): (
+                Bound<'_, PyAny>,
+                Vec<f64>,
+                bool,
+                bool,
+                Option<bool>,
+            ) = result.bind(py).extract()?;
+            self.take_obs(&flat)?;
+            if paid.len() != n {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "the adapter returned {} rewards for {n} agents",
+                    paid.len()
+                )));
+            }
+            rewards[..n].copy_from_slice(&paid);
+            Ok((
+                StepStatus {
+                    terminated,
+                    truncated: truncated && !terminated,
+                },
+                success,
+            ))
+        })
+        .map_err(|e| task_error(format!("step: {e}")))?;
+        if status.done() {
+            self.success = success;
+        }
+        Ok(status)
+    }
+
+    fn outcome(&self) -> Outcome {
+        Outcome {
+            success: self.success,
+            conditions: None,
+        }
+    }
+}
+
+/// Builds a [`PythonTask`] per call from a Python callable `make(seed) -> Adapter`.
+pub struct PythonFactory {
+    /// The callable.
+    pub make: Py<PyAny>,
+}
+
+impl EnvFactory for PythonFactory {
+    fn build(&self, _args: &TaskArgs, seed: u64) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
+        Python::attach(|py| {
+            let adapter = self
+                .make
+                .call1(py, (seed,))
+                .map_err(|e| ConfigError::Inconsistent {
+                    field: "env".into(),
+                    reason: format!("building the Python environment failed: {e}"),
+                })?;
+            Ok(Box::new(PythonTask::new(py, adapter)?) as Box<dyn MultiAgentEnv>)
+        })
+    }
+}
