@@ -1,0 +1,146 @@
+"""Any PettingZoo environment through the Rust trainer: MPE Speaker-Listener (mpe2) with every
+learner, an exact resume, the run's record, evaluation, Level-Based Foraging, and the
+requirement errors."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+import slicc
+from slicc.tasks import Adapter
+
+SL = "mpe2.simple_speaker_listener_v4:parallel_env"
+SL_ARGS = {"max_cycles": 25, "continuous_actions": False}
+SMALL = {"learn.hidden": 32, "learn.batch_size": 16, "learn.replay_capacity": 2000, "eval.every": 0}
+
+
+@pytest.mark.parametrize(
+    "learner", ["slicc", "centralized", "independent", "vdn", "nash_dqn", "bi_dqn"]
+)
+def test_every_pair_learner_trains_on_speaker_listener(tmp_path, learner):
+    run = slicc.train(
+        env=SL, env_kwargs=SL_ARGS, learner=learner, leader="speaker_0", seed=1,
+        out=tmp_path / learner, steps=300, progress=False, **SMALL,
+    )
+    rows = (run / "metrics.csv").read_text().splitlines()[1:]
+    assert 12 <= len(rows) <= 13  # 25-step episodes until 300 steps
+    config = (run / "config.toml").read_text()
+    assert 'factory = "mpe2.simple_speaker_listener_v4:parallel_env"' in config
+    assert 'name = "speaker_0"' in config and 'role = "P"' in config
+    # The team reward for the joint-value learners, each agent's own for the others.
+    assert ('reward = "team"' in config) == (learner in ("centralized", "vdn"))
+    report = slicc.evaluate(run, episodes=3)
+    assert report["episodes"] == 3 and report["length_mean"] == 25.0
+    assert not report["has_success"] and report["success_ratio"] is None
+    assert len(report["agent_returns"]) == 2 and np.isfinite(report["reward_mean"])
+
+
+def test_a_pettingzoo_run_resumes_exactly(tmp_path):
+    common = dict(env=SL, env_kwargs=SL_ARGS, leader="speaker_0", seed=2, progress=False, **SMALL)
+    whole = slicc.train(out=tmp_path / "whole", episodes=16, **common)
+    seen = []
+
+    def interrupt_at_seventh(episode, total, reward, success):
+        seen.append(episode)
+        if episode == 7:
+            os.kill(os.getpid(), signal.SIGINT)  # what Ctrl-C does
+
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        slicc.train(out=cut, episodes=16, **{**common, "progress": interrupt_at_seventh})
+    assert seen == list(range(1, 8))
+    # The environment is rebuilt from the run's record.
+    slicc.train(out=cut, resume=True, progress=False)
+    assert (cut / "metrics.csv").read_text() == (whole / "metrics.csv").read_text()
+    assert (cut / "weights.safetensors").read_bytes() == (whole / "weights.safetensors").read_bytes()
+
+
+def test_the_policy_acts_on_a_pettingzoo_run(tmp_path):
+    run = slicc.train(env=SL, env_kwargs=SL_ARGS, seed=3, out=tmp_path / "r", episodes=4,
+                      progress=False, **SMALL)
+    policy = slicc.load_run(run)
+    assert policy.agents == ["speaker_0", "listener_0"]
+    # P (the speaker, the first agent) sees its own 3 values and the listener's 11.
+    action = policy.act(np.zeros(14, dtype=np.float32), np.zeros(11, dtype=np.float32))
+    assert action.shape == (2,) and 0 <= action[0] < 3 and 0 <= action[1] < 5
+    decision = policy.decide(np.zeros(14, dtype=np.float32), np.zeros(11, dtype=np.float32))
+    assert decision["q_p"].shape == (3, 5) and decision["q_i"].shape == (5,)
+
+
+def test_level_based_foraging_trains(tmp_path):
+    pytest.importorskip("lbforaging")
+    from lbforaging.foraging.environment import ForagingEnv  # noqa: F401
+
+    from pettingzoo.utils.conversions import parallel_wrapper_fn  # noqa: F401
+
+    import gymnasium as gym
+
+    def lbf():
+        return _GymMultiAgent(gym.make("Foraging-8x8-2p-2f-coop-v3", max_episode_steps=25))
+
+    run = slicc.train(env=lbf, seed=1, out=tmp_path / "lbf", steps=200, progress=False, **SMALL)
+    assert len((run / "metrics.csv").read_text().splitlines()) > 2
+
+
+class _GymMultiAgent:
+    """LBF's Gymnasium env (a tuple of agents) as a minimal PettingZoo ParallelEnv."""
+
+    metadata = {"name": "lbf"}
+
+    def __init__(self, env):
+        from gymnasium import spaces
+
+        self.env = env
+        n = len(env.action_space)
+        self.possible_agents = [f"player_{k}" for k in range(n)]
+        self.agents = list(self.possible_agents)
+        self._obs = {a: env.observation_space[k] for k, a in enumerate(self.possible_agents)}
+        self._act = {a: env.action_space[k] for k, a in enumerate(self.possible_agents)}
+        assert all(isinstance(s, spaces.Box) for s in self._obs.values())
+
+    def observation_space(self, agent):
+        return self._obs[agent]
+
+    def action_space(self, agent):
+        return self._act[agent]
+
+    def reset(self, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed)
+        self.agents = list(self.possible_agents)
+        return {a: obs[k] for k, a in enumerate(self.agents)}, {a: {} for a in self.agents}
+
+    def step(self, actions):
+        joint = tuple(actions[a] for a in self.possible_agents)
+        obs, rewards, done, truncated, info = self.env.step(joint)
+        names = self.possible_agents
+        out = (
+            {a: obs[k] for k, a in enumerate(names)},
+            {a: float(rewards[k]) for k, a in enumerate(names)},
+            {a: bool(done) for a in names},
+            {a: bool(truncated) for a in names},
+            {a: {} for a in names},
+        )
+        if done or truncated:
+            self.agents = []
+        return out
+
+
+def test_requirements_are_checked_with_the_agent_and_space_named():
+    from mpe2 import simple_speaker_listener_v4
+
+    continuous = simple_speaker_listener_v4.parallel_env(continuous_actions=True)
+    with pytest.raises(TypeError, match="speaker_0.*Discrete"):
+        Adapter(continuous)
+    with pytest.raises(TypeError, match="not a PettingZoo"):
+        Adapter(object())
+    with pytest.raises(ValueError, match="package.module:function"):
+        slicc.train(env="mpe2", progress=False)
+    with pytest.raises(ValueError, match="leader='nobody'"):
+        slicc.train(env=SL, env_kwargs=SL_ARGS, leader="nobody", progress=False)
+    # An AEC env is converted.
+    aec = simple_speaker_listener_v4.env(continuous_actions=False)
+    assert Adapter(aec).names == ["speaker_0", "listener_0"]
