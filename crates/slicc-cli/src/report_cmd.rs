@@ -44,7 +44,7 @@ pub fn write_report(
         &summary.groups,
         &summary.verdicts,
         cfg,
-        Some(&summary.reference),
+        summary.reference.as_ref(),
         &figures,
     );
     let path = out.join("report.md");

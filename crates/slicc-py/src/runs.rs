@@ -230,7 +230,7 @@ pub fn write_report(
             &summary.groups,
             &summary.verdicts,
             cfg,
-            Some(&summary.reference),
+            summary.reference.as_ref(),
             &[],
         );
         std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;

@@ -203,3 +203,50 @@ impl EnvFactory for PythonFactory {
         })
     }
 }
+
+/// The crossing's cost, for `python -m slicc.bench --env`: `steps` steps of the Python
+/// environment `make(seed)` builds, driven from Rust as the trainer drives it (the GIL
+/// released between steps) with uniformly random joint actions, a reset (seeded from
+/// `seed` and the episode) at the end of each episode. Returns `(steps, seconds)`.
+#[pyfunction]
+#[pyo3(signature = (make, steps, seed=0))]
+pub fn task_random_steps(
+    py: Python<'_>,
+    make: Py<PyAny>,
+    steps: usize,
+    seed: u64,
+) -> PyResult<(usize, f64)> {
+    let factory = PythonFactory { make };
+    let mut task = factory
+        .build(&TaskArgs::new(), seed)
+        .map_err(crate::config_error)?;
+    py.detach(|| {
+        let counts: Vec<usize> = task.agents().iter().map(|a| a.action_count).collect();
+        let mut obs: Vec<Vec<f32>> = task
+            .agents()
+            .iter()
+            .map(|a| vec![0.0; a.observation_size])
+            .collect();
+        let mut rng = slicc::rng::stream(seed, slicc::rng::Stream::Exploration);
+        let (mut actions, mut rewards) = (vec![0usize; counts.len()], vec![0.0f64; counts.len()]);
+        let start = std::time::Instant::now();
+        let mut episode = 0;
+        task.reset(Some(slicc::rng::episode_seed(seed, episode)));
+        for _ in 0..steps {
+            for (a, &n) in actions.iter_mut().zip(&counts) {
+                *a = slicc::rng::index(&mut rng, n);
+            }
+            let status = task
+                .step(&actions, &mut rewards)
+                .map_err(crate::slicc_error)?;
+            for (k, o) in obs.iter_mut().enumerate() {
+                task.observe(k, o);
+            }
+            if status.done() {
+                episode += 1;
+                task.reset(Some(slicc::rng::episode_seed(seed, episode)));
+            }
+        }
+        Ok((steps, start.elapsed().as_secs_f64()))
+    })
+}

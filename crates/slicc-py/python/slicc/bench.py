@@ -100,6 +100,50 @@ def measure(steps: int = 20000, envs: int = 8, repeats: int = 3, seed: int = 0) 
     return rates
 
 
+def measure_env(env: str, env_kwargs: dict, steps: int = 20000, repeats: int = 3, seed: int = 0) -> dict:
+    """The cost of crossing into a PettingZoo environment (``--env``), in three loops of
+    uniformly random joint actions: ``env alone`` (its own ``step`` with a dict, from a
+    Python loop: the floor), ``adapter`` (``slicc.tasks.Adapter.step``, from Python) and
+    ``from rust`` (the adapter driven from Rust as the trainer drives it, the GIL taken per
+    step). The crossing is ``from rust`` minus ``env alone``, per step."""
+    from slicc import tasks
+
+    factory, _ = tasks.resolve(env, env_kwargs)
+    probe = tasks.Adapter(factory())
+    rng = np.random.default_rng(seed)
+    joint = np.stack([rng.integers(0, n, size=steps) for n in probe.counts], axis=1).tolist()
+    names = probe.names
+
+    def alone() -> int:
+        e = factory()
+        e.reset(seed=seed)
+        for a in joint:
+            e.step(dict(zip(names, a)))
+            if not e.agents:
+                e.reset()
+        return steps
+
+    def adapter() -> int:
+        a = tasks.Adapter(factory())
+        a.reset(seed)
+        for act in joint:
+            _, _, term, trunc, _ = a.step(act)
+            if term or trunc:
+                a.reset(None)
+        return steps
+
+    def from_rust() -> int:
+        make = tasks.make_adapter_factory(factory, "success")
+        n, _seconds = _core.task_random_steps(make, steps, seed=seed)
+        return n
+
+    return {
+        "env alone": _time(alone, repeats),
+        "adapter": _time(adapter, repeats),
+        "from rust": _time(from_rust, repeats),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         prog="python -m slicc.bench",
@@ -110,7 +154,27 @@ def main() -> None:
     parser.add_argument("--envs", type=int, default=8, help="envs stepped in turn (8)")
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs (3)")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument(
+        "--env",
+        metavar="MODULE:FACTORY",
+        help="instead, the cost of crossing into this PettingZoo environment per step, e.g. "
+        "mpe2.simple_speaker_listener_v4:parallel_env (discrete actions are asked for)",
+    )
     args = parser.parse_args()
+    if args.env:
+        kwargs = {"continuous_actions": False} if args.env.startswith("mpe2.") else {}
+        rates = measure_env(args.env, kwargs, args.steps, args.repeats)
+        if args.json:
+            print(json.dumps(rates, indent=2))
+            return
+        print(f"{'loop':<14}{'steps/s':>12}{'us/step':>10}")
+        for name, rate in rates.items():
+            print(f"{name:<14}{rate:>12,.0f}{1e6 / rate:>10.2f}")
+        crossing = 1e6 / rates["from rust"] - 1e6 / rates["env alone"]
+        pyo3 = 1e6 / rates["from rust"] - 1e6 / rates["adapter"]
+        print(f"\nthe crossing per step beyond the environment's own step: {crossing:.2f} us "
+              f"(of which the Rust-Python call: {pyo3:.2f} us)")
+        return
     rates = measure(args.steps, args.envs, args.repeats)
     if args.json:
         print(json.dumps(rates, indent=2))

@@ -287,8 +287,8 @@ pub struct Summary {
     /// The verdicts on the paper's claims.
     pub verdicts: Vec<Verdict>,
     /// The line to beat: the scripted controller on the first run's task (500 episodes of its
-    /// evaluation stream's seed 0).
-    pub reference: Reference,
+    /// evaluation stream's seed 0); none where that is a task of the user's own.
+    pub reference: Option<Reference>,
     /// Runs left out or groups renamed, one line each, for the user.
     pub warnings: Vec<String>,
 }
@@ -325,7 +325,11 @@ pub fn summarize_runs(roots: &[PathBuf], cfg: ReportConfig) -> Result<Summary, S
     }
     let groups = summarize(&runs, cfg);
     let verdicts = verdicts(&groups, cfg.window);
-    let reference = scripted_reference(&runs[0].config.env, 500, 0).map_err(|e| e.to_string())?;
+    let reference = if runs[0].config.task.is_transport() {
+        Some(scripted_reference(&runs[0].config.env, 500, 0).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
     Ok(Summary {
         groups,
         verdicts,

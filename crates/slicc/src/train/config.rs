@@ -404,6 +404,16 @@ impl RunConfig {
                 ),
             });
         }
+        if self.learner == crate::learn::LearnerKind::Centralized
+            && self.task.leader_observes != crate::env::LeaderObserves::All
+        {
+            return Err(ConfigError::Inconsistent {
+                field: "task.leader_observes".into(),
+                reason: "is \"own\", but the centralized learner acts on P's view as the \
+                         global state: it needs every agent's observation (\"all\")"
+                    .into(),
+            });
+        }
         if !self.task.agents.is_empty() {
             self.check_shape(&self.task.recorded_specs())?;
         }
