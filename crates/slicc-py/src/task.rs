@@ -30,6 +30,8 @@ fn intern(name: &str) -> &'static str {
 /// A Python environment, stepped through its adapter.
 pub struct PythonTask {
     adapter: Py<PyAny>,
+    /// The adapter's bound `step`, looked up once.
+    step: Py<PyAny>,
     agents: Vec<AgentSpec>,
     /// Where each agent's values start in the flat observation.
     offsets: Vec<usize>,
@@ -65,8 +67,10 @@ impl PythonTask {
             });
         }
         let n = agents.len();
+        let step = adapter.getattr(py, "step").map_err(fail)?;
         Ok(Self {
             adapter,
+            step,
             agents,
             offsets,
             obs: vec![0.0; at],
@@ -142,9 +146,8 @@ impl MultiAgentEnv for PythonTask {
             self.actions[k] = a as i64;
         }
         let (status, success) = Python::attach(|py| -> PyResult<(StepStatus, Option<bool>)> {
-            let result = self
-                .adapter
-                .call_method1(py, "step", (self.actions.clone(),))?;
+            let actions = pyo3::types::PyTuple::new(py, &self.actions)?;
+            let result = self.step.call1(py, (actions,))?;
             let (flat, paid, terminated, truncated, success): (
                 Bound<'_, PyAny>,
                 Vec<f64>,

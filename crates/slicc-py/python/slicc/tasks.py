@@ -83,7 +83,8 @@ class Adapter:
             self.sizes.append(size)
             self.counts.append(int(act.n))
         self._obs = np.zeros(sum(self.sizes), dtype=np.float32)
-        self._live: set = set()
+        self._live: list = []
+        self._everyone = False
 
     def specs(self) -> list[tuple[str, int, int, list[float]]]:
         return [
@@ -92,38 +93,51 @@ class Adapter:
         ]
 
     def _flatten(self, obs: dict) -> np.ndarray:
-        at = 0
-        for name, size in zip(self.names, self.sizes):
-            if name in obs:
-                self._obs[at : at + size] = np.asarray(obs[name], dtype=np.float32).ravel()
-            at += size
+        try:
+            # Every agent present (the common case): one copy into the buffer.
+            np.concatenate([obs[name].ravel() for name in self.names], out=self._obs, casting="same_kind")
+        except (KeyError, AttributeError, ValueError, TypeError):
+            at = 0
+            for name, size in zip(self.names, self.sizes):
+                if name in obs:
+                    self._obs[at : at + size] = np.asarray(obs[name], dtype=np.float32).ravel()
+                at += size
         return self._obs
 
     def reset(self, seed: Optional[int]) -> np.ndarray:
         obs, _infos = self.env.reset(seed=None if seed is None else int(seed) % (2**63))
-        self._live = set(self.env.agents)
+        self._live = list(self.env.agents)
+        self._everyone = self._live == self.names
         self._obs.fill(0.0)
         return self._flatten(obs)
 
     def step(self, actions: list[int]) -> tuple[np.ndarray, list[float], bool, bool, Optional[bool]]:
-        live = self._live
-        joint = {name: actions[k] for k, name in enumerate(self.names) if name in live}
+        names = self.names
+        if self._everyone:
+            joint = dict(zip(names, actions))
+        else:
+            live = set(self._live)
+            joint = {name: actions[k] for k, name in enumerate(names) if name in live}
         obs, rewards, terms, truncs, infos = self.env.step(joint)
-        paid = [float(rewards.get(name, 0.0)) for name in self.names]
-        terminated = any(bool(terms.get(name, False)) for name in live)
-        truncated = any(bool(truncs.get(name, False)) for name in live)
-        # An agent that left without a flag, or no agents left, ends the episode too.
-        gone = live - set(self.env.agents)
-        if gone and not (terminated or truncated):
-            terminated = True
-        if not self.env.agents and not (terminated or truncated):
-            truncated = True
+        paid = [float(rewards.get(name, 0.0)) for name in names]
+        terminated = any(terms.values())
+        truncated = any(truncs.values())
+        agents = self.env.agents
+        if len(agents) != len(self._live):
+            # An agent that left without a flag, or no agents left, ends the episode too.
+            if not (terminated or truncated):
+                if agents:
+                    terminated = True
+                else:
+                    truncated = True
+            self._live = list(agents)
+            self._everyone = False
         success: Optional[bool] = None
         if terminated or truncated:
-            seen = [info[self.success_key] for info in infos.values() if self.success_key in info]
+            key = self.success_key
+            seen = [info[key] for info in infos.values() if key in info]
             success = any(bool(v) for v in seen) if seen else None
-        self._live = set(self.env.agents)
-        return self._flatten(obs), paid, terminated, truncated, success
+        return self._flatten(obs), paid, bool(terminated), bool(truncated), success
 
 
 def resolve(env: EnvLike, env_kwargs: Optional[dict] = None) -> tuple[Callable[[], Any], Optional[str]]:
