@@ -507,8 +507,11 @@ impl QNetwork {
         cols: &[usize],
         targets: &[f32],
     ) -> Result<f32, LearnError> {
-        let obs = self.online.scaled_inputs(obs, &mut self.scaled);
-        let mut hidden = self.hidden.lock();
+        // The scratch buffers are taken out of `self` (no allocation) while `descend` steps.
+        let mut scaled = std::mem::take(&mut self.scaled);
+        let obs = self.online.scaled_inputs(obs, &mut scaled);
+        let shared = std::sync::Arc::clone(&self.hidden.0);
+        let mut hidden = shared.lock().unwrap_or_else(|p| p.into_inner());
         self.online.forward_hidden(obs, batch, &mut hidden);
         for (i, (q, &col)) in self.q.iter_mut().zip(cols).enumerate().take(batch) {
             // The one output per row the loss needs.
@@ -524,21 +527,59 @@ impl QNetwork {
             &mut self.grad_out[..batch],
         );
         if !loss.is_finite() {
+            drop(hidden);
+            self.scaled = scaled;
             return Err(LearnError::Diverged {
                 network: self.name,
                 what: format!("the TD loss ({loss})"),
             });
         }
+        self.descend(obs, &hidden, batch, cols);
+        drop(hidden);
+        self.scaled = scaled;
+        Ok(loss)
+    }
+
+    /// One gradient step for a loss whose gradient at `Q(o_i, a_i)` the caller computed
+    /// (`grad[i]`, `a_i` = `cols[i]`): QMIX's mixer hands each agent network its share of
+    /// the team loss this way. The same step as [`QNetwork::fit`] otherwise.
+    pub fn fit_gradient(
+        &mut self,
+        obs: &[f32],
+        batch: usize,
+        cols: &[usize],
+        grad: &[f32],
+    ) -> Result<(), LearnError> {
+        if let Some(g) = grad[..batch].iter().find(|g| !g.is_finite()) {
+            return Err(LearnError::Diverged {
+                network: self.name,
+                what: format!("the gradient of the loss ({g})"),
+            });
+        }
+        self.grad_out[..batch].copy_from_slice(&grad[..batch]);
+        let mut scaled = std::mem::take(&mut self.scaled);
+        let x = self.online.scaled_inputs(obs, &mut scaled);
+        let shared = std::sync::Arc::clone(&self.hidden.0);
+        let mut hidden = shared.lock().unwrap_or_else(|p| p.into_inner());
+        self.online.forward_hidden(x, batch, &mut hidden);
+        self.descend(x, &hidden, batch, cols);
+        drop(hidden);
+        self.scaled = scaled;
+        Ok(())
+    }
+
+    /// The backward pass of `grad_out` at `cols`, Adam's step, the policy average and the
+    /// target's sync: what [`QNetwork::fit`] and [`QNetwork::fit_gradient`] share.
+    fn descend(&mut self, obs: &[f32], hidden: &[f32], batch: usize, cols: &[usize]) {
         self.online.backward_one_hot_reusing(
             obs,
-            &hidden,
+            hidden,
             batch,
             cols,
             &self.grad_out,
             &mut self.grads,
             &mut self.grad_rows,
         );
-        drop(hidden);
         if self.optimizer == Optimizer::SparseAdam {
             // Only the rows of `W2` the minibatch took (and the hidden layer) move.
             let ranges = self
@@ -571,7 +612,6 @@ impl QNetwork {
         if self.sync_every > 0 && self.updates.is_multiple_of(self.sync_every) {
             self.sync_target();
         }
-        Ok(loss)
     }
 
     /// `Q(o_i, a_i)` of the last [`QNetwork::fit`]'s rows, as the online network gave them

@@ -10,12 +10,14 @@ pub(crate) mod buffer;
 pub(crate) mod kernels;
 pub mod loss;
 pub(crate) mod matmul;
+pub mod mixer;
 pub mod mlp;
 pub mod safetensors_io;
 pub(crate) mod tanh;
 
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use loss::{LossKind, loss_and_grad};
+pub use mixer::{Mixer, MixerShape};
 pub use mlp::{GradRows, Init, Mlp, MlpShape};
 
 /// Tells the test output which instruction-set path a test ran, on the process's stderr
