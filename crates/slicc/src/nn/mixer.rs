@@ -351,23 +351,23 @@ mod tests {
                 "{what}: {analytic} vs {numeric}"
             );
         };
-        for k in 0..m.params().len() {
+        for (k, &analytic) in grads.iter().enumerate() {
             let mut plus = m.clone();
             plus.params_mut()[k] += h;
             let mut minus = m.clone();
             minus.params_mut()[k] -= h;
             let numeric = (loss(&mut plus, &q, &s, batch) - loss(&mut minus, &q, &s, batch))
                 / (2.0 * h as f64);
-            close(grads[k], numeric, &format!("parameter {k}"));
+            close(analytic, numeric, &format!("parameter {k}"));
         }
-        for k in 0..q.len() {
+        for (k, &analytic) in dq.iter().enumerate() {
             let (mut qp, mut qm) = (q.clone(), q.clone());
             qp[k] += h;
             qm[k] -= h;
             let numeric = (loss(&mut m.clone(), &qp, &s, batch)
                 - loss(&mut m.clone(), &qm, &s, batch))
                 / (2.0 * h as f64);
-            close(dq[k], numeric, &format!("Q {k}"));
+            close(analytic, numeric, &format!("Q {k}"));
         }
     }
 
