@@ -66,6 +66,21 @@ fn slicc_learns_the_corridor_through_the_trainer() {
 }
 
 #[test]
+fn qmix_learns_the_corridor_on_the_team_reward() {
+    // QMIX needs more episodes than SLiCC here: 0.66 greedy success after 300 (seed 3).
+    let mut t = Trainer::with_source(config(LearnerKind::Qmix, 1000), corridor()).unwrap();
+    while !t.is_done() {
+        t.train_episode().unwrap();
+    }
+    let greedy = t.evaluate(100).unwrap();
+    assert!(
+        greedy.success_ratio >= 0.9,
+        "QMIX: greedy success {} after 1000 episodes",
+        greedy.success_ratio
+    );
+}
+
+#[test]
 fn a_run_of_a_users_task_resumes_exactly_and_records_its_agents() {
     let (straight, halves) = (temp_dir("straight"), temp_dir("halves"));
     let mut run =

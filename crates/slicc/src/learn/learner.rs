@@ -30,6 +30,8 @@ pub enum LearnerKind {
     BiDqn,
     /// VDN: the team value as the sum of the robots' own, on the global reward.
     Vdn,
+    /// QMIX: the agents' values mixed monotonically by hypernetworks on the state.
+    Qmix,
 }
 
 impl LearnerKind {
@@ -42,30 +44,35 @@ impl LearnerKind {
             Self::NashDqn => "nash_dqn",
             Self::BiDqn => "bi_dqn",
             Self::Vdn => "vdn",
+            Self::Qmix => "qmix",
         }
     }
 
     /// Every learner, in the order reports list them.
-    pub const ALL: [LearnerKind; 6] = [
+    pub const ALL: [LearnerKind; 7] = [
         Self::Slicc,
         Self::Centralized,
         Self::Independent,
         Self::NashDqn,
         Self::BiDqn,
         Self::Vdn,
+        Self::Qmix,
     ];
 
     /// Whether it handles a team of more than two robots (`env.followers > 1`): SLiCC (one
     /// leader, k followers), centralized (the joint action of all) and independent DQN (one
     /// network per robot). The others are written for the pair.
     pub fn supports_followers(self) -> bool {
-        matches!(self, Self::Slicc | Self::Centralized | Self::Independent)
+        matches!(
+            self,
+            Self::Slicc | Self::Centralized | Self::Independent | Self::Qmix
+        )
     }
 
     /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
     /// robot's own.
     pub fn learns_team_reward(self) -> bool {
-        matches!(self, Self::Centralized | Self::Vdn)
+        matches!(self, Self::Centralized | Self::Vdn | Self::Qmix)
     }
 }
 

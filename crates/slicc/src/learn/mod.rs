@@ -15,6 +15,7 @@ pub mod learner;
 pub mod nash_dqn;
 pub mod one_way;
 pub mod parts;
+pub mod qmix;
 pub mod qnet;
 pub mod replay;
 pub mod scripted;
@@ -29,6 +30,7 @@ pub use independent::Independent;
 pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
 pub use nash_dqn::NashDqn;
 pub use parts::{Parts, PartsMut};
+pub use qmix::Qmix;
 pub use qnet::QNetwork;
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use scripted::Scripted;
@@ -51,5 +53,6 @@ pub fn build(
         LearnerKind::NashDqn => Box::new(NashDqn::new(config, agents, seed)),
         LearnerKind::BiDqn => Box::new(BiDqn::new(config, agents, seed)),
         LearnerKind::Vdn => Box::new(Vdn::new(config, agents, seed)),
+        LearnerKind::Qmix => Box::new(Qmix::new(config, agents, seed)),
     }
 }

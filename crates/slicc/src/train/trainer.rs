@@ -276,7 +276,8 @@ impl Trainer {
         let robots = self.env.agents().len();
         let followers = (robots - 1) as f64;
         let (td_loss_p, td_loss_i, td_loss_c) = match self.config.learner {
-            LearnerKind::Centralized => (f64::NAN, f64::NAN, s.mean_losses[0]),
+            // One team loss: the centralized network's, or QMIX's through its mixer.
+            LearnerKind::Centralized | LearnerKind::Qmix => (f64::NAN, f64::NAN, s.mean_losses[0]),
             _ => {
                 let loss_i = s.mean_losses[1..robots].iter().sum::<f64>() / followers;
                 (s.mean_losses[0], loss_i, f64::NAN)
