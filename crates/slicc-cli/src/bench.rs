@@ -57,12 +57,11 @@ fn team_costs(steps: usize) -> CliResult {
         "\n{:<14} {:>2} {:<9} {:>12} {:>11} {:>8} {:>12} {:>10}",
         "learner", "k", "settings", "env steps/s", "step", "vs k=1", "parameters", "memory"
     );
-    let cases = [
-        (LearnerKind::Slicc, false),
-        (LearnerKind::Slicc, true),
-        (LearnerKind::Centralized, true),
-        (LearnerKind::Independent, true),
-    ];
+    // SLiCC with the defaults, then every learner that takes a team with the study's.
+    let teams = LearnerKind::ALL
+        .into_iter()
+        .filter(|k| k.supports_followers());
+    let cases = std::iter::once((LearnerKind::Slicc, false)).chain(teams.map(|k| (k, true)));
     for (kind, study) in cases {
         let mut first = None;
         for k in 1..=slicc::env::MAX_FOLLOWERS {

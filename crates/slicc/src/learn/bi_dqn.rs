@@ -21,6 +21,13 @@ use super::joint_tables::{JointRule, JointTables, RuleChoice};
 use super::learner::{Decision, LearnError, Learner, LearnerKind};
 use crate::game::{GameError, argmax};
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::BiDqn` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// Bi-DQN: Bi-level Actor-Critic's leader-follower structure with Q-learning.
+    pub const BiDqn: Self = Self::new("bi_dqn");
+}
+
 /// The Bi-DQN learner.
 pub type BiDqn = JointTables<BiLevelRule>;
 

@@ -12,6 +12,13 @@ use crate::env::AgentSpec;
 use crate::game::argmax;
 use crate::game::team::split_index;
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::Centralized` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// Centralized DQN over the joint action (the paper's baseline).
+    pub const Centralized: Self = Self::new("centralized");
+}
+
 /// The centralized learner.
 #[derive(Debug, Clone)]
 pub struct Centralized {

@@ -9,6 +9,13 @@ use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::Independent` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// Independent DQN: each robot learns its own Q over its own actions.
+    pub const Independent: Self = Self::new("independent");
+}
+
 /// Independent learners, one per robot, sharing nothing but the replay of joint transitions.
 #[derive(Debug, Clone)]
 pub struct Independent {

@@ -7,6 +7,7 @@ use thiserror::Error;
 use super::experience::Experience;
 use super::parts::{Parts, PartsMut};
 use super::qnet::QNetwork;
+use super::registry::{self, LearnerInfo};
 use super::replay::{Batch, Transition};
 use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::MAX_ROBOTS;
@@ -14,58 +15,91 @@ use crate::game::GameError;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64};
 
-/// Which algorithm a learner runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LearnerKind {
-    /// SLiCC: Stackelberg stage game between P's 9x9 and I's 9-vector Q-networks.
-    Slicc,
-    /// Centralized DQN over the joint action (the paper's baseline).
-    Centralized,
-    /// Independent DQN: each robot learns its own Q over its own actions.
-    Independent,
-    /// GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium per step.
-    NashDqn,
-    /// Bi-DQN: Bi-level Actor-Critic's leader-follower structure with Q-learning.
-    BiDqn,
-    /// VDN: the team value as the sum of the robots' own, on the global reward.
-    Vdn,
-}
+/// Which algorithm a learner runs: the name of a line of [`registry::LEARNERS`], which
+/// holds what the learner is and takes. Each learner's file defines its constant
+/// (`LearnerKind::Slicc` in `slicc.rs`); configs write the name (`learner = "slicc"`).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct LearnerKind(&'static str);
 
 impl LearnerKind {
-    /// Name as written in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Slicc => "slicc",
-            Self::Centralized => "centralized",
-            Self::Independent => "independent",
-            Self::NashDqn => "nash_dqn",
-            Self::BiDqn => "bi_dqn",
-            Self::Vdn => "vdn",
-        }
+    /// The kind named `name`, for a learner's own constant; the registry's test checks that
+    /// every learner's kind has its line.
+    pub(crate) const fn new(name: &'static str) -> Self {
+        Self(name)
     }
 
-    /// Every learner, in the order reports list them.
-    pub const ALL: [LearnerKind; 6] = [
-        Self::Slicc,
-        Self::Centralized,
-        Self::Independent,
-        Self::NashDqn,
-        Self::BiDqn,
-        Self::Vdn,
-    ];
+    /// The registered learner named `name` (as configs write it).
+    pub fn from_name(name: &str) -> Option<Self> {
+        registry::LEARNERS
+            .iter()
+            .map(|l| l.kind)
+            .find(|k| k.0 == name)
+    }
 
-    /// Whether it handles a team of more than two robots (`env.followers > 1`): SLiCC (one
-    /// leader, k followers), centralized (the joint action of all) and independent DQN (one
-    /// network per robot). The others are written for the pair.
+    /// Name as written in configs.
+    pub fn name(self) -> &'static str {
+        self.0
+    }
+
+    /// Its line of the registry.
+    pub fn info(self) -> &'static LearnerInfo {
+        registry::LEARNERS
+            .iter()
+            .find(|l| l.kind == self)
+            .expect("every LearnerKind has a line in learn::registry::LEARNERS")
+    }
+
+    /// Every learner, in the order reports list them (the registry's).
+    pub const ALL: [LearnerKind; registry::LEARNERS.len()] = {
+        let mut all = [Self(""); registry::LEARNERS.len()];
+        let mut k = 0;
+        while k < all.len() {
+            all[k] = registry::LEARNERS[k].kind;
+            k += 1;
+        }
+        all
+    };
+
+    /// Whether it handles a team of more than two robots (`env.followers > 1`).
     pub fn supports_followers(self) -> bool {
-        matches!(self, Self::Slicc | Self::Centralized | Self::Independent)
+        self.info().supports_followers
     }
 
     /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
     /// robot's own.
     pub fn learns_team_reward(self) -> bool {
-        matches!(self, Self::Centralized | Self::Vdn)
+        self.info().learns_team_reward
+    }
+
+    /// One line on what it learns and how it acts.
+    pub fn summary(self) -> &'static str {
+        self.info().summary
+    }
+}
+
+impl std::fmt::Debug for LearnerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl std::fmt::Display for LearnerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl Serialize for LearnerKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for LearnerKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Self::from_name(&name)
+            .ok_or_else(|| serde::de::Error::unknown_variant(&name, registry::names()))
     }
 }
 

@@ -16,6 +16,7 @@ pub mod nash_dqn;
 pub mod one_way;
 pub mod parts;
 pub mod qnet;
+pub mod registry;
 pub mod replay;
 pub mod scripted;
 pub mod slicc;
@@ -30,6 +31,7 @@ pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explor
 pub use nash_dqn::NashDqn;
 pub use parts::{Parts, PartsMut};
 pub use qnet::QNetwork;
+pub use registry::{LEARNERS, LearnerInfo};
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use scripted::Scripted;
 pub use slicc::Slicc;
@@ -37,19 +39,12 @@ pub use vdn::Vdn;
 
 use crate::env::AgentSpec;
 
-/// A boxed learner of the given kind.
+/// A boxed learner of the given kind (its registry line's constructor).
 pub fn build(
     kind: LearnerKind,
     config: &LearnConfig,
     agents: &[AgentSpec],
     seed: u64,
 ) -> Box<dyn Learner> {
-    match kind {
-        LearnerKind::Slicc => Box::new(Slicc::new(config, agents, seed)),
-        LearnerKind::Centralized => Box::new(Centralized::new(config, agents, seed)),
-        LearnerKind::Independent => Box::new(Independent::new(config, agents, seed)),
-        LearnerKind::NashDqn => Box::new(NashDqn::new(config, agents, seed)),
-        LearnerKind::BiDqn => Box::new(BiDqn::new(config, agents, seed)),
-        LearnerKind::Vdn => Box::new(Vdn::new(config, agents, seed)),
-    }
+    (kind.info().build)(config, agents, seed)
 }

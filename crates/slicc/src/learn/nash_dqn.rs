@@ -19,6 +19,13 @@ use super::joint_tables::{JointRule, JointTables, RuleChoice};
 use super::learner::{Decision, LearnError, LearnerKind};
 use crate::game::{Equilibrium, GameError, NashSolver};
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::NashDqn` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// GT-RL / Nash-DQN: joint-action payoffs of both robots, a Nash equilibrium per step.
+    pub const NashDqn: Self = Self::new("nash_dqn");
+}
+
 /// The Nash-DQN learner.
 pub type NashDqn = JointTables<NashRule>;
 

@@ -14,6 +14,13 @@ use crate::env::AgentSpec;
 use crate::game::team::{self, split_index};
 use crate::game::{PayoffMatrix, StackelbergDecision, solve};
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::Slicc` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// SLiCC: Stackelberg stage game between P's joint table and the followers' Q-vectors.
+    pub const Slicc: Self = Self::new("slicc");
+}
+
 /// The SLiCC learner: prosocial P and introspective I (or I_1 .. I_k).
 #[derive(Debug, Clone)]
 pub struct Slicc {

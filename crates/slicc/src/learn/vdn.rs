@@ -22,6 +22,13 @@ use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::env::AgentSpec;
 
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::Vdn` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// VDN: the team value as the sum of the robots' own, on the global reward.
+    pub const Vdn: Self = Self::new("vdn");
+}
+
 /// The VDN learner.
 #[derive(Debug, Clone)]
 pub struct Vdn {
