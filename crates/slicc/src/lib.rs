@@ -34,7 +34,7 @@
 //! policy greedily and ask it for one decision:
 //!
 //! ```
-//! use slicc::learn::{Decision, Learner};
+//! use slicc::learn::{FactValue, Learner};
 //! use slicc::train::{RunConfig, Trainer};
 //!
 //! let mut config = RunConfig::default(); // SLiCC, RP_alpha, the paper's task and defaults
@@ -52,10 +52,10 @@
 //! let env = slicc::env::build_task(&config.env, 7)?;
 //! let mut learner = slicc::learn::build(config.learner, &config.learn, env.agents(), 7);
 //! let (o_p, o_i) = ([0.0, 0.25, 0.0, 0.0, 0.0, -0.25, 0.0, 0.0], [0.0, -0.25, 0.0, 0.0]);
-//! if let Decision::Slicc { decision, .. } = learner.explain(&[&o_p[..], &o_i[..]])? {
-//!     let (a_p, a_i) = decision.joint(); // eqs. 5-7
-//!     assert!(a_p < 9 && a_i < 9);
-//! }
+//! let decision = learner.explain(&[&o_p[..], &o_i[..]])?; // SLiCC's: eqs. 5-7
+//! let (a_p, a_i) = (decision.joint[0], decision.joint[1]);
+//! assert!(a_p < 9 && a_i < 9);
+//! assert_eq!(decision.fact("leader_action"), Some(&FactValue::Action(a_p)));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -296,7 +296,7 @@ fn vdn_finds_the_optimum_of_a_team_game_that_its_sum_represents() {
     let mut game = MatrixGame::new(3, 3, team.clone(), team);
     let mut l = Vdn::new(&matrix_config(), game.agents(), 6);
     train_on(&mut game, &mut l, 1000);
-    let joint = l.explain(&[&[1.0, 1.0], &[1.0]]).unwrap().joint();
+    let joint = l.explain(&[&[1.0, 1.0], &[1.0]]).unwrap().joint;
     assert_eq!(joint, [1, 2]);
 }
 

@@ -194,7 +194,7 @@ pub fn train_one(
     let (mut o_p, mut o_i) = (vec![0.0; sizes[0]], vec![0.0; sizes[1]]);
     env.observe(0, &mut o_p);
     env.observe(1, &mut o_i);
-    let joint = learner.explain(&[&o_p, &o_i])?.joint();
+    let joint = learner.explain(&[&o_p, &o_i])?.joint;
     Ok((joint[0], joint[1]))
 }
 

@@ -17,8 +17,9 @@
 //! lowest index. The learner is [`JointTables`] with this rule. Unlike SLiCC, the follower's choice depends on the leader's action, so
 //! executing it needs a message each way (I's responses to P, P's action to I).
 
+use super::decision::{Decision, Fact, FactValue, Table};
 use super::joint_tables::{JointRule, JointTables, RuleChoice};
-use super::learner::{Decision, LearnError, Learner, LearnerKind};
+use super::learner::{LearnError, LearnerKind};
 use crate::game::{GameError, argmax};
 
 // Named as a variant, as `LearnerKind` was an enum: `LearnerKind::BiDqn` reads on.
@@ -99,11 +100,20 @@ impl JointRule for BiLevelRule {
 
     fn explain(&mut self, q_p: Vec<f32>, q_i: Vec<f32>) -> Result<Decision, GameError> {
         let joint = bilevel_choice(&q_p, &q_i, self.n_p, self.n_i, &mut self.responses)?;
-        Ok(Decision::BiLevel {
-            responses: self.responses.clone(),
-            joint,
-            q_p,
-            q_i,
+        let title = "Q^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)";
+        Ok(Decision {
+            learner: Self::KIND.name(),
+            joint: vec![joint.0, joint.1],
+            tables: vec![
+                Table::joint("q_p", title, &q_p, self.n_i, joint),
+                Table::joint("q_i", "Q^I(o^I, a^P, a^I)", &q_i, self.n_i, joint),
+            ],
+            facts: vec![Fact::new(
+                "responses",
+                "I's best response to each of P's actions",
+                FactValue::Responses(self.responses.clone()),
+            )],
+            reason: "P's action whose response pays it most".into(),
         })
     }
 }
@@ -116,15 +126,8 @@ impl BiDqn {
         &mut self,
         obs: &[&[f32]],
     ) -> Result<((usize, usize), Vec<usize>, Vec<f32>, Vec<f32>), LearnError> {
-        match self.explain(obs)? {
-            Decision::BiLevel {
-                q_p,
-                q_i,
-                responses,
-                joint,
-            } => Ok((joint, responses, q_p, q_i)),
-            _ => unreachable!("a BiDqn explains with Decision::BiLevel"),
-        }
+        let (choice, q_p, q_i) = self.tables(obs)?;
+        Ok((choice.joint, self.rule().responses.clone(), q_p, q_i))
     }
 }
 

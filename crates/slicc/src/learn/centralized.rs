@@ -3,8 +3,9 @@
 //! from the shared reward `r^g` (`env.reward = "global"`).
 
 use super::config::LearnConfig;
+use super::decision::{Decision, Table};
 use super::experience::{Experience, joint_columns};
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
@@ -111,7 +112,21 @@ impl Learner for Centralized {
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
         let (joint, q) = self.decide(obs[0])?;
-        Ok(Decision::Centralized { q, joint })
+        let table = if joint.len() == 2 {
+            let title = "Q(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = joint argmax)";
+            Table::joint("q", title, &q, self.counts[1], (joint[0], joint[1]))
+        } else {
+            let best = crate::game::team::joint_index(&joint, &self.counts);
+            let title = "Q(o^P, a^P, a^1..a^k)  (index game::team::joint_index; * = joint argmax)";
+            Table::flat("q", title, q, best)
+        };
+        Ok(Decision {
+            learner: LearnerKind::Centralized.name(),
+            joint,
+            tables: vec![table],
+            facts: vec![],
+            reason: "the joint argmax of Q".into(),
+        })
     }
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {

@@ -2,8 +2,9 @@
 //! actions from their own reward, each treating the other robot as part of the environment.
 
 use super::config::LearnConfig;
+use super::decision::{Decision, Table};
 use super::experience::Experience;
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
@@ -81,8 +82,25 @@ impl Learner for Independent {
     }
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
-        let (joint, q) = self.decide(obs)?.into_iter().unzip();
-        Ok(Decision::Independent { q, joint })
+        let (joint, mut q): (Vec<usize>, Vec<Vec<f32>>) = self.decide(obs)?.into_iter().unzip();
+        let tables = if joint.len() == 2 {
+            let q_i = q.pop().expect("I's Q");
+            let q_p = q.pop().expect("P's Q");
+            vec![
+                Table::actions("q_p", "Q^P(o^P, a^P)  (* = greedy)", q_p, joint[0]),
+                Table::actions("q_i", "Q^I(o^I, a^I)  (* = greedy)", q_i, joint[1]),
+            ]
+        } else {
+            let title = "each robot's Q^k(o^k, a)  (* = greedy)";
+            vec![Table::per_agent("q", title, 0, q, &joint)]
+        };
+        Ok(Decision {
+            learner: LearnerKind::Independent.name(),
+            joint,
+            tables,
+            facts: vec![],
+            reason: "each robot's own greedy action".into(),
+        })
     }
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {

@@ -11,8 +11,9 @@
 //! and each network is fitted at the joint action taken (`n_I a^P + a^I`).
 
 use super::config::LearnConfig;
+use super::decision::Decision;
 use super::experience::{Experience, joint_columns};
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::decision::Decision;
 use super::experience::Experience;
 use super::parts::{Parts, PartsMut};
 use super::qnet::QNetwork;
@@ -37,7 +38,7 @@ impl LearnerKind {
     }
 
     /// Name as written in configs.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         self.0
     }
 
@@ -126,97 +127,6 @@ impl LearnError {
             e => e.to_string(),
         };
         Self::Diverged { network, what }
-    }
-}
-
-/// One greedy decision with everything that led to it, for `slicc inspect`.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Decision {
-    /// SLiCC's stage game (eqs. 5-7; with k followers, `game::team`).
-    Slicc {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I` (with k followers, `n_P x Π n_j`,
-        /// the followers' joint action as the column).
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)` of each follower.
-        q_i: Vec<Vec<f32>>,
-        /// Expected pair, best response, P's action and the gap of eq. 6, on the matrix
-        /// `q_p` (with k followers, the followers' joint action is one column index).
-        decision: crate::game::StackelbergDecision,
-        /// Eq. 5's expected joint action `(a^P_e, a^I_e)`, one entry per agent.
-        expected: Vec<usize>,
-        /// Each follower's best response `b_j` (eq. 7), its action.
-        responses: Vec<usize>,
-    },
-    /// The centralized joint argmax.
-    Centralized {
-        /// `Q(o^P, u^P, u^I)`, row-major over the joint action (`9 a^P + a^I` for two robots).
-        q: Vec<f32>,
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-    /// Each independent learner's greedy action.
-    Independent {
-        /// `Q^k(o^k, u^k)` of each robot, P's first.
-        q: Vec<Vec<f32>>,
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-    /// A Nash equilibrium of the joint-action tables (`learn::NashDqn`).
-    Nash {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
-        q_i: Vec<f32>,
-        /// P's equilibrium strategy.
-        row: Vec<f64>,
-        /// I's equilibrium strategy.
-        col: Vec<f64>,
-        /// `(a^P, a^I)`: each robot's most probable action.
-        joint: (usize, usize),
-    },
-    /// The leader-follower choice of `learn::BiDqn`.
-    BiLevel {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
-        q_i: Vec<f32>,
-        /// I's best response to each of P's actions.
-        responses: Vec<usize>,
-        /// `(a^P, BR(a^P))`.
-        joint: (usize, usize),
-    },
-    /// Each robot's greedy action on its own term of VDN's sum (`learn::Vdn`).
-    Vdn {
-        /// `Q^P(o^P, u^P)`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)`.
-        q_i: Vec<f32>,
-        /// `(a^P, a^I)`.
-        joint: (usize, usize),
-    },
-    /// The scripted reference controller's actions (`learn::Scripted`).
-    Scripted {
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-}
-
-impl Decision {
-    /// The joint action played greedily, one entry per agent.
-    pub fn joint(&self) -> Vec<usize> {
-        match self {
-            Self::Slicc {
-                responses,
-                decision,
-                ..
-            } => [&[decision.leader][..], responses].concat(),
-            Self::Centralized { joint, .. }
-            | Self::Independent { joint, .. }
-            | Self::Scripted { joint } => joint.clone(),
-            Self::Nash { joint, .. } | Self::BiLevel { joint, .. } | Self::Vdn { joint, .. } => {
-                vec![joint.0, joint.1]
-            }
-        }
     }
 }
 

@@ -15,8 +15,9 @@
 //! the equilibrium at the current observations, exploring with probability ε. Executing this needs both tables in one place (I's or P's
 //! sent to the other), unlike SLiCC's one-way message.
 
+use super::decision::{Decision, Fact, FactValue, Table};
 use super::joint_tables::{JointRule, JointTables, RuleChoice};
-use super::learner::{Decision, LearnError, LearnerKind};
+use super::learner::{LearnError, LearnerKind};
 use crate::game::{Equilibrium, GameError, NashSolver};
 
 // Named as a variant, as `LearnerKind` was an enum: `LearnerKind::NashDqn` reads on.
@@ -59,12 +60,28 @@ impl JointRule for NashRule {
 
     fn explain(&mut self, q_p: Vec<f32>, q_i: Vec<f32>) -> Result<Decision, GameError> {
         let e = self.solver.solve(&q_p, &q_i)?;
-        Ok(Decision::Nash {
-            joint: e.joint(),
-            row: e.row.clone(),
-            col: e.col.clone(),
-            q_p,
-            q_i,
+        let (joint, n_i) = (e.joint(), e.col.len());
+        let title = "Q^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = played)";
+        Ok(Decision {
+            learner: Self::KIND.name(),
+            joint: vec![joint.0, joint.1],
+            tables: vec![
+                Table::joint("q_p", title, &q_p, n_i, joint),
+                Table::joint("q_i", "Q^I(o^I, a^P, a^I)", &q_i, n_i, joint),
+            ],
+            facts: vec![
+                Fact::new(
+                    "strategy_p",
+                    "Nash equilibrium, P's strategy",
+                    FactValue::Strategy(e.row.clone()),
+                ),
+                Fact::new(
+                    "strategy_i",
+                    "Nash equilibrium, I's strategy",
+                    FactValue::Strategy(e.col.clone()),
+                ),
+            ],
+            reason: "each robot's most probable action".into(),
         })
     }
 }

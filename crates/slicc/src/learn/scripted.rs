@@ -4,7 +4,8 @@
 //! It is a [`Learner`] whose `learn` never updates anything, so every evaluation path (the
 //! greedy evaluation, trajectories, transfer) runs it as it runs a trained policy.
 
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
+use super::decision::Decision;
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{Parts, PartsMut};
 use super::replay::Batch;
 use crate::env::TransportConfig;
@@ -71,7 +72,13 @@ impl Learner for Scripted {
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
         let mut joint = vec![0; obs.len()];
         self.act(obs, 0.0, &mut joint)?;
-        Ok(Decision::Scripted { joint })
+        Ok(Decision {
+            learner: "scripted",
+            joint,
+            tables: vec![],
+            facts: vec![],
+            reason: "each robot turns to θ*, then holds v*".into(),
+        })
     }
 
     /// Never called: without experience, `learn` has no minibatch to update on.

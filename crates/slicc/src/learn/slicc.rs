@@ -5,8 +5,9 @@
 //! joint action of all robots (`game::team`).
 
 use super::config::{FollowerSource, LeaderChoice, LearnConfig};
+use super::decision::{Decision, Fact, FactValue, Table};
 use super::experience::{Experience, joint_columns};
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
@@ -240,25 +241,106 @@ impl Learner for Slicc {
     }
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
-        let (decision, q_p, q_i) = self.decide(obs)?;
-        let mut expected = vec![decision.expected.0; 1 + q_i.len()];
-        split_index(
-            decision.expected.1,
-            &self.follower_counts,
-            &mut expected[1..],
-        );
+        let (d, q_p, q_i) = self.decide(obs)?;
+        let mut expected = vec![d.expected.0; 1 + q_i.len()];
+        split_index(d.expected.1, &self.follower_counts, &mut expected[1..]);
         let mut responses = vec![0; q_i.len()];
-        split_index(
-            decision.best_response,
-            &self.follower_counts,
-            &mut responses,
+        split_index(d.best_response, &self.follower_counts, &mut responses);
+        let columns = self.columns;
+        let at = |(u, c): (usize, usize)| q_p[u * columns + c];
+        let reason = format!(
+            "Q^P {:.4} where played, {:.4} at the expected joint action",
+            at((d.leader, d.best_response)),
+            at(d.expected)
         );
-        Ok(Decision::Slicc {
-            q_p,
-            q_i,
-            decision,
-            expected,
-            responses,
+        let gap = Fact::new(
+            "gap",
+            "eq. 6  its gap |Q^P(a^P, b) - Q^P(expected)|",
+            FactValue::Number(d.gap),
+        );
+        let leader = Fact::new(
+            "leader_action",
+            "eq. 6  P's action a^P",
+            FactValue::Action(d.leader),
+        );
+        let (tables, facts) = if q_i.len() == 1 {
+            let tables = vec![
+                Table::joint(
+                    "q_p",
+                    "Q^P(o^P, a^P, a^I)  (rows: P's action, columns: I's; * = expected pair, eq. 5)",
+                    &q_p,
+                    columns,
+                    d.expected,
+                ),
+                Table::actions(
+                    "q_i",
+                    "Q^I(o^I, a^I)  (* = best response, eq. 7)",
+                    q_i[0].clone(),
+                    d.best_response,
+                ),
+            ];
+            let pair = vec![d.expected.0, d.expected.1];
+            let facts = vec![
+                Fact::new(
+                    "expected_pair",
+                    "eq. 5  P's expected pair (a^P_e, a^I_e)",
+                    FactValue::Actions(pair),
+                ),
+                Fact::new(
+                    "best_response",
+                    "eq. 7  I's best response a^I",
+                    FactValue::Action(d.best_response),
+                ),
+                leader,
+                gap,
+            ];
+            (tables, facts)
+        } else {
+            // Q^P(o^P, u, b_1, .., b_k) for every u: the column eq. 6 searches.
+            let slice = (0..self.n_p).map(|u| at((u, d.best_response))).collect();
+            let tables = vec![
+                Table::per_agent(
+                    "q_i",
+                    "each follower's Q^j(o^j, a)  (* = best response, eq. 7)",
+                    1,
+                    q_i,
+                    &responses,
+                ),
+                Table::actions(
+                    "p_slice",
+                    "Q^P(o^P, a^P, b_1..b_k)  (P's slice against the best responses; * = played, eq. 6)",
+                    slice,
+                    d.leader,
+                ),
+                Table::flat(
+                    "q_p",
+                    "Q^P(o^P, a^P, a^1..a^k)  (index game::team::joint_index; * = expected, eq. 5)",
+                    q_p.clone(),
+                    d.expected.0 * columns + d.expected.1,
+                ),
+            ];
+            let facts = vec![
+                Fact::new(
+                    "expected",
+                    "eq. 5  P's expected joint action",
+                    FactValue::Actions(expected),
+                ),
+                Fact::new(
+                    "best_responses",
+                    "eq. 7  the followers' best responses",
+                    FactValue::Actions(responses.clone()),
+                ),
+                leader,
+                gap,
+            ];
+            (tables, facts)
+        };
+        Ok(Decision {
+            learner: LearnerKind::Slicc.name(),
+            joint: [&[d.leader][..], &responses].concat(),
+            tables,
+            facts,
+            reason,
         })
     }
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {

@@ -15,8 +15,9 @@
 //! execution needs no message at all.
 
 use super::config::LearnConfig;
+use super::decision::{Decision, Table};
 use super::experience::Experience;
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
@@ -111,10 +112,16 @@ impl Learner for Vdn {
         let (Some((a_p, q_p)), Some((a_i, q_i))) = (decisions.next(), decisions.next()) else {
             unreachable!("VDN has two networks")
         };
-        Ok(Decision::Vdn {
-            q_p,
-            q_i,
-            joint: (a_p, a_i),
+        let reason = format!("Q_tot = Q^P + Q^I = {:.4}", q_p[a_p] + q_i[a_i]);
+        Ok(Decision {
+            learner: LearnerKind::Vdn.name(),
+            joint: vec![a_p, a_i],
+            tables: vec![
+                Table::actions("q_p", "Q^P(o^P, a^P)  (* = greedy on its term)", q_p, a_p),
+                Table::actions("q_i", "Q^I(o^I, a^I)  (* = greedy on its term)", q_i, a_i),
+            ],
+            facts: vec![],
+            reason,
         })
     }
 
