@@ -302,3 +302,45 @@ fn table_text(t: &Table, agents: &[&str], name: &dyn Fn(usize) -> String) -> Str
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a new learner gets for free: its tables and facts in the JSON under their names
+    /// and in the text with actions by name, from nothing but its `explain`.
+    #[test]
+    fn any_learner_s_tables_and_facts_print_without_front_end_code() {
+        let d = Decision {
+            learner: "new",
+            joint: vec![1, 0],
+            tables: vec![
+                Table::joint("q_p", "Q^P", &[1.0, 2.0, 3.0, 4.0], 2, (1, 0)),
+                Table::actions("q_i", "Q^I", vec![0.5, -0.5], 0),
+            ],
+            facts: vec![Fact::new(
+                "mix",
+                "a mix",
+                FactValue::Strategy(vec![0.0, 1.0]),
+            )],
+            reason: "because".into(),
+        };
+        let v = d.to_json_named(&["P", "I"], vec!["a".into(), "b".into()]);
+        assert_eq!(v["learner"], "new");
+        assert_eq!(v["q_p"], json!([[1.0, 2.0], [3.0, 4.0]]));
+        assert_eq!(v["q_i"], json!([0.5, -0.5]));
+        assert_eq!(v["mix"], json!([0.0, 1.0]));
+        assert_eq!(v["joint_action"], json!([1, 0]));
+        assert!(v.get("agents").is_none());
+        let text = d.to_text(&["P", "I"], &|k| ["a", "b"][k].to_string());
+        assert!(text.contains("   3.000*"), "{text}");
+        assert!(text.contains("*a=0.500  b=-0.500"), "{text}");
+        assert!(text.contains("a mix = b 1.000"), "{text}");
+        assert!(
+            text.ends_with("played: (a^P, a^I) = (b, a)  (because)\n"),
+            "{text}"
+        );
+        assert_eq!(d.fact("mix"), Some(&FactValue::Strategy(vec![0.0, 1.0])));
+        assert_eq!(d.table("q_i").map(|t| t.layout), Some(Layout::Actions));
+    }
+}

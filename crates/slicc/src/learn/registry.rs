@@ -1,6 +1,9 @@
 //! Every learner in one table. Configs, `learn::build`, the config checks, benchmarks and
-//! experiments read it, so a new learner is a file in `learn/` (its `Learner` impl, its
-//! `LearnerKind` constant and its `explain`) and one line of [`LEARNERS`].
+//! experiments read it, so a new learner is a file in `learn/` (declared in `learn/mod.rs`)
+//! with its `Learner` impl, its `LearnerKind` constant and an `explain` that fills a generic
+//! [`Decision`](super::Decision), and one line of [`LEARNERS`]. Other code names a learner
+//! only where it is about that one (the paper's claims, SLiCC's one-way messages, the
+//! centralized network's loss column).
 
 use super::config::LearnConfig;
 use super::learner::{Learner, LearnerKind};
