@@ -211,7 +211,6 @@ impl Policy {
             roles.map(|a| a.role.as_str()).collect()
         };
         let actions = self.config.env.actions;
-        let columns = self.config.task.agents.get(1).map_or(0, |a| a.action_count);
         let names = self.action_names();
         let learner = self.learner.get_mut().unwrap_or_else(|p| p.into_inner());
         (0..batch)
@@ -222,7 +221,7 @@ impl Policy {
                 let v = if transport {
                     decision.to_json(&agents, &actions)
                 } else {
-                    decision.to_json_named(&agents, columns, names.clone())
+                    decision.to_json_named(&agents, names.clone())
                 };
                 Ok(v.to_string())
             })

@@ -4,9 +4,11 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::decision::Decision;
 use super::experience::Experience;
 use super::parts::{Parts, PartsMut};
 use super::qnet::QNetwork;
+use super::registry::{self, LearnerInfo};
 use super::replay::{Batch, Transition};
 use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::MAX_ROBOTS;
@@ -14,65 +16,91 @@ use crate::game::GameError;
 use crate::nn::Mlp;
 use crate::rng::{self, Rng64};
 
-/// Which algorithm a learner runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LearnerKind {
-    /// SLiCC: Stackelberg stage game between P's 9x9 and I's 9-vector Q-networks.
-    Slicc,
-    /// Centralized DQN over the joint action (the paper's baseline).
-    Centralized,
-    /// Independent DQN: each robot learns its own Q over its own actions.
-    Independent,
-    /// GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium per step.
-    NashDqn,
-    /// Bi-DQN: Bi-level Actor-Critic's leader-follower structure with Q-learning.
-    BiDqn,
-    /// VDN: the team value as the sum of the robots' own, on the global reward.
-    Vdn,
-    /// QMIX: the agents' values mixed monotonically by hypernetworks on the state.
-    Qmix,
-}
+/// Which algorithm a learner runs: the name of a line of [`registry::LEARNERS`], which
+/// holds what the learner is and takes. Each learner's file defines its constant
+/// (`LearnerKind::Slicc` in `slicc.rs`); configs write the name (`learner = "slicc"`).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct LearnerKind(&'static str);
 
 impl LearnerKind {
-    /// Name as written in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Slicc => "slicc",
-            Self::Centralized => "centralized",
-            Self::Independent => "independent",
-            Self::NashDqn => "nash_dqn",
-            Self::BiDqn => "bi_dqn",
-            Self::Vdn => "vdn",
-            Self::Qmix => "qmix",
-        }
+    /// The kind named `name`, for a learner's own constant; the registry's test checks that
+    /// every learner's kind has its line.
+    pub(crate) const fn new(name: &'static str) -> Self {
+        Self(name)
     }
 
-    /// Every learner, in the order reports list them.
-    pub const ALL: [LearnerKind; 7] = [
-        Self::Slicc,
-        Self::Centralized,
-        Self::Independent,
-        Self::NashDqn,
-        Self::BiDqn,
-        Self::Vdn,
-        Self::Qmix,
-    ];
+    /// The registered learner named `name` (as configs write it).
+    pub fn from_name(name: &str) -> Option<Self> {
+        registry::LEARNERS
+            .iter()
+            .map(|l| l.kind)
+            .find(|k| k.0 == name)
+    }
 
-    /// Whether it handles a team of more than two robots (`env.followers > 1`): SLiCC (one
-    /// leader, k followers), centralized (the joint action of all) and independent DQN (one
-    /// network per robot). The others are written for the pair.
+    /// Name as written in configs.
+    pub const fn name(self) -> &'static str {
+        self.0
+    }
+
+    /// Its line of the registry.
+    pub fn info(self) -> &'static LearnerInfo {
+        registry::LEARNERS
+            .iter()
+            .find(|l| l.kind == self)
+            .expect("every LearnerKind has a line in learn::registry::LEARNERS")
+    }
+
+    /// Every learner, in the order reports list them (the registry's).
+    pub const ALL: [LearnerKind; registry::LEARNERS.len()] = {
+        let mut all = [Self(""); registry::LEARNERS.len()];
+        let mut k = 0;
+        while k < all.len() {
+            all[k] = registry::LEARNERS[k].kind;
+            k += 1;
+        }
+        all
+    };
+
+    /// Whether it handles a team of more than two robots (`env.followers > 1`).
     pub fn supports_followers(self) -> bool {
-        matches!(
-            self,
-            Self::Slicc | Self::Centralized | Self::Independent | Self::Qmix
-        )
+        self.info().supports_followers
     }
 
     /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
     /// robot's own.
     pub fn learns_team_reward(self) -> bool {
-        matches!(self, Self::Centralized | Self::Vdn | Self::Qmix)
+        self.info().learns_team_reward
+    }
+
+    /// One line on what it learns and how it acts.
+    pub fn summary(self) -> &'static str {
+        self.info().summary
+    }
+}
+
+impl std::fmt::Debug for LearnerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl std::fmt::Display for LearnerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl Serialize for LearnerKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for LearnerKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Self::from_name(&name)
+            .ok_or_else(|| serde::de::Error::unknown_variant(&name, registry::names()))
     }
 }
 
@@ -99,97 +127,6 @@ impl LearnError {
             e => e.to_string(),
         };
         Self::Diverged { network, what }
-    }
-}
-
-/// One greedy decision with everything that led to it, for `slicc inspect`.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Decision {
-    /// SLiCC's stage game (eqs. 5-7; with k followers, `game::team`).
-    Slicc {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I` (with k followers, `n_P x Π n_j`,
-        /// the followers' joint action as the column).
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)` of each follower.
-        q_i: Vec<Vec<f32>>,
-        /// Expected pair, best response, P's action and the gap of eq. 6, on the matrix
-        /// `q_p` (with k followers, the followers' joint action is one column index).
-        decision: crate::game::StackelbergDecision,
-        /// Eq. 5's expected joint action `(a^P_e, a^I_e)`, one entry per agent.
-        expected: Vec<usize>,
-        /// Each follower's best response `b_j` (eq. 7), its action.
-        responses: Vec<usize>,
-    },
-    /// The centralized joint argmax.
-    Centralized {
-        /// `Q(o^P, u^P, u^I)`, row-major over the joint action (`9 a^P + a^I` for two robots).
-        q: Vec<f32>,
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-    /// Each independent learner's greedy action.
-    Independent {
-        /// `Q^k(o^k, u^k)` of each robot, P's first.
-        q: Vec<Vec<f32>>,
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-    /// A Nash equilibrium of the joint-action tables (`learn::NashDqn`).
-    Nash {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
-        q_i: Vec<f32>,
-        /// P's equilibrium strategy.
-        row: Vec<f64>,
-        /// I's equilibrium strategy.
-        col: Vec<f64>,
-        /// `(a^P, a^I)`: each robot's most probable action.
-        joint: (usize, usize),
-    },
-    /// The leader-follower choice of `learn::BiDqn`.
-    BiLevel {
-        /// `Q^P(o^P, u^P, u^I)`, row-major `n_P x n_I`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^P, u^I)`, row-major `n_P x n_I`.
-        q_i: Vec<f32>,
-        /// I's best response to each of P's actions.
-        responses: Vec<usize>,
-        /// `(a^P, BR(a^P))`.
-        joint: (usize, usize),
-    },
-    /// Each robot's greedy action on its own term of VDN's sum (`learn::Vdn`).
-    Vdn {
-        /// `Q^P(o^P, u^P)`.
-        q_p: Vec<f32>,
-        /// `Q^I(o^I, u^I)`.
-        q_i: Vec<f32>,
-        /// `(a^P, a^I)`.
-        joint: (usize, usize),
-    },
-    /// The scripted reference controller's actions (`learn::Scripted`).
-    Scripted {
-        /// `(a^P, a^I)`, one entry per agent.
-        joint: Vec<usize>,
-    },
-}
-
-impl Decision {
-    /// The joint action played greedily, one entry per agent.
-    pub fn joint(&self) -> Vec<usize> {
-        match self {
-            Self::Slicc {
-                responses,
-                decision,
-                ..
-            } => [&[decision.leader][..], responses].concat(),
-            Self::Centralized { joint, .. }
-            | Self::Independent { joint, .. }
-            | Self::Scripted { joint } => joint.clone(),
-            Self::Nash { joint, .. } | Self::BiLevel { joint, .. } | Self::Vdn { joint, .. } => {
-                vec![joint.0, joint.1]
-            }
-        }
     }
 }
 

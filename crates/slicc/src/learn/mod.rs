@@ -7,7 +7,7 @@ pub mod bi_dqn;
 pub(crate) mod bootstrap_cache;
 pub mod centralized;
 pub mod config;
-mod decision_json;
+pub mod decision;
 pub mod experience;
 pub mod independent;
 pub mod joint_tables;
@@ -17,6 +17,7 @@ pub mod one_way;
 pub mod parts;
 pub mod qmix;
 pub mod qnet;
+pub mod registry;
 pub mod replay;
 pub mod scripted;
 pub mod slicc;
@@ -25,13 +26,15 @@ pub mod vdn;
 pub use bi_dqn::BiDqn;
 pub use centralized::Centralized;
 pub use config::{FollowerSource, LeaderChoice, LearnConfig, Optimizer};
+pub use decision::{Decision, Fact, FactValue, Layout, Table};
 pub use experience::Experience;
 pub use independent::Independent;
-pub use learner::{Decision, LearnError, LearnStats, Learner, LearnerKind, explore};
+pub use learner::{LearnError, LearnStats, Learner, LearnerKind, explore};
 pub use nash_dqn::NashDqn;
 pub use parts::{Parts, PartsMut};
 pub use qmix::Qmix;
 pub use qnet::QNetwork;
+pub use registry::{LEARNERS, LearnerInfo};
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use scripted::Scripted;
 pub use slicc::Slicc;
@@ -39,20 +42,12 @@ pub use vdn::Vdn;
 
 use crate::env::AgentSpec;
 
-/// A boxed learner of the given kind.
+/// A boxed learner of the given kind (its registry line's constructor).
 pub fn build(
     kind: LearnerKind,
     config: &LearnConfig,
     agents: &[AgentSpec],
     seed: u64,
 ) -> Box<dyn Learner> {
-    match kind {
-        LearnerKind::Slicc => Box::new(Slicc::new(config, agents, seed)),
-        LearnerKind::Centralized => Box::new(Centralized::new(config, agents, seed)),
-        LearnerKind::Independent => Box::new(Independent::new(config, agents, seed)),
-        LearnerKind::NashDqn => Box::new(NashDqn::new(config, agents, seed)),
-        LearnerKind::BiDqn => Box::new(BiDqn::new(config, agents, seed)),
-        LearnerKind::Vdn => Box::new(Vdn::new(config, agents, seed)),
-        LearnerKind::Qmix => Box::new(Qmix::new(config, agents, seed)),
-    }
+    (kind.info().build)(config, agents, seed)
 }

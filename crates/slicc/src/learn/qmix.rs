@@ -15,8 +15,9 @@
 //! greedy action the joint greedy action), so execution is as decentralised as VDN's.
 
 use super::config::LearnConfig;
+use super::decision::{Decision, Table};
 use super::experience::Experience;
-use super::learner::{Decision, LearnError, LearnStats, Learner, LearnerKind};
+use super::learner::{LearnError, LearnStats, Learner, LearnerKind};
 use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
@@ -24,6 +25,13 @@ use crate::checkpoint::{StateError, StateReader, StateWriter};
 use crate::env::AgentSpec;
 use crate::nn::{Adam, AdamConfig, Mixer, MixerShape, clip_grad_norm, loss_and_grad};
 use crate::rng::{self, Stream};
+
+// Named as a variant, as `LearnerKind` was an enum: `LearnerKind::Qmix` reads on.
+#[allow(non_upper_case_globals)]
+impl LearnerKind {
+    /// QMIX: the agents' values mixed monotonically by hypernetworks on the state.
+    pub const Qmix: Self = Self::new("qmix");
+}
 
 /// The mixing embedding `E` (QMIX's and PyMARL's 32).
 pub const MIXING_EMBED: usize = 32;
@@ -160,10 +168,30 @@ impl Learner for Qmix {
     }
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
-        let decisions = parts::own_decisions(&mut self.nets, obs)?;
-        let joint = decisions.iter().map(|(a, _)| *a).collect();
-        let q = decisions.into_iter().map(|(_, q)| q).collect();
-        Ok(Decision::Independent { q, joint })
+        let (joint, mut q): (Vec<usize>, Vec<Vec<f32>>) =
+            parts::own_decisions(&mut self.nets, obs)?
+                .into_iter()
+                .unzip();
+        let tables = if joint.len() == 2 {
+            let q_i = q.pop().expect("I's Q");
+            let q_p = q.pop().expect("P's Q");
+            vec![
+                Table::actions("q_p", "Q^P(o^P, a^P)  (* = greedy)", q_p, joint[0]),
+                Table::actions("q_i", "Q^I(o^I, a^I)  (* = greedy)", q_i, joint[1]),
+            ]
+        } else {
+            let title = "each agent's Q^k(o^k, a)  (* = greedy)";
+            vec![Table::per_agent("q", title, 0, q, &joint)]
+        };
+        Ok(Decision {
+            learner: LearnerKind::Qmix.name(),
+            joint,
+            tables,
+            facts: vec![],
+            reason: "each agent's greedy action on its own Q^k: the mixer is monotonic in each, \
+                     so together they maximise Q_tot"
+                .into(),
+        })
     }
 
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {

@@ -508,8 +508,8 @@ mod tests {
         assert!(e.contains("key=value"), "{e}");
         let e = c.with_override("env=3").unwrap_err().to_string();
         assert!(e.contains("is a table"), "{e}");
-        let e = c.with_override("learner=qmix").unwrap_err().to_string();
-        assert!(e.contains("qmix"), "{e}");
+        let e = c.with_override("learner=nosuch").unwrap_err().to_string();
+        assert!(e.contains("nosuch") && e.contains("qmix"), "{e}");
     }
 
     #[test]
