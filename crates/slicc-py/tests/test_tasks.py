@@ -19,7 +19,7 @@ SMALL = {"learn.hidden": 32, "learn.batch_size": 16, "learn.replay_capacity": 20
 
 
 @pytest.mark.parametrize(
-    "learner", ["slicc", "centralized", "independent", "vdn", "nash_dqn", "bi_dqn"]
+    "learner", ["slicc", "centralized", "independent", "vdn", "qmix", "nash_dqn", "bi_dqn"]
 )
 def test_every_pair_learner_trains_on_speaker_listener(tmp_path, learner):
     run = slicc.train(
@@ -32,7 +32,7 @@ def test_every_pair_learner_trains_on_speaker_listener(tmp_path, learner):
     assert 'factory = "mpe2.simple_speaker_listener_v4:parallel_env"' in config
     assert 'name = "speaker_0"' in config and 'role = "P"' in config
     # The team reward for the joint-value learners, each agent's own for the others.
-    assert ('reward = "team"' in config) == (learner in ("centralized", "vdn"))
+    assert ('reward = "team"' in config) == (learner in ("centralized", "vdn", "qmix"))
     report = slicc.evaluate(run, episodes=3)
     assert report["episodes"] == 3 and report["length_mean"] == 25.0
     assert not report["has_success"] and report["success_ratio"] is None

@@ -207,7 +207,7 @@ def train_env(
         overrides["learner"] = learner
     kind = str(overrides.get("learner", "slicc"))
     if reward is None:
-        reward = "team" if kind in ("centralized", "vdn") else "own"
+        reward = "team" if kind in ("centralized", "vdn", "qmix") else "own"
     items = override_list(overrides)
     items += [
         f"task.name={_toml_string(task_name)}",
