@@ -19,8 +19,8 @@ pub struct MatrixArgs {
     /// One-step training episodes per run.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     episodes: u64,
-    /// The learners to compare, comma-separated [default: all six: slicc, centralized,
-    /// independent, nash_dqn, bi_dqn, vdn].
+    /// The learners to compare, comma-separated [default: every learner: slicc, centralized,
+    /// independent, nash_dqn, bi_dqn, vdn, qmix].
     #[arg(long, value_delimiter = ',', value_parser = learner_name)]
     learners: Vec<LearnerKind>,
     /// Runs in parallel [default: the number of cores]; the table does not depend on it.

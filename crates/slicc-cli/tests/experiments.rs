@@ -505,7 +505,7 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
     // 5 games x 2 learners x 2 seeds, and the header.
     assert_eq!(csv.lines().count(), 21, "{csv}");
     assert!(dir.join("m/matrix.md").exists());
-    let bad = slicc(&["experiment", "matrix", "--learners", "qmix"], &dir);
+    let bad = slicc(&["experiment", "matrix", "--learners", "nosuch"], &dir);
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success() && err.contains("nash_dqn"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
@@ -519,7 +519,7 @@ fn the_paper_experiment_names_an_unknown_algorithm_and_lists_the_known_ones() {
             "experiment",
             "paper",
             "--learners",
-            "vdn,qmix",
+            "vdn,nosuch",
             "--out",
             "p",
         ],
@@ -527,7 +527,10 @@ fn the_paper_experiment_names_an_unknown_algorithm_and_lists_the_known_ones() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success() && err.contains("`qmix`") && err.contains("nash-dqn"),
+        !out.status.success()
+            && err.contains("`nosuch`")
+            && err.contains("nash-dqn")
+            && err.contains("qmix"),
         "{err}"
     );
     assert!(!dir.join("p").exists(), "nothing is started");

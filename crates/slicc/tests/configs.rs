@@ -95,6 +95,11 @@ fn paper_configs_are_the_defaults_with_their_learner_and_reward() {
             LearnerKind::Vdn,
             RewardPrototype::Global,
         ),
+        (
+            "configs/baselines/qmix.toml",
+            LearnerKind::Qmix,
+            RewardPrototype::Global,
+        ),
     ];
     for (file, learner, reward) in cases {
         let c = RunConfig::load(&root().join(file), &[]).unwrap();
@@ -113,7 +118,7 @@ fn malformed_configs_and_overrides_each_give_their_error() {
     let files: &[(&str, &[&str])] = &[
         ("[env\n", &["bad.toml", "line 1"]),
         ("learner = slicc\n", &["bad.toml", "learner"]),
-        ("learner = \"qmix\"\n", &["bad.toml", "qmix", "slicc"]),
+        ("learner = \"nosuch\"\n", &["bad.toml", "nosuch", "slicc"]),
         ("seed = -1\n", &["bad.toml", "seed"]),
         ("episodes = 1.5\n", &["bad.toml", "episodes"]),
         ("[learn]\nhidden = \"wide\"\n", &["bad.toml", "hidden"]),

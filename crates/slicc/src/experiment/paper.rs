@@ -30,9 +30,9 @@ pub const ALGORITHMS: [(&str, &str); 4] = [
 ];
 
 /// The baselines beyond the paper's, run with the same grid when asked for
-/// (`slicc experiment paper --learners ...`): GT-RL / Nash-DQN, Bi-DQN and VDN
+/// (`slicc experiment paper --learners ...`): GT-RL / Nash-DQN, Bi-DQN, VDN and QMIX
 /// (`configs/baselines/*.toml`).
-pub const BASELINES: [(&str, &str); 3] = [
+pub const BASELINES: [(&str, &str); 4] = [
     (
         "nash-dqn",
         include_str!("../../../../configs/baselines/nash-dqn.toml"),
@@ -44,6 +44,10 @@ pub const BASELINES: [(&str, &str); 3] = [
     (
         "vdn",
         include_str!("../../../../configs/baselines/vdn.toml"),
+    ),
+    (
+        "qmix",
+        include_str!("../../../../configs/baselines/qmix.toml"),
     ),
 ];
 
