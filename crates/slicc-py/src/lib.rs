@@ -53,6 +53,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train_env, m)?)?;
     m.add_function(wrap_pyfunction!(runs::evaluate_env, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::learners, m)?)?;
     m.add_function(wrap_pyfunction!(task::task_random_steps, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_runs, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep_run, m)?)?;

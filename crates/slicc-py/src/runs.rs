@@ -241,3 +241,20 @@ pub fn write_report(
     })
     .map_err(slicc_error)
 }
+
+/// Every learner, as the registry lists them: `(name, takes teams, learns the team reward,
+/// summary)`, so Python asks rather than keeps its own list.
+#[pyfunction]
+pub fn learners() -> Vec<(&'static str, bool, bool, &'static str)> {
+    slicc::learn::LEARNERS
+        .iter()
+        .map(|l| {
+            (
+                l.kind.name(),
+                l.supports_followers,
+                l.learns_team_reward,
+                l.summary,
+            )
+        })
+        .collect()
+}

@@ -207,7 +207,8 @@ def train_env(
         overrides["learner"] = learner
     kind = str(overrides.get("learner", "slicc"))
     if reward is None:
-        reward = "team" if kind in ("centralized", "vdn", "qmix") else "own"
+        team = {name for name, _teams, learns_team, _ in _core.learners() if learns_team}
+        reward = "team" if kind in team else "own"
     items = override_list(overrides)
     items += [
         f"task.name={_toml_string(task_name)}",
