@@ -84,6 +84,22 @@ impl Table {
         Self::of(name, title, Layout::PerAgent { first }, rows, marks)
     }
 
+    /// Each agent's values over its own actions, `joint` its greedy actions (independent
+    /// DQN, QMIX): `q_p` and `q_i` for the pair, one `q` row per agent for a team.
+    pub fn own_values(mut q: Vec<Vec<f32>>, joint: &[usize]) -> Vec<Self> {
+        if joint.len() == 2 {
+            let q_i = q.pop().expect("I's Q");
+            let q_p = q.pop().expect("P's Q");
+            vec![
+                Self::actions("q_p", "Q^P(o^P, a^P)  (* = greedy)", q_p, joint[0]),
+                Self::actions("q_i", "Q^I(o^I, a^I)  (* = greedy)", q_i, joint[1]),
+            ]
+        } else {
+            let title = "each agent's Q^k(o^k, a)  (* = greedy)";
+            vec![Self::per_agent("q", title, 0, q, joint)]
+        }
+    }
+
     /// A team's flat joint table, `mark` (a joint index) starred.
     pub fn flat(name: &'static str, title: impl Into<String>, q: Vec<f32>, mark: usize) -> Self {
         Self::of(name, title, Layout::Flat, vec![q], vec![(0, mark)])

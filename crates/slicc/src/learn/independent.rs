@@ -82,18 +82,8 @@ impl Learner for Independent {
     }
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
-        let (joint, mut q): (Vec<usize>, Vec<Vec<f32>>) = self.decide(obs)?.into_iter().unzip();
-        let tables = if joint.len() == 2 {
-            let q_i = q.pop().expect("I's Q");
-            let q_p = q.pop().expect("P's Q");
-            vec![
-                Table::actions("q_p", "Q^P(o^P, a^P)  (* = greedy)", q_p, joint[0]),
-                Table::actions("q_i", "Q^I(o^I, a^I)  (* = greedy)", q_i, joint[1]),
-            ]
-        } else {
-            let title = "each robot's Q^k(o^k, a)  (* = greedy)";
-            vec![Table::per_agent("q", title, 0, q, &joint)]
-        };
+        let (joint, q): (Vec<usize>, Vec<Vec<f32>>) = self.decide(obs)?.into_iter().unzip();
+        let tables = Table::own_values(q, &joint);
         Ok(Decision {
             learner: LearnerKind::Independent.name(),
             joint,
