@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The PyTorch peer of `slicc bench`: the same SLiCC training loop (paper Algorithm 1, the
-defaults of SPEC.md) written the way a competent PyTorch user would: batched tensors, a
+defaults of docs/task.md) written the way a competent PyTorch user would: batched tensors, a
 preallocated replay buffer, one forward/backward per network per step, fused Adam where the
 installed PyTorch has it, one thread. It prints one line, `steps_per_second: X`, after running
 `--steps` environment steps past a warm-up.
