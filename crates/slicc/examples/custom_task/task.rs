@@ -2,8 +2,9 @@
 //! far end. Each mover steps left, stays or steps right; the bench is 2 cells long and breaks
 //! if its ends move apart by more than a cell or come together. The leader (here "front")
 //! sees both movers; the follower ("back") sees only where it is. A cell of progress of the
-//! bench's middle pays 1 (a potential-based shaping, so it changes no optimal policy), every
-//! step costs 0.1, reaching the end pays 5, a broken bench costs 5 and ends the episode.
+//! bench's middle pays 1 (a shaping toward the end: without it, random exploration almost never
+//! reaches the reward at the end), every step costs 0.1, reaching the end pays 5, a broken bench
+//! costs 5 and ends the episode.
 //!
 //! It implements `slicc::env::MultiAgentEnv` and nothing else of slicc's: the library's
 //! trainer, run folder, checkpoints, resume, evaluation, inspect and ONNX export take it as it
