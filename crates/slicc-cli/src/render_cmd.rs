@@ -28,9 +28,9 @@ pub struct RenderArgs {
     /// Target heading θ* (rad) to draw [default: π/4, the paper's].
     #[arg(long, default_value_t = std::f64::consts::FRAC_PI_4, allow_hyphen_values = true, hide_default_value = true)]
     target_heading: f64,
-    /// Draw every Nth step (footprints in the still, frames in the animation).
-    #[arg(long, default_value_t = 10)]
-    every: usize,
+    /// Draw every Nth step (footprints in the still, frames in the animation); at least 1.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
     /// Robot whose footprint to draw.
     #[arg(long, default_value = "burger",
           value_parser = clap::builder::PossibleValuesParser::new(slicc::env::RobotProfile::NAMES))]
@@ -288,41 +288,106 @@ pub fn run(a: RenderArgs) -> CliResult {
         )
         .into());
     }
-    let size = (960, 600);
-    match ext.as_str() {
-        "svg" => still(
-            SVGBackend::new(&a.out, size).into_drawing_area(),
-            &steps,
-            bounds,
-            &style,
-            a.every,
-        )?,
-        "png" => still(
-            BitMapBackend::new(&a.out, size).into_drawing_area(),
-            &steps,
-            bounds,
-            &style,
-            a.every,
-        )?,
-        "gif" => {
-            let root = BitMapBackend::gif(&a.out, size, 100)
-                .map_err(|e| format!("{}: {e}", a.out.display()))?
-                .into_drawing_area();
-            let mut k = 0;
-            while k < steps.len() {
-                frame(&root, &steps, k, bounds, &style, None)?;
-                k += a.every.max(1);
-            }
-            frame(&root, &steps, steps.len() - 1, bounds, &style, None)?;
-        }
-        _ => {
-            return Err(format!(
-                "--out {}: use a .svg or .png (stills) or .gif (animation) file name",
-                a.out.display()
-            )
-            .into());
-        }
+    if !matches!(ext.as_str(), "svg" | "png" | "gif") {
+        return Err(format!(
+            "--out {}: use a .svg or .png (stills) or .gif (animation) file name",
+            a.out.display()
+        )
+        .into());
     }
+    // Drawn into a file beside the output, renamed over it once whole: a killed render
+    // leaves the previous picture, not a truncated one.
+    let partial = partial_path(&a.out, &ext);
+    let drawn = draw(&a, &ext, &partial, &steps, bounds, &style);
+    let done = drawn.and_then(|()| {
+        std::fs::File::open(&partial)
+            .and_then(|f| f.sync_all())
+            .and_then(|()| std::fs::rename(&partial, &a.out))
+            .map_err(|e| format!("{}: {e}", a.out.display()).into())
+    });
+    if done.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    done?;
     eprintln!("{} steps drawn: {}", steps.len(), a.out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// GIF frames above which `render` says how long it may take and how to draw fewer.
+const MANY_FRAMES: usize = 2000;
+
+/// `.NAME.partial-PID.EXT` beside `out` (the extension kept: the image encoder reads it).
+fn partial_path(out: &std::path::Path, ext: &str) -> PathBuf {
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("render");
+    let name = format!(".{stem}.partial-{}.{ext}", std::process::id());
+    out.with_file_name(name)
+}
+
+/// Draws the still or the animation `ext` names into `path`, with a progress bar over an
+/// animation's frames.
+fn draw(
+    a: &RenderArgs,
+    ext: &str,
+    path: &std::path::Path,
+    steps: &[TrajectoryStep],
+    bounds: (f64, f64, f64, f64),
+    style: &Style,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let size = (960, 600);
+    let every = a.every as usize;
+    match ext {
+        "svg" => still(
+            SVGBackend::new(path, size).into_drawing_area(),
+            steps,
+            bounds,
+            style,
+            every,
+        )?,
+        "png" => still(
+            BitMapBackend::new(path, size).into_drawing_area(),
+            steps,
+            bounds,
+            style,
+            every,
+        )?,
+        _ => {
+            let frames = steps.len().div_ceil(every) + 1;
+            if frames > MANY_FRAMES {
+                eprintln!(
+                    "warning: {frames} frames ({} steps, --every {every}): this takes a while and \
+                     makes a large GIF; --every {} draws about {MANY_FRAMES}",
+                    steps.len(),
+                    steps.len().div_ceil(MANY_FRAMES)
+                );
+            }
+            let root = BitMapBackend::gif(path, size, 100)
+                .map_err(|e| format!("{}: {e}", a.out.display()))?
+                .into_drawing_area();
+            // A bar where the animation takes more than a few seconds.
+            let bar = if frames < 200 {
+                indicatif::ProgressBar::hidden()
+            } else {
+                indicatif::ProgressBar::with_draw_target(
+                    Some(frames as u64),
+                    indicatif::ProgressDrawTarget::stderr_with_hz(4),
+                )
+            };
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "[{elapsed_precise}] {bar:30.cyan/blue} {pos}/{len} frames (eta {eta})",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            let mut k = 0;
+            while k < steps.len() {
+                frame(&root, steps, k, bounds, style, None)?;
+                bar.inc(1);
+                k += every;
+            }
+            frame(&root, steps, steps.len() - 1, bounds, style, None)?;
+            bar.finish_and_clear();
+        }
+    }
+    Ok(())
 }

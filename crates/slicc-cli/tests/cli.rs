@@ -210,6 +210,19 @@ fn eval_and_inspect_give_well_formed_output() {
         let bytes = read(&dir.join(name));
         assert!(bytes.starts_with(magic), "{name} is not a valid file");
     }
+    // Written whole or not at all: no partial file is left beside the output, and a render
+    // that fails leaves the previous picture as it was.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let before = read(&dir.join("ep.gif"));
+    let gif = dir.join("ep.gif").display().to_string();
+    let err = fails(&["render", "--trajectory", &t, "--out", &gif, "--every", "0"]);
+    assert!(err.contains("--every") && err.contains("0"), "{err}");
+    assert_eq!(read(&dir.join("ep.gif")), before);
     let err = fails(&["render", "--trajectory", &d, "--out", "x.bmp"]);
     assert!(err.contains("error"), "{err}");
     let err = fails(&["render", "--trajectory", &t, "--out", "x.bmp"]);
