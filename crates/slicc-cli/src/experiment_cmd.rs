@@ -63,9 +63,10 @@ enum Experiment {
 #[derive(Debug, Args)]
 struct PaperArgs {
     /// The algorithms to run, comma-separated [default: the paper's four: slicc-rp-alpha,
-    /// slicc-rp-beta, centralized, independent]; also nash-dqn, bi-dqn, vdn (the baselines of
-    /// configs/baselines/). The report covers every run under --out, so a second call with
-    /// other algorithms adds them to the same report.
+    /// slicc-rp-beta, centralized, independent]; also nash-dqn, bi-dqn, vdn, qmix (the baselines
+    /// of configs/baselines/). `slicc` stands for slicc-rp-alpha, and the underscore spellings
+    /// (`nash_dqn`) for the hyphenated ones. The report covers every run under --out, so a
+    /// second call with other algorithms adds them to the same report.
     #[arg(long, value_delimiter = ',')]
     learners: Vec<String>,
     /// Seeds per algorithm (0, 1, ..., N-1).

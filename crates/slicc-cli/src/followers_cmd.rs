@@ -16,8 +16,8 @@ pub struct FollowersArgs {
     /// Team sizes to train, in followers, comma-separated (1 to 3).
     #[arg(long, value_delimiter = ',', default_values_t = followers::FOLLOWERS)]
     followers: Vec<usize>,
-    /// The learners, comma-separated: slicc-rp-alpha, slicc-rp-beta, centralized,
-    /// independent [default: slicc-rp-alpha, centralized, independent].
+    /// The learners, comma-separated: slicc-rp-alpha (or `slicc`), slicc-rp-beta, centralized,
+    /// independent, qmix [default: slicc-rp-alpha, centralized, independent].
     #[arg(long, value_delimiter = ',')]
     learners: Vec<String>,
     /// Seeds per learner and team size (0, 1, ..., N-1).

@@ -20,7 +20,7 @@ pub struct MatrixArgs {
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     episodes: u64,
     /// The learners to compare, comma-separated [default: every learner: slicc, centralized,
-    /// independent, nash_dqn, bi_dqn, vdn, qmix].
+    /// independent, nash-dqn, bi-dqn, vdn, qmix].
     #[arg(long, value_delimiter = ',', value_parser = learner_name)]
     learners: Vec<LearnerKind>,
     /// Runs in parallel [default: the number of cores]; the table does not depend on it.
@@ -36,16 +36,22 @@ pub struct MatrixArgs {
 
 /// A learner by its config name, with the allowed names on a typo.
 pub(crate) fn learner_name(text: &str) -> Result<LearnerKind, String> {
-    LearnerKind::ALL
-        .into_iter()
-        .find(|k| k.name() == text.trim())
-        .ok_or_else(|| {
-            let names: Vec<&str> = LearnerKind::ALL.iter().map(|k| k.name()).collect();
+    let text = text.trim();
+    LearnerKind::from_name(text).ok_or_else(|| {
+        let names: Vec<&str> = LearnerKind::ALL.iter().map(|k| k.name()).collect();
+        if text.starts_with("slicc-rp-") {
+            // The transport task's algorithms pair a learner with a reward prototype.
+            format!(
+                "`{text}` is the slicc learner with one of the transport task's reward \
+                 prototypes; the matrix games have one payoff, so name the learner `slicc`"
+            )
+        } else {
             format!(
                 "`{text}` is not a learner: allowed are {}",
                 names.join(", ")
             )
-        })
+        }
+    })
 }
 
 pub fn run(a: MatrixArgs) -> CliResult {

@@ -490,7 +490,7 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
             "--episodes",
             "60",
             "--learners",
-            "slicc,bi_dqn",
+            "slicc,bi-dqn",
             "--out",
             "m",
             "--quiet",
@@ -498,7 +498,7 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
         &dir,
     );
     assert!(
-        out.contains("## commitment") && out.contains("| bi_dqn |"),
+        out.contains("## commitment") && out.contains("| bi-dqn |"),
         "{out}"
     );
     let csv = std::fs::read_to_string(dir.join("m/matrix.csv")).unwrap();
@@ -507,7 +507,7 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
     assert!(dir.join("m/matrix.md").exists());
     let bad = slicc(&["experiment", "matrix", "--learners", "nosuch"], &dir);
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(!bad.status.success() && err.contains("nash_dqn"), "{err}");
+    assert!(!bad.status.success() && err.contains("nash-dqn"), "{err}");
     // A learner named twice would write its rows twice.
     let twice = slicc(
         &[
@@ -526,6 +526,34 @@ fn the_matrix_experiment_writes_its_table_and_names_a_wrong_learner() {
         "{err}"
     );
     assert!(!dir.join("m2").exists());
+    // One spelling per learner: the underscore one is an alias, and the transport task's
+    // algorithm names say which learner they are.
+    let alias = ok(
+        &[
+            "experiment",
+            "matrix",
+            "--seeds",
+            "1",
+            "--episodes",
+            "20",
+            "--learners",
+            "nash_dqn",
+            "--out",
+            "m3",
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert!(alias.contains("| nash-dqn |"), "{alias}");
+    let algorithm = slicc(
+        &["experiment", "matrix", "--learners", "slicc-rp-alpha"],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&algorithm.stderr);
+    assert!(
+        !algorithm.status.success() && err.contains("name the learner `slicc`"),
+        "{err}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 

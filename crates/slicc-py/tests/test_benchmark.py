@@ -85,7 +85,7 @@ def test_a_grid_is_planned_run_skipped_when_finished_and_reported(tmp_path):
 
 
 def test_learners_that_refuse_a_shape_are_left_out_of_its_cells(tmp_path):
-    benchmark.plan(tmp_path, ["mpe-spread-3"], ["slicc", "bi_dqn", "nash_dqn"], seeds=1, steps=100)
+    benchmark.plan(tmp_path, ["mpe-spread-3"], ["slicc", "bi-dqn", "nash-dqn"], seeds=1, steps=100)
     assert [n for _, n, _, _ in benchmark.cells(tmp_path)] == ["mpe-spread-3__slicc"]
     with pytest.raises(ValueError, match="the tasks are"):
         benchmark.plan(tmp_path, ["mpe-spread-4"], ["slicc"])
@@ -98,15 +98,28 @@ def test_the_rust_command_plans_the_same_runs_of_the_matrix_games(tmp_path, cli)
 
     args = ["--seeds", "2", "--steps", "500", "--eval-every", "250", "--eval-episodes", "3"]
     subprocess.run(
-        [cli, "experiment", "benchmark", "--out", str(tmp_path / "rust"), "--plan-only", "--learners", "slicc,qmix,bi_dqn", *args],
+        [cli, "experiment", "benchmark", "--out", str(tmp_path / "rust"), "--plan-only", "--learners", "slicc,qmix,bi-dqn", *args],
         check=True,
         capture_output=True,
     )
     tasks = ["matrix-climbing", "matrix-penalty-100"]
-    benchmark.plan(tmp_path / "py", tasks, ["slicc", "qmix", "bi_dqn"], seeds=2, steps=500, eval_every=250, eval_episodes=3)
+    benchmark.plan(tmp_path / "py", tasks, ["slicc", "qmix", "bi-dqn"], seeds=2, steps=500, eval_every=250, eval_episodes=3)
     rust = benchmark.cells(tmp_path / "rust")
     assert [(n, s) for _, n, s, _ in rust] == [(n, s) for _, n, s, _ in benchmark.cells(tmp_path / "py")]
     for _, name, _, _ in rust[::2]:
         ours = _core.resolve_config(str(tmp_path / "py" / "configs" / f"{name}.toml"), [])
         theirs = _core.resolve_config(str(tmp_path / "rust" / "configs" / f"{name}.toml"), [])
         assert ours == theirs, name
+
+
+def test_planning_again_keeps_the_recorded_settings_and_one_spelling_per_learner(tmp_path):
+    # The old spelling is an alias: cells and benchmark.json use the one spelling.
+    benchmark.main(["plan", str(tmp_path), "--tasks", "matrix-climbing", "--learners", "slicc", "nash_dqn",
+                    "--seeds", "1", "--steps", "100"])
+    assert [n for _, n, _, _ in benchmark.cells(tmp_path)] == ["matrix-climbing__slicc", "matrix-climbing__nash-dqn"]
+    # Planning (or running) again with one option changed keeps the others as recorded.
+    benchmark.main(["plan", str(tmp_path), "--steps", "200"])
+    saved = json.loads((tmp_path / "benchmark.json").read_text())
+    assert (list(saved["tasks"]), saved["learners"], saved["seeds"], saved["steps"]) == (
+        ["matrix-climbing"], ["slicc", "nash-dqn"], 1, 200)
+    assert "steps = 200" in (tmp_path / "configs" / "matrix-climbing__nash-dqn.toml").read_text()

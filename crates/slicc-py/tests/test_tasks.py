@@ -19,7 +19,7 @@ SMALL = {"learn.hidden": 32, "learn.batch_size": 16, "learn.replay_capacity": 20
 
 
 @pytest.mark.parametrize(
-    "learner", ["slicc", "centralized", "independent", "vdn", "qmix", "nash_dqn", "bi_dqn"]
+    "learner", ["slicc", "centralized", "independent", "vdn", "qmix", "nash-dqn", "bi-dqn"]
 )
 def test_every_pair_learner_trains_on_speaker_listener(tmp_path, learner):
     run = slicc.train(

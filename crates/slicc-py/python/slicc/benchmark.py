@@ -119,7 +119,7 @@ TASKS: dict[str, Task] = {
 }
 
 #: The learners the benchmark compares (those that take a task's shape run on it).
-LEARNERS = ["slicc", "centralized", "independent", "vdn", "qmix", "nash_dqn", "bi_dqn"]
+LEARNERS = ["slicc", "centralized", "independent", "vdn", "qmix", "nash-dqn", "bi-dqn"]
 
 #: The learners' shared settings for the benchmark (EPyMARL's scale: 64 hidden units, Adam at
 #: 5e-4, γ = 0.99, gradients clipped at 10, ε annealed to 0.05 over 50k steps). The same for
@@ -206,6 +206,8 @@ def plan(
     ``DIR/configs``) and returns the sweep's path. Planning again with the same settings
     changes nothing; other settings are refused while runs of the old ones exist."""
     out = Path(out)
+    # One spelling per learner: `nash_dqn` (as configs wrote it before) is `nash-dqn`.
+    learners = [name.strip().replace("_", "-") for name in learners]
     for t in tasks:
         if t not in TASKS:
             raise ValueError(f"task {t!r}: the tasks are {list(TASKS)}")
@@ -329,6 +331,31 @@ def run(out: "str | os.PathLike[str]", jobs: int = 1, index: Optional[int] = Non
     return failed
 
 
+def _grid_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The grid's settings: those ``args.dir``'s benchmark.json recorded (the protocol's if it
+    has none), with the options ``args`` gives changed."""
+    out = args.dir
+    settings: dict[str, Any] = {
+        "tasks": list(TASKS),
+        "learners": list(LEARNERS),
+        "seeds": PROTOCOL["seeds"],
+        "steps": PROTOCOL["steps"],
+        "eval_every": PROTOCOL["eval_every"],
+        "eval_episodes": PROTOCOL["eval_episodes"],
+    }
+    recorded = Path(out) / "benchmark.json"
+    if recorded.exists():
+        saved = json.loads(recorded.read_text())
+        settings.update({k: saved[k] for k in settings if k in saved})
+        settings["tasks"] = list(saved.get("tasks", settings["tasks"]))
+    settings["learners"] = [name.strip().replace("_", "-") for name in settings["learners"]]
+    for key in settings:
+        given = getattr(args, key, None)
+        if given is not None:
+            settings[key] = list(given) if isinstance(given, list) else given
+    return settings
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m slicc.benchmark",
@@ -337,18 +364,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
+    # The grid's options default to None, so that `run DIR` on a planned grid keeps its
+    # settings (benchmark.json) and changes only the ones given.
     def grid_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--tasks", nargs="+", default=list(TASKS), metavar="TASK", help=f"of {', '.join(TASKS)} (all)")
-        p.add_argument("--learners", nargs="+", default=LEARNERS, metavar="NAME", help=f"of {', '.join(LEARNERS)} (all)")
-        p.add_argument("--seeds", type=int, default=PROTOCOL["seeds"], help="seeds 0..N-1 (5)")
-        p.add_argument("--steps", type=int, default=PROTOCOL["steps"], help="environment steps per run (2050000)")
-        p.add_argument("--eval-every", type=int, default=PROTOCOL["eval_every"], help="steps between greedy evaluations (50000)")
-        p.add_argument("--eval-episodes", type=int, default=PROTOCOL["eval_episodes"], help="episodes per evaluation (100)")
+        p.add_argument("--tasks", nargs="+", metavar="TASK", help=f"of {', '.join(TASKS)} (all)")
+        p.add_argument("--learners", nargs="+", metavar="NAME", help=f"of {', '.join(LEARNERS)} (all)")
+        p.add_argument("--seeds", type=int, help=f"seeds 0..N-1 ({PROTOCOL['seeds']})")
+        p.add_argument("--steps", type=int, help=f"environment steps per run ({PROTOCOL['steps']})")
+        p.add_argument("--eval-every", type=int, help=f"steps between greedy evaluations ({PROTOCOL['eval_every']})")
+        p.add_argument("--eval-episodes", type=int, help=f"episodes per evaluation ({PROTOCOL['eval_episodes']})")
 
     p = sub.add_parser("plan", help="write the grid (DIR/grid.toml) without running it")
     p.add_argument("dir", type=Path)
     grid_options(p)
-    p = sub.add_parser("run", help="plan (unless DIR has a grid) and run the grid's cells, then report")
+    p = sub.add_parser("run", help="plan (DIR's grid, with the options given changed) and run its cells, then report")
     p.add_argument("dir", type=Path)
     grid_options(p)
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="cells at once, one process each (all cores)")
@@ -364,8 +393,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--steps", type=int, default=20000, help="random steps per measurement (20000)")
     args = parser.parse_args(argv)
 
-    if args.command in ("plan", "run") and (args.command == "plan" or not (args.dir / "grid.toml").exists()):
-        grid = plan(args.dir, args.tasks, args.learners, args.seeds, args.steps, args.eval_every, args.eval_episodes)
+    if args.command in ("plan", "run"):
+        # Planning is idempotent, so `run` plans too: the grid is always the settings'.
+        grid = plan(args.dir, **_grid_settings(args))
         print(f"grid: {grid} ({len(cells(args.dir))} cells)")
     if args.command == "run":
         failed = run(args.dir, args.jobs, args.index)

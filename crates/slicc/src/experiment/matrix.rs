@@ -376,7 +376,7 @@ mod tests {
         let two = run(&learners, &config, 2, &|| {}).unwrap();
         assert_eq!(one, two);
         assert_eq!(one.len(), suite().len() * learners.len());
-        assert!(markdown(&one, &config).contains("| nash_dqn |"));
+        assert!(markdown(&one, &config).contains("| nash-dqn |"));
         assert_eq!(
             csv(&one).lines().count(),
             1 + suite().len() * learners.len() * 3

@@ -56,26 +56,47 @@ pub fn all_algorithms() -> impl Iterator<Item = &'static (&'static str, &'static
     ALGORITHMS.iter().chain(BASELINES.iter())
 }
 
-/// The configs of the algorithms named in `names` (in the order of [`all_algorithms`]), each
-/// with the `KEY=VALUE` overrides of `sets` applied. An unknown name is an error that lists
-/// the known ones.
+/// The algorithm `name` stands for, in its one spelling: the names of [`all_algorithms`],
+/// with two aliases a user may reach for, the underscore spelling of a learner (`nash_dqn`,
+/// as configs wrote it before) and the bare learner `slicc` (the paper's SLiCC, RP_alpha).
+pub fn algorithm(name: &str) -> Option<&'static str> {
+    let name = name.trim();
+    let name = if name == "slicc" {
+        "slicc-rp-alpha".to_owned()
+    } else {
+        name.replace('_', "-")
+    };
+    all_algorithms().map(|(n, _)| *n).find(|n| *n == name)
+}
+
+/// The configs of the algorithms named in `names` (in the order of [`all_algorithms`], each
+/// under its one spelling, see [`algorithm`]), each with the `KEY=VALUE` overrides of `sets`
+/// applied. An unknown name is an error that lists the known ones.
 pub fn configs(
     names: &[&str],
     sets: &[String],
 ) -> Result<Vec<(String, RunConfig)>, ConfigFileError> {
-    if let Some(bad) = names
-        .iter()
-        .find(|n| all_algorithms().all(|(a, _)| a != *n))
-    {
-        let known: Vec<&str> = all_algorithms().map(|(n, _)| *n).collect();
-        return Err(ConfigFileError::Sweep {
-            source_name: "learners".into(),
-            message: format!(
-                "`{bad}` is not an algorithm: known are {}",
-                known.join(", ")
-            ),
-        });
+    let mut canonical = Vec::with_capacity(names.len());
+    for name in names {
+        let Some(a) = algorithm(name) else {
+            let known: Vec<&str> = all_algorithms().map(|(n, _)| *n).collect();
+            return Err(ConfigFileError::Sweep {
+                source_name: "learners".into(),
+                message: format!(
+                    "`{name}` is not an algorithm: known are {}",
+                    known.join(", ")
+                ),
+            });
+        };
+        if canonical.contains(&a) {
+            return Err(ConfigFileError::Sweep {
+                source_name: "learners".into(),
+                message: format!("`{name}` names `{a}` a second time: name each algorithm once"),
+            });
+        }
+        canonical.push(a);
     }
+    let names = canonical;
     refuse_axis(
         sets,
         &["learner", "env.reward"],
@@ -133,6 +154,22 @@ pub fn sweep_of(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_algorithm_has_one_spelling_and_the_aliases_reach_it() {
+        assert_eq!(algorithm("nash_dqn"), Some("nash-dqn"));
+        assert_eq!(algorithm(" bi_dqn "), Some("bi-dqn"));
+        assert_eq!(algorithm("slicc"), Some("slicc-rp-alpha"));
+        assert_eq!(algorithm("slicc_rp_beta"), Some("slicc-rp-beta"));
+        assert_eq!(algorithm("nosuch"), None);
+        let c = configs(&["nash_dqn", "slicc"], &[]).unwrap();
+        let names: Vec<&str> = c.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["slicc-rp-alpha", "nash-dqn"]);
+        // The config says the learner in the same spelling.
+        assert_eq!(c[1].1.learner.name(), "nash-dqn");
+        let twice = configs(&["slicc", "slicc-rp-alpha"], &[]).unwrap_err();
+        assert!(twice.to_string().contains("a second time"), "{twice}");
+    }
 
     #[test]
     fn the_built_in_configs_are_the_files_and_the_grid_covers_every_algorithm_and_seed() {

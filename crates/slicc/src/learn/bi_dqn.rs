@@ -26,7 +26,7 @@ use crate::game::{GameError, argmax};
 #[allow(non_upper_case_globals)]
 impl LearnerKind {
     /// Bi-DQN: Bi-level Actor-Critic's leader-follower structure with Q-learning.
-    pub const BiDqn: Self = Self::new("bi_dqn");
+    pub const BiDqn: Self = Self::new("bi-dqn");
 }
 
 /// The Bi-DQN learner.

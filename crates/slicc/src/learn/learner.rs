@@ -29,12 +29,14 @@ impl LearnerKind {
         Self(name)
     }
 
-    /// The registered learner named `name` (as configs write it).
+    /// The registered learner named `name` (as configs write it). Names are spelled with
+    /// hyphens (`nash-dqn`); the underscore spelling (`nash_dqn`, what configs wrote before
+    /// one spelling was chosen) is accepted as an alias.
     pub fn from_name(name: &str) -> Option<Self> {
         registry::LEARNERS
             .iter()
             .map(|l| l.kind)
-            .find(|k| k.0 == name)
+            .find(|k| k.0 == name || k.0 == name.replace('_', "-"))
     }
 
     /// Name as written in configs.

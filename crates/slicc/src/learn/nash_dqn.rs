@@ -24,7 +24,7 @@ use crate::game::{Equilibrium, GameError, NashSolver};
 #[allow(non_upper_case_globals)]
 impl LearnerKind {
     /// GT-RL / Nash-DQN: joint-action payoffs of both robots, a Nash equilibrium per step.
-    pub const NashDqn: Self = Self::new("nash_dqn");
+    pub const NashDqn: Self = Self::new("nash-dqn");
 }
 
 /// The Nash-DQN learner.
