@@ -15,6 +15,7 @@ mod matrix_cmd;
 mod plots;
 mod render_cmd;
 mod report_cmd;
+mod shell_cmd;
 mod signals;
 mod train_cmd;
 mod transfer_cmd;
@@ -29,7 +30,7 @@ use clap::{Parser, Subcommand};
 /// introspective robot I only itself; every step is a Stackelberg game between their learned
 /// Q-networks (Koh et al., "Cooperative Control of Mobile Robots with Stackelberg Learning").
 ///
-/// Start with: slicc train --config configs/paper/slicc-rp-alpha.toml --out runs/alpha
+/// Start with: slicc train --config configs/paper/slicc-rp-alpha.toml --out runs/slicc-rp-alpha
 #[derive(Debug, Parser)]
 #[command(name = "slicc", version, about, long_about)]
 struct Cli {
@@ -50,6 +51,8 @@ enum Command {
     Render(render_cmd::RenderArgs),
     Config(config_cmd::ConfigArgs),
     Bench(bench::BenchArgs),
+    Completions(shell_cmd::CompletionsArgs),
+    Man(shell_cmd::ManArgs),
 }
 
 /// Whether `message` is the standard library's panic on printing to stdout when it is a closed
@@ -95,6 +98,8 @@ fn main() -> ExitCode {
         Command::Render(a) => render_cmd::run(a),
         Command::Config(a) => config_cmd::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Completions(a) => shell_cmd::completions(a),
+        Command::Man(a) => shell_cmd::man(a),
     };
     match result {
         Ok(code) => code,

@@ -638,3 +638,31 @@ fn the_matrix_benchmark_runs_by_steps_skips_what_is_done_and_reports_epymarls_re
     assert!(e.contains("python -m slicc.benchmark"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn completions_and_man_pages_cover_every_command() {
+    let dir = scratch("shell");
+    let out_dir = dir.join("man");
+    let out_arg = out_dir.to_str().unwrap();
+    for shell in ["bash", "zsh", "fish"] {
+        let script = ok(&["completions", shell]);
+        for command in ["train", "eval", "experiment", "transfer", "completions"] {
+            assert!(script.contains(command), "{shell} lacks {command}");
+        }
+        // The flags of a subcommand are completed too.
+        assert!(script.contains("episodes"), "{shell}");
+    }
+    assert!(fails(&["completions", "tcsh"]).contains("possible values"));
+    let out = ok(&["man", "--out", out_arg]);
+    assert!(out.contains("man pages"), "{out}");
+    let train = String::from_utf8(read(&out_dir.join("slicc-train.1"))).unwrap();
+    assert!(train.starts_with(".ie") || train.contains(".TH"), "{train}");
+    assert!(
+        train.contains("episodes") && train.contains("resume"),
+        "{train}"
+    );
+    for page in ["slicc.1", "slicc-experiment-paper.1", "slicc-sweep-run.1"] {
+        assert!(out_dir.join(page).is_file(), "{page}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
