@@ -11,6 +11,7 @@
 //! - [`params`], [`ros_args`]: parameters from a ROS 2 params file and `--ros-args`.
 
 pub mod msgs;
+pub mod names;
 pub mod node;
 pub mod pace;
 pub mod params;

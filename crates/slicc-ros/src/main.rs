@@ -219,6 +219,9 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
                 .map(slicc_ros::params::ParamsFile::load)
                 .transpose()?;
             let resolved = slicc_ros::params::resolve(&given, ros.node.as_deref(), file.as_ref())?;
+            // Before DDS starts: a name ROS 2 refuses is said with the rule it breaks.
+            slicc_ros::names::check_namespace(&resolved.namespace)?;
+            slicc_ros::names::check_node_name(&resolved.node)?;
             for w in &resolved.warnings {
                 eprintln!("warning: {w}");
             }

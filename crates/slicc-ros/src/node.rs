@@ -62,6 +62,8 @@ impl Ros {
     /// The node `name` under `namespace` (`/` for none).
     pub fn new(ctx: &Context, namespace: &str, name: &str) -> Result<Self, String> {
         let ns = if namespace.is_empty() { "/" } else { namespace };
+        crate::names::check_namespace(ns)?;
+        crate::names::check_node_name(name)?;
         let node = ctx
             .new_node(
                 NodeName::new(ns, name).map_err(|e| format!("node {ns}/{name}: {e:?}"))?,
@@ -79,6 +81,7 @@ impl Ros {
         kind: ros2_client::MessageTypeName,
         qos: &QosProfile,
     ) -> Result<ros2_client::dds::rustdds::Topic, String> {
+        crate::names::check_topic(topic)?;
         let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
         self.node
             .create_topic(&name, kind, qos)

@@ -91,6 +91,38 @@ fn a_far_episode_is_refused_at_once() {
 }
 
 #[test]
+fn a_name_ros_2_refuses_is_said_with_its_rule_before_dds_starts() {
+    let dir = scratch("names");
+    let run = common::fixture();
+    let run = run.to_str().unwrap();
+    for (namespace, says) in [
+        ("/1robot", "the part `1robot` starts with the digit `1`"),
+        ("robot_p", "must start with `/`"),
+        ("/robot-p", "holds `-`"),
+    ] {
+        let out = slicc_ros(
+            &dir,
+            &[
+                "robot",
+                "--run",
+                run,
+                "--role",
+                "prosocial",
+                "--namespace",
+                namespace,
+            ],
+            LIMIT,
+        );
+        let e = stderr(&out);
+        assert!(!out.status.success(), "{e}");
+        // Before: `BadChar('?')`, a character the input did not hold.
+        assert!(e.contains(says) && e.contains("ROS 2 allows"), "{e}");
+        assert!(!e.contains("Bad"), "{e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_deeply_nested_params_file_is_refused_at_once() {
     let dir = scratch("deep");
     // The 200 KB of `run: [[[...]]]`: 76 s to refuse before, deaf to SIGTERM.
