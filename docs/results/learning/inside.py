@@ -37,9 +37,16 @@ def safetensors(path):
 
 
 def main():
+    if len(sys.argv) < 3 or any("=" not in a for a in sys.argv[2:]):
+        sys.exit("usage: python3 docs/results/learning/inside.py OUT LABEL=RUN...")
     out = Path(sys.argv[1])
-    out.mkdir(parents=True, exist_ok=True)
     runs = [a.split("=", 1) for a in sys.argv[2:]]
+    for _, run in runs:
+        for f in ["weights.safetensors", "episode.csv"]:
+            if not (Path(run) / f).is_file():
+                hint = f"slicc eval --run {run} --episodes 1 --trajectory {Path(run) / 'episode.csv'}" if f == "episode.csv" else "a run written by `slicc train`"
+                sys.exit(f"inside.py: {Path(run) / f}: missing; expected {hint}")
+    out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(len(runs), 3, figsize=(13, 2.8 * len(runs)), squeeze=False)
     sat = []
     for row, (label, run) in enumerate(runs):

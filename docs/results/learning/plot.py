@@ -5,18 +5,35 @@
 
 STUDY holds one directory per variant, each holding one run directory per seed (`s0`, `s1`,
 ...) written by `slicc train`, each with `eval500.json` (`slicc eval --run R --episodes 500
---json`). A variant given as NAME=LABEL is shown as LABEL. Needs numpy and matplotlib.
+--json`), e.g. runs/study/default/s10/eval500.json is seed 10 of the variant `default`. A
+variant given as NAME=LABEL is shown as LABEL. Writes OUT/table.md, OUT/greedy-success.png,
+OUT/greedy-success-one-seed.png, OUT/failures.png and OUT/td-loss.png (OUT/episode.png and
+OUT/saturation.png are inside.py's). Needs numpy and matplotlib.
 """
 import csv
 import json
+import re
 import sys
 from pathlib import Path
 
-import matplotlib
+USAGE = "usage: python3 docs/results/learning/plot.py STUDY OUT VARIANT[=LABEL]..."
+LAYOUT = "STUDY/VARIANT/s<seed>/ (e.g. runs/study/default/s10/), each run with metrics.csv, eval.csv and eval500.json"
+METRICS = ["success", "kept_formation", "reached_target", "terminated", "td_loss_p", "td_loss_i"]
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+def fail(message):
+    """Stops with a message instead of a traceback."""
+    sys.exit(f"plot.py: {message}")
+
+
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: E402
+    import numpy as np  # noqa: E402
+except ImportError as e:
+    fail(f"{e}: plot.py needs numpy and matplotlib (pip install numpy matplotlib)")
 
 
 def rows(path):
@@ -34,18 +51,78 @@ def rolling(x, w=100):
     return out
 
 
+def is_seed_dir(p):
+    return p.is_dir() and re.fullmatch(r"s[0-9]+", p.name) is not None
+
+
 def runs_of(study, name):
+    # Finished runs only: those with their 500-episode evaluation.
     return sorted(
-        # Finished runs only: those with their 500-episode evaluation.
-        (p for p in (study / name).iterdir() if p.is_dir() and (p / "eval500.json").exists()),
+        (p for p in (study / name).iterdir() if is_seed_dir(p) and (p / "eval500.json").exists()),
         key=lambda p: int(p.name[1:]),
     )
 
 
+def header(path):
+    with open(path) as f:
+        return next(csv.reader(f), [])
+
+
+def check(study, variants):
+    """Fails with what was expected, and where, unless every variant has a finished run."""
+    if not study.is_dir():
+        fail(f"{study}: no such directory; expected the study's runs as {LAYOUT}")
+    present = sorted(p.name for p in study.iterdir() if p.is_dir())
+    for name, _ in variants:
+        d = study / name
+        if not d.is_dir():
+            hint = ""
+            if any(is_seed_dir(study / p) for p in present):
+                hint = f" ({study} holds seed directories itself: move them into {study / name}/)"
+            fail(
+                f"{d}: no such directory (variant `{name}`); expected {LAYOUT}. "
+                f"Directories in {study}: {', '.join(present) or 'none'}{hint}"
+            )
+        seeds = sorted(p.name for p in d.iterdir() if is_seed_dir(p))
+        if not seeds:
+            others = sorted(p.name for p in d.iterdir())
+            hint = ""
+            if (d / "metrics.csv").exists():
+                hint = f" ({d} is a run itself: name it {study / 'VARIANT' / 's<seed>'} and pass VARIANT)"
+            fail(
+                f"{d}: no run directories named s<seed> (s0, s10, ...); expected {LAYOUT}. "
+                f"Found: {', '.join(others) or 'nothing'}{hint}"
+            )
+        runs = runs_of(study, name)
+        if not runs:
+            fail(
+                f"{d}: none of its runs ({', '.join(seeds)}) has eval500.json; write it with "
+                f"slicc eval --run {d / seeds[0]} --episodes 500 --json > {d / seeds[0] / 'eval500.json'}"
+            )
+        for r in runs:
+            try:
+                json.loads((r / "eval500.json").read_text())["success_ratio"]
+            except (ValueError, KeyError, TypeError):
+                fail(f"{r / 'eval500.json'}: not the JSON of `slicc eval --json` (no success_ratio)")
+            for f, columns in [("metrics.csv", METRICS), ("eval.csv", ["episode", "success_ratio"])]:
+                if not (r / f).is_file():
+                    fail(f"{r / f}: missing; expected a run directory written by `slicc train`")
+                missing = [c for c in columns if c not in header(r / f)]
+                if missing:
+                    fail(f"{r / f}: no column {', '.join(missing)}; expected a run of the transport task by `slicc train`")
+                if not rows(r / f):
+                    fail(f"{r / f}: no rows yet; expected a finished run")
+            if rows(r / "metrics.csv")[0]["success"] == "":
+                fail(f"{r / 'metrics.csv'}: no success column values; expected a run of the transport task")
+
+
 def main():
+    if len(sys.argv) < 4:
+        fail(f"{USAGE}\nSTUDY holds {LAYOUT}")
     study, out = Path(sys.argv[1]), Path(sys.argv[2])
-    out.mkdir(parents=True, exist_ok=True)
     variants = [v.split("=", 1) if "=" in v else (v, v) for v in sys.argv[3:]]
+    check(study, variants)
+    out.mkdir(parents=True, exist_ok=True)
 
     # Table: greedy success of the final weights, training success over the last 200 episodes.
     table = ["| variant | seeds | greedy success (500 episodes), per seed | mean | min | training success, last 200 |", "|---|---|---|---|---|---|"]
