@@ -55,6 +55,9 @@ pub struct TrainArgs {
 struct Window {
     reward: TrailingMean,
     success: TrailingMean,
+    /// Whether the task reports success (the matrix games and some users' tasks do not):
+    /// without, no success figure is shown, rather than a success of 0.
+    has_success: bool,
 }
 
 /// Episodes the progress line's means cover.
@@ -64,10 +67,11 @@ impl Window {
     /// Over the episodes the run's metrics.csv already holds: none for a new run; for a
     /// resumed one those its checkpoint covers, so its summary counts the episodes before
     /// this process too.
-    fn new(dir: &std::path::Path) -> Self {
+    fn new(dir: &std::path::Path, has_success: bool) -> Self {
         let mut w = Self {
             reward: TrailingMean::new(WINDOW),
             success: TrailingMean::new(WINDOW),
+            has_success,
         };
         if let Ok(run) = report::load_run(dir) {
             for (r, s) in run.reward.iter().zip(&run.success) {
@@ -77,15 +81,29 @@ impl Window {
         }
         w
     }
-    fn push(&mut self, reward: f64, success: bool) {
+    fn push(&mut self, reward: f64, success: bool, has_success: bool) {
         self.reward.push(reward);
         self.success.push(if success { 1.0 } else { 0.0 });
+        self.has_success = has_success;
     }
     fn reward(&self) -> f64 {
         self.reward.value()
     }
-    fn success(&self) -> f64 {
-        self.success.value()
+    /// ` | success(100) 0.42`, or nothing for a task without success.
+    fn success_field(&self) -> String {
+        if self.has_success {
+            format!(" | success(100) {:.2}", self.success.value())
+        } else {
+            String::new()
+        }
+    }
+    /// `, success ratio 0.42` for the closing line, or nothing.
+    fn success_summary(&self) -> String {
+        if self.has_success {
+            format!(", success ratio {:.2}", self.success.value())
+        } else {
+            String::new()
+        }
     }
 }
 
@@ -201,7 +219,9 @@ pub fn run(a: TrainArgs) -> CliResult {
     );
     bar.set_position(run.trainer().episode() as u64);
     bar.enable_steady_tick(Duration::from_millis(250));
-    let mut window = Window::new(run.dir());
+    // Until an episode says, a task reports success if it is the transport task (the
+    // matrix games do not); a user's task says with its first episode.
+    let mut window = Window::new(run.dir(), run.trainer().config().task.is_transport());
     let learner = run.trainer().config().learner.name();
     // Off a terminal (a Slurm log, `2>log`) the bar draws nothing: say so in plain lines
     // instead, a start line and one every LOG_EVERY episodes.
@@ -254,22 +274,22 @@ pub fn run(a: TrainArgs) -> CliResult {
                 return Err(format!("{e}\nthe run stopped; {kept}").into());
             }
         };
-        window.push(rec.reward, rec.success);
+        window.push(rec.reward, rec.success, rec.has_success);
         if plain_log && rec.episode % LOG_EVERY == 0 {
             log_line(&format!(
-                "episode {}/{total} | reward(100) {:.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",
+                "episode {}/{total} | reward(100) {:.2}{} | eps {:.3} | {:.0} steps/s",
                 rec.episode,
                 window.reward(),
-                window.success(),
+                window.success_field(),
                 rec.epsilon,
                 run.steps_per_second()
             ));
         }
         bar.set_position(rec.episode as u64);
         bar.set_message(format!(
-            "| reward(100) {:8.2} | success(100) {:.2} | eps {:.3} | {:.0} steps/s",
+            "| reward(100) {:8.2}{} | eps {:.3} | {:.0} steps/s",
             window.reward(),
-            window.success(),
+            window.success_field(),
             rec.epsilon,
             run.steps_per_second()
         ));
@@ -281,11 +301,11 @@ pub fn run(a: TrainArgs) -> CliResult {
         format!("{:.0} steps/s", run.steps_per_second())
     };
     println!(
-        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}, success ratio {:.2}, {rate}\nrun directory: {}",
+        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}{}, {rate}\nrun directory: {}",
         run.trainer().episode(),
         run.trainer().total_steps(),
         window.reward(),
-        window.success(),
+        window.success_summary(),
         run.dir().display()
     );
     // What the user wants to know first: do the final weights, acting greedily, succeed?

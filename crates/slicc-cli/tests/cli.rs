@@ -666,3 +666,28 @@ fn completions_and_man_pages_cover_every_command() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_task_without_success_is_trained_without_a_success_figure() {
+    let dir = scratch("no-success");
+    let out = dir.join("m");
+    let out = ok(&[
+        "train",
+        "--set",
+        "task.name=matrix",
+        "--set",
+        "task.args.game=climbing",
+        "--episodes",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    // The matrix games report no success: a success ratio of 0 would be a false figure.
+    assert!(
+        out.contains("done: slicc, 4 episodes") && !out.contains("success ratio"),
+        "{out}"
+    );
+    assert!(out.contains("team return"), "{out}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

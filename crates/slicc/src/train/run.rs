@@ -7,7 +7,9 @@
 //! eval.csv                     periodic greedy evaluation (deterministic)
 //! tb/events.out.tfevents.*     TensorBoard scalars
 //! checkpoints/ckpt-NNNNNN.safetensors   full state after episode NNNNNN (last K kept)
-//! weights.safetensors          the online networks, written just before each checkpoint
+//! weights.safetensors          the policy networks (`Learner::networks`: the running average
+//!                              with learn.policy_average, else the online ones), written
+//!                              just before each checkpoint
 //! ```
 //! Every file a later step depends on is written atomically; `metrics.csv` is synced before a
 //! checkpoint that counts its rows, so a run killed at any point resumes from its last
@@ -45,7 +47,7 @@ pub mod files {
     pub const TENSORBOARD: &str = "tb";
     /// Checkpoint directory.
     pub const CHECKPOINTS: &str = "checkpoints";
-    /// Latest online weights.
+    /// The latest policy networks (the running average, or the online ones).
     pub const WEIGHTS: &str = "weights.safetensors";
 }
 
