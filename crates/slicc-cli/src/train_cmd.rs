@@ -275,6 +275,13 @@ pub fn run(a: TrainArgs) -> CliResult {
             }
         };
         window.push(rec.reward, rec.success, rec.has_success);
+        for notice in run.take_notices() {
+            if plain_log {
+                log_line(&format!("warning: {notice}"));
+            } else {
+                bar.println(format!("warning: {notice}"));
+            }
+        }
         if plain_log && rec.episode % LOG_EVERY == 0 {
             log_line(&format!(
                 "episode {}/{total} | reward(100) {:.2}{} | eps {:.3} | {:.0} steps/s",

@@ -116,3 +116,45 @@ fn the_matrix_task_refuses_bad_args_and_evaluating_by_both_episodes_and_steps() 
     let e = c.validate().unwrap_err().to_string();
     assert!(e.contains("eval.every_steps"), "{e}");
 }
+
+#[test]
+fn a_csv_file_deleted_or_replaced_while_the_run_trains_is_written_again_with_every_row() {
+    let dir = temp_dir("deleted");
+    let mut c = config(LearnerKind::Slicc);
+    c.steps = 1_000; // 40 episodes, checkpoints at 30 and 40
+    let mut run = Run::create(&dir, c, false).unwrap();
+    for _ in 0..10 {
+        run.train_episode().unwrap();
+    }
+    // Deleted, as `rm` would; and eval.csv replaced by another file of the same name.
+    std::fs::remove_file(dir.join("metrics.csv")).unwrap();
+    std::fs::write(dir.join("eval.csv.new"), "not ours\n").unwrap();
+    std::fs::rename(dir.join("eval.csv.new"), dir.join("eval.csv")).unwrap();
+    let mut notices = Vec::new();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+        notices.extend(run.take_notices());
+    }
+    drop(run);
+    // The checkpoint at 30 noticed both, and said so once each.
+    assert_eq!(notices.len(), 2, "{notices:?}");
+    assert!(
+        notices
+            .iter()
+            .any(|n| n.contains("metrics.csv was deleted")),
+        "{notices:?}"
+    );
+    assert!(
+        notices
+            .iter()
+            .any(|n| n.contains("eval.csv was replaced by another file")),
+        "{notices:?}"
+    );
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(column(&metrics, "episode").len(), 40, "{metrics}");
+    let eval = std::fs::read_to_string(dir.join("eval.csv")).unwrap();
+    assert_eq!(column(&eval, "steps"), ["0", "500", "1000"]);
+    // And the run resumes from its files as any other does.
+    Run::resume(&dir, None).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -2,8 +2,8 @@
 //! seed, so two runs can be compared byte for byte). Wall-clock figures go to `timing.csv`.
 
 use std::fs::{File, OpenOptions};
-use std::io::{self, BufWriter, Write};
-use std::path::Path;
+use std::io::{self, BufWriter, Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
 
 /// One training episode's record.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -90,6 +90,8 @@ impl EpisodeRecord {
 /// Appends rows to a CSV file with a fixed header.
 pub struct CsvAppender {
     out: BufWriter<File>,
+    /// The file's place in the run folder, to notice it deleted or replaced.
+    path: PathBuf,
 }
 
 impl CsvAppender {
@@ -162,10 +164,68 @@ impl CsvAppender {
                 crate::fsio::write_atomic(path, kept.as_bytes())?;
             }
         }
-        let file = OpenOptions::new().append(true).open(path)?;
         Ok(Self {
-            out: BufWriter::new(file),
+            out: BufWriter::new(Self::open_append(path)?),
+            path: path.to_owned(),
         })
+    }
+
+    /// Opened to append, and to read back (see [`Self::restore_if_gone`]).
+    fn open_append(path: &Path) -> io::Result<File> {
+        OpenOptions::new().read(true).append(true).open(path)
+    }
+
+    /// Whether the folder's path still names the file this appender writes.
+    fn in_place(&self) -> io::Result<bool> {
+        let now = match std::fs::metadata(&self.path) {
+            Ok(m) => m,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(false),
+            Err(e) => return Err(e),
+        };
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let ours = self.out.get_ref().metadata()?;
+            Ok(now.dev() == ours.dev() && now.ino() == ours.ino())
+        }
+        #[cfg(not(unix))]
+        {
+            // Elsewhere an open file cannot be deleted or replaced.
+            let _ = now;
+            Ok(true)
+        }
+    }
+
+    /// Puts the file back when it was deleted or replaced while the run wrote it: every row
+    /// this appender wrote is still in its open file, which is read back and written at the
+    /// path again (atomically). Returns what happened, for the user; `None` when the file is
+    /// in place.
+    pub fn restore_if_gone(&mut self) -> io::Result<Option<String>> {
+        self.out.flush()?;
+        if self.in_place()? {
+            return Ok(None);
+        }
+        let replaced = self.path.exists();
+        let mut bytes = Vec::new();
+        let mut ours = self.out.get_ref().try_clone()?;
+        ours.seek(SeekFrom::Start(0))?;
+        ours.read_to_end(&mut bytes)?;
+        crate::fsio::write_atomic(&self.path, &bytes)?;
+        self.out = BufWriter::new(Self::open_append(&self.path)?);
+        let rows = bytes
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            .saturating_sub(1);
+        Ok(Some(format!(
+            "{} was {} while the run wrote it: written again with its {rows} rows",
+            self.path.display(),
+            if replaced {
+                "replaced by another file"
+            } else {
+                "deleted"
+            }
+        )))
     }
 
     /// Appends one line.

@@ -175,6 +175,9 @@ pub struct Run {
     started: Instant,
     /// When the CSV files were last handed to the OS (they are flushed every few seconds).
     flushed: Instant,
+    /// What the user should hear about the folder (a CSV file deleted and written again),
+    /// until [`Run::take_notices`].
+    notices: Vec<String>,
     steps_at_start: u64,
     /// Wall-clock seconds spent in earlier processes of this run (from `timing.csv`).
     wall_before: f64,
@@ -486,6 +489,7 @@ impl Run {
             tensorboard,
             started: Instant::now(),
             flushed: Instant::now(),
+            notices: Vec::new(),
             steps_at_start,
             wall_before,
         })
@@ -612,7 +616,8 @@ impl Run {
         Ok(())
     }
 
-    /// Hands every CSV file's buffered rows to the OS.
+    /// Hands every CSV file's buffered rows to the OS, writing a file again that was deleted
+    /// or replaced meanwhile (its rows are kept in the open file).
     fn flush(&mut self) -> Result<(), RunError> {
         for (appender, name) in [
             (&mut self.metrics, files::METRICS),
@@ -621,9 +626,18 @@ impl Run {
         ] {
             let path = self.dir.join(name);
             appender.flush().map_err(io_error(&path))?;
+            if let Some(notice) = appender.restore_if_gone().map_err(io_error(&path))? {
+                self.notices.push(notice);
+            }
         }
         self.flushed = Instant::now();
         Ok(())
+    }
+
+    /// What the user should hear about the run folder since the last call (a CSV file that
+    /// was deleted or replaced while the run wrote it, and written again).
+    pub fn take_notices(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notices)
     }
 
     /// Writes `weights.safetensors` and then a checkpoint, and prunes old checkpoints. A
@@ -649,13 +663,14 @@ impl Run {
                 });
             }
         }
+        // A checkpoint counts the rows of files that must be in the folder.
+        self.flush()?;
         let m = self.dir.join(files::METRICS);
         self.metrics.sync().map_err(io_error(&m))?;
         let t = self.dir.join(files::TIMING);
         self.timing.sync().map_err(io_error(&t))?;
         let e = self.dir.join(files::EVAL);
         self.evals.sync().map_err(io_error(&e))?;
-        self.flushed = Instant::now();
         if let Some(tb) = &mut self.tensorboard {
             let _ = tb.flush();
         }
