@@ -327,7 +327,7 @@ fn a_team_with_two_followers_trains_evaluates_inspects_and_renders() {
         "--force",
     ]);
     assert!(
-        err.contains("env.followers") && err.contains("slicc, centralized or independent"),
+        err.contains("env.followers") && err.contains("slicc, centralized, independent or qmix"),
         "{err}"
     );
     std::fs::remove_dir_all(dir).unwrap();

@@ -18,14 +18,25 @@ fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
     let (eval, _) =
         slicc::train::eval::evaluate(&config.env, learner.as_mut(), 20, config.seed, trained)
             .unwrap();
-    let domain = common::domain(42);
     let episodes = 3;
+    // The episodes run at once, each on its own DDS domain (100.., 116.., 132..: apart from
+    // every other test's): at 10 Hz in real time, one after another they took a minute.
+    let results: Vec<_> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..episodes)
+            .map(|k| {
+                let run = &run;
+                s.spawn(move || {
+                    let mut sim =
+                        common::bridge(run, common::domain(100 + 16 * k as u16), false, k);
+                    sim.timeout = 20.0;
+                    common::episode(&sim, |_| {}).expect("the episode ran")
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    });
     let mut successes = 0;
-    for k in 0..episodes {
-        let mut sim = common::bridge(&run, domain, false, k);
-        sim.timeout = 20.0;
-        let result = common::episode(&sim, |_| {});
-        let result = result.expect("the episode ran");
+    for (k, result) in results.iter().enumerate() {
         eprintln!(
             "free-running episode {k} over DDS at 10 Hz: {} steps, success {}",
             result.steps, result.success

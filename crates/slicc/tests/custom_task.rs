@@ -175,7 +175,7 @@ fn a_users_task_needs_its_factory_and_a_learner_that_takes_its_shape() {
     c.task.leader = String::new();
     let e = Trainer::with_source(c, three).err().unwrap().to_string();
     assert!(
-        e.contains("learner") && e.contains("slicc, centralized or independent"),
+        e.contains("learner") && e.contains("slicc, centralized, independent or qmix"),
         "{e}"
     );
 }
@@ -216,4 +216,75 @@ impl MultiAgentEnv for Wide {
             truncated: false,
         })
     }
+}
+
+/// A task that never ends its episodes, paying `reward` every step.
+struct Endless {
+    specs: Vec<AgentSpec>,
+    reward: f64,
+}
+
+impl Endless {
+    fn paying(reward: f64) -> EnvSource {
+        EnvSource::factory(move |_: &TaskArgs, _seed: u64| {
+            Ok(Box::new(Endless {
+                specs: Wide::default().specs[..2].to_vec(),
+                reward,
+            }) as Box<dyn MultiAgentEnv>)
+        })
+    }
+}
+
+impl MultiAgentEnv for Endless {
+    fn agents(&self) -> &[AgentSpec] {
+        &self.specs
+    }
+    fn reset(&mut self, _seed: Option<u64>) {}
+    fn observe(&self, _agent: usize, out: &mut [f32]) {
+        out.fill(0.5);
+    }
+    fn step(&mut self, _actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        rewards.fill(self.reward);
+        Ok(StepStatus::default())
+    }
+}
+
+#[test]
+fn an_episode_the_task_never_ends_is_truncated_and_a_nan_reward_is_named() {
+    // Before task.max_steps, the first episode of such a task never ended.
+    let mut c = config(LearnerKind::Slicc, 2);
+    c.task.leader = String::new();
+    c.task.max_steps = 30;
+    let mut t = Trainer::with_source(c.clone(), Endless::paying(1.0)).unwrap();
+    while !t.is_done() {
+        let rec = t.train_episode().unwrap();
+        assert_eq!((rec.length, rec.terminated), (30, false));
+    }
+    assert_eq!(t.total_steps(), 60);
+    // A NaN reward is the task's fault, said as such (it surfaced as a diverged network,
+    // with advice to lower the learning rate).
+    let mut t = Trainer::with_source(c.clone(), Endless::paying(f64::NAN)).unwrap();
+    let e = t.train_episode().unwrap_err().to_string();
+    assert!(
+        e.contains("step 1: agent 0 (P) was given the reward NaN") && !e.contains("diverged"),
+        "{e}"
+    );
+    // task.max_steps belongs to tasks other than transport, and env.followers to transport.
+    let mut transport = RunConfig::default();
+    transport.task.max_steps = 30;
+    let e = transport.validate().unwrap_err().to_string();
+    assert!(e.contains("task.max_steps"), "{e}");
+    c.env.followers = 3;
+    let e = c.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("env.followers") && e.contains("transport"),
+        "{e}"
+    );
+    c.env.followers = 1;
+    c.task.max_steps = 0;
+    let e = c.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("task.max_steps") && e.contains("[1, 10000000]"),
+        "{e}"
+    );
 }

@@ -489,21 +489,28 @@ fn a_checkpoint_loaded_into_a_warm_learner_continues_as_in_a_fresh_one() {
 /// -38.7 on seed 0 and never succeed. The bar sits between the two.
 #[test]
 fn the_default_slicc_learns_the_transport_task() {
-    let mut rewards = Vec::new();
-    for seed in 0..3 {
-        let mut config = slicc::train::RunConfig {
-            seed,
-            episodes: 1000,
-            ..slicc::train::RunConfig::default()
-        };
-        config.learn.hidden = 256;
-        let mut trainer = slicc::train::Trainer::new(config.clone()).unwrap();
-        while !trainer.is_done() {
-            trainer.train_episode().unwrap();
-        }
-        let report = trainer.evaluate(100).unwrap();
-        rewards.push(report.reward_mean);
-    }
+    // The seeds train on threads of their own (each run is a pure function of its seed, so
+    // the numbers are those of one thread): CI's two cores take two at once.
+    let rewards: Vec<f64> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..3)
+            .map(|seed| {
+                s.spawn(move || {
+                    let mut config = slicc::train::RunConfig {
+                        seed,
+                        episodes: 1000,
+                        ..slicc::train::RunConfig::default()
+                    };
+                    config.learn.hidden = 256;
+                    let mut trainer = slicc::train::Trainer::new(config).unwrap();
+                    while !trainer.is_done() {
+                        trainer.train_episode().unwrap();
+                    }
+                    trainer.evaluate(100).unwrap().reward_mean
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    });
     let mean = rewards.iter().sum::<f64>() / rewards.len() as f64;
     assert!(
         mean > -32.0,

@@ -74,6 +74,11 @@ pub struct TaskConfig {
     pub leader_observes: LeaderObserves,
     /// Which reward each agent of a user's task learns: `"own"` or `"team"` (the sum).
     pub reward: TaskReward,
+    /// The longest episode of a task other than transport: an episode still running after
+    /// this many steps is truncated there (a time limit, so its last state is bootstrapped).
+    /// A task that never ends its episodes would otherwise train forever. The transport
+    /// task's limit is `env.episode.max_steps`.
+    pub max_steps: usize,
     /// Arguments for the user's factory, as it defines them.
     pub args: TaskArgs,
     /// The agents as the learner sees them, leader first; written when the run starts (leave
@@ -88,11 +93,15 @@ impl Default for TaskConfig {
             leader: String::new(),
             leader_observes: LeaderObserves::All,
             reward: TaskReward::Own,
+            max_steps: DEFAULT_TASK_MAX_STEPS,
             args: TaskArgs::new(),
             agents: Vec::new(),
         }
     }
 }
+
+/// `task.max_steps` by default: far beyond the benchmarks' episodes (MPE 25, LBF 50).
+pub const DEFAULT_TASK_MAX_STEPS: usize = 10_000;
 
 impl TaskConfig {
     /// Whether this is the built-in transport task.
@@ -117,6 +126,7 @@ impl TaskConfig {
                     self.leader_observes != LeaderObserves::All,
                 ),
                 ("task.reward", self.reward != TaskReward::Own),
+                ("task.max_steps", self.max_steps != DEFAULT_TASK_MAX_STEPS),
                 ("task.args", !self.args.is_empty()),
                 ("task.agents", !self.agents.is_empty()),
             ];
@@ -128,6 +138,13 @@ impl TaskConfig {
                         .into(),
                 });
             }
+        }
+        if !(1..=10_000_000).contains(&self.max_steps) {
+            return Err(ConfigError::out_of_range(
+                "task.max_steps",
+                self.max_steps,
+                "an integer in [1, 10000000]",
+            ));
         }
         if !self.agents.is_empty() && !(2..=MAX_ROBOTS).contains(&self.agents.len()) {
             return Err(ConfigError::out_of_range(

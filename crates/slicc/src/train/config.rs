@@ -365,6 +365,16 @@ impl RunConfig {
     }
 
     /// Checks every field and their combination.
+    /// The steps after which the episode runner truncates an episode: `task.max_steps` for a
+    /// task other than transport (whose own limit is `env.episode.max_steps`).
+    pub fn step_limit(&self) -> usize {
+        if self.task.is_transport() {
+            usize::MAX
+        } else {
+            self.task.max_steps
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.env.validate().map_err(|e| e.within("env"))?;
         self.learn.validate().map_err(|e| e.within("learn"))?;
@@ -421,10 +431,10 @@ impl RunConfig {
                 field: "env.followers".into(),
                 reason: format!(
                     "is {}, but the {} learner is written for one leader and one follower: \
-                     use slicc, centralized or independent for more followers, or set \
-                     env.followers = 1",
+                     use {} for more followers, or set env.followers = 1",
                     self.env.followers,
-                    self.learner.name()
+                    self.learner.name(),
+                    team_learners()
                 ),
             });
         }
@@ -434,6 +444,17 @@ impl RunConfig {
     /// The checks of a user's task that need no environment: the reward the learner learns
     /// (the agents' shape is checked once the task is built, `Trainer::with_factory`).
     fn validate_custom_task(&self, team: bool) -> Result<(), ConfigError> {
+        if self.env.followers != 1 {
+            // The record would say a team where the task has its own agents.
+            return Err(ConfigError::Inconsistent {
+                field: "env.followers".into(),
+                reason: format!(
+                    "is {}, but it applies to the transport task: task {:?} has the agents it \
+                     builds (leave env.followers out)",
+                    self.env.followers, self.task.name
+                ),
+            });
+        }
         if team && self.task.reward != TaskReward::Team {
             return Err(ConfigError::Inconsistent {
                 field: "task.reward".into(),
@@ -469,9 +490,10 @@ impl RunConfig {
                 field: "learner".into(),
                 reason: format!(
                     "is {}, which is written for one leader and one follower, and task {:?} \
-                     has {followers} followers: use slicc, centralized or independent",
+                     has {followers} followers: use {}",
                     self.learner.name(),
-                    self.task.name
+                    self.task.name,
+                    team_learners()
                 ),
             });
         }
@@ -509,6 +531,22 @@ impl RunConfig {
     /// The config as TOML (what `config.toml` in a run directory holds).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("every config field serialises to TOML")
+    }
+}
+
+/// The learners that take a team of more than one follower, as a message lists them
+/// (`slicc, centralized, independent or qmix`): read from the registry, so a new team learner
+/// is named without editing the message.
+fn team_learners() -> String {
+    let names: Vec<&str> = crate::learn::LearnerKind::ALL
+        .iter()
+        .filter(|k| k.supports_followers())
+        .map(|k| k.name())
+        .collect();
+    match names.split_last() {
+        Some((last, [])) => (*last).to_owned(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
     }
 }
 

@@ -38,6 +38,39 @@ pub struct EpisodeRunner {
     next_obs: Vec<Vec<f32>>,
     actions: Vec<usize>,
     rewards: Vec<f64>,
+    /// Steps after which an episode the task has not ended is truncated (`task.max_steps`).
+    step_limit: usize,
+}
+
+/// Refuses a step whose observations or rewards are not all finite.
+fn check_finite<E: MultiAgentEnv + ?Sized>(
+    env: &E,
+    obs: &[Vec<f32>],
+    rewards: &[f64],
+    step: usize,
+) -> Result<(), EnvError> {
+    let agents = env.agents();
+    for (k, r) in rewards.iter().enumerate() {
+        if !r.is_finite() {
+            return Err(EnvError::Task {
+                message: format!(
+                    "step {step}: agent {} ({}) was given the reward {r}: a reward must be a finite number",
+                    k, agents[k].name
+                ),
+            });
+        }
+    }
+    for (k, o) in obs.iter().enumerate() {
+        if let Some(i) = o.iter().position(|v| !v.is_finite()) {
+            return Err(EnvError::Task {
+                message: format!(
+                    "step {step}: agent {} ({}) observes {} at index {i}: an observation must be finite numbers",
+                    k, agents[k].name, o[i]
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The first `n` observations as the slices a learner reads.
@@ -59,7 +92,14 @@ impl EpisodeRunner {
             next_obs: sized(),
             actions: vec![0; a.len()],
             rewards: vec![0.0; a.len()],
+            step_limit: usize::MAX,
         }
+    }
+
+    /// Truncates an episode the task has not ended after `steps` steps (a time limit).
+    pub fn with_step_limit(mut self, steps: usize) -> Self {
+        self.step_limit = steps;
+        self
     }
 
     /// Runs one episode from `env.reset(None)`. With `learn`, every transition is stored and
@@ -103,6 +143,9 @@ impl EpisodeRunner {
                 summary.rewards[k] += self.rewards[k];
             }
             summary.length += 1;
+            // A task's NaN would surface as a diverged network, and the advice to lower the
+            // learning rate would be wrong: name the agent, the step and the value.
+            check_finite(env, &self.next_obs[..n], &self.rewards, summary.length)?;
             on_step(env, &self.actions, &self.rewards);
             if learn {
                 learner.remember(&Transition {
@@ -123,7 +166,7 @@ impl EpisodeRunner {
                 }
             }
             std::mem::swap(&mut self.obs, &mut self.next_obs);
-            if status.done() {
+            if status.done() || summary.length >= self.step_limit {
                 summary.terminated = status.terminated;
                 break;
             }

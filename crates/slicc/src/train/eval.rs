@@ -204,7 +204,7 @@ pub fn evaluate_task(
     let base = environment_seed(config.seed);
     let mut env = source.build(config, base)?;
     learner.act_with_policy(true);
-    let mut runner = EpisodeRunner::new(env.as_ref());
+    let mut runner = EpisodeRunner::new(env.as_ref()).with_step_limit(config.step_limit());
     let mut returns = Vec::with_capacity(episodes);
     let mut per_agent = vec![Vec::with_capacity(episodes); env.agents().len()];
     let (mut successes, mut has_success, mut lengths) = (0, episodes > 0, 0);
