@@ -123,3 +123,25 @@ def test_planning_again_keeps_the_recorded_settings_and_one_spelling_per_learner
     assert (list(saved["tasks"]), saved["learners"], saved["seeds"], saved["steps"]) == (
         ["matrix-climbing"], ["slicc", "nash-dqn"], 1, 200)
     assert "steps = 200" in (tmp_path / "configs" / "matrix-climbing__nash-dqn.toml").read_text()
+
+
+def test_bad_grid_options_are_one_line_errors_and_write_nothing(tmp_path, capsys):
+    for args, says in [
+        (["--steps", "0"], "--steps 0: give a whole number, 1 or more"),
+        (["--seeds", "0"], "--seeds 0"),
+        (["--eval-episodes", "0"], "--eval-episodes 0"),
+        (["--tasks", "nope"], "task 'nope': the tasks are"),
+        (["--learners", "sarsa"], "the learners are"),
+    ]:
+        assert benchmark.main(["plan", str(tmp_path / "g"), *args]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and says in err and "Traceback" not in err, err
+        assert not (tmp_path / "g").exists()
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert benchmark.main(["plan", str(afile)]) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert benchmark.main(["report", str(tmp_path / "nodir")]) == 2
+    assert "not a benchmark directory" in capsys.readouterr().err
+    assert benchmark.main(["speed", "--tasks", "nope"]) == 2
+    assert "task 'nope'" in capsys.readouterr().err

@@ -105,3 +105,50 @@ def test_requirements_are_checked_with_the_agent_and_space_named():
     # An AEC env is converted.
     aec = simple_speaker_listener_v4.env(continuous_actions=False)
     assert Adapter(aec).names == ["speaker_0", "listener_0"]
+
+
+class _Misshapen:
+    """A two-agent ParallelEnv whose observations do not match their Box(3) spaces."""
+
+    metadata = {"name": "misshapen"}
+
+    def __init__(self, shapes):
+        import gymnasium
+
+        self.possible_agents = ["a0", "a1"]
+        self.agents = list(self.possible_agents)
+        self._shapes = shapes
+        self._spaces = {a: gymnasium.spaces.Box(-1.0, 1.0, (3,), np.float32) for a in self.possible_agents}
+
+    def observation_space(self, agent):
+        return self._spaces[agent]
+
+    def action_space(self, agent):
+        import gymnasium
+
+        return gymnasium.spaces.Discrete(3)
+
+    def _obs(self):
+        return {a: np.zeros(s, np.float32) if s != () else np.float32(0.5) for a, s in zip(self.agents, self._shapes)}
+
+    def reset(self, seed=None, options=None):
+        return self._obs(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        flags = {a: False for a in self.agents}
+        return self._obs(), {a: 0.0 for a in self.agents}, flags, flags, {a: {} for a in self.agents}
+
+
+@pytest.mark.parametrize("shapes", [((4,), (2,)), ((), (3,)), ((3,), (4,))])
+def test_an_observation_that_does_not_fit_its_space_is_refused_naming_the_agent(shapes):
+    # 4 + 2 values fill the 6 slots too: each agent's own size is what counts.
+    adapter = Adapter(_Misshapen(shapes))
+    with pytest.raises(ValueError, match="agent 'a[01]' observed .* values .* its observation space holds 3"):
+        adapter.reset(0)
+
+
+def test_bad_arguments_name_themselves(tmp_path):
+    with pytest.raises(ValueError, match="env_kwargs=\\[1, 2\\]: give a dict"):
+        slicc.train(env=SL, env_kwargs=[1, 2], progress=False)
+    with pytest.raises(ValueError, match="episodes=0: allowed is a whole number from 1"):
+        slicc.evaluate(tmp_path, episodes=0)

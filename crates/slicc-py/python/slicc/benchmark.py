@@ -208,9 +208,24 @@ def plan(
     out = Path(out)
     # One spelling per learner: `nash_dqn` (as configs wrote it before) is `nash-dqn`.
     learners = [name.strip().replace("_", "-") for name in learners]
+    # Everything is checked before anything is written: a refused plan leaves no half grid.
     for t in tasks:
         if t not in TASKS:
             raise ValueError(f"task {t!r}: the tasks are {list(TASKS)}")
+    if not tasks or not learners:
+        raise ValueError("--tasks and --learners each need one name or more")
+    for learner in learners:
+        takes(learner, TASKS[tasks[0]])  # refuses a name that is not a learner
+    for option, value, least in [
+        ("--seeds", seeds, 1),
+        ("--steps", steps, 1),
+        ("--eval-every", eval_every, 1),
+        ("--eval-episodes", eval_episodes, 1),
+    ]:
+        if not isinstance(value, int) or isinstance(value, bool) or value < least:
+            raise ValueError(f"{option} {value!r}: give a whole number, {least} or more (a run needs a step budget and evaluations)")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out} is a file: the benchmark writes a directory (give another DIR)")
     configs = out / "configs"
     configs.mkdir(parents=True, exist_ok=True)
     names = []
@@ -392,7 +407,24 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--tasks", nargs="+", default=list(TASKS), metavar="TASK")
     p.add_argument("--steps", type=int, default=20000, help="random steps per measurement (20000)")
     args = parser.parse_args(argv)
+    if args.command in ("report", "list") and not (args.dir / "benchmark.json").is_file():
+        print(f"error: {args.dir} is not a benchmark directory (it has no benchmark.json): make one with `plan {args.dir}` or `run {args.dir}`", file=sys.stderr)
+        return 2
+    if args.command == "speed":
+        unknown = [t for t in args.tasks if t not in TASKS]
+        if unknown or args.steps < 1:
+            what = f"task {unknown[0]!r}: the tasks are {list(TASKS)}" if unknown else f"--steps {args.steps}: give 1 or more"
+            print(f"error: {what}", file=sys.stderr)
+            return 2
+    try:
+        return _main(args)
+    except (ValueError, OSError) as e:
+        # A refused input is one line, as the `slicc` command prints it, not a traceback.
+        print(f"error: {e}", file=sys.stderr)
+        return 2
 
+
+def _main(args: argparse.Namespace) -> int:
     if args.command in ("plan", "run"):
         # Planning is idempotent, so `run` plans too: the grid is always the settings'.
         grid = plan(args.dir, **_grid_settings(args))

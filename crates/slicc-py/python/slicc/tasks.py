@@ -94,14 +94,25 @@ class Adapter:
 
     def _flatten(self, obs: dict) -> np.ndarray:
         try:
-            # Every agent present (the common case): one copy into the buffer.
-            np.concatenate([obs[name].ravel() for name in self.names], out=self._obs, casting="same_kind")
+            # Every agent present, each its space's size (the common case): one copy into the
+            # buffer. Sizes are checked one by one: a total that matches is not enough.
+            parts = [obs[name] for name in self.names]
+            if all(p.size == size for p, size in zip(parts, self.sizes)):
+                np.concatenate([p.ravel() for p in parts], out=self._obs, casting="same_kind")
+                return self._obs
         except (KeyError, AttributeError, ValueError, TypeError):
-            at = 0
-            for name, size in zip(self.names, self.sizes):
-                if name in obs:
-                    self._obs[at : at + size] = np.asarray(obs[name], dtype=np.float32).ravel()
-                at += size
+            pass
+        at = 0
+        for name, size in zip(self.names, self.sizes):
+            if name in obs:
+                value = np.asarray(obs[name], dtype=np.float32)
+                if value.size != size:
+                    raise ValueError(
+                        f"agent {name!r} observed {value.size} values (shape {value.shape}), but its "
+                        f"observation space holds {size}: each observation must have its space's shape"
+                    )
+                self._obs[at : at + size] = value.ravel()
+            at += size
         return self._obs
 
     def reset(self, seed: Optional[int]) -> np.ndarray:
@@ -143,6 +154,11 @@ class Adapter:
 def resolve(env: EnvLike, env_kwargs: Optional[dict] = None) -> tuple[Callable[[], Any], Optional[str]]:
     """``env`` as a zero-argument factory and the importable name a run records for it
     (``"package.module:factory"``), or None where it has none (an instance, a lambda)."""
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ValueError(
+            f"env_kwargs={env_kwargs!r}: give a dict of keyword arguments for the factory "
+            "(e.g. env_kwargs={'N': 3})"
+        )
     kwargs = dict(env_kwargs or {})
     if isinstance(env, str):
         if ":" not in env:

@@ -268,6 +268,8 @@ def evaluate(
     from the run's record unless given."""
     from slicc import tasks
 
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 10_000_000:
+        raise ValueError(f"episodes={episodes!r}: allowed is a whole number from 1 to 10000000")
     success_key = "success"
     if env is None:
         env, env_kwargs, success_key = _recorded_env(run)
