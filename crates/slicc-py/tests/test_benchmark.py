@@ -145,3 +145,57 @@ def test_bad_grid_options_are_one_line_errors_and_write_nothing(tmp_path, capsys
     assert "not a benchmark directory" in capsys.readouterr().err
     assert benchmark.main(["speed", "--tasks", "nope"]) == 2
     assert "task 'nope'" in capsys.readouterr().err
+
+
+def _spawned_workers(parent: int) -> list[int]:
+    import os
+
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            stat = open(f"/proc/{pid}/stat").read()
+            cmd = open(f"/proc/{pid}/cmdline", "rb").read()
+        except OSError:
+            continue
+        if int(stat.rsplit(")", 1)[1].split()[1]) == parent and b"spawn_main" in cmd:
+            found.append(int(pid))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc"), reason="reads /proc (Linux)")
+def test_the_workers_stop_when_the_benchmark_is_killed(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # Cells long enough to be running when the parent is killed (a step budget of 10M).
+    cmd = [sys.executable, "-m", "slicc.benchmark", "run", str(tmp_path), "--tasks", "matrix-climbing",
+           "--learners", "slicc", "--seeds", "2", "--steps", "10000000", "--eval-every", "5000000", "--jobs", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    deadline = time.monotonic() + 120
+    while len(workers) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+        workers = _spawned_workers(proc.pid)
+    assert len(workers) == 2, "the pool's two workers did not start"
+    # Wait until both cells are training (their run folders exist), then kill the parent as
+    # SIGKILL would: no handler of its own runs.
+    while len(list(tmp_path.glob("runs/*/seed*/config.toml"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 60
+    while any(map(_alive, workers)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [w for w in workers if _alive(w)]
+    for w in left:
+        __import__("os").kill(w, signal.SIGKILL)
+    assert not left, f"workers {left} outlived their benchmark (they waited for cells forever)"

@@ -308,6 +308,21 @@ def run_cell(out: "str | os.PathLike[str]", index: int) -> str:
     return _core.sweep_run(str(Path(out) / "grid.toml"), index)
 
 
+def _follow_parent(parent: int) -> None:
+    """A worker's initializer: stop when the process that started the pool is gone (killed
+    with SIGKILL or SIGTERM, its workers would wait for cells forever). SIGTERM lets a cell
+    in progress stop as a run does (it resumes next time)."""
+    import signal
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True, name="slicc-follow-parent").start()
+
+
 def _run_cell_quietly(args: tuple[str, int]) -> tuple[int, str, float]:
     start = time.monotonic()
     try:
@@ -336,7 +351,9 @@ def run(out: "str | os.PathLike[str]", jobs: int = 1, index: Optional[int] = Non
         import concurrent.futures as cf
         import multiprocessing as mp
 
-        pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"))
+        pool = cf.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_follow_parent, initargs=(os.getpid(),)
+        )
         results = (f.result() for f in cf.as_completed([pool.submit(_run_cell_quietly, t) for t in todo]))
     for k, (i, what, seconds) in enumerate(results, 1):
         _, name, seed, _ = listed[i]
