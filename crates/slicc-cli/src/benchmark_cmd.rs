@@ -97,7 +97,7 @@ pub fn run(a: BenchmarkArgs) -> CliResult {
     if execute_with_progress(&sweep, a.jobs, a.quiet, &what, &a.out)? == Finished::Stopped {
         return Ok(ExitCode::from(crate::signals::INTERRUPTED));
     }
-    let md = benchmark::markdown(&benchmark::summarize(&sweep), &b);
+    let md = benchmark::markdown(&benchmark::summarize(&sweep)?, &b);
     let path = a.out.join("report.md");
     slicc::fsio::write_atomic(&path, md.as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))?;

@@ -631,7 +631,9 @@ fn a_metrics_row_holding_nan_inf_or_an_overflowing_number_is_damage_at_resume_an
         ]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
-            !out.status.success() && err.contains("row 3") && err.contains("not a finite number"),
+            !out.status.success()
+                && err.contains("line 3, column")
+                && err.contains("not a finite number"),
             "{bad}: {err}"
         );
         let out = run(&["train", "--resume", &d, "--episodes", "6", "-q"]);

@@ -15,6 +15,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::learn::LearnerKind;
+use crate::train::csv_table::{CsvError, CsvTable};
 use crate::train::{ConfigFileError, RunConfig};
 
 use super::sweep::Sweep;
@@ -228,28 +229,20 @@ fn mean_ci(xs: &[f64]) -> (f64, f64) {
     (mean, t95(n - 1) * (var / n as f64).sqrt())
 }
 
-/// `(steps, reward_mean)` of a run's evaluations.
-fn evaluations(run: &Path) -> Vec<(u64, f64)> {
-    let Ok(text) = std::fs::read_to_string(run.join(crate::train::run::files::EVAL)) else {
-        return Vec::new();
+/// `(steps, reward_mean)` of a run's evaluations (none without eval.csv); a row that is not
+/// two finite numbers there is an error naming its line.
+fn evaluations(run: &Path) -> Result<Vec<(u64, f64)>, CsvError> {
+    let Some(t) = CsvTable::read_if_present(&run.join(crate::train::run::files::EVAL))? else {
+        return Ok(Vec::new());
     };
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let at = |name: &str| header.iter().position(|h| *h == name);
-    let (Some(s), Some(r)) = (at("steps"), at("reward_mean")) else {
-        return Vec::new();
-    };
-    lines
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some((f.get(s)?.parse().ok()?, f.get(r)?.parse().ok()?))
-        })
-        .collect()
+    let steps = t.numbers("steps")?;
+    let rewards = t.numbers("reward_mean")?;
+    Ok(steps.into_iter().map(|s| s as u64).zip(rewards).collect())
 }
 
 /// The summaries of every group of the sweep whose runs are complete (a group with some
 /// runs unfinished is summarised over those that are).
-pub fn summarize(sweep: &Sweep) -> Vec<Summary> {
+pub fn summarize(sweep: &Sweep) -> Result<Vec<Summary>, CsvError> {
     let mut names: Vec<&str> = sweep.runs.iter().map(|r| r.name.as_str()).collect();
     names.dedup();
     let mut out = Vec::new();
@@ -262,8 +255,8 @@ pub fn summarize(sweep: &Sweep) -> Vec<Summary> {
                     && crate::train::run::is_complete(&r.out, r.config.episodes, r.config.steps)
             })
             .map(|r| evaluations(&r.out))
-            .filter(|e| !e.is_empty())
-            .collect();
+            .filter(|e| e.as_ref().map_or(true, |e| !e.is_empty()))
+            .collect::<Result<_, _>>()?;
         let Some(n) = runs.iter().map(Vec::len).min() else {
             continue;
         };
@@ -283,7 +276,7 @@ pub fn summarize(sweep: &Sweep) -> Vec<Summary> {
             average_return: mean_ci(&averages),
         });
     }
-    out
+    Ok(out)
 }
 
 /// The summaries as a Markdown table.

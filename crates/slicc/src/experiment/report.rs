@@ -13,6 +13,7 @@ use crate::env::RewardPrototype;
 use crate::learn::LearnerKind;
 use crate::rng::{self, Stream};
 use crate::train::RunConfig;
+use crate::train::csv_table::{CsvError, CsvTable};
 use crate::train::run::files;
 
 /// A run directory could not be read.
@@ -55,87 +56,33 @@ fn fail(path: &Path, message: impl Into<String>) -> ReportError {
     }
 }
 
-fn columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), ReportError> {
-    let text = std::fs::read_to_string(path).map_err(|e| fail(path, e.to_string()))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| fail(path, "empty file"))?
-        .split(',')
-        .map(String::from)
-        .collect();
-    let rows = lines
-        .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect();
-    Ok((header, rows))
-}
-
-fn column(
-    path: &Path,
-    header: &[String],
-    rows: &[Vec<String>],
-    name: &str,
-) -> Result<Vec<f64>, ReportError> {
-    let i = header
-        .iter()
-        .position(|h| h == name)
-        .ok_or_else(|| fail(path, format!("no column `{name}`")))?;
-    rows.iter()
-        .enumerate()
-        .map(|(r, row)| {
-            row.get(i)
-                .and_then(|v| v.parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    fail(
-                        path,
-                        format!("row {}: `{name}` is not a finite number", r + 2),
-                    )
-                })
-        })
-        .collect()
-}
-
-/// A success column: NaN for every row when the task reports no success (the column is
-/// empty), else [`column`]'s finite numbers (a run mixing the two is damaged).
-fn success_column(
-    path: &Path,
-    header: &[String],
-    rows: &[Vec<String>],
-    name: &str,
-) -> Result<Vec<f64>, ReportError> {
-    let i = header.iter().position(|h| h == name);
-    let empty = |row: &Vec<String>| {
-        i.and_then(|i| row.get(i))
-            .is_none_or(|v| v.is_empty() || v == "NaN")
-    };
-    if i.is_some() && !rows.is_empty() && rows.iter().all(empty) {
-        return Ok(vec![f64::NAN; rows.len()]);
+/// A CSV reading error as the report's: the file and what is wrong.
+fn csv(e: CsvError) -> ReportError {
+    ReportError {
+        path: e.path,
+        message: e.message,
     }
-    column(path, header, rows, name)
 }
 
 /// Reads a run directory.
 pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let config =
         RunConfig::load_run(&dir.join(files::CONFIG)).map_err(|e| fail(dir, e.to_string()))?;
-    let m = dir.join(files::METRICS);
-    let (h, rows) = columns(&m)?;
-    let reward = column(&m, &h, &rows, "reward")?;
-    let success = success_column(&m, &h, &rows, "success")?;
-    let length = column(&m, &h, &rows, "length")?;
-    let total_steps = column(&m, &h, &rows, "total_steps")?
+    let metrics = CsvTable::read(&dir.join(files::METRICS)).map_err(csv)?;
+    let reward = metrics.numbers("reward").map_err(csv)?;
+    let success = metrics.numbers_or_empty("success").map_err(csv)?;
+    let length = metrics.numbers("length").map_err(csv)?;
+    let total_steps = metrics
+        .numbers("total_steps")
+        .map_err(csv)?
         .last()
         .copied()
         .unwrap_or(0.0) as u64;
     let mut evals = Vec::new();
-    let e = dir.join(files::EVAL);
-    if e.exists() {
-        let (h, rows) = columns(&e)?;
-        let ep = column(&e, &h, &rows, "episode")?;
-        let sr = success_column(&e, &h, &rows, "success_ratio")?;
-        let rw = column(&e, &h, &rows, "reward_mean")?;
+    if let Some(e) = CsvTable::read_if_present(&dir.join(files::EVAL)).map_err(csv)? {
+        let ep = e.numbers("episode").map_err(csv)?;
+        let sr = e.numbers_or_empty("success_ratio").map_err(csv)?;
+        let rw = e.numbers("reward_mean").map_err(csv)?;
         evals = ep
             .iter()
             .zip(sr)
@@ -143,15 +90,14 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
             .map(|((e, s), r)| (*e as usize, s, r))
             .collect();
     }
-    let t = dir.join(files::TIMING);
-    let wall_seconds = if t.exists() {
-        let (h, rows) = columns(&t)?;
-        column(&t, &h, &rows, "wall_seconds")?
+    let wall_seconds = match CsvTable::read_if_present(&dir.join(files::TIMING)).map_err(csv)? {
+        Some(t) => t
+            .numbers("wall_seconds")
+            .map_err(csv)?
             .last()
             .copied()
-            .unwrap_or(0.0)
-    } else {
-        0.0
+            .unwrap_or(0.0),
+        None => 0.0,
     };
     let name = dir
         .file_name()

@@ -320,14 +320,9 @@ pub fn read_trajectory_csv(
         path: path.display().to_string(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| fail("empty file".into()))?
-        .split(',')
-        .collect();
-    let find = |name: &str| header.iter().position(|h| *h == name);
+    let table = super::csv_table::CsvTable::read(path).map_err(|e| fail(e.message))?;
+    let header: Vec<&str> = table.header.iter().map(String::as_str).collect();
+    let find = |name: &str| table.column(name);
     // The pair's columns end in `_i`; a team's in `_i1`, `_i2`, ..
     let robots = if find("x_i").is_some() {
         2
@@ -368,8 +363,9 @@ pub fn read_trajectory_csv(
         .map(|n| find(n))
         .collect();
     let mut steps = Vec::new();
-    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
-        let f: Vec<&str> = line.split(',').collect();
+    for row in &table.rows {
+        let f: Vec<&str> = row.fields.iter().map(String::as_str).collect();
+        let line = row.line;
         // An `inf` would make a drawing's bounds infinite, a `NaN` be drawn nowhere.
         let finite = |column: usize, name: &str| -> Result<f64, TrajectoryFileError> {
             f.get(column)
@@ -377,8 +373,7 @@ pub fn read_trajectory_csv(
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| {
                     fail(format!(
-                        "line {}, column {} (`{name}`): `{}` is not a finite number",
-                        n + 2,
+                        "line {line}, column {} (`{name}`): `{}` is not a finite number",
                         column + 1,
                         f.get(column).unwrap_or(&"")
                     ))
@@ -391,8 +386,7 @@ pub fn read_trajectory_csv(
             match col {
                 Some(c) => f.get(*c).and_then(|s| s.parse().ok()).ok_or_else(|| {
                     fail(format!(
-                        "line {}, column {} (`{name}`): `{}` is not an action index",
-                        n + 2,
+                        "line {line}, column {} (`{name}`): `{}` is not an action index",
                         c + 1,
                         f.get(*c).unwrap_or(&"")
                     ))

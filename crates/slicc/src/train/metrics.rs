@@ -103,62 +103,49 @@ impl CsvAppender {
             None => crate::fsio::write_atomic(path, format!("{header}\n").as_bytes())?,
             Some(n) => {
                 let text = std::fs::read_to_string(path).unwrap_or_default();
-                let mut lines = text.lines();
-                match lines.next() {
-                    Some(h) if h == header => {}
-                    Some(h) => {
-                        return Err(io::Error::new(
-                            io::ErrorKind::InvalidData,
-                            format!("{}: header `{h}` is not `{header}`", path.display()),
-                        ));
+                let invalid = |message: String| io::Error::new(io::ErrorKind::InvalidData, message);
+                let table = match super::csv_table::CsvTable::parse(path, &text) {
+                    Ok(t) => t,
+                    Err(_) if n == 0 => super::csv_table::CsvTable::parse(path, header)
+                        .map_err(|e| invalid(e.to_string()))?,
+                    Err(_) => {
+                        return Err(invalid(format!(
+                            "{}: missing, but the checkpoint has {n} rows",
+                            path.display()
+                        )));
                     }
-                    None if n == 0 => {}
-                    None => {
-                        return Err(io::Error::new(
-                            io::ErrorKind::InvalidData,
-                            format!(
-                                "{}: missing, but the checkpoint has {n} rows",
-                                path.display()
-                            ),
-                        ));
-                    }
+                };
+                if table.header.join(",") != header {
+                    return Err(invalid(format!(
+                        "{}: header `{}` is not `{header}`",
+                        path.display(),
+                        table.header.join(",")
+                    )));
                 }
-                let rows: Vec<&str> = lines.take(n).collect();
-                // Every kept row must be whole: as many fields as the header, each a number
-                // (or empty). A damaged row would otherwise survive the resume into the run.
-                let fields = header.split(',').count();
-                for (k, row) in rows.iter().enumerate() {
-                    let f: Vec<&str> = row.split(',').collect();
-                    // NaN, inf and 1e400 are damage too: every number written is finite.
-                    let bad = f.len() != fields
-                        || f.iter().any(|v| {
-                            !v.is_empty() && !v.parse::<f64>().is_ok_and(|x| x.is_finite())
-                        });
-                    if bad {
-                        return Err(io::Error::new(
-                            io::ErrorKind::InvalidData,
-                            format!(
-                                "{}: line {} is damaged (`{row}`: {} fields, the header has {fields}, each a finite number or empty); the checkpoint needs its first {n} rows intact",
-                                path.display(),
-                                k + 2,
-                                f.len()
-                            ),
-                        ));
-                    }
+                // Every kept row must be whole: as many fields as the header, each a finite
+                // number (NaN, inf and 1e400 are damage) or empty. A damaged row would
+                // otherwise survive the resume into the run.
+                table.check_whole(n).map_err(|e| {
+                    invalid(format!(
+                        "{e}; the checkpoint needs its first {n} rows intact"
+                    ))
+                })?;
+                if table.rows.len() < n {
+                    return Err(invalid(format!(
+                        "{}: has {} rows, the checkpoint needs {n}",
+                        path.display(),
+                        table.rows.len()
+                    )));
                 }
-                if rows.len() < n {
-                    return Err(io::Error::new(
-                        io::ErrorKind::InvalidData,
-                        format!(
-                            "{}: has {} rows, the checkpoint needs {n}",
-                            path.display(),
-                            rows.len()
-                        ),
-                    ));
-                }
+                let rows: Vec<String> = table
+                    .rows
+                    .iter()
+                    .take(n)
+                    .map(|r| r.fields.join(","))
+                    .collect();
                 let mut kept = format!("{header}\n");
                 for r in rows {
-                    kept.push_str(r);
+                    kept.push_str(&r);
                     kept.push('\n');
                 }
                 crate::fsio::write_atomic(path, kept.as_bytes())?;

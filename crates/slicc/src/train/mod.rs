@@ -2,6 +2,7 @@
 //! [`crate::learn::Learner`] (Algorithm 1's loops), the run configuration, and a run's outputs.
 
 pub mod config;
+pub mod csv_table;
 pub mod episode;
 pub mod eval;
 pub mod metrics;

@@ -22,6 +22,7 @@ use std::time::Instant;
 use thiserror::Error;
 
 use super::config::{ConfigFileError, RunConfig};
+use super::csv_table::CsvTable;
 use super::episode::EpisodeError;
 use super::metrics::{CsvAppender, EpisodeRecord, HEADER};
 use super::tensorboard::EventWriter;
@@ -434,13 +435,16 @@ impl Run {
         let (timing_rows, wall_before) = match keep_rows {
             None => (None, 0.0),
             Some(n) => {
-                let text = std::fs::read_to_string(&t).unwrap_or_default();
-                let kept: Vec<&str> = text.lines().skip(1).take(n).collect();
-                let wall = kept
-                    .last()
-                    .and_then(|l| l.split(',').nth(1).and_then(|v| v.parse::<f64>().ok()))
+                let table = CsvTable::read(&t).ok();
+                let kept = table.as_ref().map_or(0, |t| t.rows.len().min(n));
+                let wall = table
+                    .as_ref()
+                    .and_then(|t| {
+                        let c = t.column("wall_seconds")?;
+                        t.finite(t.rows.get(kept.checked_sub(1)?)?, c).ok()
+                    })
                     .unwrap_or(0.0);
-                (Some(kept.len()), wall)
+                (Some(kept), wall)
             }
         };
         let (timing, wall_before) = match CsvAppender::open(&t, TIMING_HEADER, timing_rows) {
@@ -458,17 +462,12 @@ impl Run {
             if n == 0 {
                 return 0;
             }
-            std::fs::read_to_string(&e)
-                .unwrap_or_default()
-                .lines()
-                .skip(1)
-                .take_while(|l| {
-                    l.split(',')
-                        .next()
-                        .and_then(|v| v.parse::<usize>().ok())
-                        .is_some_and(|ep| ep <= n)
-                })
-                .count()
+            CsvTable::read(&e).map_or(0, |t| {
+                t.rows
+                    .iter()
+                    .take_while(|r| r.get(0).parse::<usize>().is_ok_and(|ep| ep <= n))
+                    .count()
+            })
         });
         let evals = CsvAppender::open(&e, EVAL_HEADER, eval_rows).map_err(io_error(&e))?;
         // A finished run resumed has nothing to log: no empty event file.
@@ -726,19 +725,11 @@ pub fn logged_episodes(dir: &Path) -> usize {
 /// Environment steps logged in the run in `dir` so far: the last `total_steps` of its
 /// metrics.csv (0 without one).
 pub fn logged_steps(dir: &Path) -> u64 {
-    let Ok(text) = std::fs::read_to_string(dir.join(files::METRICS)) else {
+    let Ok(t) = CsvTable::read(&dir.join(files::METRICS)) else {
         return 0;
     };
-    let mut lines = text.lines();
-    let Some(at) = lines
-        .next()
-        .and_then(|h| h.split(',').position(|c| c == "total_steps"))
-    else {
-        return 0;
-    };
-    lines
-        .last()
-        .and_then(|l| l.split(',').nth(at)?.parse().ok())
+    t.column("total_steps")
+        .and_then(|c| t.rows.last()?.get(c).parse().ok())
         .unwrap_or(0)
 }
 
