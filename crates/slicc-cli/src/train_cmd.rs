@@ -187,6 +187,9 @@ pub fn run(a: TrainArgs) -> CliResult {
                 overrides.push(format!("episodes={e}"));
             }
             let config = RunConfig::resolve(a.config.as_deref(), &overrides)?;
+            for w in config.warnings() {
+                eprintln!("warning: {w}");
+            }
             let dir = a.out.clone().unwrap_or_else(|| {
                 let stem = a
                     .config

@@ -691,3 +691,27 @@ fn a_task_without_success_is_trained_without_a_success_figure() {
     assert!(out.contains("team return"), "{out}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_config_where_no_episode_can_succeed_is_trained_with_a_warning() {
+    let dir = scratch("impossible");
+    let out = slicc(&[
+        "train",
+        "--episodes",
+        "1",
+        "--set",
+        "env.episode.success_min_steps=500",
+        "--out",
+        dir.join("r").to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "warning: env.episode.success_min_steps = 500 is above env.episode.max_steps = 200"
+        ),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

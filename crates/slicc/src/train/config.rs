@@ -375,6 +375,22 @@ impl RunConfig {
         }
     }
 
+    /// Settings that are allowed but make part of the run meaningless, for a front end to
+    /// warn about: a transport episode that cannot last `success_min_steps` can never
+    /// succeed (allowed, to study formation keeping alone, and tests shorten episodes).
+    pub fn warnings(&self) -> Vec<String> {
+        let e = &self.env.episode;
+        let mut out = Vec::new();
+        if self.task.is_transport() && e.success_min_steps > e.max_steps {
+            out.push(format!(
+                "env.episode.success_min_steps = {} is above env.episode.max_steps = {}: no \
+                 episode can succeed (success needs the episode to last that long)",
+                e.success_min_steps, e.max_steps
+            ));
+        }
+        out
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.env.validate().map_err(|e| e.within("env"))?;
         self.learn.validate().map_err(|e| e.within("learn"))?;
