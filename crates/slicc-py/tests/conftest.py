@@ -37,3 +37,15 @@ def small_run(tmp_path_factory) -> Path:
     """A SLiCC run of 20 episodes, trained through slicc.train."""
     out = tmp_path_factory.mktemp("runs") / "slicc-small"
     return slicc.train(out=out, episodes=20, seed=5, progress=False, **SMALL)
+
+
+@pytest.fixture
+def ctrl_c():
+    """Python's own Ctrl-C handler for the test: a process started in the background by a
+    non-interactive shell (`cmd &`, nohup) inherits SIGINT ignored, and Python then installs
+    no handler, so an `os.kill(pid, SIGINT)` would raise nothing."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)

@@ -39,7 +39,7 @@ def test_every_pair_learner_trains_on_speaker_listener(tmp_path, learner):
     assert len(report["agent_returns"]) == 2 and np.isfinite(report["reward_mean"])
 
 
-def test_a_pettingzoo_run_resumes_exactly(tmp_path):
+def test_a_pettingzoo_run_resumes_exactly(tmp_path, ctrl_c):
     common = dict(env=SL, env_kwargs=SL_ARGS, leader="speaker_0", seed=2, progress=False, **SMALL)
     whole = slicc.train(out=tmp_path / "whole", episodes=16, **common)
     seen = []

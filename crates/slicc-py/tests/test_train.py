@@ -21,7 +21,7 @@ def test_the_same_config_and_seed_train_the_same_run(tmp_path):
     assert (a / "weights.safetensors").read_bytes() == (b / "weights.safetensors").read_bytes()
 
 
-def test_ctrl_c_checkpoints_and_resume_continues_exactly(tmp_path):
+def test_ctrl_c_checkpoints_and_resume_continues_exactly(tmp_path, ctrl_c):
     seen = []
 
     def interrupt_at_third(episode, total, reward, success):
