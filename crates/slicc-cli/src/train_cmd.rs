@@ -78,6 +78,10 @@ impl Window {
                 w.reward.push(*r);
                 w.success.push(*s);
             }
+            // A task without success leaves the column empty (NaN here) in every row.
+            if !run.success.is_empty() {
+                w.has_success = run.success.iter().any(|s| !s.is_nan());
+            }
         }
         w
     }

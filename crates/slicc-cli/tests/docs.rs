@@ -177,9 +177,9 @@ fn documented_columns(page: &str, heading: &str) -> Vec<String> {
 }
 
 fn header(path: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let first = text.lines().next().unwrap_or_default();
-    first.split(',').map(str::to_owned).collect()
+    slicc::train::csv_table::CsvTable::read(path)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .header
 }
 
 #[test]

@@ -73,6 +73,9 @@ fn drive(
     let total = run.trainer().config().episodes;
     while !run.is_done() {
         let rec = py.detach(|| run.train_episode()).map_err(slicc_error)?;
+        for notice in run.take_notices() {
+            eprintln!("warning: {notice}");
+        }
         // A Ctrl-C while Rust trained is seen here; one during the callback is raised by it.
         let stopped = match &progress {
             Some(f) => {

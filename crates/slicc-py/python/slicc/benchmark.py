@@ -380,7 +380,6 @@ def _grid_settings(args: argparse.Namespace) -> dict[str, Any]:
         saved = json.loads(recorded.read_text())
         settings.update({k: saved[k] for k in settings if k in saved})
         settings["tasks"] = list(saved.get("tasks", settings["tasks"]))
-    settings["learners"] = [name.strip().replace("_", "-") for name in settings["learners"]]
     for key in settings:
         given = getattr(args, key, None)
         if given is not None:

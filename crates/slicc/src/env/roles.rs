@@ -21,6 +21,11 @@ pub struct RoleView {
     recorded: Vec<RecordedAgent>,
     actions: Vec<usize>,
     rewards: Vec<f64>,
+    /// `task.max_steps`: an episode the task has not ended by then is truncated here, so a
+    /// task that never ends its episodes cannot train forever.
+    max_steps: usize,
+    /// Steps since the last reset.
+    steps: usize,
 }
 
 impl RoleView {
@@ -122,6 +127,8 @@ impl RoleView {
             recorded,
             actions: vec![0; n],
             rewards: vec![0.0; n],
+            max_steps: task.max_steps,
+            steps: 0,
         })
     }
 
@@ -137,6 +144,7 @@ impl MultiAgentEnv for RoleView {
     }
 
     fn reset(&mut self, seed: Option<u64>) {
+        self.steps = 0;
         self.inner.reset(seed);
     }
 
@@ -165,22 +173,22 @@ impl MultiAgentEnv for RoleView {
         for (k, &j) in self.order.iter().enumerate() {
             self.actions[j] = actions[k];
         }
-        let status = self
-            .inner
-            .step(&self.actions, &mut self.rewards)
-            .map_err(|e| match e {
-                // The learners' index, not the task's.
-                EnvError::InvalidAction {
-                    agent,
-                    action,
-                    count,
-                } => EnvError::InvalidAction {
-                    agent: self.order.iter().position(|&j| j == agent).unwrap_or(agent),
-                    action,
-                    count,
-                },
-                e => e,
-            })?;
+        let mut status =
+            self.inner
+                .step(&self.actions, &mut self.rewards)
+                .map_err(|e| match e {
+                    // The learners' index, not the task's.
+                    EnvError::InvalidAction {
+                        agent,
+                        action,
+                        count,
+                    } => EnvError::InvalidAction {
+                        agent: self.order.iter().position(|&j| j == agent).unwrap_or(agent),
+                        action,
+                        count,
+                    },
+                    e => e,
+                })?;
         if self.team_reward {
             // r^g: the sum of the step's rewards, paid to every agent.
             let team: f64 = self.rewards.iter().sum();
@@ -189,6 +197,10 @@ impl MultiAgentEnv for RoleView {
             for (k, &j) in self.order.iter().enumerate() {
                 rewards[k] = self.rewards[j];
             }
+        }
+        self.steps += 1;
+        if self.steps >= self.max_steps && !status.terminated {
+            status.truncated = true; // a time limit: learners still bootstrap
         }
         Ok(status)
     }

@@ -33,10 +33,11 @@ impl LearnerKind {
     /// hyphens (`nash-dqn`); the underscore spelling (`nash_dqn`, what configs wrote before
     /// one spelling was chosen) is accepted as an alias.
     pub fn from_name(name: &str) -> Option<Self> {
+        let name = name.replace('_', "-");
         registry::LEARNERS
             .iter()
             .map(|l| l.kind)
-            .find(|k| k.0 == name || k.0 == name.replace('_', "-"))
+            .find(|k| k.0 == name)
     }
 
     /// Name as written in configs.

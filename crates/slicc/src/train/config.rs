@@ -364,17 +364,6 @@ impl RunConfig {
             .map_err(|e| fail(e.to_string().trim_end().to_owned()))
     }
 
-    /// Checks every field and their combination.
-    /// The steps after which the episode runner truncates an episode: `task.max_steps` for a
-    /// task other than transport (whose own limit is `env.episode.max_steps`).
-    pub fn step_limit(&self) -> usize {
-        if self.task.is_transport() {
-            usize::MAX
-        } else {
-            self.task.max_steps
-        }
-    }
-
     /// Settings that are allowed but make part of the run meaningless, for a front end to
     /// warn about: a transport episode that cannot last `success_min_steps` can never
     /// succeed (allowed, to study formation keeping alone, and tests shorten episodes).
@@ -391,6 +380,7 @@ impl RunConfig {
         out
     }
 
+    /// Checks every field and their combination.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.env.validate().map_err(|e| e.within("env"))?;
         self.learn.validate().map_err(|e| e.within("learn"))?;

@@ -36,6 +36,17 @@ impl CsvRow {
     }
 }
 
+/// What [`CsvTable::read_tail`] reads: the header, how many rows follow, the last of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsvTail {
+    /// The column names.
+    pub header: Vec<String>,
+    /// The number of non-empty rows.
+    pub rows: usize,
+    /// The last non-empty row.
+    pub last: Option<CsvRow>,
+}
+
 /// A CSV file read whole: its header and its non-empty rows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CsvTable {
@@ -63,6 +74,35 @@ impl CsvTable {
         } else {
             Ok(None)
         }
+    }
+
+    /// The header, the number of rows and the last row of `path`, without splitting the rows
+    /// before it (a run's progress from its metrics.csv, for every run of a sweep).
+    pub fn read_tail(path: &Path) -> Result<CsvTail, CsvError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CsvError {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
+        let Some((0, header)) = lines.next() else {
+            return Err(CsvError {
+                path: path.display().to_string(),
+                message: "empty file: it has no header line".into(),
+            });
+        };
+        let (mut rows, mut last) = (0, None);
+        for (k, line) in lines {
+            rows += 1;
+            last = Some((k, line));
+        }
+        Ok(CsvTail {
+            header: header.split(',').map(str::to_owned).collect(),
+            rows,
+            last: last.map(|(k, l)| CsvRow {
+                line: k + 1,
+                fields: l.split(',').map(str::to_owned).collect(),
+            }),
+        })
     }
 
     /// Parses `text`, the contents of `path` (named in messages).
@@ -202,6 +242,26 @@ mod tests {
         assert_eq!(mixed.numbers_or_empty("success").unwrap(), [1.0]);
         let e = CsvTable::parse(Path::new("e.csv"), "").unwrap_err();
         assert!(e.message.contains("empty file"), "{e}");
+    }
+
+    #[test]
+    fn the_tail_is_the_header_the_row_count_and_the_last_row() {
+        let dir = std::env::temp_dir().join(format!("slicc-csv-tail-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("m.csv");
+        std::fs::write(&p, "a,b\n1,2\n\n3,4\n").unwrap();
+        let t = CsvTable::read_tail(&p).unwrap();
+        assert_eq!((t.header.len(), t.rows), (2, 2));
+        assert_eq!(
+            t.last.unwrap(),
+            CsvRow {
+                line: 4,
+                fields: vec!["3".into(), "4".into()]
+            }
+        );
+        std::fs::write(&p, "").unwrap();
+        assert!(CsvTable::read_tail(&p).is_err());
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

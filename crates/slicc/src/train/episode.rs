@@ -38,8 +38,6 @@ pub struct EpisodeRunner {
     next_obs: Vec<Vec<f32>>,
     actions: Vec<usize>,
     rewards: Vec<f64>,
-    /// Steps after which an episode the task has not ended is truncated (`task.max_steps`).
-    step_limit: usize,
 }
 
 /// Refuses a step whose observations or rewards are not all finite.
@@ -92,14 +90,7 @@ impl EpisodeRunner {
             next_obs: sized(),
             actions: vec![0; a.len()],
             rewards: vec![0.0; a.len()],
-            step_limit: usize::MAX,
         }
-    }
-
-    /// Truncates an episode the task has not ended after `steps` steps (a time limit).
-    pub fn with_step_limit(mut self, steps: usize) -> Self {
-        self.step_limit = steps;
-        self
     }
 
     /// Runs one episode from `env.reset(None)`. With `learn`, every transition is stored and
@@ -166,7 +157,7 @@ impl EpisodeRunner {
                 }
             }
             std::mem::swap(&mut self.obs, &mut self.next_obs);
-            if status.done() || summary.length >= self.step_limit {
+            if status.done() {
                 summary.terminated = status.terminated;
                 break;
             }

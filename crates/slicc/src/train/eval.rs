@@ -204,7 +204,7 @@ pub fn evaluate_task(
     let base = environment_seed(config.seed);
     let mut env = source.build(config, base)?;
     learner.act_with_policy(true);
-    let mut runner = EpisodeRunner::new(env.as_ref()).with_step_limit(config.step_limit());
+    let mut runner = EpisodeRunner::new(env.as_ref());
     let mut returns = Vec::with_capacity(episodes);
     let mut per_agent = vec![Vec::with_capacity(episodes); env.agents().len()];
     let (mut successes, mut has_success, mut lengths) = (0, episodes > 0, 0);
@@ -367,17 +367,8 @@ pub fn read_trajectory_csv(
         let f: Vec<&str> = row.fields.iter().map(String::as_str).collect();
         let line = row.line;
         // An `inf` would make a drawing's bounds infinite, a `NaN` be drawn nowhere.
-        let finite = |column: usize, name: &str| -> Result<f64, TrajectoryFileError> {
-            f.get(column)
-                .and_then(|s| s.parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    fail(format!(
-                        "line {line}, column {} (`{name}`): `{}` is not a finite number",
-                        column + 1,
-                        f.get(column).unwrap_or(&"")
-                    ))
-                })
+        let finite = |column: usize, _name: &str| -> Result<f64, TrajectoryFileError> {
+            table.finite(row, column).map_err(|e| fail(e.message))
         };
         let header_name = |c: usize| header[c];
         let maybe =

@@ -104,17 +104,18 @@ impl CsvAppender {
             Some(n) => {
                 let text = std::fs::read_to_string(path).unwrap_or_default();
                 let invalid = |message: String| io::Error::new(io::ErrorKind::InvalidData, message);
-                let table = match super::csv_table::CsvTable::parse(path, &text) {
-                    Ok(t) => t,
-                    Err(_) if n == 0 => super::csv_table::CsvTable::parse(path, header)
-                        .map_err(|e| invalid(e.to_string()))?,
-                    Err(_) => {
-                        return Err(invalid(format!(
-                            "{}: missing, but the checkpoint has {n} rows",
-                            path.display()
-                        )));
-                    }
-                };
+                let table = if text.is_empty() && n == 0 {
+                    // Missing or empty, and no row is needed: the header alone.
+                    super::csv_table::CsvTable::parse(path, header)
+                } else {
+                    super::csv_table::CsvTable::parse(path, &text)
+                }
+                .map_err(|_| {
+                    invalid(format!(
+                        "{}: missing, but the checkpoint has {n} rows",
+                        path.display()
+                    ))
+                })?;
                 if table.header.join(",") != header {
                     return Err(invalid(format!(
                         "{}: header `{}` is not `{header}`",
@@ -177,7 +178,7 @@ impl CsvAppender {
         }
         #[cfg(not(unix))]
         {
-            // Elsewhere an open file cannot be deleted or replaced.
+            // Without inode numbers a replaced file is not told apart (a deleted one is).
             let _ = now;
             Ok(true)
         }

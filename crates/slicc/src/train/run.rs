@@ -624,7 +624,7 @@ impl Run {
             (&mut self.evals, files::EVAL),
         ] {
             let path = self.dir.join(name);
-            appender.flush().map_err(io_error(&path))?;
+            // Flushes, then writes the file again if it was deleted or replaced meanwhile.
             if let Some(notice) = appender.restore_if_gone().map_err(io_error(&path))? {
                 self.notices.push(notice);
             }
@@ -717,19 +717,19 @@ pub fn is_complete(dir: &Path, episodes: usize, steps: u64) -> bool {
 /// Episodes logged in the run in `dir` so far: the rows of its metrics.csv (0 without one). A
 /// killed run may have logged episodes past its last checkpoint, which a resume drops.
 pub fn logged_episodes(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join(files::METRICS))
-        .map(|t| t.lines().count().saturating_sub(1))
-        .unwrap_or(0)
+    CsvTable::read_tail(&dir.join(files::METRICS)).map_or(0, |t| t.rows)
 }
 
 /// Environment steps logged in the run in `dir` so far: the last `total_steps` of its
 /// metrics.csv (0 without one).
 pub fn logged_steps(dir: &Path) -> u64 {
-    let Ok(t) = CsvTable::read(&dir.join(files::METRICS)) else {
+    let Ok(t) = CsvTable::read_tail(&dir.join(files::METRICS)) else {
         return 0;
     };
-    t.column("total_steps")
-        .and_then(|c| t.rows.last()?.get(c).parse().ok())
+    t.header
+        .iter()
+        .position(|h| h == "total_steps")
+        .and_then(|c| t.last?.get(c).parse().ok())
         .unwrap_or(0)
 }
 

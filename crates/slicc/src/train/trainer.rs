@@ -277,7 +277,7 @@ impl Trainer {
         let env = source.build(&config, config.seed)?;
         check_memory(&config, env.agents())?;
         let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
-        let runner = EpisodeRunner::new(env.as_ref()).with_step_limit(config.step_limit());
+        let runner = EpisodeRunner::new(env.as_ref());
         let episode_seed_base = rand::Rng::next_u64(&mut rng::stream(config.seed, Stream::EnvInit));
         Ok(Self {
             config,
