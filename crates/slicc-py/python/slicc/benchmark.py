@@ -123,7 +123,10 @@ LEARNERS = ["slicc", "centralized", "independent", "vdn", "qmix", "nash-dqn", "b
 
 #: The learners' shared settings for the benchmark (EPyMARL's scale: 64 hidden units, Adam at
 #: 5e-4, γ = 0.99, gradients clipped at 10, ε annealed to 0.05 over 50k steps). The same for
-#: every learner: differences are the learners', not their tuning.
+#: every learner: differences are the learners', not their tuning. The target networks sync
+#: every 2000 updates (slicc's default): EPyMARL's "every 200 episodes" counts episodes, from
+#: batches of 32 episodes, while slicc updates every step; at 200 updates QMIX diverged on
+#: Speaker-Listener (docs/results/benchmarks).
 PROFILE = {
     "learn.gamma": 0.99,
     "learn.hidden": 64,
@@ -131,7 +134,7 @@ PROFILE = {
     "learn.replay_capacity": 100_000,
     "learn.learning_rate": 5e-4,
     "learn.grad_clip": 10.0,
-    "learn.target_sync": 200,
+    "learn.target_sync": 2000,
     "learn.policy_average": 0.0,
     "learn.scale_inputs": True,
     "explore.epsilon_start": 1.0,

@@ -58,6 +58,8 @@ pub const NATIVE_TASKS: [NativeTask; 2] = [
 
 /// The learners' shared settings (EPyMARL's scale: 64 hidden units, Adam at 5e-4, γ = 0.99,
 /// gradients clipped at 10, ε annealed to 0.05 over 50k steps), the same for every learner.
+/// Targets sync every 2000 updates (slicc's default): EPyMARL's 200 counts episodes, and at
+/// 200 updates QMIX diverged on Speaker-Listener (docs/results/benchmarks).
 pub const PROFILE: &[&str] = &[
     "learn.gamma=0.99",
     "learn.hidden=64",
@@ -65,7 +67,7 @@ pub const PROFILE: &[&str] = &[
     "learn.replay_capacity=100000",
     "learn.learning_rate=0.0005",
     "learn.grad_clip=10.0",
-    "learn.target_sync=200",
+    "learn.target_sync=2000",
     "learn.policy_average=0.0",
     "learn.scale_inputs=true",
     "explore.epsilon_start=1.0",
