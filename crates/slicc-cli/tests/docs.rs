@@ -53,8 +53,9 @@ fn commands(page: &str) -> Vec<String> {
 
 /// `command` scaled down: a few episodes and one seed, the rest as written.
 fn scaled(command: &str) -> String {
-    let (code, comment) = command.split_once(" #").unwrap_or((command, ""));
-    let _ = comment;
+    let code = command
+        .split_once(" #")
+        .map_or(command, |(code, _comment)| code);
     let mut words: Vec<String> = code.split_whitespace().map(str::to_owned).collect();
     let sub = words.get(1).cloned().unwrap_or_default();
     let experiment = words.get(2).cloned().unwrap_or_default();

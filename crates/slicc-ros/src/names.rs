@@ -29,13 +29,7 @@ pub fn check_namespace(ns: &str) -> Result<(), String> {
     let Some(rest) = ns.strip_prefix('/') else {
         return Err(format!("namespace `{ns}` must start with `/`: {rule}"));
     };
-    if rest.ends_with('/') {
-        return Err(format!("namespace `{ns}` must not end with `/`: {rule}"));
-    }
-    for token in rest.split('/') {
-        check_token(token).map_err(|why| format!("namespace `{ns}`: {why}; {rule}"))?;
-    }
-    Ok(())
+    check_tokens("namespace", ns, rest, &rule)
 }
 
 /// Checks a topic name, absolute (`/slicc/introspective`) or relative (`odom`, resolved in the
@@ -51,11 +45,17 @@ pub fn check_topic(topic: &str) -> Result<(), String> {
     if rest.is_empty() {
         return Err(format!("topic `{topic}` names nothing: {rule}"));
     }
+    check_tokens("topic", topic, rest, &rule)
+}
+
+/// Checks `rest`, the part of the `what` named `name` after its prefix: tokens joined by `/`,
+/// none empty, no `/` at the end.
+fn check_tokens(what: &str, name: &str, rest: &str, rule: &str) -> Result<(), String> {
     if rest.ends_with('/') {
-        return Err(format!("topic `{topic}` must not end with `/`: {rule}"));
+        return Err(format!("{what} `{name}` must not end with `/`: {rule}"));
     }
     for token in rest.split('/') {
-        check_token(token).map_err(|why| format!("topic `{topic}`: {why}; {rule}"))?;
+        check_token(token).map_err(|why| format!("{what} `{name}`: {why}; {rule}"))?;
     }
     Ok(())
 }

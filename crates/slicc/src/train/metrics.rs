@@ -138,15 +138,9 @@ impl CsvAppender {
                         table.rows.len()
                     )));
                 }
-                let rows: Vec<String> = table
-                    .rows
-                    .iter()
-                    .take(n)
-                    .map(|r| r.fields.join(","))
-                    .collect();
                 let mut kept = format!("{header}\n");
-                for r in rows {
-                    kept.push_str(&r);
+                for row in table.rows.iter().take(n) {
+                    kept.push_str(&row.fields.join(","));
                     kept.push('\n');
                 }
                 crate::fsio::write_atomic(path, kept.as_bytes())?;
