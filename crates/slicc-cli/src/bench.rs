@@ -48,6 +48,21 @@ pub struct BenchArgs {
     peer_script: Option<std::path::PathBuf>,
 }
 
+/// Which kernel path runs, and which this CPU has: `kernels avx2 (this CPU: avx2, portable;
+/// SLICC_KERNELS chooses)`.
+fn kernels_line() -> String {
+    use slicc::nn::kernel_path::{ENV_VAR, KernelPath, selected};
+    let have: Vec<&str> = KernelPath::available()
+        .into_iter()
+        .map(KernelPath::name)
+        .collect();
+    format!(
+        "kernels {} (this CPU: {}; {ENV_VAR} chooses)",
+        selected(),
+        have.join(", ")
+    )
+}
+
 /// `slicc bench --followers`.
 fn team_costs(steps: usize) -> CliResult {
     println!(
@@ -147,8 +162,10 @@ pub fn run(a: BenchArgs) -> CliResult {
         let obs = (agents[0].observation_size, agents[1].observation_size);
         let actions = (agents[0].action_count, agents[1].action_count);
         println!(
-            "slicc bench --kernels: batch {}, hidden {}, one thread, hot caches",
-            learn.batch_size, learn.hidden
+            "slicc bench --kernels: batch {}, hidden {}, one thread, hot caches, {}",
+            learn.batch_size,
+            learn.hidden,
+            kernels_line()
         );
         let times = bench::time_kernels(learn.batch_size, learn.hidden, obs, actions, 41, 200);
         for k in times {
@@ -162,8 +179,10 @@ pub fn run(a: BenchArgs) -> CliResult {
     let rates = Rates::measure(samples, p_shape.parameter_count());
     let (m, n, k) = Rates::GEMM_SHAPE;
     println!(
-        "slicc bench: batch {}, hidden {}, one thread",
-        learn.batch_size, learn.hidden
+        "slicc bench: batch {}, hidden {}, one thread, {}",
+        learn.batch_size,
+        learn.hidden,
+        kernels_line()
     );
     println!(
         "measured: GEMM {m}x{n}x{k} {:.1} GFLOP/s, streaming {:.1} GB/s",

@@ -32,7 +32,15 @@ use clap::{Parser, Subcommand};
 ///
 /// Start with: slicc train --config configs/paper/slicc-rp-alpha.toml --out runs/slicc-rp-alpha
 #[derive(Debug, Parser)]
-#[command(name = "slicc", version, about, long_about)]
+#[command(
+    name = "slicc",
+    version,
+    about,
+    long_about,
+    after_long_help = "Environment:\n  SLICC_KERNELS  the network kernels' instruction set: avx512, avx2 or portable \
+                       (default: the best this CPU has). Every path gives the same numbers, bit \
+                       for bit; `slicc bench` prints the one it ran."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -84,6 +92,11 @@ fn exit_quietly_on_broken_pipe() {
 fn main() -> ExitCode {
     exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
+    // Before any kernel runs: a bad SLICC_KERNELS is refused, not passed over.
+    if let Err(e) = slicc::nn::kernel_path::select_from_env() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     // `env.simulator = "physics"` configs (training, evaluation, transfer) build on it.
     slicc_physics::install();
     let result = match cli.command {

@@ -715,3 +715,94 @@ fn a_config_where_no_episode_can_succeed_is_trained_with_a_warning() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// `SLICC_KERNELS` chooses the kernels' instruction set, and every path this CPU has trains
+/// to the same bits: the metrics and the weights of a short run are byte-identical. (Hidden
+/// width 100 leaves every kernel a tail past its whole vector blocks.) A path the CPU lacks is
+/// refused with what it has, and reported as skipped.
+#[test]
+fn every_kernel_path_trains_to_the_same_bits() {
+    let run = |path: &str, dir: &Path| {
+        let d = dir.display().to_string();
+        let mut args = vec![
+            "train",
+            "--config",
+            "",
+            "--episodes",
+            "5",
+            "--seed",
+            "2",
+            "--out",
+            &d,
+            "-q",
+        ];
+        let config = paper("slicc-rp-alpha.toml");
+        args[2] = &config;
+        args.extend(SMALL);
+        args.extend(["--set", "learn.hidden=100"]);
+        std::process::Command::new(env!("CARGO_BIN_EXE_slicc"))
+            .args(&args)
+            .env("SLICC_KERNELS", path)
+            .output()
+            .expect("the slicc binary runs")
+    };
+    let mut ran = Vec::new();
+    for path in ["avx512", "avx2", "portable"] {
+        let dir = scratch(&format!("kernels-{path}"));
+        let out = run(path, &dir);
+        let err = String::from_utf8_lossy(&out.stderr);
+        if !out.status.success() {
+            assert!(err.contains("this CPU lacks"), "{path}: {err}");
+            assert!(
+                err.contains("portable"),
+                "the refusal says what the CPU has: {err}"
+            );
+            eprintln!(
+                "slicc test every_kernel_path_trains_to_the_same_bits: SKIPPED the {path} path (this CPU lacks it)"
+            );
+            continue;
+        }
+        eprintln!("slicc test every_kernel_path_trains_to_the_same_bits: ran the {path} path");
+        let timing = String::from_utf8(read(&dir.join("timing.csv"))).unwrap();
+        assert!(timing.starts_with("episode,wall_seconds,steps_per_second,kernels\n"));
+        assert!(
+            timing
+                .lines()
+                .skip(1)
+                .all(|l| l.ends_with(&format!(",{path}"))),
+            "{timing}"
+        );
+        ran.push((
+            path,
+            read(&dir.join("metrics.csv")),
+            read(&dir.join("weights.safetensors")),
+        ));
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+    assert!(
+        ran.iter().any(|r| r.0 == "portable"),
+        "the portable path always runs"
+    );
+    for (path, metrics, weights) in &ran[1..] {
+        assert!(
+            metrics == &ran[0].1,
+            "{path}: metrics.csv differs from {}'s",
+            ran[0].0
+        );
+        assert!(
+            weights == &ran[0].2,
+            "{path}: weights differ from {}'s",
+            ran[0].0
+        );
+    }
+    // A value naming no path is refused before anything runs.
+    let dir = scratch("kernels-bad");
+    let out = run("sse9", &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("SLICC_KERNELS=\"sse9\" names no kernel path: use avx512, avx2 or portable"),
+        "{err}"
+    );
+    assert!(!dir.exists(), "nothing is created");
+}

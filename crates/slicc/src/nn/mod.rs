@@ -1,7 +1,8 @@
 //! Dense Q-networks (paper Fig. 4), written out by hand: at this size (one hidden layer of 1024
 //! units, minibatch 64) framework overhead would dominate. Training runs on the loops of
-//! `kernels` (one file per operation), compiled for AVX-512, AVX2+FMA and baseline x86-64 by
-//! `multiversion`, the hottest also in AVX-512 intrinsics. `matmul` wraps the `gemm` crate
+//! `kernels` (one file per operation), each compiled for AVX-512, AVX2+FMA and baseline x86-64,
+//! the path chosen at start ([`kernel_path`], `SLICC_KERNELS`), the hottest also in AVX-512 and
+//! AVX2 intrinsics. `matmul` wraps the `gemm` crate
 //! for the dense reference backward pass that tests check the kernels against, and for
 //! `slicc bench`'s measured GEMM rate. This module knows nothing of robots or games.
 
@@ -14,6 +15,9 @@ pub mod mixer;
 pub mod mlp;
 pub mod safetensors_io;
 pub(crate) mod tanh;
+
+/// Which instruction set the kernels run on (`SLICC_KERNELS`): see [`kernel_path::select`].
+pub use kernels::path as kernel_path;
 
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use loss::{LossKind, loss_and_grad};

@@ -186,16 +186,20 @@ impl CsvTable {
     }
 
     /// Checks that the first `n` rows are whole: as many fields as the header, each a finite
-    /// number or empty (what every writer of slicc writes). The rows a checkpoint counts must
-    /// be; a torn row after them is a killed process's, and is not looked at.
+    /// number or empty (what every writer of slicc writes), or in `timing.csv`'s `kernels`
+    /// column a kernel path's name. The rows a checkpoint counts must be; a torn row after
+    /// them is a killed process's, and is not looked at.
     pub fn check_whole(&self, n: usize) -> Result<(), CsvError> {
         let fields = self.header.len();
+        let is_word = |c: usize| self.header.get(c).is_some_and(|h| h == "kernels");
+        let good = |c: usize, v: &str| {
+            v.is_empty()
+                || v.parse::<f64>().is_ok_and(|x| x.is_finite())
+                || (is_word(c) && crate::nn::kernel_path::KernelPath::from_name(v).is_some())
+        };
         for row in self.rows.iter().take(n) {
             let bad = row.fields.len() != fields
-                || row
-                    .fields
-                    .iter()
-                    .any(|v| !v.is_empty() && !v.parse::<f64>().is_ok_and(|x| x.is_finite()));
+                || row.fields.iter().enumerate().any(|(c, v)| !good(c, v));
             if bad {
                 return Err(self.error(format!(
                     "line {} is damaged (`{}`: {} fields, the header has {fields}, each a finite number or empty)",
@@ -277,5 +281,10 @@ mod tests {
                 .message
                 .contains("1 fields")
         );
+        // timing.csv's `kernels` column holds a path's name, and only there.
+        let timing = table("episode,kernels\n1,avx2\n2,\n3,portable\n4,sse");
+        timing.check_whole(3).unwrap();
+        assert!(timing.check_whole(4).is_err());
+        assert!(table("a,b\n1,avx2").check_whole(1).is_err());
     }
 }

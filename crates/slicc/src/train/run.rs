@@ -52,7 +52,10 @@ pub mod files {
     pub const WEIGHTS: &str = "weights.safetensors";
 }
 
-const TIMING_HEADER: &str = "episode,wall_seconds,steps_per_second";
+const TIMING_HEADER: &str = "episode,wall_seconds,steps_per_second,kernels";
+/// `timing.csv`'s header before it named the kernel path: such a file is given the column
+/// (empty in its old rows) when its run resumes.
+const TIMING_HEADER_BEFORE_KERNELS: &str = "episode,wall_seconds,steps_per_second";
 /// The header of `eval.csv`.
 pub const EVAL_HEADER: &str =
     "episode,episodes,success_ratio,reward_mean,reward_ci95,length_mean,dropped,steps";
@@ -435,6 +438,7 @@ impl Run {
         let (timing_rows, wall_before) = match keep_rows {
             None => (None, 0.0),
             Some(n) => {
+                add_kernels_column(&t);
                 let table = CsvTable::read(&t).ok();
                 let kept = table.as_ref().map_or(0, |t| t.rows.len().min(n));
                 let wall = table
@@ -535,7 +539,11 @@ impl Run {
         let sps = self.steps_per_second();
         let t = self.dir.join(files::TIMING);
         self.timing
-            .row(&format!("{},{wall:.3},{sps:.1}", rec.episode))
+            .row(&format!(
+                "{},{wall:.3},{sps:.1},{}",
+                rec.episode,
+                crate::nn::kernel_path::selected()
+            ))
             .map_err(io_error(&t))?;
         if let Some(tb) = &mut self.tensorboard {
             let step = rec.episode as i64;
@@ -795,4 +803,22 @@ pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunErro
     }
     learner.sync_targets();
     Ok((config, learner))
+}
+/// Gives a `timing.csv` written before it named the kernel path the `kernels` column, empty
+/// in its rows, so a resumed run keeps its wall clock. Best effort: timing is informational,
+/// and a file that cannot be read or rewritten is started afresh by the caller.
+fn add_kernels_column(path: &Path) {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return;
+    };
+    let mut lines = text.lines();
+    if lines.next() != Some(TIMING_HEADER_BEFORE_KERNELS) {
+        return;
+    }
+    let mut out = format!("{TIMING_HEADER}\n");
+    for line in lines.filter(|l| !l.trim().is_empty()) {
+        out.push_str(line);
+        out.push_str(",\n");
+    }
+    let _ = crate::fsio::write_atomic(path, out.as_bytes());
 }

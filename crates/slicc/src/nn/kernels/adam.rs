@@ -1,7 +1,7 @@
 //! Adam's update over a parameter vector: the definition ([`adam_portable`], vectorised by the
 //! compiler) and the dispatch to its AVX-512 form (`fma_sqrt`).
 
-use multiversion::multiversion;
+use super::KernelPath;
 
 /// The scalars of one Adam step over a parameter vector (see [`adam`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,8 +29,9 @@ pub struct AdamStep {
 /// bound; elsewhere [`adam_portable`].
 pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU has AVX-512F; `adam16` checks the slices' lengths.
+    if super::path::selected() == KernelPath::Avx512 {
+        // SAFETY: the CPU has AVX-512F (the path is one it has); `adam16` checks the slices'
+        // lengths.
         unsafe { super::fma_sqrt::adam16(params, grads, m, v, s) };
         return;
     }
@@ -43,8 +44,9 @@ pub fn adam(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: 
 /// took have such gradients (`nn::GradRows`).
 pub fn adam_no_grad(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU has AVX-512F; `adam16_no_grad` checks the slices' lengths.
+    if super::path::selected() == KernelPath::Avx512 {
+        // SAFETY: the CPU has AVX-512F (the path is one it has); `adam16_no_grad` checks the
+        // slices' lengths.
         unsafe { super::fma_sqrt::adam16_no_grad(params, m, v, s) };
         return;
     }
@@ -63,9 +65,25 @@ fn adam_one(p: &mut f32, g: Option<f32>, m: &mut f32, v: &mut f32, s: AdamStep) 
     *p -= s.step_size * *m / v.sqrt().mul_add(s.inv_bias2_sqrt, s.eps);
 }
 
-/// [`adam`] as written, vectorised by the compiler (AVX2 or baseline x86-64).
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn adam_portable(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+kernel! {
+    /// [`adam`] as written, vectorised by the compiler (AVX2 or baseline x86-64).
+    pub fn adam_portable / adam_portable_on(
+        params: &mut [f32],
+        grads: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+        s: AdamStep,
+    ) = adam_body;
+}
+
+#[inline(always)]
+fn adam_body<const ISA: u8>(
+    params: &mut [f32],
+    grads: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    s: AdamStep,
+) {
     for (((p, &g), m), v) in params
         .iter_mut()
         .zip(grads)
@@ -76,21 +94,88 @@ pub fn adam_portable(params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [
     }
 }
 
-/// [`adam_no_grad`] as written, vectorised by the compiler.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn adam_no_grad_portable(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
+kernel! {
+    /// [`adam_no_grad`] as written, vectorised by the compiler.
+    pub fn adam_no_grad_portable / adam_no_grad_portable_on(
+        params: &mut [f32],
+        m: &mut [f32],
+        v: &mut [f32],
+        s: AdamStep,
+    ) = adam_no_grad_body;
+}
+
+#[inline(always)]
+fn adam_no_grad_body<const ISA: u8>(params: &mut [f32], m: &mut [f32], v: &mut [f32], s: AdamStep) {
     for ((p, m), v) in params.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()) {
         adam_one(p, None, m, v, s);
     }
 }
 
-/// A memory-bandwidth probe with Adam's access pattern (four streams read, three written), so
-/// benchmarks can state Adam's floor from a rate measured on the same machine.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn stream_probe(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+kernel! {
+    /// A memory-bandwidth probe with Adam's access pattern (four streams read, three written), so
+    /// benchmarks can state Adam's floor from a rate measured on the same machine.
+    pub fn stream_probe / stream_probe_on(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) =
+        stream_probe_body;
+}
+
+#[inline(always)]
+fn stream_probe_body<const ISA: u8>(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
     for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
         *m += g;
         *v += g;
         *p += *m;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_path_gives_adams_bits() {
+        let n = 1003;
+        let mut state = 0x2545_f491_u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state as f32 / u32::MAX as f32 - 0.5) * 10f32.powi((state % 13) as i32 - 8)
+        };
+        let p0: Vec<f32> = (0..n).map(|_| next()).collect();
+        let grads: Vec<Vec<f32>> = (0..5).map(|_| (0..n).map(|_| next()).collect()).collect();
+        let s = AdamStep {
+            beta1: 0.9,
+            beta2: 0.999,
+            step_size: 1e-3,
+            inv_bias2_sqrt: 1.2,
+            eps: 1e-8,
+        };
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let run = |path: Option<KernelPath>| {
+            let (mut p, mut m, mut v) = (p0.clone(), vec![0.0; n], vec![0.0; n]);
+            for g in &grads {
+                match path {
+                    Some(path) => {
+                        adam_portable_on(path, &mut p, g, &mut m, &mut v, s);
+                        adam_no_grad_portable_on(path, &mut p, &mut m, &mut v, s);
+                    }
+                    None => {
+                        adam(&mut p, g, &mut m, &mut v, s);
+                        adam_no_grad(&mut p, &mut m, &mut v, s);
+                    }
+                }
+            }
+            [bits(&p), bits(&m), bits(&v)]
+        };
+        let want = run(Some(KernelPath::Portable));
+        assert_eq!(
+            run(None),
+            want,
+            "the selected path ({})",
+            super::super::path::selected()
+        );
+        for path in super::super::path::for_test("every_path_gives_adams_bits") {
+            assert_eq!(run(Some(path)), want, "{path}");
+        }
     }
 }

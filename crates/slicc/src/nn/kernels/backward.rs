@@ -1,34 +1,48 @@
 //! The backward pass through one-hot output gradients (one TD error per minibatch row).
 
-use multiversion::multiversion;
-
-use super::LANES;
+use super::{AVX512, LANES};
 
 /// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
 /// one block of units by this many inputs at a time. Eight spilled them to the stack, and P's
 /// update ran more than twice as long (`docs/performance.md`).
 const BACKWARD_INPUTS: usize = 4;
 
-/// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
-/// (`batch x n_in`) and `h` has gradient `g[i]` at output `cols[i]`. The rows of `h`, `W2`,
-/// `dW2` and `dW1ᵀ` hold `H` values each and start `stride` apart (see `MlpShape::row_stride`).
-/// ```text
-/// dW2[a_i] += g_i h_i          dz_i = g_i W2[a_i] ⊙ (1 - h_i²)     (tanh' = 1 - tanh²)
-/// db1 = Σ_i dz_i               dW1ᵀ[k] = Σ_i x_ik dz_i
-/// ```
-/// `fresh[i]` says row `i` is the first with its output: it writes `dW2[a_i] = g_i h_i` (as
-/// `g_i h_i + 0` in one rounding, the bits of adding into zero) and later rows add, so `dW2`
-/// needs no zeroing first (its other rows are left as they are). `gb1` and `gw1_t`
-/// (`n_in x H`) are written.
-///
-/// One block of hidden units (in AVX-512 64 for up to four inputs and 32 for five to eight,
-/// then 16, in intrinsics; 16 in AVX2) is finished over every row before the next, with the
-/// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
-/// per row. Rows are added in order, so the result does not depend on the instruction set or
-/// the block size.
-#[allow(clippy::too_many_arguments)] // the forward pass's tensors and the gradient's, named
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn backward_one_hot(
+kernel! {
+    /// The backward pass of a minibatch through one-hot output gradients: row `i` of `x`
+    /// (`batch x n_in`) and `h` has gradient `g[i]` at output `cols[i]`. The rows of `h`, `W2`,
+    /// `dW2` and `dW1ᵀ` hold `H` values each and start `stride` apart (see `MlpShape::row_stride`).
+    /// ```text
+    /// dW2[a_i] += g_i h_i          dz_i = g_i W2[a_i] ⊙ (1 - h_i²)     (tanh' = 1 - tanh²)
+    /// db1 = Σ_i dz_i               dW1ᵀ[k] = Σ_i x_ik dz_i
+    /// ```
+    /// `fresh[i]` says row `i` is the first with its output: it writes `dW2[a_i] = g_i h_i` (as
+    /// `g_i h_i + 0` in one rounding, the bits of adding into zero) and later rows add, so `dW2`
+    /// needs no zeroing first (its other rows are left as they are). `gb1` and `gw1_t`
+    /// (`n_in x H`) are written.
+    ///
+    /// One block of hidden units (in AVX-512 64 for up to four inputs and 32 for five to eight,
+    /// then 16, in intrinsics; 16 in AVX2) is finished over every row before the next, with the
+    /// sums of `db1` and `dW1` in registers: each gradient element is written once instead of once
+    /// per row. Rows are added in order, so the result does not depend on the instruction set or
+    /// the block size.
+    pub fn backward_one_hot / backward_one_hot_on(
+        x: &[f32],
+        n_in: usize,
+        h: &[f32],
+        stride: usize,
+        cols: &[usize],
+        fresh: &[bool],
+        g: &[f32],
+        w2: &[f32],
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) = backward_one_hot_body;
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // the kernel's tensors, named
+fn backward_one_hot_body<const ISA: u8>(
     x: &[f32],
     n_in: usize,
     h: &[f32],
@@ -54,13 +68,13 @@ pub fn backward_one_hot(
     debug_assert!(
         gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
     );
-    const AVX512: bool = avx512!();
+    let avx512 = ISA == AVX512;
     // In AVX-512, up to eight inputs (P's 8, I's 4) take one pass of explicit blocks with all
     // the sums in registers: for five to eight, instead of two passes that each recompute dz
     // (LLVM does not keep eight inputs' sums in registers by itself; the times are in
     // docs/performance.md), and for all, without the slice version's bounds checks.
     #[cfg(target_arch = "x86_64")]
-    if AVX512 && (1..=8).contains(&n_in) {
+    if avx512 && (1..=8).contains(&n_in) {
         let pass = BackwardPass {
             x,
             n_in,
@@ -119,15 +133,23 @@ pub fn backward_one_hot(
         };
         // Units per block: four registers' worth in AVX-512 (its 32 registers hold the sums),
         // one (two registers) in AVX2, whose 16 would spill four.
-        const W: usize = if AVX512 { 4 * LANES } else { LANES };
         // One monomorphised pass per input count, so the sums are a fixed set of registers.
-        match width {
-            0 => pass.run::<0, W>(gw2, gb1, gw1_t),
-            1 => pass.run::<1, W>(gw2, gb1, gw1_t),
-            2 => pass.run::<2, W>(gw2, gb1, gw1_t),
-            3 => pass.run::<3, W>(gw2, gb1, gw1_t),
-            BACKWARD_INPUTS => pass.run::<BACKWARD_INPUTS, W>(gw2, gb1, gw1_t),
-            _ => unreachable!("a pass takes at most BACKWARD_INPUTS inputs"),
+        macro_rules! passes {
+            ($w:expr) => {
+                match width {
+                    0 => pass.run::<0, { $w }>(gw2, gb1, gw1_t),
+                    1 => pass.run::<1, { $w }>(gw2, gb1, gw1_t),
+                    2 => pass.run::<2, { $w }>(gw2, gb1, gw1_t),
+                    3 => pass.run::<3, { $w }>(gw2, gb1, gw1_t),
+                    BACKWARD_INPUTS => pass.run::<BACKWARD_INPUTS, { $w }>(gw2, gb1, gw1_t),
+                    _ => unreachable!("a pass takes at most BACKWARD_INPUTS inputs"),
+                }
+            };
+        }
+        if avx512 {
+            passes!(4 * LANES)
+        } else {
+            passes!(LANES)
         }
         k0 += width;
         if k0 >= n_in {
@@ -375,6 +397,7 @@ mod backward_x86 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::kernels::{KernelPath, path::for_test};
 
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
@@ -384,7 +407,12 @@ mod tests {
         let (batch, n, outputs) = (5, 85, 4);
         // Up to 8 inputs take AVX-512's one-pass version (64-unit blocks for up to 4, 32 for
         // more), 9 two passes of the slice version.
-        for n_in in [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9] {
+        let paths = for_test("backward_one_hot_matches_an_f64_reference");
+        let counts = [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+        for (path, n_in) in paths
+            .into_iter()
+            .flat_map(|p| counts.into_iter().map(move |k| (p, k)))
+        {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * n)
                 .map(|i| (i as f32 * 0.3).sin() * 0.9)
@@ -396,8 +424,8 @@ mod tests {
             // Stale values everywhere: the first row of each output overwrites them.
             let mut gw2 = vec![7.0f32; outputs * n];
             let (mut gb1, mut gw1) = (vec![f32::NAN; n], vec![f32::NAN; n_in * n]);
-            backward_one_hot(
-                &x, n_in, &h, n, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+            backward_one_hot_on(
+                path, &x, n_in, &h, n, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
             );
             let mut want_w2 = vec![0.0f64; outputs * n];
             want_w2[3 * n..].fill(7.0);
@@ -473,8 +501,19 @@ mod tests {
                 let w2j: Vec<f32> = (0..outputs).map(|a| w2[a * n + j]).collect();
                 let mut gw2j = vec![7.0f32; outputs];
                 let (mut gb1j, mut gw1j) = ([0.0f32], vec![0.0f32; n_in]);
-                backward_one_hot(
-                    &x, n_in, &hj, 1, &cols, &fresh, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
+                backward_one_hot_on(
+                    KernelPath::Portable,
+                    &x,
+                    n_in,
+                    &hj,
+                    1,
+                    &cols,
+                    &fresh,
+                    &g,
+                    &w2j,
+                    &mut gw2j,
+                    &mut gb1j,
+                    &mut gw1j,
                 );
                 assert_eq!(
                     gb1j[0].to_bits(),
@@ -504,7 +543,11 @@ mod tests {
                 f32::NAN
             }
         };
-        for n_in in 1..=8usize {
+        let paths = for_test("backward_one_hot_with_pads_gives_each_units_bits");
+        for (path, n_in) in paths
+            .into_iter()
+            .flat_map(|p| (1..=8usize).map(move |k| (p, k)))
+        {
             let x: Vec<f32> = (0..batch * n_in).map(|i| (i as f32 * 0.9).cos()).collect();
             let h: Vec<f32> = (0..batch * stride).map(|i| value(i, 0.3) * 0.9).collect();
             let w2: Vec<f32> = (0..outputs * stride).map(|i| value(i, 0.7)).collect();
@@ -514,16 +557,27 @@ mod tests {
             let mut gw2 = vec![7.0f32; outputs * stride];
             let mut gb1 = vec![f32::NAN; n];
             let mut gw1 = vec![f32::NAN; (n_in - 1) * stride + n];
-            backward_one_hot(
-                &x, n_in, &h, stride, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
+            backward_one_hot_on(
+                path, &x, n_in, &h, stride, &cols, &fresh, &g, &w2, &mut gw2, &mut gb1, &mut gw1,
             );
             for j in 0..n {
                 let hj: Vec<f32> = (0..batch).map(|i| h[i * stride + j]).collect();
                 let w2j: Vec<f32> = (0..outputs).map(|a| w2[a * stride + j]).collect();
                 let mut gw2j = vec![7.0f32; outputs];
                 let (mut gb1j, mut gw1j) = ([0.0f32], vec![0.0f32; n_in]);
-                backward_one_hot(
-                    &x, n_in, &hj, 1, &cols, &fresh, &g, &w2j, &mut gw2j, &mut gb1j, &mut gw1j,
+                backward_one_hot_on(
+                    KernelPath::Portable,
+                    &x,
+                    n_in,
+                    &hj,
+                    1,
+                    &cols,
+                    &fresh,
+                    &g,
+                    &w2j,
+                    &mut gw2j,
+                    &mut gb1j,
+                    &mut gw1j,
                 );
                 let what = format!("{n_in} inputs, unit {j}");
                 assert_eq!(gb1j[0].to_bits(), gb1[j].to_bits(), "{what}: db1");

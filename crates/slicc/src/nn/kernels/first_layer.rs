@@ -1,8 +1,6 @@
 //! The first layer and its tanh over a minibatch, `tanh(bias + x W1ᵀ)`.
 
-use multiversion::multiversion;
-
-use super::LANES;
+use super::{AVX512, LANES};
 use crate::nn::tanh::tanh;
 
 /// The first layer for one input row, any number of inputs: `out[j] = tanh(bias[j] +
@@ -59,18 +57,29 @@ fn dense_tanh_row_any(x: &[f32], w_t: &[f32], stride: usize, bias: &[f32], out: 
     }
 }
 
-/// The first layer for a batch: `out[r][j] = tanh(bias[j] + Σ_k x[r][k] w_t[k][j])` for
-/// `bias.len()` units, where `x` is `rows x n_in` (packed), `w_t` input-major (row `k` starts
-/// at `k * stride`) and row `r` of `out` starts at `r * stride`.
-///
-/// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
-/// its weight vectors and bias into registers once and runs every row through them, where a
-/// row at a time read all of `W1ᵀ` (33 KiB for P) once per row. In AVX-512 that loop is
-/// written with intrinsics, two rows at a time (`first_x86`); both gains are measured in
-/// `docs/performance.md`. Each unit's operations are those of `dense_tanh_row_any`, in the
-/// same order, so the bits are the same whatever the path.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_tanh_rows(
+kernel! {
+    /// The first layer for a batch: `out[r][j] = tanh(bias[j] + Σ_k x[r][k] w_t[k][j])` for
+    /// `bias.len()` units, where `x` is `rows x n_in` (packed), `w_t` input-major (row `k` starts
+    /// at `k * stride`) and row `r` of `out` starts at `r * stride`.
+    ///
+    /// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
+    /// its weight vectors and bias into registers once and runs every row through them, where a
+    /// row at a time read all of `W1ᵀ` (33 KiB for P) once per row. In AVX-512 that loop is
+    /// written with intrinsics, two rows at a time (`first_x86`); both gains are measured in
+    /// `docs/performance.md`. Each unit's operations are those of `dense_tanh_row_any`, in the
+    /// same order, so the bits are the same whatever the path.
+    pub fn dense_tanh_rows / dense_tanh_rows_on(
+        x: &[f32],
+        n_in: usize,
+        w_t: &[f32],
+        stride: usize,
+        bias: &[f32],
+        out: &mut [f32],
+    ) = dense_tanh_rows_body;
+}
+
+#[inline(always)]
+fn dense_tanh_rows_body<const ISA: u8>(
     x: &[f32],
     n_in: usize,
     w_t: &[f32],
@@ -88,8 +97,8 @@ pub fn dense_tanh_rows(
         "dense_tanh_rows: x has fewer rows than out"
     );
     // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
-    const AVX512: bool = avx512!();
-    match (n_in, AVX512) {
+    let avx512 = ISA == AVX512;
+    match (n_in, avx512) {
         // SAFETY (both): AVX512 is true only in the version of this function compiled for
         // AVX-512F, which runs only on a CPU that has it. (That version needs no `unsafe`.)
         #[cfg(target_arch = "x86_64")]
@@ -277,7 +286,11 @@ mod tests {
         // the bits of the one-row definition.
         let (h, stride) = (101, 112);
         let cases = [1usize, 2, 3].map(|rows| [0usize, 3, 4, 8].map(|n_in| (rows, n_in)));
-        for (rows, n_in) in cases.into_iter().flatten() {
+        let paths = crate::nn::kernels::path::for_test("dense_tanh_rows_matches_the_definition");
+        for (path, (rows, n_in)) in paths
+            .into_iter()
+            .flat_map(|p| cases.into_iter().flatten().map(move |c| (p, c)))
+        {
             let x: Vec<f32> = (0..rows * n_in)
                 .map(|k| (k as f32 * 1.3).sin() * 2.0)
                 .collect();
@@ -286,7 +299,7 @@ mod tests {
                 .collect();
             let b: Vec<f32> = (0..h).map(|j| j as f32 * 0.01).collect();
             let mut out = vec![f32::NAN; rows * stride];
-            dense_tanh_rows(&x, n_in, &w, stride, &b, &mut out);
+            dense_tanh_rows_on(path, &x, n_in, &w, stride, &b, &mut out);
             // The AVX2 version's 8-unit blocks (this CPU may run the AVX-512 version): the
             // same bits.
             // So does the slice version of the AVX-512 one (AVX2's for 4 inputs; this CPU may
@@ -301,7 +314,11 @@ mod tests {
                 for r in 0..rows {
                     for j in 0..h {
                         let (a, c) = (out[r * stride + j], out8[r * stride + j]);
-                        assert_eq!(a.to_bits(), c.to_bits(), "{n_in} inputs, row {r}, unit {j}");
+                        assert_eq!(
+                            a.to_bits(),
+                            c.to_bits(),
+                            "{path}: {n_in} inputs, row {r}, unit {j}"
+                        );
                     }
                 }
             }
@@ -317,12 +334,12 @@ mod tests {
                     let got = out[r * stride + j];
                     assert!(
                         (got as f64 - z.tanh()).abs() < 1e-6,
-                        "{n_in} inputs, row {r}, unit {j}"
+                        "{path}: {n_in} inputs, row {r}, unit {j}"
                     );
                     assert_eq!(
                         got.to_bits(),
                         one[j].to_bits(),
-                        "{n_in} inputs, row {r}, unit {j}"
+                        "{path}: {n_in} inputs, row {r}, unit {j}"
                     );
                 }
             }

@@ -2,8 +2,7 @@
 //! ([`dense_rows`]), chosen outputs ([`dense_row_at`], [`dense_row_pair_at`]), every value the
 //! bits of one [`dot`].
 
-use multiversion::multiversion;
-
+use super::AVX512;
 use super::reduce::{DOT_ACC, dot_inline, reduce};
 
 /// Four dot products `h · w_o` at once, each exactly as [`dot_inline`] computes it (so the
@@ -11,7 +10,7 @@ use super::reduce::{DOT_ACC, dot_inline, reduce};
 /// on which path computed it): every block of `h` is loaded once for
 /// four rows of weights: five loads per four multiply-adds instead of eight.
 #[inline(always)]
-fn dot4_inline<const TREE: u8>(h: &[f32], w: [&[f32]; 4]) -> [f32; 4] {
+fn dot4_inline<const ISA: u8>(h: &[f32], w: [&[f32]; 4]) -> [f32; 4] {
     let n = h.len();
     let [w0, w1, w2, w3] = w.map(|w| &w[..n]);
     let (mut a0, mut a1, mut a2, mut a3) = (
@@ -43,35 +42,70 @@ fn dot4_inline<const TREE: u8>(h: &[f32], w: [&[f32]; 4]) -> [f32; 4] {
         tails[3] = h[i].mul_add(w3[i], tails[3]);
     }
     [
-        reduce::<TREE>(a0, tails[0]),
-        reduce::<TREE>(a1, tails[1]),
-        reduce::<TREE>(a2, tails[2]),
-        reduce::<TREE>(a3, tails[3]),
+        reduce::<ISA>(a0, tails[0]),
+        reduce::<ISA>(a1, tails[1]),
+        reduce::<ISA>(a2, tails[2]),
+        reduce::<ISA>(a3, tails[3]),
     ]
 }
 
-/// `a · b` over the common length.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dot(a: &[f32], b: &[f32]) -> f32 {
-    dot_inline::<{ tree!() }>(a, b)
+kernel! {
+    /// `a · b` over the common length.
+    pub fn dot / dot_on(
+        a: &[f32],
+        b: &[f32],
+    ) -> f32 = dot_body;
 }
 
-/// `out[o] = bias[o] + w[o] · h` for every output `o` (row `o` of `w` starts at `o * stride`).
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_row(h: &[f32], w: &[f32], stride: usize, bias: &[f32], out: &mut [f32]) {
+#[inline(always)]
+fn dot_body<const ISA: u8>(a: &[f32], b: &[f32]) -> f32 {
+    dot_inline::<ISA>(a, b)
+}
+
+kernel! {
+    /// `out[o] = bias[o] + w[o] · h` for every output `o` (row `o` of `w` starts at `o * stride`).
+    pub fn dense_row / dense_row_on(
+        h: &[f32],
+        w: &[f32],
+        stride: usize,
+        bias: &[f32],
+        out: &mut [f32],
+    ) = dense_row_body;
+}
+
+#[inline(always)]
+fn dense_row_body<const ISA: u8>(
+    h: &[f32],
+    w: &[f32],
+    stride: usize,
+    bias: &[f32],
+    out: &mut [f32],
+) {
     let outputs = out.len();
-    outputs_of_row::<{ tree!() }>(h, w, stride, bias, outputs, |k| k, out);
+    outputs_of_row::<ISA>(h, w, stride, bias, outputs, |k| k, out);
 }
 
-/// [`dense_row`] for `rows` rows of `h` (row `r` starts at `r * stride`, `n` values each) into
-/// `out` (`rows x bias.len()`, packed): each value bit-identical to [`dot`].
-///
-/// Two rows by three outputs at a time in AVX-512: 24 registers of sums, and per 64 values 8
-/// loads of `h` and 12 of `w` for 24 multiply-adds, where [`dense_row`] loads 20 for 16. The
-/// rest (an odd last row, outputs past a multiple of three; everything in AVX2, whose 16
-/// registers cannot hold the sums) as in [`dense_row`].
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_rows(
+kernel! {
+    /// [`dense_row`] for `rows` rows of `h` (row `r` starts at `r * stride`, `n` values each) into
+    /// `out` (`rows x bias.len()`, packed): each value bit-identical to [`dot`].
+    ///
+    /// Two rows by three outputs at a time in AVX-512: 24 registers of sums, and per 64 values 8
+    /// loads of `h` and 12 of `w` for 24 multiply-adds, where [`dense_row`] loads 20 for 16. The
+    /// rest (an odd last row, outputs past a multiple of three; everything in AVX2, whose 16
+    /// registers cannot hold the sums) as in [`dense_row`].
+    pub fn dense_rows / dense_rows_on(
+        h: &[f32],
+        n: usize,
+        stride: usize,
+        rows: usize,
+        w: &[f32],
+        bias: &[f32],
+        out: &mut [f32],
+    ) = dense_rows_body;
+}
+
+#[inline(always)]
+fn dense_rows_body<const ISA: u8>(
     h: &[f32],
     n: usize,
     stride: usize,
@@ -80,12 +114,12 @@ pub fn dense_rows(
     bias: &[f32],
     out: &mut [f32],
 ) {
-    const AVX512: bool = avx512!();
+    let avx512 = ISA == AVX512;
     let outputs = bias.len();
     debug_assert!(stride >= n && out.len() >= rows * outputs);
     let h_row = |r: usize| &h[r * stride..r * stride + n];
     let w_row = |o: usize| &w[o * stride..o * stride + n];
-    let (pairs, triples) = if AVX512 {
+    let (pairs, triples) = if avx512 {
         (rows / 2, outputs / 3)
     } else {
         (0, 0)
@@ -94,7 +128,7 @@ pub fn dense_rows(
         for p in 0..pairs {
             let (r0, r1) = (2 * p, 2 * p + 1);
             let o = 3 * t;
-            let d = dot2x3_inline::<{ tree!() }>(
+            let d = dot2x3_inline::<ISA>(
                 [h_row(r0), h_row(r1)],
                 [w_row(o), w_row(o + 1), w_row(o + 2)],
             );
@@ -110,7 +144,7 @@ pub fn dense_rows(
         let done = 3 * triples;
         for r in [r0, r1] {
             let y = &mut out[r * outputs + done..(r + 1) * outputs];
-            outputs_of_row::<{ tree!() }>(
+            outputs_of_row::<ISA>(
                 h_row(r),
                 &w[done * stride..],
                 stride,
@@ -123,7 +157,7 @@ pub fn dense_rows(
     }
     for r in 2 * pairs..rows {
         let y = &mut out[r * outputs..(r + 1) * outputs];
-        outputs_of_row::<{ tree!() }>(h_row(r), w, stride, bias, outputs, |k| k, y);
+        outputs_of_row::<ISA>(h_row(r), w, stride, bias, outputs, |k| k, y);
     }
 }
 
@@ -131,7 +165,7 @@ pub fn dense_rows(
 /// computes it: every block of a row of `h` is loaded once for three weight rows and every
 /// block of a weight row once for two rows of `h`.
 #[inline(always)]
-fn dot2x3_inline<const TREE: u8>(h: [&[f32]; 2], w: [&[f32]; 3]) -> [[f32; 3]; 2] {
+fn dot2x3_inline<const ISA: u8>(h: [&[f32]; 2], w: [&[f32]; 3]) -> [[f32; 3]; 2] {
     let n = h[0].len();
     let h = h.map(|h| &h[..n]);
     let w = w.map(|w| &w[..n]);
@@ -157,13 +191,24 @@ fn dot2x3_inline<const TREE: u8>(h: [&[f32]; 2], w: [&[f32]; 3]) -> [[f32; 3]; 2
             }
         }
     }
-    std::array::from_fn(|i| std::array::from_fn(|o| reduce::<TREE>(acc[i][o], tails[i][o])))
+    std::array::from_fn(|i| std::array::from_fn(|o| reduce::<ISA>(acc[i][o], tails[i][o])))
 }
 
-/// `out[k] = bias[c] + w[c] · h` for the outputs `c = cols[k]` only (row `c` of `w` starts at
-/// `c * stride`), four at a time as in [`dense_row`]: each value bit-identical to [`dot`].
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_row_at(
+kernel! {
+    /// `out[k] = bias[c] + w[c] · h` for the outputs `c = cols[k]` only (row `c` of `w` starts at
+    /// `c * stride`), four at a time as in [`dense_row`]: each value bit-identical to [`dot`].
+    pub fn dense_row_at / dense_row_at_on(
+        h: &[f32],
+        w: &[f32],
+        stride: usize,
+        bias: &[f32],
+        cols: &[usize],
+        out: &mut [f32],
+    ) = dense_row_at_body;
+}
+
+#[inline(always)]
+fn dense_row_at_body<const ISA: u8>(
     h: &[f32],
     w: &[f32],
     stride: usize,
@@ -172,15 +217,28 @@ pub fn dense_row_at(
     out: &mut [f32],
 ) {
     debug_assert!(cols.len() <= out.len());
-    outputs_of_row::<{ tree!() }>(h, w, stride, bias, cols.len(), |k| cols[k], out);
+    outputs_of_row::<ISA>(h, w, stride, bias, cols.len(), |k| cols[k], out);
 }
 
-/// [`dense_row_at`] for two rows `h0` and `h1` that need the same outputs `cols`, into `out0`
-/// and `out1`: three outputs by both rows at a time in AVX-512 (as [`dense_rows`] does), the
-/// rest as [`dense_row_at`]. Each value bit-identical to [`dot`].
-#[allow(clippy::too_many_arguments)] // two rows in, two out, named
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn dense_row_pair_at(
+kernel! {
+    /// [`dense_row_at`] for two rows `h0` and `h1` that need the same outputs `cols`, into `out0`
+    /// and `out1`: three outputs by both rows at a time in AVX-512 (as [`dense_rows`] does), the
+    /// rest as [`dense_row_at`]. Each value bit-identical to [`dot`].
+    pub fn dense_row_pair_at / dense_row_pair_at_on(
+        h0: &[f32],
+        h1: &[f32],
+        w: &[f32],
+        stride: usize,
+        bias: &[f32],
+        cols: &[usize],
+        out0: &mut [f32],
+        out1: &mut [f32],
+    ) = dense_row_pair_at_body;
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // the kernel's tensors, named
+fn dense_row_pair_at_body<const ISA: u8>(
     h0: &[f32],
     h1: &[f32],
     w: &[f32],
@@ -190,14 +248,14 @@ pub fn dense_row_pair_at(
     out0: &mut [f32],
     out1: &mut [f32],
 ) {
-    const AVX512: bool = avx512!();
+    let avx512 = ISA == AVX512;
     let n = h0.len();
     debug_assert!(h1.len() == n && stride >= n);
     let w_row = |c: usize| &w[c * stride..c * stride + n];
-    let triples = if AVX512 { cols.len() / 3 } else { 0 };
+    let triples = if avx512 { cols.len() / 3 } else { 0 };
     for t in 0..triples {
         let c = [cols[3 * t], cols[3 * t + 1], cols[3 * t + 2]];
-        let d = dot2x3_inline::<{ tree!() }>([h0, h1], c.map(w_row));
+        let d = dot2x3_inline::<ISA>([h0, h1], c.map(w_row));
         for k in 0..3 {
             out0[3 * t + k] = bias[c[k]] + d[0][k];
             out1[3 * t + k] = bias[c[k]] + d[1][k];
@@ -206,14 +264,14 @@ pub fn dense_row_pair_at(
     let done = 3 * triples;
     let rest = &cols[done..];
     for (h, out) in [(h0, &mut out0[done..]), (h1, &mut out1[done..])] {
-        outputs_of_row::<{ tree!() }>(h, w, stride, bias, rest.len(), |k| rest[k], out);
+        outputs_of_row::<ISA>(h, w, stride, bias, rest.len(), |k| rest[k], out);
     }
 }
 
 /// `out[k] = bias[c] + w[c] · h` for `c = col(k)`, `k < count`: four outputs per load of `h`
 /// ([`dot4_inline`]), the rest one at a time, each bit-identical to [`dot`].
 #[inline(always)]
-fn outputs_of_row<const TREE: u8>(
+fn outputs_of_row<const ISA: u8>(
     h: &[f32],
     w: &[f32],
     stride: usize,
@@ -228,13 +286,13 @@ fn outputs_of_row<const TREE: u8>(
     let quads = count / 4;
     for q in 0..quads {
         let c: [usize; 4] = std::array::from_fn(|k| col(4 * q + k));
-        let d = dot4_inline::<TREE>(h, c.map(row));
+        let d = dot4_inline::<ISA>(h, c.map(row));
         for k in 0..4 {
             out[4 * q + k] = bias[c[k]] + d[k];
         }
     }
     for k in 4 * quads..count {
-        out[k] = bias[col(k)] + dot_inline::<TREE>(row(col(k)), h);
+        out[k] = bias[col(k)] + dot_inline::<ISA>(row(col(k)), h);
     }
 }
 
@@ -242,91 +300,105 @@ fn outputs_of_row<const TREE: u8>(
 mod tests {
     use super::*;
     use crate::nn::kernels::sum_of_squares;
+    use crate::nn::kernels::{KernelPath, path::for_test};
 
     #[test]
     fn dot_and_dense_row_match_naive_sums() {
-        let a: Vec<f32> = (0..50).map(|i| (i as f32).sin()).collect();
-        let b: Vec<f32> = (0..50).map(|i| (i as f32 * 0.3).cos()).collect();
-        let want: f64 = a
-            .iter()
-            .zip(&b)
-            .map(|(x, y)| (*x as f64) * (*y as f64))
-            .sum();
-        assert!((dot(&a, &b) as f64 - want).abs() < 1e-5);
-        let mut out = [0.0; 2];
-        let w = [a.clone(), b.clone()].concat();
-        dense_row(&b, &w, 50, &[1.0, 2.0], &mut out);
-        assert!((out[0] as f64 - (1.0 + want)).abs() < 1e-5);
-        let bb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum();
-        // Seven outputs: one group of four and three single dot products, all bit-identical
-        // to `dot` (the hidden length 200 also leaves a tail past the last whole block).
-        let h: Vec<f32> = (0..200).map(|i| (i as f32 * 0.37).sin()).collect();
-        let w7: Vec<f32> = (0..7 * 200).map(|i| (i as f32 * 0.11).cos()).collect();
-        let bias7 = [0.5f32, -1.0, 0.0, 2.0, 0.25, -0.75, 1.5];
-        let mut out7 = [0.0f32; 7];
-        dense_row(&h, &w7, 200, &bias7, &mut out7);
-        for o in 0..7 {
-            let want = bias7[o] + dot(&w7[o * 200..(o + 1) * 200], &h);
-            assert_eq!(out7[o].to_bits(), want.to_bits(), "output {o}");
+        for path in for_test("dot_and_dense_row_match_naive_sums") {
+            let a: Vec<f32> = (0..50).map(|i| (i as f32).sin()).collect();
+            let b: Vec<f32> = (0..50).map(|i| (i as f32 * 0.3).cos()).collect();
+            let want: f64 = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (*x as f64) * (*y as f64))
+                .sum();
+            assert!((dot_on(path, &a, &b) as f64 - want).abs() < 1e-5);
+            let mut out = [0.0; 2];
+            let w = [a.clone(), b.clone()].concat();
+            dense_row_on(path, &b, &w, 50, &[1.0, 2.0], &mut out);
+            assert!((out[0] as f64 - (1.0 + want)).abs() < 1e-5);
+            let bb: f64 = b.iter().map(|x| (*x as f64).powi(2)).sum();
+            // Seven outputs: one group of four and three single dot products, all bit-identical
+            // to `dot` (the hidden length 200 also leaves a tail past the last whole block).
+            let h: Vec<f32> = (0..200).map(|i| (i as f32 * 0.37).sin()).collect();
+            let w7: Vec<f32> = (0..7 * 200).map(|i| (i as f32 * 0.11).cos()).collect();
+            let bias7 = [0.5f32, -1.0, 0.0, 2.0, 0.25, -0.75, 1.5];
+            let mut out7 = [0.0f32; 7];
+            dense_row_on(path, &h, &w7, 200, &bias7, &mut out7);
+            for o in 0..7 {
+                let want = bias7[o] + dot_on(KernelPath::Portable, &w7[o * 200..(o + 1) * 200], &h);
+                assert_eq!(out7[o].to_bits(), want.to_bits(), "output {o}");
+            }
+            // Chosen outputs, in any order and repeated: the same bits as `dense_row`.
+            let cols = [6usize, 0, 3, 3, 5, 1];
+            let mut picked = [0.0f32; 6];
+            dense_row_at_on(path, &h, &w7, 200, &bias7, &cols, &mut picked);
+            for (k, &c) in cols.iter().enumerate() {
+                assert_eq!(picked[k].to_bits(), out7[c].to_bits(), "column {c}");
+            }
+            assert!((out[1] as f64 - (2.0 + bb)).abs() < 1e-4);
+            assert!((sum_of_squares(&b) - bb).abs() < 1e-9);
         }
-        // Chosen outputs, in any order and repeated: the same bits as `dense_row`.
-        let cols = [6usize, 0, 3, 3, 5, 1];
-        let mut picked = [0.0f32; 6];
-        dense_row_at(&h, &w7, 200, &bias7, &cols, &mut picked);
-        for (k, &c) in cols.iter().enumerate() {
-            assert_eq!(picked[k].to_bits(), out7[c].to_bits(), "column {c}");
-        }
-        assert!((out[1] as f64 - (2.0 + bb)).abs() < 1e-4);
-        assert!((sum_of_squares(&b) - bb).abs() < 1e-9);
     }
 
     #[test]
     fn dense_rows_gives_each_rows_dense_row_bits() {
-        // Five rows of 200 values, rows 208 apart (two pairs and a last row), by seven
-        // outputs (two triples and one more): every path of `dense_rows`.
-        let (n, stride, rows, outputs) = (200, 208, 5, 7);
-        let h: Vec<f32> = (0..rows * stride)
-            .map(|i| (i as f32 * 0.37).sin())
-            .collect();
-        let w: Vec<f32> = (0..outputs * stride)
-            .map(|i| (i as f32 * 0.11).cos())
-            .collect();
-        let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
-        let mut out = vec![f32::NAN; rows * outputs];
-        dense_rows(&h, n, stride, rows, &w, &bias, &mut out);
-        for r in 0..rows {
-            let mut one = vec![0.0f32; outputs];
-            dense_row(&h[r * stride..r * stride + n], &w, stride, &bias, &mut one);
-            for o in 0..outputs {
-                assert_eq!(
-                    out[r * outputs + o].to_bits(),
-                    one[o].to_bits(),
-                    "row {r}, output {o}"
+        for path in for_test("dense_rows_gives_each_rows_dense_row_bits") {
+            // Five rows of 200 values, rows 208 apart (two pairs and a last row), by seven
+            // outputs (two triples and one more): every path of `dense_rows`.
+            let (n, stride, rows, outputs) = (200, 208, 5, 7);
+            let h: Vec<f32> = (0..rows * stride)
+                .map(|i| (i as f32 * 0.37).sin())
+                .collect();
+            let w: Vec<f32> = (0..outputs * stride)
+                .map(|i| (i as f32 * 0.11).cos())
+                .collect();
+            let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
+            let mut out = vec![f32::NAN; rows * outputs];
+            dense_rows_on(path, &h, n, stride, rows, &w, &bias, &mut out);
+            for r in 0..rows {
+                let mut one = vec![0.0f32; outputs];
+                dense_row_on(
+                    KernelPath::Portable,
+                    &h[r * stride..r * stride + n],
+                    &w,
+                    stride,
+                    &bias,
+                    &mut one,
                 );
+                for o in 0..outputs {
+                    assert_eq!(
+                        out[r * outputs + o].to_bits(),
+                        one[o].to_bits(),
+                        "row {r}, output {o}"
+                    );
+                }
             }
         }
     }
 
     #[test]
     fn dense_row_pair_at_gives_each_values_dot_bits() {
-        // Two rows of 200 values (three whole 64-value blocks and a tail) by 1 to 10 chosen
-        // outputs of 12: whole triples (AVX-512), then the rest row by row.
-        let (n, stride, outputs) = (200, 208, 12);
-        let h: Vec<f32> = (0..2 * stride).map(|i| (i as f32 * 0.37).sin()).collect();
-        let w: Vec<f32> = (0..outputs * stride)
-            .map(|i| (i as f32 * 0.11).cos())
-            .collect();
-        let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
-        let (h0, h1) = (&h[..n], &h[stride..stride + n]);
-        for count in 1..=10 {
-            let cols: Vec<usize> = (0..count).map(|k| (k * 5 + 3) % outputs).collect();
-            let (mut out0, mut out1) = (vec![f32::NAN; count], vec![f32::NAN; count]);
-            dense_row_pair_at(h0, h1, &w, stride, &bias, &cols, &mut out0, &mut out1);
-            for (k, &c) in cols.iter().enumerate() {
-                let row = &w[c * stride..c * stride + n];
-                for (got, hr) in [(out0[k], h0), (out1[k], h1)] {
-                    let want = bias[c] + dot(row, hr);
-                    assert_eq!(got.to_bits(), want.to_bits(), "{count} outputs, output {c}");
+        for path in for_test("dense_row_pair_at_gives_each_values_dot_bits") {
+            // Two rows of 200 values (three whole 64-value blocks and a tail) by 1 to 10 chosen
+            // outputs of 12: whole triples (AVX-512), then the rest row by row.
+            let (n, stride, outputs) = (200, 208, 12);
+            let h: Vec<f32> = (0..2 * stride).map(|i| (i as f32 * 0.37).sin()).collect();
+            let w: Vec<f32> = (0..outputs * stride)
+                .map(|i| (i as f32 * 0.11).cos())
+                .collect();
+            let bias: Vec<f32> = (0..outputs).map(|o| o as f32 * 0.3 - 1.0).collect();
+            let (h0, h1) = (&h[..n], &h[stride..stride + n]);
+            for count in 1..=10 {
+                let cols: Vec<usize> = (0..count).map(|k| (k * 5 + 3) % outputs).collect();
+                let (mut out0, mut out1) = (vec![f32::NAN; count], vec![f32::NAN; count]);
+                dense_row_pair_at_on(path, h0, h1, &w, stride, &bias, &cols, &mut out0, &mut out1);
+                for (k, &c) in cols.iter().enumerate() {
+                    let row = &w[c * stride..c * stride + n];
+                    for (got, hr) in [(out0[k], h0), (out1[k], h1)] {
+                        let want = bias[c] + dot_on(KernelPath::Portable, row, hr);
+                        assert_eq!(got.to_bits(), want.to_bits(), "{count} outputs, output {c}");
+                    }
                 }
             }
         }

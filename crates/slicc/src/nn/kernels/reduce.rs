@@ -2,14 +2,14 @@
 //! in the same order in portable code and in AVX2 and AVX-512 registers, so a dot product has
 //! the same bits whichever instruction set computed it.
 
-use super::LANES;
+use super::{AVX2, AVX512, LANES};
 
 /// Independent accumulators of a dot product: four registers' worth, so the loop is bound by
 /// throughput rather than by the latency of one accumulator.
 pub(super) const DOT_ACC: usize = 4 * LANES;
 
 #[inline(always)]
-pub(super) fn dot_inline<const TREE: u8>(a: &[f32], b: &[f32]) -> f32 {
+pub(super) fn dot_inline<const ISA: u8>(a: &[f32], b: &[f32]) -> f32 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f32; DOT_ACC];
@@ -28,31 +28,26 @@ pub(super) fn dot_inline<const TREE: u8>(a: &[f32], b: &[f32]) -> f32 {
         tail = a[i].mul_add(b[i], tail);
     }
     // A fixed pairwise reduction, so the result does not depend on the instruction set.
-    reduce::<TREE>(acc, tail)
+    reduce::<ISA>(acc, tail)
 }
-
-/// Which instructions sum a dot product's accumulators ([`reduce`]): the same tree, so the
-/// same bits, in each. Chosen by [`tree!`] in each multiversioned kernel.
-pub(crate) const TREE_PORTABLE: u8 = 0;
-pub(crate) const TREE_AVX2: u8 = 1;
-pub(crate) const TREE_AVX512: u8 = 2;
 
 /// The fixed pairwise reduction of [`dot_inline`]'s accumulators: lane `l` adds lane
 /// `l + 32`, then `l + 16`, ... then `l + 1`, then the tail. LLVM compiles the portable
 /// loop partly to scalar adds through the stack; the AVX2 and AVX-512 versions do the same
 /// additions in registers, faster (`docs/performance.md`).
 ///
-/// `TREE` must name an instruction set the calling code was compiled for ([`tree!`]).
+/// `ISA` must name an instruction set the calling code was compiled for (a kernel body's own
+/// `ISA`, see `kernel!`).
 #[inline(always)]
-pub(super) fn reduce<const TREE: u8>(acc: [f32; DOT_ACC], tail: f32) -> f32 {
+pub(super) fn reduce<const ISA: u8>(acc: [f32; DOT_ACC], tail: f32) -> f32 {
     #[cfg(target_arch = "x86_64")]
     {
-        // SAFETY: `tree!` chose TREE_AVX512 (TREE_AVX2) only inside a function compiled for
-        // AVX-512F (AVX2), which `multiversion` runs only on a CPU that has it.
-        if TREE == TREE_AVX512 {
+        // SAFETY: a kernel body has ISA == AVX512 (AVX2) only in its version compiled for
+        // AVX-512F (AVX2), which `kernel!` runs only on a CPU that has it.
+        if ISA == AVX512 {
             return unsafe { tree_x86::reduce_avx512(&acc, tail) };
         }
-        if TREE == TREE_AVX2 {
+        if ISA == AVX2 {
             return unsafe { tree_x86::reduce_avx2(&acc, tail) };
         }
     }
