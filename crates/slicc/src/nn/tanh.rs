@@ -73,6 +73,28 @@ pub(crate) fn tanh16(x: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 
     _mm512_div_ps(p, q)
 }
 
+/// [`tanh`] of 8 lanes in AVX2 (with FMA): the operations of [`tanh16`], so the same bits lane
+/// by lane.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(crate) fn tanh8(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let c = _mm256_set1_ps;
+    // max(-c, x) and min(c, x) return their second operand when either is NaN.
+    let x = _mm256_min_ps(c(CLAMP), _mm256_max_ps(c(-CLAMP), x));
+    let x2 = _mm256_mul_ps(x, x);
+    let mut p = _mm256_fmadd_ps(x2, c(ALPHA_13), c(ALPHA_11));
+    for a in [ALPHA_9, ALPHA_7, ALPHA_5, ALPHA_3, ALPHA_1] {
+        p = _mm256_fmadd_ps(p, x2, c(a));
+    }
+    p = _mm256_mul_ps(p, x);
+    let mut q = _mm256_fmadd_ps(x2, c(BETA_6), c(BETA_4));
+    q = _mm256_fmadd_ps(q, x2, c(BETA_2));
+    q = _mm256_fmadd_ps(q, x2, c(BETA_0));
+    _mm256_div_ps(p, q)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,15 +125,9 @@ mod tests {
         }
     }
 
+    /// Every 251st bit pattern and the edges, padded with NaN to a multiple of 16.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn tanh16_gives_the_bits_of_tanh() {
-        use std::arch::x86_64::*;
-        let avx512 = is_x86_feature_detected!("avx512f");
-        crate::nn::say_path("tanh16_gives_the_bits_of_tanh", avx512, "AVX-512F");
-        if !avx512 {
-            return;
-        }
+    fn bit_patterns() -> Vec<f32> {
         // Every 251st bit pattern (2^24 of them, over every binade of both signs, NaNs
         // included), then the edges: zeros, infinities, the clamp and its neighbours.
         let mut inputs: Vec<f32> = (0..1u32 << 24)
@@ -124,17 +140,53 @@ mod tests {
             inputs.push(f32::from_bits(down));
         }
         inputs.resize(inputs.len().next_multiple_of(16), f32::NAN);
-        for chunk in inputs.chunks_exact(16) {
+        inputs
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn assert_same_bits(x: f32, g: f32) {
+        let want = tanh(x);
+        assert!(
+            g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+            "tanh of {x:e} = {:#010x} gave {g:e}, tanh gives {want:e}",
+            x.to_bits()
+        );
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn tanh8_gives_the_bits_of_tanh() {
+        use std::arch::x86_64::*;
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        crate::nn::say_path("tanh8_gives_the_bits_of_tanh", avx2, "AVX2");
+        if !avx2 {
+            return;
+        }
+        for chunk in bit_patterns().chunks_exact(8) {
+            let mut got = [0.0f32; 8];
+            // SAFETY: the CPU has AVX2 and FMA; 8 values each way.
+            unsafe { _mm256_storeu_ps(got.as_mut_ptr(), tanh8(_mm256_loadu_ps(chunk.as_ptr()))) };
+            for (&x, g) in chunk.iter().zip(got) {
+                assert_same_bits(x, g);
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn tanh16_gives_the_bits_of_tanh() {
+        use std::arch::x86_64::*;
+        let avx512 = is_x86_feature_detected!("avx512f");
+        crate::nn::say_path("tanh16_gives_the_bits_of_tanh", avx512, "AVX-512F");
+        if !avx512 {
+            return;
+        }
+        for chunk in bit_patterns().chunks_exact(16) {
             let mut got = [0.0f32; 16];
             // SAFETY: the CPU has AVX-512F; 16 values each way.
             unsafe { _mm512_storeu_ps(got.as_mut_ptr(), tanh16(_mm512_loadu_ps(chunk.as_ptr()))) };
             for (&x, g) in chunk.iter().zip(got) {
-                let want = tanh(x);
-                assert!(
-                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
-                    "tanh16({x:e} = {:#010x}) = {g:e}, tanh gives {want:e}",
-                    x.to_bits()
-                );
+                assert_same_bits(x, g);
             }
         }
     }

@@ -1,6 +1,6 @@
 //! The first layer and its tanh over a minibatch, `tanh(bias + x W1ᵀ)`.
 
-use super::{AVX512, LANES};
+use super::{AVX2, AVX512, LANES};
 use crate::nn::tanh::tanh;
 
 /// The first layer for one input row, any number of inputs: `out[j] = tanh(bias[j] +
@@ -97,18 +97,30 @@ fn dense_tanh_rows_body<const ISA: u8>(
         "dense_tanh_rows: x has fewer rows than out"
     );
     // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
-    let avx512 = ISA == AVX512;
-    match (n_in, avx512) {
-        // SAFETY (both): AVX512 is true only in the version of this function compiled for
-        // AVX-512F, which runs only on a CPU that has it. (That version needs no `unsafe`.)
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unused_unsafe)]
-        (4, true) => unsafe { first_x86::rows::<4>(x, w_t, stride, bias, out, rows) },
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unused_unsafe)]
-        (8, true) => unsafe { first_x86::rows::<8>(x, w_t, stride, bias, out, rows) },
-        (4, _) => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
-        (8, false) => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
+    // SAFETY (the intrinsics arms): ISA is AVX512 (AVX2) only in the version of this body
+    // compiled for AVX-512F (AVX2 and FMA), which runs only on a CPU that has it.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unused_unsafe)]
+    match (n_in, ISA) {
+        (4, AVX512) => return unsafe { first_x86::rows::<4>(x, w_t, stride, bias, out, rows) },
+        (8, AVX512) => return unsafe { first_x86::rows::<8>(x, w_t, stride, bias, out, rows) },
+        (1..=8, AVX2) => {
+            macro_rules! avx2 {
+                ($($k:literal)*) => {
+                    match n_in {
+                        $($k => unsafe { first_avx2::rows::<$k>(x, w_t, stride, bias, out, rows) },)*
+                        _ => unreachable!("1 to 8 inputs"),
+                    }
+                };
+            }
+            return avx2!(1 2 3 4 5 6 7 8);
+        }
+        _ => {}
+    }
+    // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
+    match n_in {
+        4 => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
+        8 => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
         _ => dense_tanh_rows_from(0, x, n_in, w_t, stride, bias, out, rows),
     }
 }
@@ -274,6 +286,123 @@ mod first_x86 {
     }
 }
 
+/// The AVX2 version of [`dense_tanh_rows`] for one to eight inputs.
+#[cfg(target_arch = "x86_64")]
+mod first_avx2 {
+    use std::arch::x86_64::*;
+
+    use super::dense_tanh_rows_from;
+    use crate::nn::kernels::rows_of;
+    use crate::nn::tanh::tanh8;
+
+    /// [`super::dense_tanh_rows`] for `K` inputs, the AVX-512 version's loop (`first_x86`) in
+    /// 8-lane registers: each block of `W1ᵀ` and the bias in registers while the rows pass,
+    /// the operations of `dense_tanh_row_any` in its order (the same bits). Blocks of
+    /// `B` registers (`8 B` units) by `R` rows: see [`rows`].
+    #[target_feature(enable = "avx2,fma")]
+    fn rows_by<const K: usize, const B: usize, const R: usize>(
+        x: &[f32],
+        w_t: &[f32],
+        stride: usize,
+        bias: &[f32],
+        out: &mut [f32],
+        rows: usize,
+    ) {
+        let h = bias.len();
+        let units = 8 * B;
+        let blocks = h / units;
+        // Every access below is inside these bounds (as in `first_x86::rows`).
+        assert!(x.len() / K.max(1) >= rows, "x has a row per output row");
+        assert!(
+            stride >= h && rows_of(out.len(), h, stride) >= rows,
+            "out holds its rows"
+        );
+        assert!(rows_of(w_t.len(), h, stride) >= K, "W1ᵀ has K rows");
+        let (xp, wp, bp, op) = (x.as_ptr(), w_t.as_ptr(), bias.as_ptr(), out.as_mut_ptr());
+        for c in 0..blocks {
+            let o = c * units;
+            // SAFETY: units `o..o + 8 B <= h` of rows `k < K` of `W1ᵀ`, and of the bias.
+            let (w, b) = unsafe {
+                let w: [[__m256; B]; K] = std::array::from_fn(|k| {
+                    std::array::from_fn(|j| _mm256_loadu_ps(wp.add(k * stride + o + 8 * j)))
+                });
+                let b: [__m256; B] = std::array::from_fn(|j| _mm256_loadu_ps(bp.add(o + 8 * j)));
+                (w, b)
+            };
+            let mut r = 0;
+            while r + R <= rows {
+                // SAFETY: rows r..r + R <= rows of `x` and `out`, units o..o + 8 B <= h.
+                unsafe {
+                    tanh_block::<K, B, R>(xp.add(r * K), &w, &b, op.add(r * stride + o), stride)
+                };
+                r += R;
+            }
+            while r < rows {
+                // SAFETY: row r < rows, as above.
+                unsafe {
+                    tanh_block::<K, B, 1>(xp.add(r * K), &w, &b, op.add(r * stride + o), stride)
+                };
+                r += 1;
+            }
+        }
+        dense_tanh_rows_from(blocks * units, x, K, w_t, stride, bias, out, rows);
+    }
+
+    /// [`rows_by`] with the block shape measured fastest for `K` inputs.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn rows<const K: usize>(
+        x: &[f32],
+        w_t: &[f32],
+        stride: usize,
+        bias: &[f32],
+        out: &mut [f32],
+        rows: usize,
+    ) {
+        // Two registers (16 units) per block; for four inputs two rows at a time as well
+        // (10 registers of weights and bias, 4 of sums). Measured with `slicc bench --kernels`
+        // on an AVX2 EPYC, over one register by one to four rows and two by one or two rows:
+        // eight inputs 41 µs (one register by one row: 54, by two: 51, the slice version 59),
+        // four inputs 32 µs (33-39; slice 35), one input 24 µs (25-29; slice 27).
+        if K == 4 {
+            rows_by::<K, 2, 2>(x, w_t, stride, bias, out, rows)
+        } else {
+            rows_by::<K, 2, 1>(x, w_t, stride, bias, out, rows)
+        }
+    }
+
+    /// `R` rows of one block of `B` registers:
+    /// `out[i * stride..][..8 B] = tanh(b + Σ_k x[i K + k] w[k])`.
+    ///
+    /// # Safety
+    /// `x` points to `R * K` values and `out` to `R` rows of `8 B`, `stride` apart.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn tanh_block<const K: usize, const B: usize, const R: usize>(
+        x: *const f32,
+        w: &[[__m256; B]; K],
+        b: &[__m256; B],
+        out: *mut f32,
+        stride: usize,
+    ) {
+        let mut a = [*b; R];
+        for (k, wk) in w.iter().enumerate() {
+            for (i, ai) in a.iter_mut().enumerate() {
+                // SAFETY: value k of row i < R of `x`.
+                let xi = _mm256_set1_ps(unsafe { *x.add(i * K + k) });
+                for j in 0..B {
+                    ai[j] = _mm256_fmadd_ps(xi, wk[j], ai[j]);
+                }
+            }
+        }
+        for (i, ai) in a.iter().enumerate() {
+            for (j, aij) in ai.iter().enumerate() {
+                // SAFETY: row i < R of `out`, register j < B of the block.
+                unsafe { _mm256_storeu_ps(out.add(i * stride + 8 * j), tanh8(*aij)) };
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -285,7 +414,7 @@ mod tests {
         // version, 0 and 3 the general one (0: every unit is tanh of its bias); all must give
         // the bits of the one-row definition.
         let (h, stride) = (101, 112);
-        let cases = [1usize, 2, 3].map(|rows| [0usize, 3, 4, 8].map(|n_in| (rows, n_in)));
+        let cases = [1usize, 2, 3].map(|rows| [0usize, 1, 3, 4, 5, 8, 9].map(|n_in| (rows, n_in)));
         let paths = crate::nn::kernels::path::for_test("dense_tanh_rows_matches_the_definition");
         for (path, (rows, n_in)) in paths
             .into_iter()
