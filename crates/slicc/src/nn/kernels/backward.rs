@@ -1,6 +1,6 @@
 //! The backward pass through one-hot output gradients (one TD error per minibatch row).
 
-use super::{AVX512, LANES};
+use super::{AVX2, AVX512, LANES};
 
 /// Inputs per pass of [`backward_one_hot`]: its first-layer gradient sums stay in registers,
 /// one block of units by this many inputs at a time. Eight spilled them to the stack, and P's
@@ -108,6 +108,52 @@ fn backward_one_hot_body<const ISA: u8>(
                 2 => one_pass!(2, 4),
                 3 => one_pass!(3, 4),
                 4 => one_pass!(4, 4),
+                5 => one_pass!(5, 2),
+                6 => one_pass!(6, 2),
+                7 => one_pass!(7, 2),
+                _ => one_pass!(8, 2),
+            }
+        }
+        return;
+    }
+    // The same one pass in AVX2, blocks of 8-lane registers.
+    #[cfg(target_arch = "x86_64")]
+    if ISA == AVX2 && (1..=8).contains(&n_in) {
+        let pass = BackwardPass {
+            x,
+            n_in,
+            k0: 0,
+            with_outputs: true,
+            h,
+            stride,
+            cols,
+            fresh,
+            g,
+            w2,
+        };
+        // Two registers (16 units) per block for every input count: for P's eight inputs 18
+        // registers of sums, a few spilled, and still faster than one register (measured with
+        // `slicc bench --kernels` on an AVX2 EPYC: 32 µs against 38-42, the slice version's two
+        // passes 43; I's four inputs 15 µs against 17 for one register and 19 for three, the
+        // slice version 22).
+        macro_rules! one_pass {
+            ($k:literal, $r:literal) => {{
+                let width = 8 * $r;
+                let (wide, narrow) = (n / width * width, n / 8 * 8);
+                backward_avx2::blocks::<$k, $r>(&pass, 0..wide, gw2, gb1, gw1_t);
+                backward_avx2::blocks::<$k, 1>(&pass, wide..narrow, gw2, gb1, gw1_t);
+                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
+            }};
+        }
+        // SAFETY: ISA is AVX2 only in the version of this body compiled for AVX2 and FMA,
+        // which runs only on a CPU that has them.
+        #[allow(unused_unsafe)]
+        unsafe {
+            match n_in {
+                1 => one_pass!(1, 2),
+                2 => one_pass!(2, 2),
+                3 => one_pass!(3, 2),
+                4 => one_pass!(4, 2),
                 5 => one_pass!(5, 2),
                 6 => one_pass!(6, 2),
                 7 => one_pass!(7, 2),
@@ -394,6 +440,112 @@ mod backward_x86 {
     }
 }
 
+/// The AVX2 pass of [`backward_one_hot`] for one to eight inputs: `backward_x86` in 8-lane
+/// registers.
+#[cfg(target_arch = "x86_64")]
+mod backward_avx2 {
+    use std::arch::x86_64::*;
+
+    use super::BackwardPass;
+    use crate::nn::kernels::rows_of;
+
+    /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`8 R` units) at
+    /// a time over `units` (a multiple of `8 R` long), with `dz`, the `K` sums of `dW1` and the
+    /// sums of `db1` in registers: the same operations in the same order, so the same bits.
+    /// Bounds are checked once before the loops, as in `backward_x86::blocks`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn blocks<const K: usize, const R: usize>(
+        pass: &BackwardPass,
+        units: std::ops::Range<usize>,
+        gw2: &mut [f32],
+        gb1: &mut [f32],
+        gw1_t: &mut [f32],
+    ) {
+        const LANES: usize = 8;
+        let (stride, batch) = (pass.stride, pass.g.len());
+        let width = R * LANES;
+        let end = units.end;
+        // Every access below is inside these bounds, counted by division so no product wraps:
+        // rows `i < batch` of `h`, rows `a = cols[i]` of `W2` and `dW2`, `K` rows of `dW1ᵀ`,
+        // each at units `< end`.
+        let rows = |len: usize| rows_of(len, end, stride);
+        assert!(
+            units.len().is_multiple_of(width) && end <= gb1.len() && end <= stride,
+            "whole blocks"
+        );
+        assert!(
+            pass.k0 == 0 && pass.n_in >= K && pass.with_outputs,
+            "one pass of all inputs"
+        );
+        assert!(
+            pass.cols.len() == batch && pass.fresh.len() == batch,
+            "a column per row"
+        );
+        assert!(
+            pass.x.len() / pass.n_in.max(1) >= batch,
+            "x has the batch's rows"
+        );
+        assert!(rows(pass.h.len()) >= batch, "h has the batch's rows");
+        let w2_rows = rows(pass.w2.len().min(gw2.len()));
+        assert!(
+            pass.cols.iter().all(|&a| a < w2_rows),
+            "W2 has every row taken"
+        );
+        assert!(rows(gw1_t.len()) >= K, "dW1ᵀ has K rows");
+        let one = _mm256_set1_ps(1.0);
+        let (hp, wp, gwp) = (pass.h.as_ptr(), pass.w2.as_ptr(), gw2.as_mut_ptr());
+        for j in units.step_by(width) {
+            let mut acc = [[_mm256_setzero_ps(); R]; K];
+            let mut acc_b = [_mm256_setzero_ps(); R];
+            let rows = pass
+                .cols
+                .iter()
+                .zip(pass.g)
+                .zip(pass.fresh)
+                .zip(pass.x.chunks_exact(pass.n_in));
+            for (i, (((&a, &g), &fresh), xi)) in rows.enumerate() {
+                let gi = _mm256_set1_ps(g);
+                let xi: &[f32; K] = xi[..K].try_into().expect("K inputs");
+                for r in 0..R {
+                    let u = j + r * LANES;
+                    // SAFETY: row i < batch of h and row a < top of W2 and dW2, units
+                    // u..u + 8 <= end, all checked above.
+                    unsafe {
+                        let hb = _mm256_loadu_ps(hp.add(i * stride + u));
+                        let wb = _mm256_loadu_ps(wp.add(a * stride + u));
+                        // dz = (g_i W2[a_i]) ⊙ (1 - h²), with 1 - h² in one rounding.
+                        let dz =
+                            _mm256_mul_ps(_mm256_mul_ps(gi, wb), _mm256_fnmadd_ps(hb, hb, one));
+                        let gw = gwp.add(a * stride + u);
+                        let sum = if fresh {
+                            _mm256_setzero_ps()
+                        } else {
+                            _mm256_loadu_ps(gw)
+                        };
+                        _mm256_storeu_ps(gw, _mm256_fmadd_ps(gi, hb, sum));
+                        acc_b[r] = _mm256_add_ps(acc_b[r], dz);
+                        for k in 0..K {
+                            acc[k][r] = _mm256_fmadd_ps(_mm256_set1_ps(xi[k]), dz, acc[k][r]);
+                        }
+                    }
+                }
+            }
+            for r in 0..R {
+                let u = j + r * LANES;
+                let store = |v: &mut [f32], x: __m256| {
+                    let v: &mut [f32; LANES] = (&mut v[..LANES]).try_into().expect("LANES");
+                    // SAFETY: 8 values.
+                    unsafe { _mm256_storeu_ps(v.as_mut_ptr(), x) }
+                };
+                for (k, sums) in acc.iter().enumerate() {
+                    store(&mut gw1_t[k * stride + u..], sums[r]);
+                }
+                store(&mut gb1[u..], acc_b[r]);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -401,10 +553,10 @@ mod tests {
 
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {
-        // 85 units: a block of 64 (AVX-512, up to four inputs) or two of 32 (more), one of
-        // 16 and five single units.
+        // 93 units: in AVX-512 a block of 64 (up to four inputs) or two of 32 (more), one of
+        // 16 and 13 single units; in AVX2 five blocks of 16, one of 8 and five single units.
         // Output 3 is taken by no row: its dW2 row must be left as it was.
-        let (batch, n, outputs) = (5, 85, 4);
+        let (batch, n, outputs) = (5, 93, 4);
         // Up to 8 inputs take AVX-512's one-pass version (64-unit blocks for up to 4, 32 for
         // more), 9 two passes of the slice version.
         let paths = for_test("backward_one_hot_matches_an_f64_reference");
