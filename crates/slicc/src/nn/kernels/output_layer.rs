@@ -2,8 +2,8 @@
 //! ([`dense_rows`]), chosen outputs ([`dense_row_at`], [`dense_row_pair_at`]), every value the
 //! bits of one [`dot`].
 
-use super::AVX512;
 use super::reduce::{DOT_ACC, dot_inline, reduce};
+use super::{AVX2, AVX512};
 
 /// Four dot products `h · w_o` at once, each exactly as [`dot_inline`] computes it (so the
 /// results are bit-identical to four [`dot`] calls, so an output's value does not depend
@@ -59,6 +59,13 @@ kernel! {
 
 #[inline(always)]
 fn dot_body<const ISA: u8>(a: &[f32], b: &[f32]) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if ISA == AVX2 {
+        let n = a.len().min(b.len());
+        // SAFETY: ISA is AVX2 only in the version of this body compiled for AVX2 and FMA.
+        #[allow(unused_unsafe)]
+        return unsafe { dots_avx2::dots::<1, 1, 8>([&a[..n]], [&b[..n]]) }[0][0];
+    }
     dot_inline::<ISA>(a, b)
 }
 
@@ -119,6 +126,40 @@ fn dense_rows_body<const ISA: u8>(
     debug_assert!(stride >= n && out.len() >= rows * outputs);
     let h_row = |r: usize| &h[r * stride..r * stride + n];
     let w_row = |o: usize| &w[o * stride..o * stride + n];
+    #[cfg(target_arch = "x86_64")]
+    if ISA == AVX2 {
+        // Two rows by two outputs at a time (`dots_avx2`), then an odd last output for both
+        // rows, then an odd last row as in `dense_row`.
+        for p in 0..rows / 2 {
+            let (r0, r1) = (2 * p, 2 * p + 1);
+            let hs = [h_row(r0), h_row(r1)];
+            for q in 0..outputs / 2 {
+                let o = 2 * q;
+                // SAFETY: ISA is AVX2 only in the version compiled for AVX2 and FMA.
+                #[allow(unused_unsafe)]
+                let d = unsafe { dots_avx2::dots::<2, 2, 2>(hs, [w_row(o), w_row(o + 1)]) };
+                for (r, dr) in [r0, r1].into_iter().zip(d) {
+                    for k in 0..2 {
+                        out[r * outputs + o + k] = bias[o + k] + dr[k];
+                    }
+                }
+            }
+            if outputs % 2 == 1 {
+                let o = outputs - 1;
+                // SAFETY: as above.
+                #[allow(unused_unsafe)]
+                let d = unsafe { dots_avx2::dots::<2, 1, 4>(hs, [w_row(o)]) };
+                out[r0 * outputs + o] = bias[o] + d[0][0];
+                out[r1 * outputs + o] = bias[o] + d[1][0];
+            }
+        }
+        if rows % 2 == 1 {
+            let r = rows - 1;
+            let y = &mut out[r * outputs..(r + 1) * outputs];
+            outputs_of_row::<ISA>(h_row(r), w, stride, bias, outputs, |k| k, y);
+        }
+        return;
+    }
     let (pairs, triples) = if avx512 {
         (rows / 2, outputs / 3)
     } else {
@@ -252,6 +293,29 @@ fn dense_row_pair_at_body<const ISA: u8>(
     let n = h0.len();
     debug_assert!(h1.len() == n && stride >= n);
     let w_row = |c: usize| &w[c * stride..c * stride + n];
+    #[cfg(target_arch = "x86_64")]
+    if ISA == AVX2 {
+        // Both rows by two outputs at a time (`dots_avx2`), then an odd last one.
+        for q in 0..cols.len() / 2 {
+            let c = [cols[2 * q], cols[2 * q + 1]];
+            // SAFETY: ISA is AVX2 only in the version compiled for AVX2 and FMA.
+            #[allow(unused_unsafe)]
+            let d = unsafe { dots_avx2::dots::<2, 2, 2>([h0, h1], c.map(w_row)) };
+            for k in 0..2 {
+                out0[2 * q + k] = bias[c[k]] + d[0][k];
+                out1[2 * q + k] = bias[c[k]] + d[1][k];
+            }
+        }
+        if cols.len() % 2 == 1 {
+            let (k, c) = (cols.len() - 1, cols[cols.len() - 1]);
+            // SAFETY: as above.
+            #[allow(unused_unsafe)]
+            let d = unsafe { dots_avx2::dots::<2, 1, 4>([h0, h1], [w_row(c)]) };
+            out0[k] = bias[c] + d[0][0];
+            out1[k] = bias[c] + d[1][0];
+        }
+        return;
+    }
     let triples = if avx512 { cols.len() / 3 } else { 0 };
     for t in 0..triples {
         let c = [cols[3 * t], cols[3 * t + 1], cols[3 * t + 2]];
@@ -283,6 +347,26 @@ fn outputs_of_row<const ISA: u8>(
     let n = h.len();
     debug_assert!(stride >= n, "rows of w start at least a row apart");
     let row = |c: usize| &w[c * stride..c * stride + n];
+    #[cfg(target_arch = "x86_64")]
+    if ISA == AVX2 {
+        // Four outputs per pass over `h` (`dots_avx2`), then one at a time.
+        for q in 0..count / 4 {
+            let c: [usize; 4] = std::array::from_fn(|k| col(4 * q + k));
+            // SAFETY: ISA is AVX2 only in the version compiled for AVX2 and FMA.
+            #[allow(unused_unsafe)]
+            let d = unsafe { dots_avx2::dots::<1, 4, 2>([h], c.map(row)) };
+            for k in 0..4 {
+                out[4 * q + k] = bias[c[k]] + d[0][k];
+            }
+        }
+        for k in count / 4 * 4..count {
+            // SAFETY: as above.
+            #[allow(unused_unsafe)]
+            let d = unsafe { dots_avx2::dots::<1, 1, 8>([h], [row(col(k))]) };
+            out[k] = bias[col(k)] + d[0][0];
+        }
+        return;
+    }
     let quads = count / 4;
     for q in 0..quads {
         let c: [usize; 4] = std::array::from_fn(|k| col(4 * q + k));
@@ -293,6 +377,81 @@ fn outputs_of_row<const ISA: u8>(
     }
     for k in 4 * quads..count {
         out[k] = bias[col(k)] + dot_inline::<ISA>(row(col(k)), h);
+    }
+}
+
+/// The output layer's dot products in AVX2: several at once, with every loaded vector used
+/// for more than one product where the shapes allow.
+#[cfg(target_arch = "x86_64")]
+mod dots_avx2 {
+    use std::arch::x86_64::*;
+
+    use crate::nn::kernels::AVX2;
+    use crate::nn::kernels::reduce::{DOT_ACC, reduce};
+
+    /// The `R x O` dot products `h[r] · w[o]` (all of one length), each the bits of
+    /// [`super::dot`]: lane `l` of its [`DOT_ACC`] accumulators sums the products of the
+    /// elements `l`, `l + 64`, ... in order, then the tail's products follow in one scalar
+    /// chain, then the fixed tree sums them ([`reduce`]).
+    ///
+    /// Only the order of each lane's own sum matters, so the 64 lanes are taken `8 Q` at a time
+    /// (`8 / Q` passes over the vectors): `R O Q` registers of sums fit AVX2's 16 beside the
+    /// loaded vectors, where all 64 lanes of four products (32 registers) spilled. Each vector
+    /// of `h` then serves `O` products and each of `w` serves `R`. `R O Q` should be at least 8,
+    /// so that enough sums are in flight to cover the multiply-add's latency.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn dots<const R: usize, const O: usize, const Q: usize>(
+        h: [&[f32]; R],
+        w: [&[f32]; O],
+    ) -> [[f32; O]; R] {
+        const { assert!(Q > 0 && (DOT_ACC / 8).is_multiple_of(Q)) };
+        let n = h[0].len();
+        assert!(
+            h.iter().all(|x| x.len() == n) && w.iter().all(|x| x.len() == n),
+            "dots of one length"
+        );
+        let blocks = n / DOT_ACC;
+        let (hp, wp) = (h.map(<[f32]>::as_ptr), w.map(<[f32]>::as_ptr));
+        let mut acc = [[[0.0f32; DOT_ACC]; O]; R];
+        for pass in 0..DOT_ACC / (8 * Q) {
+            let lane0 = pass * 8 * Q;
+            let mut sums = [[[_mm256_setzero_ps(); Q]; O]; R];
+            for c in 0..blocks {
+                let at = c * DOT_ACC + lane0;
+                // SAFETY: at + 8 Q <= blocks * 64 <= n, the length of every row.
+                unsafe {
+                    let hv: [[__m256; Q]; R] = std::array::from_fn(|r| {
+                        std::array::from_fn(|q| _mm256_loadu_ps(hp[r].add(at + 8 * q)))
+                    });
+                    for o in 0..O {
+                        for q in 0..Q {
+                            let wv = _mm256_loadu_ps(wp[o].add(at + 8 * q));
+                            for r in 0..R {
+                                sums[r][o][q] = _mm256_fmadd_ps(hv[r][q], wv, sums[r][o][q]);
+                            }
+                        }
+                    }
+                }
+            }
+            for r in 0..R {
+                for o in 0..O {
+                    for q in 0..Q {
+                        let lanes = &mut acc[r][o][lane0 + 8 * q..lane0 + 8 * q + 8];
+                        // SAFETY: 8 values.
+                        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), sums[r][o][q]) };
+                    }
+                }
+            }
+        }
+        std::array::from_fn(|r| {
+            std::array::from_fn(|o| {
+                let mut tail = 0.0f32;
+                for i in blocks * DOT_ACC..n {
+                    tail = h[r][i].mul_add(w[o][i], tail);
+                }
+                reduce::<AVX2>(acc[r][o], tail)
+            })
+        })
     }
 }
 
