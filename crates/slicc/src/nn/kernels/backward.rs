@@ -69,12 +69,12 @@ fn backward_one_hot_body<const ISA: u8>(
         gw1_t.len() >= rows_len(n_in) && cols.iter().all(|&a| w2.len() >= rows_len(a + 1))
     );
     let avx512 = ISA == AVX512;
-    // In AVX-512, up to eight inputs (P's 8, I's 4) take one pass of explicit blocks with all
-    // the sums in registers: for five to eight, instead of two passes that each recompute dz
-    // (LLVM does not keep eight inputs' sums in registers by itself; the times are in
-    // docs/performance.md), and for all, without the slice version's bounds checks.
+    // In AVX-512 and AVX2, up to eight inputs (P's 8, I's 4) take one pass of explicit blocks
+    // with all the sums in registers: for five to eight, instead of two passes that each
+    // recompute dz (LLVM does not keep eight inputs' sums in registers by itself; the times
+    // are in docs/performance.md), and for all, without the slice version's bounds checks.
     #[cfg(target_arch = "x86_64")]
-    if avx512 && (1..=8).contains(&n_in) {
+    if (avx512 || ISA == AVX2) && (1..=8).contains(&n_in) {
         let pass = BackwardPass {
             x,
             n_in,
@@ -87,79 +87,9 @@ fn backward_one_hot_body<const ISA: u8>(
             g,
             w2,
         };
-        // Registers per block: 32 units for five to eight inputs (the sums of 64 would not fit
-        // the 32 registers), 64 for fewer; then single registers (16 units), then single units.
-        let width = if n_in > 4 { 2 * LANES } else { 4 * LANES };
-        let (wide, narrow) = (n / width * width, n / LANES * LANES);
-        macro_rules! one_pass {
-            ($k:literal, $r:literal) => {{
-                backward_x86::blocks::<$k, $r>(&pass, 0..wide, gw2, gb1, gw1_t);
-                backward_x86::blocks::<$k, 1>(&pass, wide..narrow, gw2, gb1, gw1_t);
-                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
-            }};
-        }
-        // SAFETY: AVX512 is true only in the version of this function compiled for AVX-512F,
-        // which runs only on a CPU that has it. (That version needs no `unsafe`; the others,
-        // where this is dead code, do.)
-        #[allow(unused_unsafe)]
-        unsafe {
-            match n_in {
-                1 => one_pass!(1, 4),
-                2 => one_pass!(2, 4),
-                3 => one_pass!(3, 4),
-                4 => one_pass!(4, 4),
-                5 => one_pass!(5, 2),
-                6 => one_pass!(6, 2),
-                7 => one_pass!(7, 2),
-                _ => one_pass!(8, 2),
-            }
-        }
-        return;
-    }
-    // The same one pass in AVX2, blocks of 8-lane registers.
-    #[cfg(target_arch = "x86_64")]
-    if ISA == AVX2 && (1..=8).contains(&n_in) {
-        let pass = BackwardPass {
-            x,
-            n_in,
-            k0: 0,
-            with_outputs: true,
-            h,
-            stride,
-            cols,
-            fresh,
-            g,
-            w2,
-        };
-        // Two registers (16 units) per block for every input count: for P's eight inputs 18
-        // registers of sums, a few spilled, and still faster than one register (measured with
-        // `slicc bench --kernels` on an AVX2 EPYC: 32 µs against 38-42, the slice version's two
-        // passes 43; I's four inputs 15 µs against 17 for one register and 19 for three, the
-        // slice version 22).
-        macro_rules! one_pass {
-            ($k:literal, $r:literal) => {{
-                let width = 8 * $r;
-                let (wide, narrow) = (n / width * width, n / 8 * 8);
-                backward_avx2::blocks::<$k, $r>(&pass, 0..wide, gw2, gb1, gw1_t);
-                backward_avx2::blocks::<$k, 1>(&pass, wide..narrow, gw2, gb1, gw1_t);
-                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
-            }};
-        }
-        // SAFETY: ISA is AVX2 only in the version of this body compiled for AVX2 and FMA,
-        // which runs only on a CPU that has them.
-        #[allow(unused_unsafe)]
-        unsafe {
-            match n_in {
-                1 => one_pass!(1, 2),
-                2 => one_pass!(2, 2),
-                3 => one_pass!(3, 2),
-                4 => one_pass!(4, 2),
-                5 => one_pass!(5, 2),
-                6 => one_pass!(6, 2),
-                7 => one_pass!(7, 2),
-                _ => one_pass!(8, 2),
-            }
-        }
+        // SAFETY: ISA is AVX512 (AVX2) only in the version of this body compiled for
+        // AVX-512F (AVX2 and FMA), which runs only on a CPU that has it.
+        unsafe { one_pass::<ISA>(&pass, gw2, gb1, gw1_t) };
         return;
     }
     let mut k0 = 0;
@@ -200,6 +130,76 @@ fn backward_one_hot_body<const ISA: u8>(
         k0 += width;
         if k0 >= n_in {
             break;
+        }
+    }
+}
+
+/// [`backward_one_hot`] in one pass over all of `1..=8` inputs, in intrinsics: blocks of
+/// registers (`backward_x86` in AVX-512, `backward_avx2` in AVX2), then single registers, then
+/// single units.
+///
+/// # Safety
+/// `ISA` is [`AVX512`] or [`AVX2`], and the CPU has its instructions.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn one_pass<const ISA: u8>(
+    pass: &BackwardPass,
+    gw2: &mut [f32],
+    gb1: &mut [f32],
+    gw1_t: &mut [f32],
+) {
+    let n = gb1.len();
+    if ISA == AVX512 {
+        // Registers per block: 32 units for five to eight inputs (the sums of 64 would not fit
+        // the 32 registers), 64 for fewer; then single registers (16 units), then single units.
+        let width = if pass.n_in > 4 { 2 * LANES } else { 4 * LANES };
+        let (wide, narrow) = (n / width * width, n / LANES * LANES);
+        macro_rules! one_pass {
+            ($k:literal, $r:literal) => {{
+                backward_x86::blocks::<$k, $r>(pass, 0..wide, gw2, gb1, gw1_t);
+                backward_x86::blocks::<$k, 1>(pass, wide..narrow, gw2, gb1, gw1_t);
+                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
+            }};
+        }
+        // SAFETY: the caller's: the CPU has AVX-512F.
+        unsafe {
+            match pass.n_in {
+                1 => one_pass!(1, 4),
+                2 => one_pass!(2, 4),
+                3 => one_pass!(3, 4),
+                4 => one_pass!(4, 4),
+                5 => one_pass!(5, 2),
+                6 => one_pass!(6, 2),
+                7 => one_pass!(7, 2),
+                _ => one_pass!(8, 2),
+            }
+        }
+    } else {
+        // Two registers (16 units) per block for every input count: for P's eight inputs 18
+        // registers of sums, a few spilled, and still faster than one register (measured with
+        // `slicc bench --kernels` on an AVX2 EPYC: 32 µs against 38-42, the slice version's two
+        // passes 43; I's four inputs 15 µs against 17 for one register and 19 for three, the
+        // slice version 22). Then single registers (8 units), then single units.
+        let (wide, narrow) = (n / 16 * 16, n / 8 * 8);
+        macro_rules! one_pass {
+            ($k:literal) => {{
+                backward_avx2::blocks::<$k, 2>(pass, 0..wide, gw2, gb1, gw1_t);
+                backward_avx2::blocks::<$k, 1>(pass, wide..narrow, gw2, gb1, gw1_t);
+                pass.units::<$k>(narrow..n, gw2, gb1, gw1_t);
+            }};
+        }
+        // SAFETY: the caller's: the CPU has AVX2 and FMA.
+        unsafe {
+            match pass.n_in {
+                1 => one_pass!(1),
+                2 => one_pass!(2),
+                3 => one_pass!(3),
+                4 => one_pass!(4),
+                5 => one_pass!(5),
+                6 => one_pass!(6),
+                7 => one_pass!(7),
+                _ => one_pass!(8),
+            }
         }
     }
 }

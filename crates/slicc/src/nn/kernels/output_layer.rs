@@ -128,36 +128,8 @@ fn dense_rows_body<const ISA: u8>(
     let w_row = |o: usize| &w[o * stride..o * stride + n];
     #[cfg(target_arch = "x86_64")]
     if ISA == AVX2 {
-        // Two rows by two outputs at a time (`dots_avx2`), then an odd last output for both
-        // rows, then an odd last row as in `dense_row`.
-        for p in 0..rows / 2 {
-            let (r0, r1) = (2 * p, 2 * p + 1);
-            let hs = [h_row(r0), h_row(r1)];
-            for q in 0..outputs / 2 {
-                let o = 2 * q;
-                // SAFETY: ISA is AVX2 only in the version compiled for AVX2 and FMA.
-                #[allow(unused_unsafe)]
-                let d = unsafe { dots_avx2::dots::<2, 2, 2>(hs, [w_row(o), w_row(o + 1)]) };
-                for (r, dr) in [r0, r1].into_iter().zip(d) {
-                    for k in 0..2 {
-                        out[r * outputs + o + k] = bias[o + k] + dr[k];
-                    }
-                }
-            }
-            if outputs % 2 == 1 {
-                let o = outputs - 1;
-                // SAFETY: as above.
-                #[allow(unused_unsafe)]
-                let d = unsafe { dots_avx2::dots::<2, 1, 4>(hs, [w_row(o)]) };
-                out[r0 * outputs + o] = bias[o] + d[0][0];
-                out[r1 * outputs + o] = bias[o] + d[1][0];
-            }
-        }
-        if rows % 2 == 1 {
-            let r = rows - 1;
-            let y = &mut out[r * outputs..(r + 1) * outputs];
-            outputs_of_row::<ISA>(h_row(r), w, stride, bias, outputs, |k| k, y);
-        }
+        // SAFETY: ISA is AVX2 only in the version of this body compiled for AVX2 and FMA.
+        unsafe { dense_rows_avx2(h, n, stride, rows, w, bias, out) };
         return;
     }
     let (pairs, triples) = if avx512 {
@@ -199,6 +171,54 @@ fn dense_rows_body<const ISA: u8>(
     for r in 2 * pairs..rows {
         let y = &mut out[r * outputs..(r + 1) * outputs];
         outputs_of_row::<ISA>(h_row(r), w, stride, bias, outputs, |k| k, y);
+    }
+}
+
+/// [`dense_rows`] in AVX2.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn dense_rows_avx2(
+    h: &[f32],
+    n: usize,
+    stride: usize,
+    rows: usize,
+    w: &[f32],
+    bias: &[f32],
+    out: &mut [f32],
+) {
+    let outputs = bias.len();
+    let h_row = |r: usize| &h[r * stride..r * stride + n];
+    let w_row = |o: usize| &w[o * stride..o * stride + n];
+    // Two rows by two outputs at a time (`dots_avx2`), then an odd last output for both
+    // rows, then an odd last row as in `dense_row`.
+    for p in 0..rows / 2 {
+        let (r0, r1) = (2 * p, 2 * p + 1);
+        let hs = [h_row(r0), h_row(r1)];
+        for q in 0..outputs / 2 {
+            let o = 2 * q;
+            // SAFETY: the caller's: the CPU has AVX2 and FMA.
+            let d = unsafe { dots_avx2::dots::<2, 2, 2>(hs, [w_row(o), w_row(o + 1)]) };
+            for (r, dr) in [r0, r1].into_iter().zip(d) {
+                for k in 0..2 {
+                    out[r * outputs + o + k] = bias[o + k] + dr[k];
+                }
+            }
+        }
+        if outputs % 2 == 1 {
+            let o = outputs - 1;
+            // SAFETY: as above.
+            let d = unsafe { dots_avx2::dots::<2, 1, 4>(hs, [w_row(o)]) };
+            out[r0 * outputs + o] = bias[o] + d[0][0];
+            out[r1 * outputs + o] = bias[o] + d[1][0];
+        }
+    }
+    if rows % 2 == 1 {
+        let r = rows - 1;
+        let y = &mut out[r * outputs..(r + 1) * outputs];
+        outputs_of_row::<AVX2>(h_row(r), w, stride, bias, outputs, |k| k, y);
     }
 }
 
