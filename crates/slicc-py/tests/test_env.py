@@ -115,3 +115,24 @@ def test_a_random_policy_loop_over_many_episodes_reports_success_rates():
         lengths.append(infos["prosocial"]["outcome"]["length"])
     # Random actions drop the object long before the 200-step limit.
     assert 0 < np.mean(lengths) < env.max_steps
+
+
+def test_a_bad_kernel_path_is_refused_at_import_and_the_portable_one_is_taken():
+    """SLICC_KERNELS is checked when the module loads, as the CLI checks it at start."""
+    import os
+    import subprocess
+    import sys
+
+    def run(value: str, code: str) -> subprocess.CompletedProcess:
+        env = dict(os.environ, SLICC_KERNELS=value)
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+
+    bad = run("sse9", "import slicc")
+    assert bad.returncode != 0
+    assert "ConfigError" in bad.stderr
+    assert 'SLICC_KERNELS="sse9" names no kernel path: use avx512, avx2 or portable' in bad.stderr
+    # The portable path is on every CPU: the module loads, and steps as with the default.
+    steps = "import slicc; e = slicc.parallel_env(); print(e.reset(seed=3)[0]['prosocial'].tolist())"
+    portable = run("portable", steps)
+    assert portable.returncode == 0, portable.stderr
+    assert portable.stdout == run("", steps).stdout
