@@ -59,87 +59,13 @@ pub fn time_step(
         output,
     };
     let (p_shape, i_shape) = (shape(obs_p, n_p * n_i), shape(obs_i, n_i));
-    let mut rows = Vec::new();
-    let mut push = |name: String, seconds: f64, floor: Option<f64>| {
-        rows.push(Component {
-            name,
-            seconds,
-            floor,
-        });
-        seconds
-    };
+    let mut parts = Parts(Vec::new());
+    let mut push =
+        |name: String, seconds: f64, floor: Option<f64>| parts.push(name, seconds, floor);
 
-    // The environment step, every joint action in turn.
-    let mut r = [0.0; 2];
-    let joint = |k: usize| [k % n_p, (k / n_p) % n_i];
-    let mut k = 0usize;
-    env.reset(None);
-    let t_env = time(samples, || {
-        if env.step(&joint(k), &mut r).map_or(true, |s| s.done()) {
-            env.reset(None);
-        }
-        k += 1;
-    });
-    push("env step".into(), t_env, None);
-    // The same on the physics simulator, where it is installed (`slicc_physics::install`).
-    let physics_config = TransportConfig {
-        simulator: Simulator::Physics,
-        ..env_config.clone()
-    };
-    if let Ok(mut physics) = env::build_task(&physics_config, 0) {
-        let substeps = physics_config.physics.substeps(physics_config.dt);
-        physics.reset(None);
-        let mut k = 0usize;
-        let t = time(samples.min(200), || {
-            if physics.step(&joint(k), &mut r).map_or(true, |s| s.done()) {
-                physics.reset(None);
-            }
-            k += 1;
-        });
-        push(format!("physics env step ({substeps} substeps)"), t, None);
-    }
-
-    // A replay buffer of random play and a minibatch sampled from it.
-    let mut replay = ReplayBuffer::new(learn.replay_capacity, &[obs_p, obs_i]);
-    let (mut op, mut oi) = (vec![0.0f32; obs_p], vec![0.0f32; obs_i]);
-    let (mut np, mut ni) = (op.clone(), oi.clone());
-    let mut explore = rng::stream(1, Stream::Exploration);
-    env.reset(None);
-    for _ in 0..REPLAY_FILL {
-        env.observe(0, &mut op);
-        env.observe(1, &mut oi);
-        let actions = [rng::index(&mut explore, n_p), rng::index(&mut explore, n_i)];
-        let s = env.step(&actions, &mut r)?;
-        env.observe(0, &mut np);
-        env.observe(1, &mut ni);
-        replay.push(&Transition {
-            obs: &[&op, &oi],
-            actions: &actions,
-            rewards: &r,
-            next_obs: &[&np, &ni],
-            terminated: s.terminated,
-        });
-        if s.done() {
-            env.reset(None);
-        }
-    }
-    let mut batch = Batch::new(b, &[obs_p, obs_i]);
-    let mut sampler = rng::stream(2, Stream::Replay);
-    let t_sample = time(samples, || replay.sample(&mut sampler, &mut batch));
-    let t_push = time(samples, || {
-        replay.push(&Transition {
-            obs: &[&op, &oi],
-            actions: &[1 % n_p, 2 % n_i],
-            rewards: &r,
-            next_obs: &[&np, &ni],
-            terminated: false,
-        })
-    });
-    push(
-        format!("replay insert + sample {b}"),
-        t_push + t_sample,
-        None,
-    );
+    let t_env = time_env_steps(&mut env, env_config, samples, &mut push);
+    let (batch, [op, oi], t_replay) = random_replay(&mut env, learn, samples)?;
+    push(format!("replay insert + sample {b}"), t_replay, None);
 
     // Action selection: a batch-1 forward of each network and the stage game.
     let uncached = LearnConfig {
@@ -190,7 +116,7 @@ pub fn time_step(
 
     // The full step (environment, replay, action, targets, both updates) as the sum of its
     // parts, against the sum of their floors.
-    let step = t_env + t_push + t_sample + t_act + t_targets + t_p + t_i;
+    let step = t_env + t_replay + t_act + t_targets + t_p + t_i;
     let step_floor = f_act + f_targets + f_p + f_i;
     let whole = "full SLiCC step (sum of its parts)".to_string();
     push(whole, step, Some(step_floor));
@@ -199,8 +125,125 @@ pub fn time_step(
     });
     push(name("centralized", &p_shape), t_c, Some(f_p));
 
-    // Nash-DQN solves one bimatrix game per minibatch row in its targets and one per action:
-    // with a pure equilibrium (a scan of the tables) and without (Lemke-Howson).
+    time_nash_solves(n_p, n_i, samples, &mut push);
+    Ok(StepTimes {
+        components: parts.0,
+        step_floor,
+    })
+}
+
+/// The parts timed so far, in order.
+struct Parts(Vec<Component>);
+
+impl Parts {
+    /// Adds a part; returns its time.
+    fn push(&mut self, name: String, seconds: f64, floor: Option<f64>) -> f64 {
+        self.0.push(Component {
+            name,
+            seconds,
+            floor,
+        });
+        seconds
+    }
+}
+
+/// The environment step, every joint action in turn, and the same on the physics simulator
+/// where it is installed (`slicc_physics::install`); returns the first.
+fn time_env_steps(
+    env: &mut TransportEnv,
+    env_config: &TransportConfig,
+    samples: usize,
+    push: &mut impl FnMut(String, f64, Option<f64>) -> f64,
+) -> f64 {
+    let agents = env.agents();
+    let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
+    let mut r = [0.0; 2];
+    let joint = |k: usize| [k % n_p, (k / n_p) % n_i];
+    let mut k = 0usize;
+    env.reset(None);
+    let t_env = time(samples, || {
+        if env.step(&joint(k), &mut r).map_or(true, |s| s.done()) {
+            env.reset(None);
+        }
+        k += 1;
+    });
+    push("env step".into(), t_env, None);
+    let physics_config = TransportConfig {
+        simulator: Simulator::Physics,
+        ..env_config.clone()
+    };
+    if let Ok(mut physics) = env::build_task(&physics_config, 0) {
+        let substeps = physics_config.physics.substeps(physics_config.dt);
+        physics.reset(None);
+        let mut k = 0usize;
+        let t = time(samples.min(200), || {
+            if physics.step(&joint(k), &mut r).map_or(true, |s| s.done()) {
+                physics.reset(None);
+            }
+            k += 1;
+        });
+        push(format!("physics env step ({substeps} substeps)"), t, None);
+    }
+    t_env
+}
+
+/// A minibatch sampled from a replay buffer of [`REPLAY_FILL`] transitions of random play,
+/// the last observations, and the time of one insert and one sample.
+fn random_replay(
+    env: &mut TransportEnv,
+    learn: &LearnConfig,
+    samples: usize,
+) -> Result<(Batch, [Vec<f32>; 2], f64), BenchError> {
+    let agents = env.agents();
+    let (obs_p, obs_i) = (agents[0].observation_size, agents[1].observation_size);
+    let (n_p, n_i) = (agents[0].action_count, agents[1].action_count);
+    let mut r = [0.0; 2];
+    let mut replay = ReplayBuffer::new(learn.replay_capacity, &[obs_p, obs_i]);
+    let (mut op, mut oi) = (vec![0.0f32; obs_p], vec![0.0f32; obs_i]);
+    let (mut np, mut ni) = (op.clone(), oi.clone());
+    let mut explore = rng::stream(1, Stream::Exploration);
+    env.reset(None);
+    for _ in 0..REPLAY_FILL {
+        env.observe(0, &mut op);
+        env.observe(1, &mut oi);
+        let actions = [rng::index(&mut explore, n_p), rng::index(&mut explore, n_i)];
+        let s = env.step(&actions, &mut r)?;
+        env.observe(0, &mut np);
+        env.observe(1, &mut ni);
+        replay.push(&Transition {
+            obs: &[&op, &oi],
+            actions: &actions,
+            rewards: &r,
+            next_obs: &[&np, &ni],
+            terminated: s.terminated,
+        });
+        if s.done() {
+            env.reset(None);
+        }
+    }
+    let mut batch = Batch::new(learn.batch_size, &[obs_p, obs_i]);
+    let mut sampler = rng::stream(2, Stream::Replay);
+    let t_sample = time(samples, || replay.sample(&mut sampler, &mut batch));
+    let t_push = time(samples, || {
+        replay.push(&Transition {
+            obs: &[&op, &oi],
+            actions: &[1 % n_p, 2 % n_i],
+            rewards: &r,
+            next_obs: &[&np, &ni],
+            terminated: false,
+        })
+    });
+    Ok((batch, [op, oi], t_push + t_sample))
+}
+
+/// Nash-DQN's game solve: it solves one bimatrix game per minibatch row in its targets and one
+/// per action, with a pure equilibrium (a scan of the tables) and without (Lemke-Howson).
+fn time_nash_solves(
+    n_p: usize,
+    n_i: usize,
+    samples: usize,
+    push: &mut impl FnMut(String, f64, Option<f64>) -> f64,
+) {
     let mut solver = NashSolver::new(n_p, n_i);
     let mut g = rng::stream(3, Stream::Evaluation);
     let random: Vec<f32> = (0..2 * n_p * n_i)
@@ -224,10 +267,6 @@ pub fn time_step(
         t_mixed,
         None,
     );
-    Ok(StepTimes {
-        components: rows,
-        step_floor,
-    })
 }
 
 #[cfg(test)]
