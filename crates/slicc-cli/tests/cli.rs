@@ -722,12 +722,13 @@ fn a_config_where_no_episode_can_succeed_is_trained_with_a_warning() {
 /// refused with what it has, and reported as skipped.
 #[test]
 fn every_kernel_path_trains_to_the_same_bits() {
+    let config = paper("slicc-rp-alpha.toml");
     let run = |path: &str, dir: &Path| {
         let d = dir.display().to_string();
         let mut args = vec![
             "train",
             "--config",
-            "",
+            &config,
             "--episodes",
             "5",
             "--seed",
@@ -736,8 +737,6 @@ fn every_kernel_path_trains_to_the_same_bits() {
             &d,
             "-q",
         ];
-        let config = paper("slicc-rp-alpha.toml");
-        args[2] = &config;
         args.extend(SMALL);
         args.extend(["--set", "learn.hidden=100"]);
         std::process::Command::new(env!("CARGO_BIN_EXE_slicc"))

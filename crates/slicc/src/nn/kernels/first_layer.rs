@@ -65,7 +65,8 @@ kernel! {
     /// Weights stay put while the rows go by: for I's 4 and P's 8 inputs each block of units loads
     /// its weight vectors and bias into registers once and runs every row through them, where a
     /// row at a time read all of `W1ᵀ` (33 KiB for P) once per row. In AVX-512 that loop is
-    /// written with intrinsics, two rows at a time (`first_x86`); both gains are measured in
+    /// written with intrinsics, two rows at a time (`first_x86`), and in AVX2 for one to eight
+    /// inputs, two registers per block (`first_avx2`); the gains are measured in
     /// `docs/performance.md`. Each unit's operations are those of `dense_tanh_row_any`, in the
     /// same order, so the bits are the same whatever the path.
     pub fn dense_tanh_rows / dense_tanh_rows_on(
@@ -96,7 +97,6 @@ fn dense_tanh_rows_body<const ISA: u8>(
         x.len() >= rows * n_in,
         "dense_tanh_rows: x has fewer rows than out"
     );
-    // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
     // SAFETY (the intrinsics arms): ISA is AVX512 (AVX2) only in the version of this body
     // compiled for AVX-512F (AVX2 and FMA), which runs only on a CPU that has it.
     #[cfg(target_arch = "x86_64")]
@@ -117,7 +117,8 @@ fn dense_tanh_rows_body<const ISA: u8>(
         }
         _ => {}
     }
-    // The AVX2 version has 16 registers: eight weight vectors of 8 lanes, not 16.
+    // The portable version (and AVX-512's for other input counts). In AVX2's 16 registers,
+    // eight weight vectors of 8 lanes, not 16.
     match n_in {
         4 => dense_tanh_rows_fixed::<4, LANES>(x, w_t, stride, bias, out, rows),
         8 => dense_tanh_rows_fixed::<8, { LANES / 2 }>(x, w_t, stride, bias, out, rows),
