@@ -152,3 +152,76 @@ def test_bad_arguments_name_themselves(tmp_path):
         slicc.train(env=SL, env_kwargs=[1, 2], progress=False)
     with pytest.raises(ValueError, match="episodes=0: allowed is a whole number from 1"):
         slicc.evaluate(tmp_path, episodes=0)
+
+
+class _Unbounded:
+    """Two agents: a0's Box has no bounds and it observes [100, -3, 0, ±4] (the sign by the
+    step's parity), a1's Box is [-2, 2]^2. Five-step episodes."""
+
+    metadata = {"name": "unbounded"}
+
+    def __init__(self):
+        import gymnasium
+
+        self.possible_agents = ["a0", "a1"]
+        self.agents = list(self.possible_agents)
+        self._spaces = {
+            "a0": gymnasium.spaces.Box(-np.inf, np.inf, (4,), np.float32),
+            "a1": gymnasium.spaces.Box(-2.0, 2.0, (2,), np.float32),
+        }
+        self._t = 0
+
+    def observation_space(self, agent):
+        return self._spaces[agent]
+
+    def action_space(self, agent):
+        import gymnasium
+
+        return gymnasium.spaces.Discrete(2)
+
+    def _obs(self):
+        sign = 1.0 if self._t % 2 == 0 else -1.0
+        return {"a0": np.array([100.0, -3.0, 0.0, 4.0 * sign], np.float32), "a1": np.array([1.0, -1.0], np.float32)}
+
+    def reset(self, seed=None, options=None):
+        self._t = 0
+        self.agents = list(self.possible_agents)
+        return self._obs(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        self._t += 1
+        done = self._t >= 5
+        truncs = {a: done for a in self.agents}
+        terms = {a: False for a in self.agents}
+        rewards = {a: float(actions[a]) for a in self.agents}
+        return self._obs(), rewards, terms, truncs, {a: {} for a in self.agents}
+
+
+def _recorded_agents(run):
+    import tomllib
+
+    task = tomllib.loads((run / "config.toml").read_text())["task"]
+    return {a["name"]: a["observation_scale"] for a in task["agents"]}, task["args"]
+
+
+def test_unbounded_observations_are_scaled_by_an_estimate_that_the_run_keeps(tmp_path):
+    common = dict(env=_Unbounded(), seed=4, progress=False, learn__scale_inputs=True, **SMALL)
+    run = slicc.train(out=tmp_path / "auto", episodes=4, observation_scale_steps=200, **common)
+    scales, args = _recorded_agents(run)
+    # a0's values: their root mean squares (0 keeps 1); a1's: its bounds. P sees both.
+    assert scales["a0"] == [100.0, 3.0, 1.0, 4.0, 2.0, 2.0]
+    assert scales["a1"] == [2.0, 2.0]
+    assert args["observation_scale"] == ["estimate", "bounds"]
+    assert args["observation_scale_steps"] == 200
+    # Resuming and evaluating rebuild the environment with the recorded scales.
+    slicc.train(out=run, env=_Unbounded(), episodes=6, resume=True, progress=False)
+    assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 6
+    assert slicc.evaluate(run, episodes=2, env=_Unbounded())["episodes"] == 2
+    # "bounds" keeps the old rule: 1 where the Box has no bound.
+    run = slicc.train(out=tmp_path / "bounds", episodes=2, observation_scale="bounds", **common)
+    scales, args = _recorded_agents(run)
+    assert scales["a0"] == [1.0, 1.0, 1.0, 1.0, 2.0, 2.0] and args["observation_scale"] == ["none", "bounds"]
+    with pytest.raises(ValueError, match="observation_scale='mean': allowed are 'auto' and 'bounds'"):
+        slicc.train(out=tmp_path / "x", observation_scale="mean", **common)
+    with pytest.raises(ValueError, match="observation_scale_steps=0: allowed is a whole number"):
+        slicc.train(out=tmp_path / "x", observation_scale_steps=0, **common)

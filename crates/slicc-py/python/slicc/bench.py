@@ -100,6 +100,49 @@ def measure(steps: int = 20000, envs: int = 8, repeats: int = 3, seed: int = 0) 
     return rates
 
 
+class NullEnv:
+    """A PettingZoo ``ParallelEnv`` that does almost nothing, in Speaker-Listener's shapes
+    (observations of 3 and 11 values, 3 and 5 actions, 25-step episodes): what is left of
+    ``from rust`` against ``env alone`` on it is the crossing itself, without the noise of a
+    real environment's step (``python -m slicc.bench --env slicc.bench:NullEnv``). Each step
+    returns fresh dicts, as a real environment does; the arrays are its own."""
+
+    metadata = {"name": "null"}
+
+    def __init__(self, max_cycles: int = 25) -> None:
+        from gymnasium import spaces
+
+        self.possible_agents = ["speaker_0", "listener_0"]
+        self.agents = list(self.possible_agents)
+        sizes = {"speaker_0": 3, "listener_0": 11}
+        self._obs_spaces = {a: spaces.Box(-np.inf, np.inf, (n,), np.float32) for a, n in sizes.items()}
+        self._act_spaces = {"speaker_0": spaces.Discrete(3), "listener_0": spaces.Discrete(5)}
+        self._arrays = {a: np.zeros(n, np.float32) for a, n in sizes.items()}
+        self._max = max_cycles
+        self._t = 0
+
+    def observation_space(self, agent: str):
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str):
+        return self._act_spaces[agent]
+
+    def reset(self, seed=None, options=None):
+        self._t = 0
+        self.agents = list(self.possible_agents)
+        return dict(self._arrays), {a: {} for a in self.agents}
+
+    def step(self, actions: dict):
+        self._t += 1
+        over = self._t >= self._max
+        agents = self.agents
+        obs = dict(self._arrays)
+        if over:
+            self.agents = []
+        return (obs, {a: 0.0 for a in agents}, {a: False for a in agents},
+                {a: over for a in agents}, {a: {} for a in agents})
+
+
 def measure_env(env: str, env_kwargs: dict, steps: int = 20000, repeats: int = 3, seed: int = 0) -> dict:
     """The cost of crossing into a PettingZoo environment (``--env``), in three loops of
     uniformly random joint actions: ``env alone`` (its own ``step`` with a dict, from a
@@ -158,11 +201,15 @@ def main() -> None:
         "--env",
         metavar="MODULE:FACTORY",
         help="instead, the cost of crossing into this PettingZoo environment per step, e.g. "
-        "mpe2.simple_speaker_listener_v4:parallel_env (discrete actions are asked for)",
+        "mpe2.simple_speaker_listener_v4:parallel_env (discrete actions are asked for); "
+        "'null' is an environment that does almost nothing (slicc.bench:NullEnv), on which "
+        "the crossing alone is measured",
     )
     args = parser.parse_args()
     if args.env:
         kwargs = {"continuous_actions": False} if args.env.startswith("mpe2.") else {}
+        if args.env == "null":
+            args.env = "slicc.bench:NullEnv"
         rates = measure_env(args.env, kwargs, args.steps, args.repeats)
         if args.json:
             print(json.dumps(rates, indent=2))

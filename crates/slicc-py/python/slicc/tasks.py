@@ -30,9 +30,15 @@ class Adapter:
     does: an agent that terminates ends it as terminated (no bootstrap), a truncation as
     truncated (the learners still bootstrap). ``success`` is read from the agents' infos
     (``success_key``): true where any agent reports a true value on the last step.
+
+    Each observed value's typical magnitude (``learn.scale_inputs``) is its ``Box`` bound
+    where that is finite, else 1 until :meth:`estimate_unbounded` measures it; ``scales``
+    (one list per agent, as a run recorded them) replaces both.
     """
 
-    def __init__(self, env: Any, success_key: str = "success") -> None:
+    def __init__(
+        self, env: Any, success_key: str = "success", scales: Optional[list[list[float]]] = None
+    ) -> None:
         try:
             from pettingzoo.utils.env import AECEnv
             from pettingzoo.utils.conversions import aec_to_parallel
@@ -54,6 +60,7 @@ class Adapter:
         self.counts: list[int] = []
         self.scales: list[list[float]] = []
         self.scaled_by: list[str] = []
+        self._unbounded: list[np.ndarray] = []
         for name in self.names:
             act = env.action_space(name)
             if not isinstance(act, spaces.Discrete):
@@ -80,11 +87,69 @@ class Adapter:
             # it is finite, else 1.
             self.scales.append(np.where(finite, bound, 1.0).astype(np.float32).tolist())
             self.scaled_by.append("bounds" if finite.all() else ("partly bounds" if finite.any() else "none"))
+            self._unbounded.append(~finite)
             self.sizes.append(size)
             self.counts.append(int(act.n))
+        if scales is not None:
+            self._take_scales(scales)
         self._obs = np.zeros(sum(self.sizes), dtype=np.float32)
+        # Each agent's slot of the flat buffer, shaped as its space: a step copies each
+        # observation straight into its slot (the common case, below).
+        self._slots: list[tuple[str, tuple, np.ndarray]] = []
+        at = 0
+        for name, size in zip(self.names, self.sizes):
+            shape = tuple(env.observation_space(name).shape)
+            self._slots.append((name, shape, self._obs[at : at + size].reshape(shape)))
+            at += size
         self._live: list = []
         self._everyone = False
+
+    def _take_scales(self, scales: list[list[float]]) -> None:
+        if len(scales) != len(self.names):
+            raise ValueError(
+                f"observation scales: {len(scales)} lists for the environment's {len(self.names)} agents"
+            )
+        for name, size, scale in zip(self.names, self.sizes, scales):
+            if len(scale) != size or not all(np.isfinite(v) and v > 0 for v in scale):
+                raise ValueError(
+                    f"observation scales: agent {name!r} needs {size} finite positive values, "
+                    f"got {len(scale)}"
+                )
+        self.scales = [[float(v) for v in scale] for scale in scales]
+        self.scaled_by = ["recorded"] * len(self.names)
+
+    def unbounded(self) -> bool:
+        """Whether any observed value's ``Box`` bound is infinite (or zero)."""
+        return any(mask.any() for mask in self._unbounded)
+
+    def estimate_unbounded(self, steps: int, seed: int) -> None:
+        """Measures the typical magnitude of each value whose ``Box`` gives none: its root
+        mean square over ``steps`` steps of uniformly random actions (episodes reset with
+        seeds drawn from ``seed``), then frozen. A value that stays 0 keeps 1. The values
+        with finite bounds keep them. Deterministic given the environment and ``seed``."""
+        if not self.unbounded():
+            return
+        rng = np.random.default_rng(seed)
+        squares = np.zeros(self._obs.size, dtype=np.float64)
+        seen = 0
+        obs = self.reset(int(rng.integers(2**63)))
+        for _ in range(steps):
+            squares += np.square(obs, dtype=np.float64)
+            seen += 1
+            actions = [int(rng.integers(n)) for n in self.counts]
+            obs, _paid, terminated, truncated, _success = self.step(actions)
+            if terminated or truncated:
+                obs = self.reset(int(rng.integers(2**63)))
+        rms = np.sqrt(squares / max(seen, 1))
+        at = 0
+        for k, (size, mask) in enumerate(zip(self.sizes, self._unbounded)):
+            if mask.any():
+                part = rms[at : at + size]
+                estimate = np.where(part > 1e-6, part, 1.0).astype(np.float32)
+                scale = np.asarray(self.scales[k], dtype=np.float32)
+                self.scales[k] = np.where(mask, estimate, scale).tolist()
+                self.scaled_by[k] = "estimate" if mask.all() else "bounds and estimate"
+            at += size
 
     def specs(self) -> list[tuple[str, int, int, list[float]]]:
         return [
@@ -94,11 +159,15 @@ class Adapter:
 
     def _flatten(self, obs: dict) -> np.ndarray:
         try:
-            # Every agent present, each its space's size (the common case): one copy into the
-            # buffer. Sizes are checked one by one: a total that matches is not enough.
-            parts = [obs[name] for name in self.names]
-            if all(p.size == size for p, size in zip(parts, self.sizes)):
-                np.concatenate([p.ravel() for p in parts], out=self._obs, casting="same_kind")
+            # Every agent present, each an array of its space's shape (the common case): each
+            # copied into its slot. Shapes are checked one by one: a total that matches is not
+            # enough, and a scalar must not be broadcast.
+            for name, shape, slot in self._slots:
+                part = obs[name]
+                if part.shape != shape:
+                    break
+                slot[...] = part
+            else:
                 return self._obs
         except (KeyError, AttributeError, ValueError, TypeError):
             pass
@@ -183,12 +252,15 @@ def resolve(env: EnvLike, env_kwargs: Optional[dict] = None) -> tuple[Callable[[
     return (lambda: env), None
 
 
-def make_adapter_factory(factory: Callable[[], Any], success_key: str) -> Callable[[int], Adapter]:
+def make_adapter_factory(
+    factory: Callable[[], Any], success_key: str, scales: Optional[list[list[float]]] = None
+) -> Callable[[int], Adapter]:
     """What the Rust trainer calls with a seed for each environment it needs: a fresh one
-    from ``factory`` (an instance given directly is reused: one environment at a time)."""
+    from ``factory`` (an instance given directly is reused: one environment at a time),
+    with the observation scales a run recorded where it estimated them."""
 
     def make(_seed: int) -> Adapter:
-        return Adapter(factory(), success_key=success_key)
+        return Adapter(factory(), success_key=success_key, scales=scales)
 
     return make
 

@@ -50,6 +50,8 @@ def train(
     leader_observes: Optional[str] = None,
     reward: Optional[str] = None,
     success_key: str = "success",
+    observation_scale: str = "auto",
+    observation_scale_steps: int = 1000,
     seed: Optional[int] = None,
     out: Optional[PathLike] = None,
     episodes: Optional[int] = None,
@@ -83,6 +85,8 @@ def train(
             leader_observes=leader_observes,
             reward=reward,
             success_key=success_key,
+            observation_scale=observation_scale,
+            observation_scale_steps=observation_scale_steps,
             seed=seed,
             out=out,
             episodes=episodes,
@@ -141,6 +145,17 @@ def _is_env_run(out: PathLike) -> bool:
     return task.get("name", "transport") != "transport"
 
 
+def _recorded_scales(out: PathLike) -> Optional[list[list[float]]]:
+    """The observation scales a run estimated (``task.args.observation_scales``), if any."""
+    import tomllib
+
+    path = Path(out) / "config.toml"
+    if not path.exists():
+        return None
+    args = tomllib.loads(path.read_text()).get("task", {}).get("args", {})
+    return args.get("observation_scales")
+
+
 def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
     """The importable environment name, its keyword arguments and success key a run recorded."""
     import tomllib
@@ -166,6 +181,8 @@ def train_env(
     leader_observes: Optional[str] = None,
     reward: Optional[str] = None,
     success_key: str = "success",
+    observation_scale: str = "auto",
+    observation_scale_steps: int = 1000,
     seed: Optional[int] = None,
     out: Optional[PathLike] = None,
     episodes: Optional[int] = None,
@@ -187,9 +204,27 @@ def train_env(
     which it defaults to). ``steps`` stops at the end of the episode that reaches that many
     environment steps. Each episode is reset with a seed from (seed, episode), so a resume
     is exact. The GIL is held only while the environment steps.
+
+    ``observation_scale`` says where each observed value's typical magnitude (used with
+    ``learn__scale_inputs=True``) comes from: ``"auto"`` takes the ``Box`` bound where it is
+    finite and, where it is not, the value's root mean square over
+    ``observation_scale_steps`` steps of random actions before training, seeded by the
+    run's seed and then frozen; ``"bounds"`` puts 1 where the bound is infinite. The run's
+    config.toml records the scales (``task.agents``) and how each agent's were found
+    (``task.args.observation_scale``), and resuming or evaluating uses them.
     """
     from slicc import tasks
 
+    if observation_scale not in ("auto", "bounds"):
+        raise ValueError(f"observation_scale={observation_scale!r}: allowed are 'auto' and 'bounds'")
+    if (
+        isinstance(observation_scale_steps, bool)
+        or not isinstance(observation_scale_steps, int)
+        or not 1 <= observation_scale_steps <= 10_000_000
+    ):
+        raise ValueError(
+            f"observation_scale_steps={observation_scale_steps!r}: allowed is a whole number from 1 to 10000000"
+        )
     if resume:
         if out is None:
             raise ValueError("resume=True needs the run directory: train(out=DIR, resume=True)")
@@ -197,7 +232,7 @@ def train_env(
             name, kwargs, success_key = _recorded_env(out)
             env, env_kwargs = name, kwargs
         factory, _ = tasks.resolve(env, env_kwargs)
-        make = tasks.make_adapter_factory(factory, success_key)
+        make = tasks.make_adapter_factory(factory, success_key, _recorded_scales(out))
         callback = _ProgressLine() if progress is True else (progress or None)
         return Path(_core.train_env(str(out), make, resume=True, episodes=episodes, progress=callback))
     factory, name = tasks.resolve(env, env_kwargs)
@@ -226,7 +261,14 @@ def train_env(
         items.append(f"steps={int(steps)}")
         if episodes is None:
             episodes = 1 << 40  # the step budget ends the run
+    if observation_scale == "auto" and probe.unbounded():
+        probe.estimate_unbounded(observation_scale_steps, int(seed) if seed is not None else 0)
     args: dict = {"success_key": success_key, "observation_scale": probe.scaled_by}
+    scales = None
+    if "estimate" in " ".join(probe.scaled_by):
+        scales = probe.scales
+        args["observation_scales"] = scales
+        args["observation_scale_steps"] = observation_scale_steps
     if name is not None:
         args["factory"] = name
         args["kwargs"] = dict(env_kwargs or {})
@@ -234,7 +276,7 @@ def train_env(
         stem = task_name.split(":")[-1].replace(".", "-")
         found = seed if seed is not None else 0
         out = Path("runs") / f"{stem}-{kind}-seed{found}"
-    make = tasks.make_adapter_factory(factory, success_key)
+    make = tasks.make_adapter_factory(factory, success_key, scales)
     callback = _ProgressLine() if progress is True else (progress or None)
     return Path(
         _core.train_env(
@@ -274,7 +316,7 @@ def evaluate(
     if env is None:
         env, env_kwargs, success_key = _recorded_env(run)
     factory, _ = tasks.resolve(env, env_kwargs)
-    make = tasks.make_adapter_factory(factory, success_key)
+    make = tasks.make_adapter_factory(factory, success_key, _recorded_scales(run))
     report = json.loads(_core.evaluate_env(os.fspath(run), make, int(episodes)))
     report["agent_returns"] = [tuple(r) for r in report["agent_returns"]]
     return report
