@@ -134,134 +134,17 @@ const LOG_EVERY: usize = 100;
 const FINAL_EVAL_EPISODES: usize = 100;
 
 pub fn run(a: TrainArgs) -> CliResult {
-    let (mut run, resumed_from) = match &a.resume {
-        Some(dir) => {
-            // The same directory however it is written (`./runs/x` and `runs/x`).
-            let same = |d: &PathBuf, o: &PathBuf| {
-                d == o
-                    || matches!(
-                        (std::fs::canonicalize(d), std::fs::canonicalize(o)),
-                        (Ok(a), Ok(b)) if a == b
-                    )
-            };
-            if let (Some(d), Some(o)) = (dir, &a.out)
-                && !same(d, o)
-            {
-                return Err(format!(
-                    "--resume {} --out {}: a resumed run stays in its directory; give one of them",
-                    d.display(),
-                    o.display()
-                )
-                .into());
-            }
-            let dir = dir
-                .clone()
-                .or(a.out.clone())
-                .ok_or("--resume needs a run directory: --resume DIR")?;
-            let (run, info) = Run::resume(&dir, a.episodes)?;
-            if let Some(p) = &info.config_restored_from {
-                eprintln!(
-                    "config.toml was missing: written again from {}",
-                    p.display()
-                );
-            }
-            for (path, why) in &info.skipped {
-                eprintln!("warning: skipping checkpoint {}: {why}", path.display());
-            }
-            match &info.checkpoint {
-                Some(p) => eprintln!(
-                    "resuming {} from {} (episode {})",
-                    dir.display(),
-                    p.display(),
-                    run.trainer().episode()
-                ),
-                None => eprintln!(
-                    "no usable checkpoint in {}: starting the run over",
-                    dir.display()
-                ),
-            }
-            (run, info.checkpoint)
-        }
-        None => {
-            let mut overrides = a.set.clone();
-            if let Some(s) = a.seed {
-                overrides.push(format!("seed={s}"));
-            }
-            if let Some(e) = a.episodes {
-                overrides.push(format!("episodes={e}"));
-            }
-            let config = RunConfig::resolve(a.config.as_deref(), &overrides)?;
-            for w in config.warnings() {
-                eprintln!("warning: {w}");
-            }
-            let dir = a.out.clone().unwrap_or_else(|| {
-                let stem = a
-                    .config
-                    .as_ref()
-                    .and_then(|p| p.file_stem())
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| config.learner.name().to_owned());
-                PathBuf::from("runs").join(format!("{stem}-seed{}", config.seed))
-            });
-            (Run::create(&dir, config, a.force)?, None)
-        }
-    };
-    let _ = resumed_from;
-
+    let mut run = open_run(&a)?;
     let stop = crate::signals::stop_flag();
-
-    let total = run.trainer().config().episodes as u64;
     let trained_before = run.trainer().total_steps();
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4))
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30.cyan/blue} ep {pos}/{len} {msg} (eta {eta})",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    bar.set_position(run.trainer().episode() as u64);
-    bar.enable_steady_tick(Duration::from_millis(250));
+    let progress = Progress::new(&run, a.quiet);
     // Until an episode says, a task reports success if it is the transport task (the
     // matrix games do not); a user's task says with its first episode.
     let mut window = Window::new(run.dir(), run.trainer().config().task.is_transport());
-    let learner = run.trainer().config().learner.name();
-    // Off a terminal (a Slurm log, `2>log`) the bar draws nothing: say so in plain lines
-    // instead, a start line and one every LOG_EVERY episodes.
-    let plain_log = !a.quiet && !std::io::stderr().is_terminal();
-    let start = format!(
-        "training {learner} in {} ({} episodes)",
-        run.dir().display(),
-        total
-    );
-    if plain_log {
-        log_line(&start);
-    } else {
-        bar.println(start);
-    }
-    let m = &run.trainer().config().env.malfunction;
-    if !m.is_none() {
-        let remap: Vec<String> = m.remap.iter().map(|(a, b)| format!("{a}->{b}")).collect();
-        let line = format!(
-            "malfunction: the {} robot performs {} from episode {} on",
-            m.robot.name(),
-            remap.join(" "),
-            m.after_episode + 1
-        );
-        if plain_log {
-            log_line(&line);
-        } else {
-            bar.println(line);
-        }
-    }
     while !run.is_done() {
         if stop.load(Ordering::SeqCst) {
             let path = run.checkpoint()?;
-            bar.abandon();
+            progress.bar.abandon();
             eprintln!(
                 "interrupted after episode {}: checkpoint {}\ncontinue with: slicc train --resume {}",
                 run.trainer().episode(),
@@ -273,7 +156,7 @@ pub fn run(a: TrainArgs) -> CliResult {
         let rec = match run.train_episode() {
             Ok(r) => r,
             Err(e) => {
-                bar.abandon();
+                progress.bar.abandon();
                 let kept = match slicc::train::run::checkpoints(run.dir()).first() {
                     Some(c) => format!("its last checkpoint, {}, is intact", c.display()),
                     None => "it had written no checkpoint yet".to_owned(),
@@ -283,47 +166,190 @@ pub fn run(a: TrainArgs) -> CliResult {
         };
         window.push(rec.reward, rec.success, rec.has_success);
         for notice in run.take_notices() {
-            if plain_log {
-                log_line(&format!("warning: {notice}"));
-            } else {
-                bar.println(format!("warning: {notice}"));
-            }
+            progress.say(&format!("warning: {notice}"));
         }
-        if plain_log && rec.episode % LOG_EVERY == 0 {
-            log_line(&format!(
-                "episode {}/{total} | reward(100) {:.2}{} | eps {:.3} | {:.0} steps/s",
-                rec.episode,
-                window.reward(),
-                window.success_field(),
-                rec.epsilon,
-                run.steps_per_second()
-            ));
-        }
-        bar.set_position(rec.episode as u64);
-        bar.set_message(format!(
-            "| reward(100) {:8.2}{} | eps {:.3} | {:.0} steps/s",
-            window.reward(),
-            window.success_field(),
-            rec.epsilon,
-            run.steps_per_second()
-        ));
+        progress.episode(&run, &rec, &window);
     }
-    bar.finish_and_clear();
+    progress.bar.finish_and_clear();
     let rate = if run.trainer().total_steps() == trained_before {
         "already finished: nothing left to train".to_owned()
     } else {
         format!("{:.0} steps/s", run.steps_per_second())
     };
     println!(
-        "done: {learner}, {} episodes, {} steps, last-100 mean reward {:.2}{}, {rate}\nrun directory: {}",
+        "done: {}, {} episodes, {} steps, last-100 mean reward {:.2}{}, {rate}\nrun directory: {}",
+        run.trainer().config().learner.name(),
         run.trainer().episode(),
         run.trainer().total_steps(),
         window.reward(),
         window.success_summary(),
         run.dir().display()
     );
-    // What the user wants to know first: do the final weights, acting greedily, succeed?
-    // The same numbers as `slicc eval --run DIR --episodes 100`.
+    print_final_evaluation(&run)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The run `train` continues (`--resume`) or creates, saying on stderr what resuming found.
+fn open_run(a: &TrainArgs) -> Result<Run, Box<dyn std::error::Error>> {
+    let Some(dir) = &a.resume else {
+        let mut overrides = a.set.clone();
+        if let Some(s) = a.seed {
+            overrides.push(format!("seed={s}"));
+        }
+        if let Some(e) = a.episodes {
+            overrides.push(format!("episodes={e}"));
+        }
+        let config = RunConfig::resolve(a.config.as_deref(), &overrides)?;
+        for w in config.warnings() {
+            eprintln!("warning: {w}");
+        }
+        let dir = a.out.clone().unwrap_or_else(|| {
+            let stem = a
+                .config
+                .as_ref()
+                .and_then(|p| p.file_stem())
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| config.learner.name().to_owned());
+            PathBuf::from("runs").join(format!("{stem}-seed{}", config.seed))
+        });
+        return Ok(Run::create(&dir, config, a.force)?);
+    };
+    // The same directory however it is written (`./runs/x` and `runs/x`).
+    let same = |d: &PathBuf, o: &PathBuf| {
+        d == o
+            || matches!(
+                (std::fs::canonicalize(d), std::fs::canonicalize(o)),
+                (Ok(a), Ok(b)) if a == b
+            )
+    };
+    if let (Some(d), Some(o)) = (dir, &a.out)
+        && !same(d, o)
+    {
+        return Err(format!(
+            "--resume {} --out {}: a resumed run stays in its directory; give one of them",
+            d.display(),
+            o.display()
+        )
+        .into());
+    }
+    let dir = dir
+        .clone()
+        .or(a.out.clone())
+        .ok_or("--resume needs a run directory: --resume DIR")?;
+    let (run, info) = Run::resume(&dir, a.episodes)?;
+    if let Some(p) = &info.config_restored_from {
+        eprintln!(
+            "config.toml was missing: written again from {}",
+            p.display()
+        );
+    }
+    for (path, why) in &info.skipped {
+        eprintln!("warning: skipping checkpoint {}: {why}", path.display());
+    }
+    match &info.checkpoint {
+        Some(p) => eprintln!(
+            "resuming {} from {} (episode {})",
+            dir.display(),
+            p.display(),
+            run.trainer().episode()
+        ),
+        None => eprintln!(
+            "no usable checkpoint in {}: starting the run over",
+            dir.display()
+        ),
+    }
+    Ok(run)
+}
+
+/// What a person watching sees: a progress bar on a terminal; off one (a Slurm log,
+/// `2>log`), where the bar draws nothing, plain lines instead: a start line and one every
+/// [`LOG_EVERY`] episodes.
+struct Progress {
+    bar: ProgressBar,
+    plain_log: bool,
+    total: u64,
+}
+
+impl Progress {
+    /// Starts the bar at the run's episode and says what trains where (and the malfunction,
+    /// if the config has one).
+    fn new(run: &Run, quiet: bool) -> Self {
+        let config = run.trainer().config();
+        let total = config.episodes as u64;
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4))
+        };
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30.cyan/blue} ep {pos}/{len} {msg} (eta {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_position(run.trainer().episode() as u64);
+        bar.enable_steady_tick(Duration::from_millis(250));
+        let progress = Self {
+            bar,
+            plain_log: !quiet && !std::io::stderr().is_terminal(),
+            total,
+        };
+        progress.say(&format!(
+            "training {} in {} ({total} episodes)",
+            config.learner.name(),
+            run.dir().display(),
+        ));
+        let m = &config.env.malfunction;
+        if !m.is_none() {
+            let remap: Vec<String> = m.remap.iter().map(|(a, b)| format!("{a}->{b}")).collect();
+            progress.say(&format!(
+                "malfunction: the {} robot performs {} from episode {} on",
+                m.robot.name(),
+                remap.join(" "),
+                m.after_episode + 1
+            ));
+        }
+        progress
+    }
+
+    /// A line above the bar, or a plain line off a terminal.
+    fn say(&self, line: &str) {
+        if self.plain_log {
+            log_line(line);
+        } else {
+            self.bar.println(line);
+        }
+    }
+
+    /// The bar after an episode, and off a terminal a line every [`LOG_EVERY`] episodes.
+    fn episode(&self, run: &Run, rec: &slicc::train::EpisodeRecord, window: &Window) {
+        // The bar pads the reward, so that it does not jitter as the sign and digits change.
+        let stats = |width: usize| {
+            format!(
+                "reward(100) {:width$.2}{} | eps {:.3} | {:.0} steps/s",
+                window.reward(),
+                window.success_field(),
+                rec.epsilon,
+                run.steps_per_second()
+            )
+        };
+        if self.plain_log && rec.episode.is_multiple_of(LOG_EVERY) {
+            log_line(&format!(
+                "episode {}/{} | {}",
+                rec.episode,
+                self.total,
+                stats(0)
+            ));
+        }
+        self.bar.set_position(rec.episode as u64);
+        self.bar.set_message(format!("| {}", stats(8)));
+    }
+}
+
+/// What the user wants to know first: do the final weights, acting greedily, succeed? The
+/// same numbers as `slicc eval --run DIR --episodes 100`.
+fn print_final_evaluation(run: &Run) -> Result<(), Box<dyn std::error::Error>> {
     let (config, mut learner) = slicc::train::run::load_trained(run.dir())?;
     let trained = slicc::train::run::trained_episodes(run.dir(), &config)?;
     if !config.task.is_transport() {
@@ -343,7 +369,7 @@ pub fn run(a: TrainArgs) -> CliResult {
             greedy.episodes,
             run.dir().display()
         );
-        return Ok(ExitCode::SUCCESS);
+        return Ok(());
     }
     let (greedy, _) = slicc::train::eval::evaluate(
         &config.env,
@@ -369,5 +395,5 @@ pub fn run(a: TrainArgs) -> CliResult {
             100.0 * hits as f64 / lookups as f64
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
