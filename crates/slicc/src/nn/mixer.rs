@@ -79,12 +79,43 @@ impl MixerShape {
     }
 }
 
-/// `y = W x + b` for `W` with `out` rows of `x.len()` values.
+/// `y = W x + b` for `W` with `out` rows of `x.len()` values: one row at a time, the
+/// reference [`affine_lanes`] is checked against.
+#[cfg(test)]
 fn affine(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let n = x.len();
     for (j, y) in y.iter_mut().enumerate() {
         let row = &w[j * n..(j + 1) * n];
         *y = b[j] + row.iter().zip(x).map(|(w, x)| w * x).sum::<f32>();
+    }
+}
+
+/// Rows of a minibatch whose hypernetworks [`affine_lanes`] computes at once.
+const LANES: usize = 8;
+
+/// [`affine`] for [`LANES`] rows at once, their states transposed (`st[x][r]` is value `x`
+/// of row `r`); `put(j, y)` receives output `j` of every row. Each row's sum is taken in
+/// `affine`'s order (from -0.0, as `Sum` starts, term by term, then the bias added), so the
+/// bits are the same; but the rows run side by side in vector lanes instead of one chain of
+/// dependent additions per output.
+fn affine_lanes(
+    w: &[f32],
+    b: &[f32],
+    st: &[[f32; LANES]],
+    mut put: impl FnMut(usize, &[f32; LANES]),
+) {
+    let n = st.len();
+    for (j, &bj) in b.iter().enumerate() {
+        let mut acc = [-0.0f32; LANES];
+        for (&wjx, sx) in w[j * n..(j + 1) * n].iter().zip(st) {
+            for (a, &x) in acc.iter_mut().zip(sx) {
+                *a += wjx * x;
+            }
+        }
+        for a in &mut acc {
+            *a += bj;
+        }
+        put(j, &acc);
     }
 }
 
@@ -137,6 +168,8 @@ pub struct Mixer {
     shape: MixerShape,
     params: Vec<f32>,
     cache: Vec<RowCache>,
+    /// [`LANES`] rows' states, transposed for [`affine_lanes`].
+    states_t: Vec<[f32; LANES]>,
     relu: Vec<f32>,
     d_raw_w1: Vec<f32>,
     d_raw_w2: Vec<f32>,
@@ -171,6 +204,7 @@ impl Mixer {
             shape,
             params,
             cache: (0..batch.max(1)).map(|_| RowCache::sized(shape)).collect(),
+            states_t: vec![[0.0; LANES]; shape.state],
             relu: vec![0.0; e],
             d_raw_w1: vec![0.0; shape.agents * e],
             d_raw_w2: vec![0.0; e],
@@ -208,15 +242,47 @@ impl Mixer {
             embed: e,
         } = self.shape;
         let l = self.shape.layout();
-        let p = &self.params;
+        let Self {
+            params: p,
+            cache,
+            states_t,
+            ..
+        } = self;
+        // The hypernetworks, LANES rows at a time: W1, b1, W2 and V1's layer of each row.
+        for (chunk, rows) in cache[..batch].chunks_mut(LANES).enumerate() {
+            let first = chunk * LANES;
+            for (x, lanes) in states_t.iter_mut().enumerate() {
+                for (r, v) in lanes.iter_mut().enumerate() {
+                    *v = if r < rows.len() {
+                        states[(first + r) * s_len + x]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            let parts = [
+                (l.a1, l.a1_bias, l.b1),
+                (l.b1, l.b1_bias, l.a2),
+                (l.a2, l.a2_bias, l.v1),
+                (l.v1, l.v1_bias, l.v2),
+            ];
+            for (part, (w, bias, end)) in parts.into_iter().enumerate() {
+                affine_lanes(&p[w..bias], &p[bias..end], states_t, |j, y| {
+                    for (c, &v) in rows.iter_mut().zip(y) {
+                        let out = match part {
+                            0 => &mut c.raw_w1,
+                            1 => &mut c.b1,
+                            2 => &mut c.raw_w2,
+                            _ => &mut c.pre_v,
+                        };
+                        out[j] = v;
+                    }
+                });
+            }
+        }
         for i in 0..batch {
-            let s = &states[i * s_len..(i + 1) * s_len];
             let qi = &q[i * n..(i + 1) * n];
-            let c = &mut self.cache[i];
-            affine(&p[l.a1..l.a1_bias], &p[l.a1_bias..l.b1], s, &mut c.raw_w1);
-            affine(&p[l.b1..l.b1_bias], &p[l.b1_bias..l.a2], s, &mut c.b1);
-            affine(&p[l.a2..l.a2_bias], &p[l.a2_bias..l.v1], s, &mut c.raw_w2);
-            affine(&p[l.v1..l.v1_bias], &p[l.v1_bias..l.v2], s, &mut c.pre_v);
+            let c = &mut cache[i];
             for j in 0..e {
                 // Σ_k Q_k |W1[k, j]|: W1's row k is agent k's weights over the embedding.
                 let mut z = c.b1[j];
@@ -331,6 +397,33 @@ mod tests {
             .enumerate()
             .map(|(i, &v)| (i as f64 + 1.0) * v as f64)
             .sum()
+    }
+
+    #[test]
+    fn the_hypernetworks_in_lanes_give_the_bits_of_one_row_at_a_time() {
+        let mut rng = rng::stream(3, rng::Stream::NetworkInit);
+        let mut draw = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| rng::uniform(&mut rng, -3.0, 3.0) as f32)
+                .collect()
+        };
+        let (n, out) = (11, 37);
+        let (w, b, states) = (draw(out * n), draw(out), draw(LANES * n));
+        let mut st = vec![[0.0f32; LANES]; n];
+        for (x, lanes) in st.iter_mut().enumerate() {
+            for (r, v) in lanes.iter_mut().enumerate() {
+                *v = states[r * n + x];
+            }
+        }
+        let mut lanes = vec![[0.0f32; LANES]; out];
+        affine_lanes(&w, &b, &st, |j, y| lanes[j] = *y);
+        for r in 0..LANES {
+            let mut y = vec![0.0f32; out];
+            affine(&w, &b, &states[r * n..(r + 1) * n], &mut y);
+            for j in 0..out {
+                assert_eq!(lanes[j][r].to_bits(), y[j].to_bits(), "row {r}, output {j}");
+            }
+        }
     }
 
     #[test]
