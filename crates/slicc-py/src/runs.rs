@@ -239,20 +239,10 @@ fn python_source(py: Python<'_>, args: &slicc::env::TaskArgs) -> PyResult<EnvSou
         .get("success_key")
         .and_then(|v| v.as_str())
         .unwrap_or("success");
-    // The scales `slicc.train` estimated where the observations' bounds are infinite.
-    let scales = match args.get("observation_scales") {
-        Some(v) => serde_json::to_string(v).map_err(config_error)?,
-        None => "null".to_owned(),
-    };
     let tasks = py.import("slicc.tasks")?;
-    let json = py.import("json")?;
-    let kwargs = json.call_method1("loads", (kwargs,))?;
-    let scales = json.call_method1("loads", (scales,))?;
+    let kwargs = py.import("json")?.call_method1("loads", (kwargs,))?;
     let resolved = tasks.call_method1("resolve", (factory, kwargs))?;
-    let make = tasks.call_method1(
-        "make_adapter_factory",
-        (resolved.get_item(0)?, success_key, scales),
-    )?;
+    let make = tasks.call_method1("make_adapter_factory", (resolved.get_item(0)?, success_key))?;
     Ok(EnvSource::factory(PythonFactory {
         make: make.unbind(),
     }))

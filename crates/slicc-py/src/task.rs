@@ -193,7 +193,10 @@ pub struct PythonFactory {
 }
 
 impl EnvFactory for PythonFactory {
-    fn build(&self, _args: &TaskArgs, seed: u64) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
+    /// The adapter `make(seed)` returns, given the observation scales the run recorded where
+    /// `slicc.train` estimated them (`task.args.observation_scales`), so every environment of
+    /// a run, resumed, evaluated or swept, has the scales it trained with.
+    fn build(&self, args: &TaskArgs, seed: u64) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
         Python::attach(|py| {
             let adapter = self
                 .make
@@ -202,6 +205,17 @@ impl EnvFactory for PythonFactory {
                     field: "env".into(),
                     reason: format!("building the Python environment failed: {e}"),
                 })?;
+            if let Some(scales) = args.get("observation_scales") {
+                let field = |reason: String| ConfigError::Inconsistent {
+                    field: "task.args.observation_scales".into(),
+                    reason,
+                };
+                let json = serde_json::to_string(scales).map_err(|e| field(e.to_string()))?;
+                py.import("json")
+                    .and_then(|m| m.call_method1("loads", (json,)))
+                    .and_then(|v| adapter.call_method1(py, "use_recorded_scales", (v,)))
+                    .map_err(|e| field(e.to_string()))?;
+            }
             Ok(Box::new(PythonTask::new(py, adapter)?) as Box<dyn MultiAgentEnv>)
         })
     }

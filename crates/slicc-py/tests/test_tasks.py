@@ -221,6 +221,19 @@ def test_unbounded_observations_are_scaled_by_an_estimate_that_the_run_keeps(tmp
     run = slicc.train(out=tmp_path / "bounds", episodes=2, observation_scale="bounds", **common)
     scales, args = _recorded_agents(run)
     assert scales["a0"] == [1.0, 1.0, 1.0, 1.0, 2.0, 2.0] and args["observation_scale"] == ["none", "bounds"]
+    # Nothing is measured where the networks do not scale their inputs.
+    plain = {**common, "learn__scale_inputs": False}
+    run = slicc.train(out=tmp_path / "plain", episodes=2, **plain)
+    scales, args = _recorded_agents(run)
+    assert scales["a0"][:4] == [1.0] * 4 and "observation_scales" not in args
+    # Recorded scales that do not fit the environment are refused, naming the agent.
+    adapter = Adapter(_Unbounded())
+    with pytest.raises(ValueError, match="expected one list per agent \\(2: \\['a0', 'a1'\\]\\), got 1 entries"):
+        adapter.use_recorded_scales([[1.0] * 4])
+    with pytest.raises(ValueError, match="agent 'a1' observes 2 values, so its list needs 2 scales"):
+        adapter.use_recorded_scales([[1.0] * 4, [1.0]])
+    with pytest.raises(ValueError, match="agent 'a0': 0.0 is not a finite positive number"):
+        adapter.use_recorded_scales([[1.0, 0.0, 1.0, 1.0], [1.0, 1.0]])
     with pytest.raises(ValueError, match="observation_scale='mean': allowed are 'auto' and 'bounds'"):
         slicc.train(out=tmp_path / "x", observation_scale="mean", **common)
     with pytest.raises(ValueError, match="observation_scale_steps=0: allowed is a whole number"):

@@ -32,13 +32,11 @@ class Adapter:
     (``success_key``): true where any agent reports a true value on the last step.
 
     Each observed value's typical magnitude (``learn.scale_inputs``) is its ``Box`` bound
-    where that is finite, else 1 until :meth:`estimate_unbounded` measures it; ``scales``
-    (one list per agent, as a run recorded them) replaces both.
+    where that is finite, else 1 until :meth:`estimate_unbounded` measures it;
+    :meth:`use_recorded_scales` replaces both with a run's.
     """
 
-    def __init__(
-        self, env: Any, success_key: str = "success", scales: Optional[list[list[float]]] = None
-    ) -> None:
+    def __init__(self, env: Any, success_key: str = "success") -> None:
         try:
             from pettingzoo.utils.env import AECEnv
             from pettingzoo.utils.conversions import aec_to_parallel
@@ -90,8 +88,6 @@ class Adapter:
             self._unbounded.append(~finite)
             self.sizes.append(size)
             self.counts.append(int(act.n))
-        if scales is not None:
-            self._take_scales(scales)
         self._obs = np.zeros(sum(self.sizes), dtype=np.float32)
         # Each agent's slot of the flat buffer, shaped as its space: a step copies each
         # observation straight into its slot (the common case, below).
@@ -104,16 +100,26 @@ class Adapter:
         self._live: list = []
         self._everyone = False
 
-    def _take_scales(self, scales: list[list[float]]) -> None:
-        if len(scales) != len(self.names):
+    def use_recorded_scales(self, scales: Any) -> None:
+        """Takes the observation scales a run recorded: one list per agent, in
+        ``possible_agents`` order, each of the agent's observation size, finite and positive
+        (what ``task.args.observation_scales`` holds; the Rust trainer calls this)."""
+        if not isinstance(scales, (list, tuple)) or len(scales) != len(self.names):
+            got = f"{len(scales)} entries" if isinstance(scales, (list, tuple)) else repr(scales)[:40]
             raise ValueError(
-                f"observation scales: {len(scales)} lists for the environment's {len(self.names)} agents"
+                f"observation scales: expected one list per agent ({len(self.names)}: "
+                f"{self.names}), got {got}"
             )
         for name, size, scale in zip(self.names, self.sizes, scales):
-            if len(scale) != size or not all(np.isfinite(v) and v > 0 for v in scale):
+            if not isinstance(scale, (list, tuple)) or len(scale) != size:
                 raise ValueError(
-                    f"observation scales: agent {name!r} needs {size} finite positive values, "
-                    f"got {len(scale)}"
+                    f"observation scales: agent {name!r} observes {size} values, so its list "
+                    f"needs {size} scales, got {scale!r:.60}"
+                )
+            bad = [v for v in scale if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0)]
+            if bad:
+                raise ValueError(
+                    f"observation scales: agent {name!r}: {bad[0]!r} is not a finite positive number"
                 )
         self.scales = [[float(v) for v in scale] for scale in scales]
         self.scaled_by = ["recorded"] * len(self.names)
@@ -252,15 +258,13 @@ def resolve(env: EnvLike, env_kwargs: Optional[dict] = None) -> tuple[Callable[[
     return (lambda: env), None
 
 
-def make_adapter_factory(
-    factory: Callable[[], Any], success_key: str, scales: Optional[list[list[float]]] = None
-) -> Callable[[int], Adapter]:
+def make_adapter_factory(factory: Callable[[], Any], success_key: str) -> Callable[[int], Adapter]:
     """What the Rust trainer calls with a seed for each environment it needs: a fresh one
-    from ``factory`` (an instance given directly is reused: one environment at a time),
-    with the observation scales a run recorded where it estimated them."""
+    from ``factory`` (an instance given directly is reused: one environment at a time). The
+    trainer gives it the observation scales the run recorded, where it estimated them."""
 
     def make(_seed: int) -> Adapter:
-        return Adapter(factory(), success_key=success_key, scales=scales)
+        return Adapter(factory(), success_key=success_key)
 
     return make
 

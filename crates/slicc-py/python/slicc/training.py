@@ -145,17 +145,6 @@ def _is_env_run(out: PathLike) -> bool:
     return task.get("name", "transport") != "transport"
 
 
-def _recorded_scales(out: PathLike) -> Optional[list[list[float]]]:
-    """The observation scales a run estimated (``task.args.observation_scales``), if any."""
-    import tomllib
-
-    path = Path(out) / "config.toml"
-    if not path.exists():
-        return None
-    args = tomllib.loads(path.read_text()).get("task", {}).get("args", {})
-    return args.get("observation_scales")
-
-
 def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
     """The importable environment name, its keyword arguments and success key a run recorded."""
     import tomllib
@@ -207,11 +196,11 @@ def train_env(
 
     ``observation_scale`` says where each observed value's typical magnitude (used with
     ``learn__scale_inputs=True``) comes from: ``"auto"`` takes the ``Box`` bound where it is
-    finite and, where it is not, the value's root mean square over
-    ``observation_scale_steps`` steps of random actions before training, seeded by the
-    run's seed and then frozen; ``"bounds"`` puts 1 where the bound is infinite. The run's
-    config.toml records the scales (``task.agents``) and how each agent's were found
-    (``task.args.observation_scale``), and resuming or evaluating uses them.
+    finite and, where it is not and the networks scale their inputs, the value's root mean
+    square over ``observation_scale_steps`` steps of random actions before training, seeded
+    by the run's seed and then frozen; ``"bounds"`` puts 1 where the bound is infinite. The
+    run's config.toml records the scales (``task.agents``) and how each agent's were found
+    (``task.args.observation_scale``), and every environment of the run gets them.
     """
     from slicc import tasks
 
@@ -232,7 +221,7 @@ def train_env(
             name, kwargs, success_key = _recorded_env(out)
             env, env_kwargs = name, kwargs
         factory, _ = tasks.resolve(env, env_kwargs)
-        make = tasks.make_adapter_factory(factory, success_key, _recorded_scales(out))
+        make = tasks.make_adapter_factory(factory, success_key)
         callback = _ProgressLine() if progress is True else (progress or None)
         return Path(_core.train_env(str(out), make, resume=True, episodes=episodes, progress=callback))
     factory, name = tasks.resolve(env, env_kwargs)
@@ -262,12 +251,15 @@ def train_env(
         if episodes is None:
             episodes = 1 << 40  # the step budget ends the run
     if observation_scale == "auto" and probe.unbounded():
-        probe.estimate_unbounded(observation_scale_steps, int(seed) if seed is not None else 0)
+        # Measured only where the networks use it, seeded by the run's seed.
+        resolved = _core.resolve_config(None, items)
+        if re.search(r"^scale_inputs\s*=\s*true", resolved, re.MULTILINE):
+            found = re.search(r"^seed\s*=\s*(\d+)", resolved, re.MULTILINE)
+            probe.estimate_unbounded(observation_scale_steps, int(found.group(1)) if found else 0)
     args: dict = {"success_key": success_key, "observation_scale": probe.scaled_by}
-    scales = None
     if "estimate" in " ".join(probe.scaled_by):
-        scales = probe.scales
-        args["observation_scales"] = scales
+        # The trainer hands these to every environment of the run (slicc-py's task.rs).
+        args["observation_scales"] = probe.scales
         args["observation_scale_steps"] = observation_scale_steps
     if name is not None:
         args["factory"] = name
@@ -276,7 +268,7 @@ def train_env(
         stem = task_name.split(":")[-1].replace(".", "-")
         found = seed if seed is not None else 0
         out = Path("runs") / f"{stem}-{kind}-seed{found}"
-    make = tasks.make_adapter_factory(factory, success_key, scales)
+    make = tasks.make_adapter_factory(factory, success_key)
     callback = _ProgressLine() if progress is True else (progress or None)
     return Path(
         _core.train_env(
@@ -316,7 +308,7 @@ def evaluate(
     if env is None:
         env, env_kwargs, success_key = _recorded_env(run)
     factory, _ = tasks.resolve(env, env_kwargs)
-    make = tasks.make_adapter_factory(factory, success_key, _recorded_scales(run))
+    make = tasks.make_adapter_factory(factory, success_key)
     report = json.loads(_core.evaluate_env(os.fspath(run), make, int(episodes)))
     report["agent_returns"] = [tuple(r) for r in report["agent_returns"]]
     return report

@@ -427,6 +427,32 @@ mod tests {
     }
 
     #[test]
+    fn a_rows_mix_does_not_depend_on_the_rows_beside_it() {
+        // Eleven rows: a chunk of eight and one of three, whose unused lanes hold zeros.
+        let shape = MixerShape {
+            agents: 2,
+            state: 6,
+            embed: 5,
+        };
+        let batch = 11;
+        let mut rng = rng::stream(9, rng::Stream::NetworkInit);
+        let mut mixer = Mixer::new(shape, batch, &mut rng);
+        let mut draw = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| rng::uniform(&mut rng, -2.0, 2.0) as f32)
+                .collect()
+        };
+        let (q, s) = (draw(batch * 2), draw(batch * 6));
+        let mut together = vec![0.0f32; batch];
+        mixer.forward(&q, &s, batch, &mut together);
+        for i in 0..batch {
+            let mut alone = [0.0f32];
+            mixer.forward(&q[i * 2..][..2], &s[i * 6..][..6], 1, &mut alone);
+            assert_eq!(alone[0].to_bits(), together[i].to_bits(), "row {i}");
+        }
+    }
+
+    #[test]
     fn the_gradient_matches_finite_differences() {
         let (mut m, q, s, batch) = setup();
         let d_tot: Vec<f32> = (0..batch).map(|i| i as f32 + 1.0).collect();

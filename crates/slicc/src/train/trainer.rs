@@ -101,15 +101,25 @@ impl EnvSource {
         if config.task.agents.is_empty() {
             config.task.agents = found;
         } else if config.task.agents != found {
+            let (recorded, now) = (describe(&config.task.agents), describe(&found));
+            // Where only the observation scales differ, the sizes read the same: say so.
+            let reason = if recorded == now {
+                format!(
+                    "task {:?} now gives its agents other observation scales than the run \
+                     recorded ({recorded}): the task's observation spaces changed since the run \
+                     started",
+                    config.task.name
+                )
+            } else {
+                format!(
+                    "the run recorded {recorded}, but task {:?} now has {now}: the task changed \
+                     since the run started",
+                    config.task.name
+                )
+            };
             return Err(ConfigError::Inconsistent {
                 field: "task.agents".into(),
-                reason: format!(
-                    "the run recorded {}, but task {:?} now has {}: the task changed since the \
-                     run started",
-                    describe(&config.task.agents),
-                    config.task.name,
-                    describe(&found)
-                ),
+                reason,
             });
         }
         config.check_shape(&config.task.recorded_specs())
