@@ -193,7 +193,13 @@ pub fn run(a: BenchArgs) -> CliResult {
         "\n{:<34} {:>13} {:>13} {:>8}",
         "component", "median", "floor", "ratio"
     );
-    let step = bench::time_step(&learn, &env_config, &rates, samples)?;
+    let step = bench::time_step(
+        &slicc_physics::simulators(),
+        &learn,
+        &env_config,
+        &rates,
+        samples,
+    )?;
     step.components.iter().for_each(row);
 
     println!(

@@ -49,9 +49,17 @@ pub fn run(a: CommunicationArgs) -> CliResult {
         config.require_transport("slicc experiment communication")?;
         let trained = trained_episodes(dir, &config)?;
         let seed = a.seed.unwrap_or(config.seed);
-        let (joint, _) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;
+        let (joint, _) = evaluate(
+            &slicc_physics::simulators(),
+            &config.env,
+            learner.as_mut(),
+            a.episodes,
+            seed,
+            trained,
+        )?;
         let apart = |loss: f64| {
             evaluate_one_way(
+                &slicc_physics::simulators(),
                 &config.env,
                 learner.as_ref(),
                 a.episodes,

@@ -90,7 +90,14 @@ pub fn run(a: EvalArgs) -> CliResult {
             }
         };
     let seed = a.seed.unwrap_or(config.seed);
-    let (report, trajectory) = evaluate(&config.env, learner.as_mut(), a.episodes, seed, trained)?;
+    let (report, trajectory) = evaluate(
+        &slicc_physics::simulators(),
+        &config.env,
+        learner.as_mut(),
+        a.episodes,
+        seed,
+        trained,
+    )?;
     if let Some(path) = &a.trajectory {
         let text = trajectory_csv(&trajectory, &config.env.actions);
         slicc::fsio::write_atomic(path, text.as_bytes())
@@ -149,7 +156,7 @@ fn eval_builtin_task(
     let trained = trained_episodes(run, config)?;
     let report = slicc::train::evaluate_task(
         config,
-        &slicc::train::EnvSource::Builtin,
+        &slicc_physics::source(),
         learner,
         a.episodes,
         trained,

@@ -10,7 +10,7 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use slicc::experiment::report::ReportConfig;
 use slicc::experiment::sweep::{Outcome, Start};
-use slicc::experiment::{Sweep, execute, run_one};
+use slicc::experiment::{Sweep, execute, run_one_with};
 
 use crate::CliResult;
 
@@ -222,7 +222,7 @@ pub(crate) fn execute_with_progress(
     let started = std::time::Instant::now();
     progress.println(format!("{what} on {jobs} threads into {}", out.display()));
     let stop = crate::signals::stop_flag();
-    let results = execute(sweep, jobs, &stop, &|_, rec| {
+    let results = execute(sweep, &slicc_physics::source(), jobs, &stop, &|_, rec| {
         progress.inc(if by_steps { rec.length as u64 } else { 1 });
         let s = steps.fetch_add(rec.length as u64, Ordering::Relaxed) + rec.length as u64;
         progress.set_message(format!(
@@ -310,7 +310,7 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
                 bar(run.config.episodes as u64, quiet)
             };
             let stop = crate::signals::stop_flag();
-            let outcome = run_one(run, &stop, |rec| {
+            let outcome = run_one_with(run, slicc_physics::source(), &stop, |rec| {
                 progress.set_position(if by_steps {
                     rec.total_steps
                 } else {

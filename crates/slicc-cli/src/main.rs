@@ -97,8 +97,6 @@ fn main() -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }
-    // `env.simulator = "physics"` configs (training, evaluation, transfer) build on it.
-    slicc_physics::install();
     let result = match cli.command {
         Command::Train(a) => train_cmd::run(a),
         Command::Eval(a) => eval_cmd::run(a),

@@ -34,7 +34,7 @@ pub fn write_report(
     out: &Path,
     cfg: ReportConfig,
 ) -> Result<(PathBuf, Vec<report::GroupSummary>), Box<dyn std::error::Error>> {
-    let summary = report::summarize_runs(runs, cfg)?;
+    let summary = report::summarize_runs(runs, cfg, &slicc_physics::simulators())?;
     for w in &summary.warnings {
         eprintln!("warning: {w}");
     }

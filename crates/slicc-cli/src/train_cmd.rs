@@ -212,7 +212,12 @@ fn open_run(a: &TrainArgs) -> Result<Run, Box<dyn std::error::Error>> {
                 .unwrap_or_else(|| config.learner.name().to_owned());
             PathBuf::from("runs").join(format!("{stem}-seed{}", config.seed))
         });
-        return Ok(Run::create(&dir, config, a.force)?);
+        return Ok(Run::create_with(
+            &dir,
+            config,
+            a.force,
+            slicc_physics::source(),
+        )?);
     };
     // The same directory however it is written (`./runs/x` and `runs/x`).
     let same = |d: &PathBuf, o: &PathBuf| {
@@ -236,7 +241,7 @@ fn open_run(a: &TrainArgs) -> Result<Run, Box<dyn std::error::Error>> {
         .clone()
         .or(a.out.clone())
         .ok_or("--resume needs a run directory: --resume DIR")?;
-    let (run, info) = Run::resume(&dir, a.episodes)?;
+    let (run, info) = Run::resume_with(&dir, a.episodes, slicc_physics::source())?;
     if let Some(p) = &info.config_restored_from {
         eprintln!(
             "config.toml was missing: written again from {}",
@@ -357,7 +362,7 @@ fn print_final_evaluation(run: &Run) -> Result<(), Box<dyn std::error::Error>> {
         // where it reports one.
         let greedy = slicc::train::evaluate_task(
             &config,
-            &slicc::train::EnvSource::Builtin,
+            &slicc_physics::source(),
             learner.as_mut(),
             FINAL_EVAL_EPISODES,
             trained,
@@ -372,6 +377,7 @@ fn print_final_evaluation(run: &Run) -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     let (greedy, _) = slicc::train::eval::evaluate(
+        &slicc_physics::simulators(),
         &config.env,
         learner.as_mut(),
         FINAL_EVAL_EPISODES,

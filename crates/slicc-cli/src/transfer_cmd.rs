@@ -182,6 +182,7 @@ fn transfer_one(
     for target in &targets {
         bar.set_message(format!("{}: {}", run_dir.display(), target.name));
         let (row, trajectory) = transfer::evaluate_target(
+            &slicc_physics::simulators(),
             target,
             &config.env,
             learner.as_mut(),

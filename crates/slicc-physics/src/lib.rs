@@ -4,7 +4,8 @@
 //! step. [`PhysicsEnv`] implements the same environment trait as the kinematic task, with the
 //! same observations, rewards and success conditions, so any learner trains or runs on it.
 //!
-//! Call [`install`] once to let `env.simulator = "physics"` configs build it.
+//! Hand [`simulators`] to whatever builds, trains or evaluates a `env.simulator = "physics"`
+//! config (`EnvSource::Builtin(slicc_physics::simulators())` for training and sweeps).
 
 pub mod drive;
 pub mod env;
@@ -14,10 +15,17 @@ pub use drive::{DiffDrive, Twist};
 pub use env::PhysicsEnv;
 pub use world::{BodyState, RobotWorld};
 
-/// Registers this simulator with the core crate, so [`slicc::env::build_task`] (and with it
-/// training, evaluation and `slicc transfer`) can build `simulator = "physics"` environments.
-pub fn install() {
-    slicc::env::simulator::install_physics(|config, seed| {
+/// The kinematic model and this simulator: what [`slicc::env::Simulators::build`] (and with
+/// it training, evaluation and `slicc transfer`) needs to build `simulator = "physics"`
+/// environments.
+pub fn simulators() -> slicc::env::Simulators {
+    slicc::env::Simulators::with_physics(|config, seed| {
         Ok(Box::new(PhysicsEnv::new(config.clone(), seed)?))
-    });
+    })
+}
+
+/// Where a run's environments come from when it may use this simulator: the built-in tasks,
+/// with [`simulators`].
+pub fn source() -> slicc::train::EnvSource {
+    slicc::train::EnvSource::Builtin(simulators())
 }

@@ -396,3 +396,35 @@ fn a_team_of_four_starts_as_the_kinematic_task_and_carries_its_plate_forward() {
     let moved = (end[0] - start[0]).hypot(end[1] - start[1]);
     assert!(moved > 0.1, "the plate moved {moved} m");
 }
+
+/// The simulator comes in as a value, not a global: a trainer handed
+/// `slicc_physics::source()` trains and evaluates a physics run, on `PhysicsEnv` (its object
+/// has a pose), while the core's own source refuses the same config and says what to pass.
+#[test]
+fn the_physics_simulator_is_handed_in_not_registered() {
+    let mut config = slicc::train::RunConfig::default();
+    config.env = physics_config(false);
+    config.episodes = 1;
+    config.env.episode.max_steps = 5;
+    config.learn.hidden = 8;
+    config.learn.batch_size = 4;
+    config.learn.replay_capacity = 100;
+    let refused = slicc::train::Trainer::new(config.clone()).err().unwrap();
+    assert!(
+        refused.to_string().contains("slicc_physics::simulators()"),
+        "{refused}"
+    );
+    let mut trainer =
+        slicc::train::Trainer::with_source(config.clone(), slicc_physics::source()).unwrap();
+    let episode = trainer.train_episode().unwrap();
+    assert_eq!(episode.length, 5);
+    trainer.evaluate(1).unwrap();
+    let mut env = slicc_physics::simulators().build(&config.env, 3).unwrap();
+    env.reset(None);
+    assert!(env.object_pose().is_some(), "the physics simulator has an object body");
+    let mut kinematic = slicc::env::Simulators::KINEMATIC
+        .build(&slicc::env::TransportConfig::default(), 3)
+        .unwrap();
+    kinematic.reset(None);
+    assert!(kinematic.object_pose().is_none());
+}

@@ -92,7 +92,9 @@ impl TransportEnv {
     fn new(config: Option<PathBuf>, overrides: Vec<String>, seed: Option<u64>) -> PyResult<Self> {
         let config = RunConfig::resolve(config.as_deref(), &overrides).map_err(config_error)?;
         let seed = seed.unwrap_or(config.seed);
-        let task = slicc::env::build_task(&config.env, seed).map_err(config_error)?;
+        let task = slicc_physics::simulators()
+            .build(&config.env, seed)
+            .map_err(config_error)?;
         let obs = task
             .agents()
             .iter()
@@ -219,7 +221,9 @@ pub fn native_random_steps(
     seed: u64,
 ) -> PyResult<(usize, f64)> {
     let config = RunConfig::resolve(config.as_deref(), &overrides).map_err(config_error)?;
-    let mut task = slicc::env::build_task(&config.env, seed).map_err(config_error)?;
+    let mut task = slicc_physics::simulators()
+        .build(&config.env, seed)
+        .map_err(config_error)?;
     let agents = task.agents().len();
     let n = config.env.actions.count();
     py.detach(|| {

@@ -42,8 +42,6 @@ pub(crate) fn slicc_error(e: impl std::fmt::Display) -> PyErr {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    // `env.simulator = "physics"` configs build on the rigid-body simulator, as in the CLI.
-    slicc_physics::install();
     // A bad SLICC_KERNELS is refused at import, as the CLI refuses it at start.
     slicc::nn::kernel_path::select_from_env().map_err(config_error)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -45,7 +45,7 @@ pub fn train(
                 "resume=True continues the run in `out` as it was configured: give no config, overrides, seed or force",
             ));
         }
-        py.detach(|| Run::resume(&out, episodes))
+        py.detach(|| Run::resume_with(&out, episodes, slicc_physics::source()))
             .map_err(slicc_error)?
             .0
     } else {
@@ -54,7 +54,7 @@ pub fn train(
             overrides.push(format!("episodes={e}"));
         }
         let config = RunConfig::resolve(config.as_deref(), &overrides).map_err(config_error)?;
-        py.detach(|| Run::create(&out, config, force))
+        py.detach(|| Run::create_with(&out, config, force, slicc_physics::source()))
             .map_err(slicc_error)?
     };
     drive(py, &mut run, &out, progress)?;
@@ -226,7 +226,7 @@ pub fn run_complete(run_dir: PathBuf) -> PyResult<bool> {
 /// recorded it), else the built-in task its `task.name` names.
 fn python_source(py: Python<'_>, args: &slicc::env::TaskArgs) -> PyResult<EnvSource> {
     let Some(factory) = args.get("factory") else {
-        return Ok(EnvSource::Builtin);
+        return Ok(slicc_physics::source());
     };
     let factory = factory.as_str().ok_or_else(|| {
         config_error("task.args.factory: expected a string \"package.module:function\"")
@@ -262,7 +262,7 @@ pub fn write_report(
 ) -> PyResult<PathBuf> {
     py.detach(|| -> Result<PathBuf, String> {
         let cfg = ReportConfig { window, resamples };
-        let summary = report::summarize_runs(&runs, cfg)?;
+        let summary = report::summarize_runs(&runs, cfg, &slicc_physics::simulators())?;
         for w in &summary.warnings {
             eprintln!("warning: {w}");
         }

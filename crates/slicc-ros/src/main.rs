@@ -385,8 +385,6 @@ fn run(cli: Cli, ros: RosArgs) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    // A run trained with `env.simulator = "physics"` is bridged on the rigid-body simulator.
-    slicc_physics::install();
     let (own, ros) = slicc_ros::ros_args::split(std::env::args());
     let cli = Cli::parse_from(own);
     let ros = match slicc_ros::ros_args::parse(&ros) {

@@ -60,7 +60,10 @@ impl SimLogic {
             ));
         }
         let eval_seed = slicc::train::eval::environment_seed(config.seed);
-        let mut task = slicc::env::build_task(&config.env, eval_seed).map_err(|e| e.to_string())?;
+        // A run trained with `env.simulator = "physics"` is bridged on the rigid-body simulator.
+        let mut task = slicc_physics::simulators()
+            .build(&config.env, eval_seed)
+            .map_err(|e| e.to_string())?;
         for k in 0..=skip {
             if k % 1024 == 0 && stop.load(Ordering::SeqCst) {
                 return Err(format!("stopped while reaching episode {skip} (at {k})"));

@@ -15,9 +15,15 @@ fn free_running_episodes_succeed_about_as_often_as_slicc_eval_says() {
     let run = common::fixture();
     let (config, mut learner) = load_trained(&run).unwrap();
     let trained = trained_episodes(&run, &config).unwrap();
-    let (eval, _) =
-        slicc::train::eval::evaluate(&config.env, learner.as_mut(), 20, config.seed, trained)
-            .unwrap();
+    let (eval, _) = slicc::train::eval::evaluate(
+        &slicc::env::Simulators::KINEMATIC,
+        &config.env,
+        learner.as_mut(),
+        20,
+        config.seed,
+        trained,
+    )
+    .unwrap();
     let episodes = 3;
     // The episodes run at once, each on its own DDS domain (100.., 116.., 132..: apart from
     // every other test's): at 10 Hz in real time, one after another they took a minute.

@@ -23,9 +23,15 @@ fn lockstep_episode(name: &str, use_sim_time: bool) {
     // `slicc eval --run DIR --trajectory`: the first greedy episode.
     let (config, mut learner) = load_trained(&run).unwrap();
     let trained = trained_episodes(&run, &config).unwrap();
-    let (_, steps) =
-        slicc::train::eval::evaluate(&config.env, learner.as_mut(), 1, config.seed, trained)
-            .unwrap();
+    let (_, steps) = slicc::train::eval::evaluate(
+        &slicc::env::Simulators::KINEMATIC,
+        &config.env,
+        learner.as_mut(),
+        1,
+        config.seed,
+        trained,
+    )
+    .unwrap();
     let expected = slicc::train::eval::trajectory_csv(&steps, &config.env.actions);
 
     let domain = common::domain(if use_sim_time { 26 } else { 10 });

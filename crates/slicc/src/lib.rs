@@ -49,7 +49,7 @@
 //! assert_eq!(greedy.episodes, 5);
 //!
 //! // A learner of its own, acting on observations (P: both robots, I: itself).
-//! let env = slicc::env::build_task(&config.env, 7)?;
+//! let env = slicc::env::Simulators::KINEMATIC.build(&config.env, 7)?;
 //! let mut learner = slicc::learn::build(config.learner, &config.learn, env.agents(), 7);
 //! let (o_p, o_i) = ([0.0, 0.25, 0.0, 0.0, 0.0, -0.25, 0.0, 0.0], [0.0, -0.25, 0.0, 0.0]);
 //! let decision = learner.explain(&[&o_p[..], &o_i[..]])?; // SLiCC's: eqs. 5-7

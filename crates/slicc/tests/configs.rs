@@ -240,9 +240,9 @@ fn the_physics_simulator_is_chosen_and_configured_by_overrides() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("env.physics.step"), "{err}");
-    // Without the slicc-physics crate registered, building the environment says what to do.
-    let err = match slicc::env::build_task(&c.env, 0) {
-        Ok(_) => panic!("no physics simulator is registered in this test"),
+    // Without the slicc-physics crate's simulators, building the environment says what to do.
+    let err = match slicc::env::Simulators::KINEMATIC.build(&c.env, 0) {
+        Ok(_) => panic!("the kinematic model alone cannot build a physics task"),
         Err(e) => e.to_string(),
     };
     assert!(err.contains("slicc-physics"), "{err}");

@@ -4,7 +4,7 @@
 
 use slicc::env::config::NoiseConfig;
 use slicc::env::{
-    MalfunctionConfig, MultiAgentEnv, Robot, RobotState, TransportConfig, TransportEnv,
+    MalfunctionConfig, MultiAgentEnv, Robot, RobotState, Simulators, TransportConfig, TransportEnv,
 };
 use slicc::train::{RunConfig, Trainer};
 
@@ -107,7 +107,9 @@ fn a_greedy_evaluation_meets_the_robot_as_it_is_after_the_trained_episodes() {
         3,
     );
     let first_step = |trained: usize, learner: &mut dyn slicc::learn::Learner| {
-        let (_, trajectory) = slicc::train::eval::evaluate(&env, learner, 1, 3, trained).unwrap();
+        let (_, trajectory) =
+            slicc::train::eval::evaluate(&Simulators::KINEMATIC, &env, learner, 1, 3, trained)
+                .unwrap();
         (trajectory[0].states[1][3], trajectory[0].actions[1])
     };
     let (v, _) = first_step(10, learner.as_mut());

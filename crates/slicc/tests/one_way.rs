@@ -2,6 +2,7 @@
 //! perfect link it acts exactly as the joint policy; a lossy link drops its share of the
 //! messages; nothing is ever sent from P to I.
 
+use slicc::env::Simulators;
 use slicc::experiment::communication::evaluate_one_way;
 use slicc::learn::LearnerKind;
 use slicc::learn::one_way::MESSAGE_BYTES;
@@ -31,7 +32,16 @@ fn with_a_perfect_link_the_robots_apart_act_exactly_as_the_joint_policy() {
     let mut t = trained(LearnerKind::Slicc, 30);
     let joint = t.evaluate(20).unwrap();
     let c = t.config().clone();
-    let apart = evaluate_one_way(&c.env, t.learner(), 20, c.seed, t.episode(), 0.0).unwrap();
+    let apart = evaluate_one_way(
+        &Simulators::KINEMATIC,
+        &c.env,
+        t.learner(),
+        20,
+        c.seed,
+        t.episode(),
+        0.0,
+    )
+    .unwrap();
     assert_eq!(apart.successes, joint.successes);
     assert_eq!(apart.reward_mean.to_bits(), joint.reward_mean.to_bits());
     assert_eq!(apart.length_mean.to_bits(), joint.length_mean.to_bits());
@@ -45,7 +55,18 @@ fn with_a_perfect_link_the_robots_apart_act_exactly_as_the_joint_policy() {
 fn a_lossy_link_drops_its_share_the_same_way_every_time() {
     let t = trained(LearnerKind::Slicc, 10);
     let c = t.config().clone();
-    let run = |loss| evaluate_one_way(&c.env, t.learner(), 40, c.seed, t.episode(), loss).unwrap();
+    let run = |loss| {
+        evaluate_one_way(
+            &Simulators::KINEMATIC,
+            &c.env,
+            t.learner(),
+            40,
+            c.seed,
+            t.episode(),
+            loss,
+        )
+        .unwrap()
+    };
     let lossy = run(0.3);
     let share = lossy.messages_delivered as f64 / lossy.messages_sent as f64;
     assert!(lossy.messages_sent > 1000, "{}", lossy.messages_sent);
@@ -64,12 +85,14 @@ fn a_lossy_link_drops_its_share_the_same_way_every_time() {
 fn only_slicc_runs_apart_and_the_loss_is_a_probability() {
     let t = trained(LearnerKind::Centralized, 1);
     let c = t.config().clone();
-    let e = evaluate_one_way(&c.env, t.learner(), 1, 0, 1, 0.0).unwrap_err();
+    let e =
+        evaluate_one_way(&Simulators::KINEMATIC, &c.env, t.learner(), 1, 0, 1, 0.0).unwrap_err();
     assert!(
         e.to_string().contains("SLiCC") && e.to_string().contains("centralized"),
         "{e}"
     );
     let t = trained(LearnerKind::Slicc, 1);
-    let e = evaluate_one_way(&c.env, t.learner(), 1, 0, 1, 1.5).unwrap_err();
+    let e =
+        evaluate_one_way(&Simulators::KINEMATIC, &c.env, t.learner(), 1, 0, 1, 1.5).unwrap_err();
     assert!(e.to_string().contains("0 to 1"), "{e}");
 }

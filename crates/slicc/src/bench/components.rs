@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use super::BenchError;
 use super::timing::{Rates, time};
-use crate::env::{self, MultiAgentEnv, Simulator, TransportConfig, TransportEnv};
+use crate::env::{MultiAgentEnv, Simulator, Simulators, TransportConfig, TransportEnv};
 use crate::game::NashSolver;
 use crate::learn::{Batch, LearnConfig, Learner, QNetwork, ReplayBuffer, Slicc, Transition};
 use crate::nn::MlpShape;
@@ -39,10 +39,11 @@ pub struct StepTimes {
 
 /// Times every part of a SLiCC training step on the task `env_config` with `learn`'s sizes,
 /// each the median of `samples` samples: the environment step (and the physics simulator's,
-/// when it is installed), a replay insert and sample, SLiCC's action (eqs. 5-7) and targets
+/// where `simulators` have it), a replay insert and sample, SLiCC's action (eqs. 5-7) and targets
 /// (eqs. 10-12) without the bootstrap cache (the work the floor counts), each network's update,
 /// the whole step, the centralized learner's update, and Nash-DQN's game solve.
 pub fn time_step(
+    simulators: &Simulators,
     learn: &LearnConfig,
     env_config: &TransportConfig,
     rates: &Rates,
@@ -63,7 +64,7 @@ pub fn time_step(
     let mut push =
         |name: String, seconds: f64, floor: Option<f64>| parts.push(name, seconds, floor);
 
-    let t_env = time_env_steps(&mut env, env_config, samples, &mut push);
+    let t_env = time_env_steps(simulators, &mut env, env_config, samples, &mut push);
     let (batch, [op, oi], t_replay) = random_replay(&mut env, learn, samples)?;
     push(format!("replay insert + sample {b}"), t_replay, None);
 
@@ -148,8 +149,9 @@ impl Parts {
 }
 
 /// The environment step, every joint action in turn, and the same on the physics simulator
-/// where it is installed (`slicc_physics::install`); returns the first.
+/// where `simulators` have it (`slicc_physics::simulators()`); returns the first.
 fn time_env_steps(
+    simulators: &Simulators,
     env: &mut TransportEnv,
     env_config: &TransportConfig,
     samples: usize,
@@ -172,7 +174,7 @@ fn time_env_steps(
         simulator: Simulator::Physics,
         ..env_config.clone()
     };
-    if let Ok(mut physics) = env::build_task(&physics_config, 0) {
+    if let Ok(mut physics) = simulators.build(&physics_config, 0) {
         let substeps = physics_config.physics.substeps(physics_config.dt);
         physics.reset(None);
         let mut k = 0usize;
@@ -282,9 +284,16 @@ mod tests {
             ..LearnConfig::default()
         };
         let rates = Rates::measure(1, 1000);
-        let step = time_step(&learn, &TransportConfig::default(), &rates, 1).unwrap();
+        let step = time_step(
+            &Simulators::KINEMATIC,
+            &learn,
+            &TransportConfig::default(),
+            &rates,
+            1,
+        )
+        .unwrap();
         let names: Vec<&str> = step.components.iter().map(|c| c.name.as_str()).collect();
-        // The library alone has no physics simulator installed, so no physics row.
+        // The kinematic model alone, so no physics row.
         assert_eq!(
             names,
             [

@@ -31,4 +31,4 @@ pub use physics_config::{PhysicsConfig, Scaling, Simulator};
 pub use reward::{RewardPrototype, RewardTerms};
 pub use robot::RobotProfile;
 pub use roles::RoleView;
-pub use simulator::{TransportTask, build as build_task};
+pub use simulator::{PhysicsBuilder, Simulators, TransportTask};

@@ -1,9 +1,7 @@
 //! The transport task behind one object-safe trait, whichever simulator moves the robots, and
 //! the one place that builds it from a config. The physics simulator lives in its own crate
-//! (`slicc-physics`, on rapier2d) so the core stays quick to build; that crate registers its
-//! builder here with [`install_physics`], and the `slicc` binary does so at start-up.
-
-use std::sync::OnceLock;
+//! (`slicc-physics`, on rapier2d) so the core stays quick to build; a program that links it
+//! hands its builder in as a [`Simulators`] value, as it hands in a user task's factory.
 
 use super::api::MultiAgentEnv;
 use super::config::TransportConfig;
@@ -56,27 +54,59 @@ impl TransportTask for TransportEnv {
 /// Builds a physics environment from a config (which it validates) and a seed.
 pub type PhysicsBuilder = fn(&TransportConfig, u64) -> Result<Box<dyn TransportTask>, ConfigError>;
 
-static PHYSICS: OnceLock<PhysicsBuilder> = OnceLock::new();
-
-/// Registers the physics simulator (called by `slicc_physics::install`). The first
-/// registration wins; later ones are ignored.
-pub fn install_physics(builder: PhysicsBuilder) {
-    let _ = PHYSICS.set(builder);
+/// The simulators a program can build the transport task with: the kinematic model always,
+/// the rigid-body simulator where the program links `slicc-physics` and hands its builder
+/// in (`slicc_physics::simulators()`), as a program hands in a user task's factory. Nothing
+/// is registered globally: what a function can build is in its arguments.
+#[derive(Clone, Copy, Default)]
+pub struct Simulators {
+    physics: Option<PhysicsBuilder>,
 }
 
-/// The environment `config.simulator` asks for, its randomness streams from `seed`.
-pub fn build(config: &TransportConfig, seed: u64) -> Result<Box<dyn TransportTask>, ConfigError> {
-    match config.simulator {
-        Simulator::Kinematic => Ok(Box::new(TransportEnv::new(config.clone(), seed)?)),
-        Simulator::Physics => match PHYSICS.get() {
-            Some(builder) => builder(config, seed),
-            None => Err(ConfigError::Inconsistent {
-                field: "env.simulator".into(),
-                reason: "\"physics\" needs the slicc-physics crate, which this program does \
-                         not include: use the `slicc` command, or call \
-                         `slicc_physics::install()` first"
-                    .into(),
-            }),
-        },
+impl std::fmt::Debug for Simulators {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulators")
+            .field("physics", &self.physics.is_some())
+            .finish()
+    }
+}
+
+impl Simulators {
+    /// The kinematic model only: what the core crate builds on its own.
+    pub const KINEMATIC: Self = Self { physics: None };
+
+    /// The kinematic model and the physics simulator `physics` builds.
+    pub const fn with_physics(physics: PhysicsBuilder) -> Self {
+        Self {
+            physics: Some(physics),
+        }
+    }
+
+    /// Whether `simulator = "physics"` configs can be built.
+    pub fn has_physics(&self) -> bool {
+        self.physics.is_some()
+    }
+
+    /// The environment `config.simulator` asks for, its randomness streams from `seed`.
+    pub fn build(
+        &self,
+        config: &TransportConfig,
+        seed: u64,
+    ) -> Result<Box<dyn TransportTask>, ConfigError> {
+        match config.simulator {
+            Simulator::Kinematic => Ok(Box::new(TransportEnv::new(config.clone(), seed)?)),
+            Simulator::Physics => match self.physics {
+                Some(builder) => builder(config, seed),
+                None => Err(ConfigError::Inconsistent {
+                    field: "env.simulator".into(),
+                    reason: "\"physics\" needs the slicc-physics crate, which was not handed \
+                             in here: use the `slicc` command, or pass \
+                             `slicc_physics::simulators()` (or \
+                             `EnvSource::Builtin(slicc_physics::simulators())`) where you \
+                             build, train or evaluate"
+                        .into(),
+                }),
+            },
+        }
     }
 }

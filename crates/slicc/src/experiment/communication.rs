@@ -11,7 +11,7 @@
 use serde::Serialize;
 
 use super::stats::wilson_interval;
-use crate::env::TransportConfig;
+use crate::env::{Simulators, TransportConfig};
 use crate::learn::one_way::{IntrospectiveMessage, MESSAGE_BYTES, split};
 use crate::learn::{LearnError, Learner};
 use crate::rng::{self, Rng64, Stream};
@@ -88,8 +88,10 @@ pub struct OneWayReport {
 
 /// Evaluates the SLiCC `learner` for `episodes` greedy episodes of `env_config`, from the same
 /// evaluation stream of `seed` as [`crate::train::eval::evaluate`] (robots as after `trained`
-/// training episodes), with the robots apart and a link of the given `loss`.
+/// training episodes), with the robots apart and a link of the given `loss`; `simulators`
+/// build the environment.
 pub fn evaluate_one_way(
+    simulators: &Simulators,
     env_config: &TransportConfig,
     learner: &dyn Learner,
     episodes: usize,
@@ -104,7 +106,9 @@ pub fn evaluate_one_way(
     }
     let (mut p, mut i) = split(learner).map_err(OneWayError::Setup)?;
     let eval_seed = rand::Rng::next_u64(&mut rng::stream(seed, Stream::Evaluation));
-    let mut env = crate::env::build_task(env_config, eval_seed).map_err(EvalError::from)?;
+    let mut env = simulators
+        .build(env_config, eval_seed)
+        .map_err(EvalError::from)?;
     env.set_malfunctioning(env_config.malfunction.active_after(trained));
     let mut link = OneWayLink::new(loss, seed);
     let sizes = [

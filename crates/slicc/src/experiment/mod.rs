@@ -14,4 +14,4 @@ pub mod stats;
 pub mod sweep;
 pub mod transfer;
 
-pub use sweep::{Sweep, SweepRun, execute, run_one};
+pub use sweep::{Sweep, SweepRun, execute, run_one, run_one_with};

@@ -270,8 +270,13 @@ pub struct Summary {
 
 /// Finds the run directories under `roots`, loads, prepares and summarises them, judges the
 /// paper's claims and evaluates the scripted reference: everything `slicc report` (and
-/// Python's `slicc._core.report`) writes but the figures.
-pub fn summarize_runs(roots: &[PathBuf], cfg: ReportConfig) -> Result<Summary, String> {
+/// Python's `slicc._core.report`) writes but the figures. The scripted reference runs on the
+/// simulators given (a physics run's needs `slicc_physics::simulators()`).
+pub fn summarize_runs(
+    roots: &[PathBuf],
+    cfg: ReportConfig,
+    simulators: &crate::env::Simulators,
+) -> Result<Summary, String> {
     let dirs = find_runs(roots);
     if dirs.is_empty() {
         return Err(format!(
@@ -301,7 +306,10 @@ pub fn summarize_runs(roots: &[PathBuf], cfg: ReportConfig) -> Result<Summary, S
     let groups = summarize(&runs, cfg);
     let verdicts = verdicts(&groups, cfg.window);
     let reference = if runs[0].config.task.is_transport() {
-        Some(scripted_reference(&runs[0].config.env, 500, 0).map_err(|e| e.to_string())?)
+        Some(
+            scripted_reference(simulators, &runs[0].config.env, 500, 0)
+                .map_err(|e| e.to_string())?,
+        )
     } else {
         None
     };
@@ -732,14 +740,17 @@ pub struct Reference {
     pub success_ratio: f64,
 }
 
-/// [`Reference`] on `env`, over `episodes` greedy episodes of `seed`'s evaluation stream.
+/// [`Reference`] on `env` (built by `simulators`), over `episodes` greedy episodes of
+/// `seed`'s evaluation stream.
 pub fn scripted_reference(
+    simulators: &crate::env::Simulators,
     env: &crate::env::TransportConfig,
     episodes: usize,
     seed: u64,
 ) -> Result<Reference, crate::train::eval::EvalError> {
     let mut scripted = crate::learn::Scripted::new(env);
-    let (report, _) = crate::train::eval::evaluate(env, &mut scripted, episodes, seed, 0)?;
+    let (report, _) =
+        crate::train::eval::evaluate(simulators, env, &mut scripted, episodes, seed, 0)?;
     Ok(Reference {
         episodes,
         success_ratio: report.success_ratio,

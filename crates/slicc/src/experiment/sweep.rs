@@ -185,17 +185,19 @@ pub enum Outcome {
 
 /// Runs (or resumes, or skips) one sweep run to completion, or until `stop` is raised (a
 /// Ctrl-C or SIGTERM handler raises it): then the run finishes its episode and checkpoints.
-/// `on_episode` sees each new episode's record.
+/// `on_episode` sees each new episode's record. A built-in task on the kinematic model;
+/// otherwise [`run_one_with`].
 pub fn run_one(
     run: &SweepRun,
     stop: &AtomicBool,
     on_episode: impl FnMut(&EpisodeRecord),
 ) -> Result<Outcome, RunError> {
-    run_one_with(run, EnvSource::Builtin, stop, on_episode)
+    run_one_with(run, EnvSource::default(), stop, on_episode)
 }
 
-/// [`run_one`] for a run whose task `source` builds (a user's task: its factory; the Python
-/// package passes the factory a run's `task.args.factory` names).
+/// [`run_one`] for a run whose task `source` builds (a user's task: its factory, and the
+/// Python package passes the factory a run's `task.args.factory` names; the physics
+/// simulator: `EnvSource::Builtin(slicc_physics::simulators())`).
 pub fn run_one_with(
     run: &SweepRun,
     source: EnvSource,
@@ -263,15 +265,19 @@ pub fn run_one_with(
 /// Executes every run of `sweep` on `jobs` threads (one run per thread at a time; each run
 /// is single-threaded, so results do not depend on `jobs`). Returns each run's outcome in
 /// index order. `on_episode(run index, record)` is called from the worker threads. Raising
-/// `stop` checkpoints the running runs and starts no other ([`run_one`]).
+/// `stop` checkpoints the running runs and starts no other ([`run_one_with`]). Every run's
+/// task is built by `source`.
 pub fn execute(
     sweep: &Sweep,
+    source: &EnvSource,
     jobs: usize,
     stop: &AtomicBool,
     on_episode: &(dyn Fn(usize, &EpisodeRecord) + Sync),
 ) -> Vec<Result<Outcome, RunError>> {
     parallel_map(sweep.runs.len(), jobs, |i| {
-        run_one(&sweep.runs[i], stop, |rec| on_episode(i, rec))
+        run_one_with(&sweep.runs[i], source.clone(), stop, |rec| {
+            on_episode(i, rec)
+        })
     })
 }
 

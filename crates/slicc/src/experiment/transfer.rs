@@ -8,7 +8,7 @@
 use serde::Serialize;
 
 use super::stats::{mean, wilson_interval};
-use crate::env::{RobotProfile, Scaling, Simulator, TransportConfig};
+use crate::env::{RobotProfile, Scaling, Simulator, Simulators, TransportConfig};
 use crate::learn::Learner;
 use crate::train::eval::{EvalError, EvalReport, TrajectoryStep, evaluate};
 
@@ -98,7 +98,9 @@ pub struct TransferRow {
 /// Evaluates `learner` greedily on `target` for `episodes` episodes from the evaluation stream
 /// of `seed`, returning the row and the first episode's trajectory. The robots are as they
 /// were after `trained_episodes` (a malfunction in the target's config may have started).
+/// `simulators` build the target (its physics targets need `slicc_physics::simulators()`).
 pub fn evaluate_target(
+    simulators: &Simulators,
     target: &TransferTarget,
     trained: &TransportConfig,
     learner: &mut dyn Learner,
@@ -106,7 +108,14 @@ pub fn evaluate_target(
     seed: u64,
     trained_episodes: usize,
 ) -> Result<(TransferRow, Vec<TrajectoryStep>), EvalError> {
-    let (report, trajectory) = evaluate(&target.env, learner, episodes, seed, trained_episodes)?;
+    let (report, trajectory) = evaluate(
+        simulators,
+        &target.env,
+        learner,
+        episodes,
+        seed,
+        trained_episodes,
+    )?;
     let (success_low, success_high) = wilson_interval(report.successes, report.episodes);
     let env = &target.env;
     let (robot, scaling) = match env.simulator {

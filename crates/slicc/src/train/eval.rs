@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::episode::{EpisodeError, EpisodeRunner};
-use crate::env::{RewardPrototype, RewardTerms, RobotState, TransportConfig};
+use crate::env::{RewardPrototype, RewardTerms, RobotState, Simulators, TransportConfig};
 use crate::error::ConfigError;
 use crate::learn::Learner;
 use crate::rng::{self, Stream};
@@ -94,12 +94,13 @@ pub fn trajectory_header(robots: usize) -> String {
     cols.join(",")
 }
 
-/// Runs `episodes` greedy episodes with environment randomness from `seed`'s evaluation
-/// stream, recording the first episode's trajectory. The robots are as they are after
+/// Runs `episodes` greedy episodes, on the environment `simulators` build of `env_config`,
+/// with environment randomness from `seed`'s evaluation stream, recording the first episode's trajectory. The robots are as they are after
 /// `trained` training episodes: broken if `env_config.malfunction` has started by then. The
 /// learner acts with its policy weights (`learn.policy_average`), those `weights.safetensors`
 /// holds, and is left acting with its online ones, as training does.
 pub fn evaluate(
+    simulators: &Simulators,
     env_config: &TransportConfig,
     learner: &mut dyn Learner,
     episodes: usize,
@@ -107,7 +108,7 @@ pub fn evaluate(
     trained: usize,
 ) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
     learner.act_with_policy(true);
-    let result = evaluate_policy(env_config, learner, episodes, seed, trained);
+    let result = evaluate_policy(simulators, env_config, learner, episodes, seed, trained);
     learner.act_with_policy(false);
     result
 }
@@ -120,13 +121,14 @@ pub fn environment_seed(seed: u64) -> u64 {
 
 /// [`evaluate`] with the learner acting as it is set to.
 fn evaluate_policy(
+    simulators: &Simulators,
     env_config: &TransportConfig,
     learner: &mut dyn Learner,
     episodes: usize,
     seed: u64,
     trained: usize,
 ) -> Result<(EvalReport, Vec<TrajectoryStep>), EvalError> {
-    let mut env = crate::env::build_task(env_config, environment_seed(seed))?;
+    let mut env = simulators.build(env_config, environment_seed(seed))?;
     env.set_malfunctioning(env_config.malfunction.active_after(trained));
     let mut runner = EpisodeRunner::new(env.as_ref());
     let prototype: RewardPrototype = env_config.reward;

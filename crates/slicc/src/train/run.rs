@@ -241,13 +241,15 @@ impl DirLock {
 }
 
 impl Run {
-    /// Starts a new run in `dir` (created if needed). Refuses a directory that holds a run,
-    /// unless `force`, which removes that run's files (and nothing else).
+    /// Starts a new run in `dir` (created if needed) of a built-in task on the kinematic model.
+    /// Refuses a directory that holds a run, unless `force`, which removes that run's files
+    /// (and nothing else).
     pub fn create(dir: &Path, config: RunConfig, force: bool) -> Result<Self, RunError> {
-        Self::create_with(dir, config, force, EnvSource::Builtin)
+        Self::create_with(dir, config, force, EnvSource::default())
     }
 
-    /// [`Run::create`] for the task `source` builds (a user's task: its factory).
+    /// [`Run::create`] for the task `source` builds (a user's task: its factory; the physics
+    /// simulator: `EnvSource::Builtin(slicc_physics::simulators())`).
     pub fn create_with(
         dir: &Path,
         mut config: RunConfig,
@@ -297,9 +299,10 @@ impl Run {
     }
 
     /// Continues the run in `dir` from its newest valid checkpoint, falling back to older ones
-    /// if the newest is damaged. `episodes` raises the episode budget.
+    /// if the newest is damaged. `episodes` raises the episode budget. A built-in task on the
+    /// kinematic model; otherwise [`Run::resume_with`].
     pub fn resume(dir: &Path, episodes: Option<usize>) -> Result<(Self, ResumeInfo), RunError> {
-        Self::resume_with(dir, episodes, EnvSource::Builtin)
+        Self::resume_with(dir, episodes, EnvSource::default())
     }
 
     /// [`Run::resume`] for the task `source` builds (a user's task: its factory, which must

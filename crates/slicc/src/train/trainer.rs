@@ -13,14 +13,15 @@ use crate::learn::{self, Learner, LearnerKind};
 use crate::rng::{self, Stream};
 
 /// Where a run's environments come from: the built-in tasks, by `task.name` (the transport
-/// task, `"transport"`, its settings `[env]`; EPyMARL's matrix games, `"matrix"`), or a
-/// factory of the user's own task.
-#[derive(Clone, Default)]
+/// task, `"transport"`, its settings `[env]`, on the simulators handed in; EPyMARL's matrix
+/// games, `"matrix"`), or a factory of the user's own task. The default builds the built-in
+/// tasks with the kinematic model only; `EnvSource::Builtin(slicc_physics::simulators())`
+/// adds the physics simulator.
+#[derive(Clone)]
 pub enum EnvSource {
-    /// The built-in task `task.name` names: the transport task (the kinematic model or the
-    /// registered physics simulator) or [`env::matrix_task`].
-    #[default]
-    Builtin,
+    /// The built-in task `task.name` names: the transport task (on the kinematic model or,
+    /// where these simulators have it, the physics simulator) or [`env::matrix_task`].
+    Builtin(env::Simulators),
     /// A user's task, seen through [`RoleView`] (leader first) by `[task]`'s settings.
     Factory(Arc<dyn EnvFactory>),
 }
@@ -28,13 +29,28 @@ pub enum EnvSource {
 impl std::fmt::Debug for EnvSource {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
-            Self::Builtin => "EnvSource::Builtin",
+            Self::Builtin(_) => "EnvSource::Builtin(..)",
             Self::Factory(_) => "EnvSource::Factory(..)",
         })
     }
 }
 
+impl Default for EnvSource {
+    fn default() -> Self {
+        Self::Builtin(env::Simulators::KINEMATIC)
+    }
+}
+
 impl EnvSource {
+    /// The simulators the transport task is built on (the kinematic model only for a
+    /// user's factory, which builds no transport task).
+    pub fn simulators(&self) -> env::Simulators {
+        match self {
+            Self::Builtin(simulators) => *simulators,
+            Self::Factory(_) => env::Simulators::KINEMATIC,
+        }
+    }
+
     /// A source from a user's factory.
     pub fn factory(factory: impl EnvFactory + 'static) -> Self {
         Self::Factory(Arc::new(factory))
@@ -49,7 +65,9 @@ impl EnvSource {
         seed: u64,
     ) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
         match self {
-            Self::Builtin if config.task.is_transport() => Ok(env::build_task(&config.env, seed)?),
+            Self::Builtin(simulators) if config.task.is_transport() => {
+                Ok(simulators.build(&config.env, seed)?)
+            }
             Self::Factory(_) if config.task.is_transport() => Err(ConfigError::Inconsistent {
                 field: "task.name".into(),
                 reason: "is \"transport\", the built-in task, but a factory was given: set \
@@ -71,10 +89,10 @@ impl EnvSource {
     ) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
         match self {
             Self::Factory(f) => f.build(&task.args, seed),
-            Self::Builtin if task.name == env::matrix_task::NAME => Ok(Box::new(
+            Self::Builtin(_) if task.name == env::matrix_task::NAME => Ok(Box::new(
                 env::matrix_task::MatrixTask::from_args(&task.args)?,
             )),
-            Self::Builtin => Err(ConfigError::Inconsistent {
+            Self::Builtin(_) => Err(ConfigError::Inconsistent {
                 field: "task.name".into(),
                 reason: format!(
                     "is {:?}, a task of your own: the program that trains, resumes or evaluates \
@@ -274,9 +292,10 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A fresh run of the built-in transport task (validates the config).
+    /// A fresh run of a built-in task on the kinematic model (validates the config); for the
+    /// physics simulator or a task of your own, [`Trainer::with_source`].
     pub fn new(config: RunConfig) -> Result<Self, ConfigError> {
-        Self::with_source(config, EnvSource::Builtin)
+        Self::with_source(config, EnvSource::default())
     }
 
     /// A fresh run of the task `source` builds (validates the config; records a user's
@@ -409,6 +428,7 @@ impl Trainer {
     ) -> Result<super::eval::EvalReport, super::eval::EvalError> {
         if self.config.task.is_transport() {
             let (report, _) = super::eval::evaluate(
+                &self.source.simulators(),
                 &self.config.env,
                 self.learner.as_mut(),
                 episodes,
