@@ -402,9 +402,11 @@ fn a_team_of_four_starts_as_the_kinematic_task_and_carries_its_plate_forward() {
 /// has a pose), while the core's own source refuses the same config and says what to pass.
 #[test]
 fn the_physics_simulator_is_handed_in_not_registered() {
-    let mut config = slicc::train::RunConfig::default();
-    config.env = physics_config(false);
-    config.episodes = 1;
+    let mut config = slicc::train::RunConfig {
+        env: physics_config(false),
+        episodes: 1,
+        ..Default::default()
+    };
     config.env.episode.max_steps = 5;
     config.learn.hidden = 8;
     config.learn.batch_size = 4;
@@ -421,7 +423,10 @@ fn the_physics_simulator_is_handed_in_not_registered() {
     trainer.evaluate(1).unwrap();
     let mut env = slicc_physics::simulators().build(&config.env, 3).unwrap();
     env.reset(None);
-    assert!(env.object_pose().is_some(), "the physics simulator has an object body");
+    assert!(
+        env.object_pose().is_some(),
+        "the physics simulator has an object body"
+    );
     let mut kinematic = slicc::env::Simulators::KINEMATIC
         .build(&slicc::env::TransportConfig::default(), 3)
         .unwrap();

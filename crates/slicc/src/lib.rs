@@ -71,7 +71,8 @@ pub mod fsio;
 pub mod fuzzing;
 pub mod game;
 pub mod learn;
-pub mod nn;
+/// The networks (paper Fig. 4), QMIX's mixer, Adam and the losses: the `slicc-nn` crate.
+pub use slicc_nn as nn;
 pub mod onnx;
 pub mod rng;
 pub mod train;

@@ -150,7 +150,8 @@ fn the_weights_file_records_the_episodes_behind_it() {
     let mut nets = std::collections::HashMap::new();
     nets.insert("slicc".to_owned(), "{\"learner\":\"slicc\"}".to_owned());
     let learner = run.trainer().learner();
-    slicc::nn::safetensors_io::save(&dir.join(files::WEIGHTS), &learner.networks(), nets).unwrap();
+    slicc::train::run::write_networks(&dir.join(files::WEIGHTS), &learner.networks(), nets)
+        .unwrap();
     assert_eq!(trained_episodes(&dir, &c).unwrap(), c.episodes);
     save_weights(&dir.join(files::WEIGHTS), learner, 3).unwrap();
     assert_eq!(trained_episodes(&dir, &c).unwrap(), 3);

@@ -1,7 +1,7 @@
 //! QMIX (Rashid, Samvelyan, de Witt, Farquhar, Foerster and Whiteson, ICML 2018): each agent
 //! has its own Q-network over its own actions, and a mixing network whose weights come from
 //! hypernetworks on the global state `s` mixes the chosen values into the team's, monotonic in
-//! each (`nn/mixer.rs`). Trained end to end on the team reward `r^g`:
+//! each (`slicc-nn/src/mixer.rs`). Trained end to end on the team reward `r^g`:
 //!
 //! ```text
 //! Q_tot(s, a) = mix_s(Q_1(o_1, a_1), .., Q_n(o_n, a_n))

@@ -779,7 +779,24 @@ pub fn save_weights(
             env!("CARGO_PKG_VERSION")
         ),
     )]);
-    safetensors_io::save(path, &nets, meta)
+    write_networks(path, &nets, meta)
+}
+
+/// Writes named networks to `path` atomically, as safetensors.
+pub fn write_networks(
+    path: &Path,
+    nets: &[(&str, &crate::nn::Mlp)],
+    metadata: HashMap<String, String>,
+) -> Result<(), WeightsError> {
+    let shown = path.display().to_string();
+    let bytes = safetensors_io::to_bytes(nets, metadata).map_err(|e| WeightsError::Format {
+        path: shown.clone(),
+        reason: e.to_string(),
+    })?;
+    crate::fsio::write_atomic(path, &bytes).map_err(|source| WeightsError::Io {
+        path: shown,
+        source,
+    })
 }
 
 /// How many training episodes the weights of the run in `dir` have behind them, so an

@@ -16,8 +16,6 @@
 //! network: `[A1 | a1 | B1 | c1 | A2 | a2 | V1 | v1 | V2 | v2]`, each matrix row-major with
 //! one row per output.
 
-use crate::rng::{self, Rng64};
-
 /// The mixer's sizes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MixerShape {
@@ -186,14 +184,14 @@ impl PartialEq for Mixer {
 impl Mixer {
     /// A mixer initialised as PyTorch's `nn.Linear` layers are (uniform within
     /// `±1/sqrt(fan_in)`), with room for minibatches of `batch` rows.
-    pub fn new(shape: MixerShape, batch: usize, rng: &mut Rng64) -> Self {
+    pub fn new(shape: MixerShape, batch: usize, rng: &mut (impl rand::Rng + ?Sized)) -> Self {
         let l = shape.layout();
         let mut params = vec![0.0f32; l.len];
         let bound_s = 1.0 / (shape.state as f64).sqrt();
         let bound_e = 1.0 / (shape.embed as f64).sqrt();
         for (k, p) in params.iter_mut().enumerate() {
             let bound = if k >= l.v2 { bound_e } else { bound_s };
-            *p = rng::uniform(rng, -bound, bound) as f32;
+            *p = crate::uniform(rng, -bound, bound) as f32;
         }
         Self::with_params(shape, batch, params)
     }
@@ -378,13 +376,13 @@ mod tests {
             embed: 4,
         };
         let batch = 3;
-        let mut rng = rng::stream(7, rng::Stream::NetworkInit);
+        let mut rng = crate::test_stream(7);
         let mixer = Mixer::new(shape, batch, &mut rng);
         let q: Vec<f32> = (0..batch * 3)
-            .map(|_| rng::uniform(&mut rng, -2.0, 2.0) as f32)
+            .map(|_| crate::uniform(&mut rng, -2.0, 2.0) as f32)
             .collect();
         let s: Vec<f32> = (0..batch * 5)
-            .map(|_| rng::uniform(&mut rng, -1.0, 1.0) as f32)
+            .map(|_| crate::uniform(&mut rng, -1.0, 1.0) as f32)
             .collect();
         (mixer, q, s, batch)
     }
@@ -401,10 +399,10 @@ mod tests {
 
     #[test]
     fn the_hypernetworks_in_lanes_give_the_bits_of_one_row_at_a_time() {
-        let mut rng = rng::stream(3, rng::Stream::NetworkInit);
+        let mut rng = crate::test_stream(3);
         let mut draw = |n: usize| -> Vec<f32> {
             (0..n)
-                .map(|_| rng::uniform(&mut rng, -3.0, 3.0) as f32)
+                .map(|_| crate::uniform(&mut rng, -3.0, 3.0) as f32)
                 .collect()
         };
         let (n, out) = (11, 37);
@@ -435,11 +433,11 @@ mod tests {
             embed: 5,
         };
         let batch = 11;
-        let mut rng = rng::stream(9, rng::Stream::NetworkInit);
+        let mut rng = crate::test_stream(9);
         let mut mixer = Mixer::new(shape, batch, &mut rng);
         let mut draw = |n: usize| -> Vec<f32> {
             (0..n)
-                .map(|_| rng::uniform(&mut rng, -2.0, 2.0) as f32)
+                .map(|_| crate::uniform(&mut rng, -2.0, 2.0) as f32)
                 .collect()
         };
         let (q, s) = (draw(batch * 2), draw(batch * 6));

@@ -163,11 +163,11 @@ fn from_env() -> Result<Option<KernelPath>, String> {
 }
 
 /// The paths a test of every path runs, telling the test output which ran and which this
-/// CPU lacks (`crate::nn::say_path`).
+/// CPU lacks (`crate::say_path`).
 #[cfg(test)]
 pub(crate) fn for_test(test: &str) -> Vec<KernelPath> {
     for path in KernelPath::ALL {
-        crate::nn::say_path(test, path.is_available(), path.name());
+        crate::say_path(test, path.is_available(), path.name());
     }
     KernelPath::available()
 }

@@ -406,8 +406,8 @@ fn outputs_of_row<const ISA: u8>(
 mod dots_avx2 {
     use std::arch::x86_64::*;
 
-    use crate::nn::kernels::AVX2;
-    use crate::nn::kernels::reduce::{DOT_ACC, reduce};
+    use crate::kernels::AVX2;
+    use crate::kernels::reduce::{DOT_ACC, reduce};
 
     /// The `R x O` dot products `h[r] · w[o]` (all of one length), each the bits of
     /// [`super::dot`]: lane `l` of its [`DOT_ACC`] accumulators sums the products of the
@@ -478,8 +478,8 @@ mod dots_avx2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::kernels::sum_of_squares;
-    use crate::nn::kernels::{KernelPath, path::for_test};
+    use crate::kernels::sum_of_squares;
+    use crate::kernels::{KernelPath, path::for_test};
 
     #[test]
     fn dot_and_dense_row_match_naive_sums() {

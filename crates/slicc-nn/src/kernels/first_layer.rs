@@ -1,7 +1,7 @@
 //! The first layer and its tanh over a minibatch, `tanh(bias + x W1ᵀ)`.
 
 use super::{AVX2, AVX512, LANES};
-use crate::nn::tanh::tanh;
+use crate::tanh::tanh;
 
 /// The first layer for one input row, any number of inputs: `out[j] = tanh(bias[j] +
 /// Σ_k x[k] w_t[k][j])`, where `w_t` is input-major (so each input adds one contiguous row;
@@ -102,12 +102,15 @@ fn dense_tanh_rows_body<const ISA: u8>(
     #[cfg(target_arch = "x86_64")]
     #[allow(unused_unsafe)]
     match (n_in, ISA) {
+        // SAFETY: this arm is compiled into the AVX-512F version only (see above).
         (4, AVX512) => return unsafe { first_x86::rows::<4>(x, w_t, stride, bias, out, rows) },
+        // SAFETY: as the arm above.
         (8, AVX512) => return unsafe { first_x86::rows::<8>(x, w_t, stride, bias, out, rows) },
         (1..=8, AVX2) => {
             macro_rules! avx2 {
                 ($($k:literal)*) => {
                     match n_in {
+                        // SAFETY: this arm is compiled into the AVX2 and FMA version only.
                         $($k => unsafe { first_avx2::rows::<$k>(x, w_t, stride, bias, out, rows) },)*
                         _ => unreachable!("1 to 8 inputs"),
                     }
@@ -199,8 +202,8 @@ mod first_x86 {
     use std::arch::x86_64::*;
 
     use super::dense_tanh_rows_from;
-    use crate::nn::kernels::{LANES, rows_of};
-    use crate::nn::tanh::tanh16;
+    use crate::kernels::{LANES, rows_of};
+    use crate::tanh::tanh16;
 
     /// Rows per step of [`rows`]: their chains (K multiply-adds, the tanh's Horner steps and
     /// division) are independent and overlap where one row's alone waits on latency. Measured
@@ -293,8 +296,8 @@ mod first_avx2 {
     use std::arch::x86_64::*;
 
     use super::dense_tanh_rows_from;
-    use crate::nn::kernels::rows_of;
-    use crate::nn::tanh::tanh8;
+    use crate::kernels::rows_of;
+    use crate::tanh::tanh8;
 
     /// [`super::dense_tanh_rows`] for `K` inputs, the AVX-512 version's loop (`first_x86`) in
     /// 8-lane registers: each block of `W1ᵀ` and the bias in registers while the rows pass,
@@ -416,7 +419,7 @@ mod tests {
         // the bits of the one-row definition.
         let (h, stride) = (101, 112);
         let cases = [1usize, 2, 3].map(|rows| [0usize, 1, 3, 4, 5, 8, 9].map(|n_in| (rows, n_in)));
-        let paths = crate::nn::kernels::path::for_test("dense_tanh_rows_matches_the_definition");
+        let paths = crate::kernels::path::for_test("dense_tanh_rows_matches_the_definition");
         for (path, (rows, n_in)) in paths
             .into_iter()
             .flat_map(|p| cases.into_iter().flatten().map(move |c| (p, c)))

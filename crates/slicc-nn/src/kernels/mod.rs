@@ -50,13 +50,13 @@ macro_rules! kernel {
         $(#[$attr])*
         #[allow(clippy::too_many_arguments)]
         pub fn $name($($arg: $ty),*) $(-> $ret)? {
-            on_path!($crate::nn::kernels::path::selected(), $body ( $($arg: $ty),* ) $(-> $ret)?)
+            on_path!($crate::kernels::path::selected(), $body ( $($arg: $ty),* ) $(-> $ret)?)
         }
 
         #[doc = concat!("[`", stringify!($name), "`] on `path`, which this CPU must have.")]
         #[cfg(test)]
         #[allow(clippy::too_many_arguments, dead_code)]
-        pub fn $on(path: $crate::nn::kernels::KernelPath, $($arg: $ty),*) $(-> $ret)? {
+        pub fn $on(path: $crate::kernels::KernelPath, $($arg: $ty),*) $(-> $ret)? {
             assert!(path.is_available(), "this CPU cannot run the {path} path");
             on_path!(path, $body ( $($arg: $ty),* ) $(-> $ret)?)
         }
@@ -70,24 +70,38 @@ macro_rules! on_path {
         #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
         #[allow(clippy::too_many_arguments)]
         fn avx512($($arg: $ty),*) $(-> $ret)? {
-            $body::<{ $crate::nn::kernels::AVX512 }>($($arg),*)
+            $body::<{ $crate::kernels::AVX512 }>($($arg),*)
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         #[allow(clippy::too_many_arguments)]
         fn avx2($($arg: $ty),*) $(-> $ret)? {
-            $body::<{ $crate::nn::kernels::AVX2 }>($($arg),*)
+            $body::<{ $crate::kernels::AVX2 }>($($arg),*)
         }
         match $path {
             // SAFETY: the path is one this CPU has (`selected` returns only those, and `$on`
             // checks), so it runs the instructions its version was compiled for.
             #[cfg(target_arch = "x86_64")]
-            $crate::nn::kernels::KernelPath::Avx512 => unsafe { avx512($($arg),*) },
+            $crate::kernels::KernelPath::Avx512 => unsafe { avx512($($arg),*) },
             #[cfg(target_arch = "x86_64")]
-            $crate::nn::kernels::KernelPath::Avx2 => unsafe { avx2($($arg),*) },
-            _ => $body::<{ $crate::nn::kernels::PORTABLE }>($($arg),*),
+            // SAFETY: as above, for AVX2 and FMA.
+            $crate::kernels::KernelPath::Avx2 => unsafe { avx2($($arg),*) },
+            _ => $body::<{ $crate::kernels::PORTABLE }>($($arg),*),
         }
     }};
+}
+
+/// The values Adam's kernel tests feed it: an xorshift stream over many magnitudes
+/// (1e-8 to 1e4) and both signs, the same in every test that compares Adam's paths.
+#[cfg(test)]
+fn adam_test_values() -> impl FnMut() -> f32 {
+    let mut state = 0x2545_f491_u32;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        (state as f32 / u32::MAX as f32 - 0.5) * 10f32.powi((state % 13) as i32 - 8)
+    }
 }
 
 mod adam;

@@ -158,7 +158,7 @@ mod tests {
     fn tanh8_gives_the_bits_of_tanh() {
         use std::arch::x86_64::*;
         let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-        crate::nn::say_path("tanh8_gives_the_bits_of_tanh", avx2, "AVX2");
+        crate::say_path("tanh8_gives_the_bits_of_tanh", avx2, "AVX2");
         if !avx2 {
             return;
         }
@@ -177,7 +177,7 @@ mod tests {
     fn tanh16_gives_the_bits_of_tanh() {
         use std::arch::x86_64::*;
         let avx512 = is_x86_feature_detected!("avx512f");
-        crate::nn::say_path("tanh16_gives_the_bits_of_tanh", avx512, "AVX-512F");
+        crate::say_path("tanh16_gives_the_bits_of_tanh", avx512, "AVX-512F");
         if !avx512 {
             return;
         }

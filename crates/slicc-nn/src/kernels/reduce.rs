@@ -45,9 +45,11 @@ pub(super) fn reduce<const ISA: u8>(acc: [f32; DOT_ACC], tail: f32) -> f32 {
         // SAFETY: a kernel body has ISA == AVX512 (AVX2) only in its version compiled for
         // AVX-512F (AVX2), which `kernel!` runs only on a CPU that has it.
         if ISA == AVX512 {
+            // SAFETY: as said above, for AVX-512F.
             return unsafe { tree_x86::reduce_avx512(&acc, tail) };
         }
         if ISA == AVX2 {
+            // SAFETY: as said above, for AVX2.
             return unsafe { tree_x86::reduce_avx2(&acc, tail) };
         }
     }
@@ -147,21 +149,22 @@ mod tests {
             is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx2"),
         );
         let test = "vector_reductions_give_the_portable_trees_bits";
-        crate::nn::say_path(test, avx2, "AVX2");
-        crate::nn::say_path(test, avx512, "AVX-512F");
+        crate::say_path(test, avx2, "AVX2");
+        crate::say_path(test, avx512, "AVX-512F");
         for _ in 0..2000 {
             let acc: [f32; DOT_ACC] = std::array::from_fn(|_| next());
             let tail = next();
             let want = reduce_portable(acc, tail).to_bits();
             // SAFETY: each version runs only where the CPU has its instructions.
             if avx2 {
-                assert_eq!(unsafe { tree_x86::reduce_avx2(&acc, tail) }.to_bits(), want);
+                // SAFETY: this CPU has AVX2 (checked above).
+                let got = unsafe { tree_x86::reduce_avx2(&acc, tail) };
+                assert_eq!(got.to_bits(), want);
             }
             if avx512 {
-                assert_eq!(
-                    unsafe { tree_x86::reduce_avx512(&acc, tail) }.to_bits(),
-                    want
-                );
+                // SAFETY: this CPU has AVX-512F (checked above).
+                let got = unsafe { tree_x86::reduce_avx512(&acc, tail) };
+                assert_eq!(got.to_bits(), want);
             }
         }
     }

@@ -18,7 +18,7 @@ pub struct AdamStep {
     pub eps: f32,
 }
 
-/// Adam over a parameter vector (PyTorch's formulation, see [`crate::nn::adam`]), with the
+/// Adam over a parameter vector (PyTorch's formulation, see [`crate::adam`]), with the
 /// scalars `s` of this step:
 /// ```text
 /// m ← β1 m + (1 - β1) g      v ← β2 v + ((1 - β2) g) g
@@ -134,13 +134,7 @@ mod tests {
     #[test]
     fn every_path_gives_adams_bits() {
         let n = 1003;
-        let mut state = 0x2545_f491_u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            (state as f32 / u32::MAX as f32 - 0.5) * 10f32.powi((state % 13) as i32 - 8)
-        };
+        let mut next = super::super::adam_test_values();
         let p0: Vec<f32> = (0..n).map(|_| next()).collect();
         let grads: Vec<Vec<f32>> = (0..5).map(|_| (0..n).map(|_| next()).collect()).collect();
         let s = AdamStep {

@@ -25,7 +25,6 @@ use super::buffer::{self, AlignedVec};
 use super::kernels;
 #[cfg(test)]
 use super::matmul::{Strided, matmul};
-use crate::rng::{self, Rng64};
 
 /// How weights start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -98,7 +97,7 @@ impl MlpShape {
     /// The stored ranges, ascending, of the parameters a one-hot backward pass gives a
     /// gradient when it writes the rows `w2_rows` (ascending) of `dW2`: `W1ᵀ` and `b1`, those
     /// rows (adjacent ones merged), and `b2` (pads included: their gradient is zero).
-    pub(crate) fn ranges_with_gradient<'a>(
+    pub fn ranges_with_gradient<'a>(
         &self,
         w2_rows: &'a [usize],
     ) -> impl Iterator<Item = std::ops::Range<usize>> + use<'a> {
@@ -129,7 +128,7 @@ impl MlpShape {
 
     /// The four tensors of a vector in the logical layout `[W1ᵀ | b1 | W2 | b2]` (rows of
     /// `hidden` values, no pads), as files and the GEMM reference use it.
-    pub(crate) fn logical_layers<'a>(&self, logical: &'a [f32]) -> Layers<'a> {
+    pub fn logical_layers<'a>(&self, logical: &'a [f32]) -> Layers<'a> {
         let (w1, rest) = logical.split_at(self.input * self.hidden);
         let (b1, rest) = rest.split_at(self.hidden);
         let (w2, b2) = rest.split_at(self.output * self.hidden);
@@ -191,7 +190,7 @@ impl GradRows {
     /// As [`GradRows::new`], but the rows of `dW2` a call does not write keep stale values
     /// (nothing zeroes them): the gradient is only valid on the rows [`GradRows::written`]
     /// lists and the parameters outside `W2`, as `MlpShape::ranges_with_gradient` gives them
-    /// to [`crate::nn::Adam::step_sparse`]. Saves zeroing rows and reading them back.
+    /// to [`crate::Adam::step_sparse`]. Saves zeroing rows and reading them back.
     pub fn sparse(outputs: usize) -> Self {
         Self {
             dense: false,
@@ -259,14 +258,14 @@ pub struct Layers<'a> {
 
 impl Mlp {
     /// A freshly initialised network.
-    pub fn new(shape: MlpShape, init: Init, rng: &mut Rng64) -> Self {
+    pub fn new(shape: MlpShape, init: Init, rng: &mut (impl rand::Rng + ?Sized)) -> Self {
         let mut params = buffer::zeros(shape.storage_len());
         let stride = shape.row_stride();
         // Values are drawn row by row in the logical order, so the pads change no draw.
         let mut fill = |rows: std::ops::Range<usize>, len: usize, bound: f64| {
             for r in rows {
                 for p in &mut params[r * stride..r * stride + len] {
-                    *p = rng::uniform(rng, -bound, bound) as f32;
+                    *p = crate::uniform(rng, -bound, bound) as f32;
                 }
             }
         };
@@ -385,7 +384,7 @@ impl Mlp {
     }
 
     /// The four tensors of a vector in the storage layout (the parameters or a gradient).
-    pub(crate) fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
+    pub fn layers<'a>(&self, flat: &'a [f32]) -> Layers<'a> {
         let s = self.shape;
         Layers {
             w1: &flat[s.w1()],
@@ -396,7 +395,7 @@ impl Mlp {
     }
 
     /// Row `i` of a buffer of hidden activations.
-    pub(crate) fn hidden_row<'a>(&self, hidden: &'a [f32], i: usize) -> &'a [f32] {
+    pub fn hidden_row<'a>(&self, hidden: &'a [f32], i: usize) -> &'a [f32] {
         let start = i * self.shape.row_stride();
         &hidden[start..start + self.shape.hidden]
     }
@@ -404,7 +403,7 @@ impl Mlp {
     /// `hidden = tanh(x W1^T + b1)` for `x` of `batch x input`, one row of `hidden` per row
     /// of `x` (`hidden` holds [`MlpShape::hidden_len`] values). `x` is the network's input:
     /// raw observations go through [`Mlp::scaled_inputs`] first.
-    pub(crate) fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
+    pub fn forward_hidden(&self, x: &[f32], batch: usize, hidden: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         kernels::dense_tanh_rows(
@@ -420,7 +419,7 @@ impl Mlp {
     /// `out (batch x O) = hidden W2^T + b2`: every output, by dot products two rows and three
     /// outputs at a time (`kernels::dense_rows`; no allocation, unlike a GEMM call, and as fast
     /// at these sizes).
-    pub(crate) fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
+    pub fn forward_output(&self, hidden: &[f32], batch: usize, out: &mut [f32]) {
         let s = self.shape;
         let l = self.layers(&self.params);
         kernels::dense_rows(
@@ -443,7 +442,7 @@ impl Mlp {
 
     /// The outputs `cols[k]` only, from one row of hidden activations, into `out[k]`: each
     /// the same value as `Mlp::output_at`, four sharing each load of the row.
-    pub(crate) fn outputs_at(&self, hidden_row: &[f32], cols: &[usize], out: &mut [f32]) {
+    pub fn outputs_at(&self, hidden_row: &[f32], cols: &[usize], out: &mut [f32]) {
         let s = self.shape;
         debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
         let l = self.layers(&self.params);
@@ -452,7 +451,7 @@ impl Mlp {
 
     /// [`Mlp::outputs_at`] for two rows of hidden activations that need the same outputs,
     /// into `out0` and `out1`: the same values, with each block of `W2` loaded once for both.
-    pub(crate) fn outputs_at_pair(
+    pub fn outputs_at_pair(
         &self,
         rows: [&[f32]; 2],
         cols: &[usize],
@@ -479,7 +478,7 @@ impl Mlp {
 
     /// One output `j` from one row of hidden activations: `b2[j] + W2[j] · h`.
     #[inline]
-    pub(crate) fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
+    pub fn output_at(&self, hidden_row: &[f32], j: usize) -> f32 {
         let s = self.shape;
         let l = self.layers(&self.params);
         debug_assert_eq!(hidden_row.len(), s.hidden, "one row of hidden activations");
@@ -493,7 +492,7 @@ impl Mlp {
     /// activations of the forward pass. Allocates its bookkeeping; the training loop uses
     /// `Mlp::backward_one_hot_reusing`.
     #[cfg(test)]
-    pub(crate) fn backward_one_hot(
+    pub fn backward_one_hot(
         &self,
         x: &[f32],
         hidden: &[f32],
@@ -517,7 +516,7 @@ impl Mlp {
     /// rows (332 KB) every step, and then added into them. With [`GradRows::sparse`] nothing
     /// is zeroed, and only the rows [`GradRows::written`] lists hold this call's gradient.
     #[allow(clippy::too_many_arguments)] // the forward pass's tensors, the result, its rows
-    pub(crate) fn backward_one_hot_reusing(
+    pub fn backward_one_hot_reusing(
         &self,
         x: &[f32],
         hidden: &[f32],
@@ -563,7 +562,7 @@ impl Mlp {
     /// logical layout. Same contract as `Mlp::backward_one_hot`; the reference that checks
     /// it. Allocates its temporaries.
     #[cfg(test)]
-    pub(crate) fn backward_dense(
+    pub fn backward_dense(
         &self,
         x: &[f32],
         hidden: &[f32],
@@ -635,7 +634,7 @@ impl Mlp {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::{Stream, stream};
+    use crate::test_stream as stream;
 
     fn tiny() -> (Mlp, Vec<f32>, usize) {
         net_of(3, 5, 4)
@@ -648,7 +647,7 @@ mod tests {
             hidden,
             output,
         };
-        let mut r = stream(3, Stream::NetworkInit);
+        let mut r = stream(3);
         let net = Mlp::new(shape, Init::Pytorch, &mut r);
         let batch = 6;
         let x: Vec<f32> = (0..batch * input)
@@ -790,7 +789,7 @@ mod tests {
 
     #[test]
     fn a_sparse_gradient_with_step_sparse_updates_like_a_dense_one() {
-        use crate::nn::{Adam, AdamConfig};
+        use crate::{Adam, AdamConfig};
         for (input, hidden, output) in BACKWARD_SHAPES {
             let (net, x, batch) = net_of(input, hidden, output);
             let s = net.shape();
@@ -907,7 +906,7 @@ mod tests {
             hidden: 64,
             output: 81,
         };
-        let mut r = stream(1, Stream::NetworkInit);
+        let mut r = stream(1);
         let net = Mlp::new(shape, Init::Glorot, &mut r);
         let l = net.layers(net.params());
         assert!(l.b1.iter().chain(l.b2).all(|&b| b == 0.0));

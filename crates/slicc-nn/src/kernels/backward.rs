@@ -337,7 +337,7 @@ mod backward_x86 {
     use std::arch::x86_64::*;
 
     use super::BackwardPass;
-    use crate::nn::kernels::{LANES, rows_of};
+    use crate::kernels::{LANES, rows_of};
 
     /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`16 R` units)
     /// at a time over `units` (a multiple of `16 R` long), with `dz`, the `K` sums of
@@ -447,7 +447,7 @@ mod backward_avx2 {
     use std::arch::x86_64::*;
 
     use super::BackwardPass;
-    use crate::nn::kernels::rows_of;
+    use crate::kernels::rows_of;
 
     /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`8 R` units) at
     /// a time over `units` (a multiple of `8 R` long), with `dz`, the `K` sums of `dW1` and the
@@ -549,7 +549,7 @@ mod backward_avx2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::kernels::{KernelPath, path::for_test};
+    use crate::kernels::{KernelPath, path::for_test};
 
     #[test]
     fn backward_one_hot_matches_an_f64_reference_for_any_input_count() {

@@ -53,7 +53,7 @@ fn sum_of_squares_body<const ISA: u8>(g: &[f32]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::kernels::KernelPath;
+    use crate::kernels::KernelPath;
 
     #[test]
     fn every_path_gives_the_same_bits() {
@@ -63,7 +63,7 @@ mod tests {
         let want_sq = sum_of_squares_on(KernelPath::Portable, &x).to_bits();
         let mut want = y0.clone();
         lerp_towards_on(KernelPath::Portable, &mut want, &x, 0.01);
-        for path in crate::nn::kernels::path::for_test("vector::every_path_gives_the_same_bits") {
+        for path in crate::kernels::path::for_test("vector::every_path_gives_the_same_bits") {
             assert_eq!(sum_of_squares_on(path, &x).to_bits(), want_sq, "{path}");
             let mut y = y0.clone();
             lerp_towards_on(path, &mut y, &x, 0.01);

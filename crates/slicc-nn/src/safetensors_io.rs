@@ -152,23 +152,6 @@ pub fn to_bytes(
     safetensors::serialize(views, Some(metadata))
 }
 
-/// Writes named networks to `path` atomically.
-pub fn save(
-    path: &Path,
-    nets: &[(&str, &Mlp)],
-    metadata: HashMap<String, String>,
-) -> Result<(), WeightsError> {
-    let shown = path.display().to_string();
-    let bytes = to_bytes(nets, metadata).map_err(|e| WeightsError::Format {
-        path: shown.clone(),
-        reason: e.to_string(),
-    })?;
-    crate::fsio::write_atomic(path, &bytes).map_err(|source| WeightsError::Io {
-        path: shown,
-        source,
-    })
-}
-
 /// Fills named networks from safetensors `bytes`; `path` is only for messages. Every tensor
 /// is checked for dtype and shape before any network is changed.
 pub fn from_bytes(
@@ -316,8 +299,7 @@ pub fn load(path: &Path, nets: &mut [(&str, &mut Mlp)]) -> Result<(), WeightsErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::Init;
-    use crate::rng::{Stream, stream};
+    use crate::Init;
 
     fn net(input: usize, output: usize, seed: u64) -> Mlp {
         let shape = MlpShape {
@@ -325,7 +307,7 @@ mod tests {
             hidden: 6,
             output,
         };
-        Mlp::new(shape, Init::Pytorch, &mut stream(seed, Stream::NetworkInit))
+        Mlp::new(shape, Init::Pytorch, &mut crate::test_stream(seed))
     }
 
     #[test]

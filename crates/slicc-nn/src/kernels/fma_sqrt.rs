@@ -169,7 +169,7 @@ mod tests {
     #[test]
     fn matches_the_ieee_square_root_on_every_input() {
         let avx512 = is_x86_feature_detected!("avx512f");
-        crate::nn::say_path(
+        crate::say_path(
             "matches_the_ieee_square_root_on_every_input",
             avx512,
             "AVX-512F",
@@ -191,7 +191,7 @@ mod tests {
     #[test]
     fn adam16_matches_the_portable_kernel_bit_for_bit() {
         let avx512 = is_x86_feature_detected!("avx512f");
-        crate::nn::say_path(
+        crate::say_path(
             "adam16_matches_the_portable_kernel_bit_for_bit",
             avx512,
             "AVX-512F",
@@ -202,13 +202,7 @@ mod tests {
         // 1000 parameters (a 8-value tail), gradients over many magnitudes and both signs,
         // twenty steps so the moments carry history.
         let n = 1000;
-        let mut state = 0x2545_f491_u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            (state as f32 / u32::MAX as f32 - 0.5) * 10f32.powi((state % 13) as i32 - 8)
-        };
+        let mut next = super::super::adam_test_values();
         let mut p: Vec<f32> = (0..n).map(|_| next()).collect();
         let (mut m, mut v) = (vec![0.0f32; n], vec![0.0f32; n]);
         let (mut p2, mut m2, mut v2) = (p.clone(), m.clone(), v.clone());
