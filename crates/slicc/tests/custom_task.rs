@@ -6,7 +6,7 @@
 #[path = "../examples/custom_task/task.rs"]
 mod task;
 
-use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StepStatus, TaskArgs, TaskReward};
+use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StateSpec, StepStatus, TaskArgs, TaskReward};
 use slicc::learn::LearnerKind;
 use slicc::train::{EnvSource, Run, RunConfig, Trainer, evaluate_task};
 
@@ -76,6 +76,28 @@ fn qmix_learns_the_corridor_on_the_team_reward() {
     assert!(
         greedy.success_ratio >= 0.9,
         "QMIX: greedy success {} after 1000 episodes",
+        greedy.success_ratio
+    );
+    // The mixer on the task's own state: where that state holds what P's view holds, at the
+    // same scale, training is the same bit for bit.
+    let source = || WithState::source(3);
+    let mut s = Trainer::with_source(config(LearnerKind::Qmix, 1000), source()).unwrap();
+    let mut t = Trainer::with_source(config(LearnerKind::Qmix, 1000), corridor()).unwrap();
+    while !t.is_done() {
+        let (a, b) = (s.train_episode().unwrap(), t.train_episode().unwrap());
+        assert_eq!(format!("{a:?}"), format!("{b:?}")); // NaN losses before any update
+    }
+    let mut u =
+        Trainer::with_source(config(LearnerKind::Qmix, 1000), WithState::source(4)).unwrap();
+    while !u.is_done() {
+        u.train_episode().unwrap();
+    }
+    // And on a state that holds more (the step count, scaled by its range of 30): it learns.
+    // (Scaled by 8 like the cells, the same run reached 0.00.)
+    let greedy = u.evaluate(100).unwrap();
+    assert!(
+        greedy.success_ratio >= 0.9,
+        "QMIX on the task's state: greedy success {} after 1000 episodes",
         greedy.success_ratio
     );
 }
@@ -287,4 +309,114 @@ fn an_episode_the_task_never_ends_is_truncated_and_a_nan_reward_is_named() {
         e.contains("task.max_steps") && e.contains("[1, 10000000]"),
         "{e}"
     );
+}
+
+/// The corridor with a global state of its own: what P's view holds (the front's cells and
+/// the back's, then the back's again), and with `size` 4 the step count too, a value no
+/// agent observes (scaled by the episode's 30 steps; the cells by the corridor's 8).
+struct WithState {
+    inner: task::Corridor,
+    steps: u32,
+    spec: StateSpec,
+}
+
+impl WithState {
+    fn source(size: usize) -> EnvSource {
+        EnvSource::factory(move |_: &TaskArgs, seed: u64| {
+            Ok(Box::new(WithState {
+                inner: task::Corridor::new(seed),
+                steps: 0,
+                spec: StateSpec {
+                    size,
+                    scale: [8.0, 8.0, 8.0, 30.0][..size].to_vec(),
+                },
+            }) as Box<dyn MultiAgentEnv>)
+        })
+    }
+}
+
+impl MultiAgentEnv for WithState {
+    fn agents(&self) -> &[AgentSpec] {
+        self.inner.agents()
+    }
+    fn reset(&mut self, seed: Option<u64>) {
+        self.inner.reset(seed);
+        self.steps = 0;
+    }
+    fn observe(&self, agent: usize, out: &mut [f32]) {
+        self.inner.observe(agent, out)
+    }
+    fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        self.steps += 1;
+        self.inner.step(actions, rewards)
+    }
+    fn outcome(&self) -> slicc::env::Outcome {
+        self.inner.outcome()
+    }
+    fn team_return(&self, returns: &[f64]) -> f64 {
+        self.inner.team_return(returns)
+    }
+    fn state_spec(&self) -> Option<&StateSpec> {
+        Some(&self.spec)
+    }
+    fn state(&self, out: &mut [f32]) {
+        self.inner.observe(0, &mut out[..2]);
+        self.inner.observe(1, &mut out[2..3]);
+        out[3..].fill(self.steps as f32);
+    }
+}
+
+#[test]
+fn qmix_trains_on_the_tasks_own_state_and_resumes_exactly() {
+    let (straight, halves) = (temp_dir("state-straight"), temp_dir("state-halves"));
+    let source = || WithState::source(4);
+    let mut run =
+        Run::create_with(&straight, config(LearnerKind::Qmix, 40), false, source()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let mut half = config(LearnerKind::Qmix, 40);
+    half.episodes = 20;
+    let mut run = Run::create_with(&halves, half, false, source()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let (mut run, _) = Run::resume_with(&halves, Some(40), source()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert_eq!(read(&straight, "metrics.csv"), read(&halves, "metrics.csv"));
+    assert_eq!(
+        read(&straight, "weights.safetensors"),
+        read(&halves, "weights.safetensors")
+    );
+    // The run records the state, and its checkpoints hold the stored states.
+    let recorded = RunConfig::load_run(&straight.join("config.toml")).unwrap();
+    assert_eq!(recorded.task.state.as_ref().map(|s| s.size), Some(4));
+    let newest = slicc::train::run::checkpoints(&straight);
+    let bytes = std::fs::read(&newest[0]).unwrap();
+    let state = slicc::checkpoint::StateReader::from_bytes(&bytes, "checkpoint").unwrap();
+    assert!(state.has("replay.state") && state.has("replay.next_state"));
+    // The same run without the state trains otherwise: the mixer reads P's view there.
+    let other = temp_dir("state-none");
+    let mut run =
+        Run::create_with(&other, config(LearnerKind::Qmix, 40), false, corridor()).unwrap();
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+    drop(run);
+    assert_ne!(read(&straight, "metrics.csv"), read(&other, "metrics.csv"));
+    // A task whose state changed since the run started is refused on resume.
+    let e = Run::resume_with(&straight, Some(60), WithState::source(3))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("task.state") && e.contains("changed"), "{e}");
+    for d in [straight, halves, other] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

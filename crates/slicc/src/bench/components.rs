@@ -217,6 +217,8 @@ fn random_replay(
             actions: &actions,
             rewards: &r,
             next_obs: &[&np, &ni],
+            state: &[],
+            next_state: &[],
             terminated: s.terminated,
         });
         if s.done() {
@@ -232,6 +234,8 @@ fn random_replay(
             actions: &[1 % n_p, 2 % n_i],
             rewards: &r,
             next_obs: &[&np, &ni],
+            state: &[],
+            next_state: &[],
             terminated: false,
         })
     });

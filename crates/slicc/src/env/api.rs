@@ -23,6 +23,18 @@ pub struct AgentSpec {
     pub observation_scale: Vec<f32>,
 }
 
+/// The environment's global state, where it has one (PettingZoo's `state()`): what QMIX's
+/// mixer reads in training instead of the concatenated observations.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpec {
+    /// Length of the state vector.
+    pub size: usize,
+    /// A typical magnitude of each value (`learn.scale_inputs`), as
+    /// [`AgentSpec::observation_scale`].
+    pub scale: Vec<f32>,
+}
+
 /// How a step ended the episode, if it did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StepStatus {
@@ -103,6 +115,16 @@ pub trait MultiAgentEnv: Send {
 
     /// Applies one joint action, writing each agent's reward into `rewards`.
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError>;
+
+    /// The global state's shape, where the task has one; `None` (the default) where it has
+    /// not, and a learner that wants a global state reads every agent's observation instead.
+    fn state_spec(&self) -> Option<&StateSpec> {
+        None
+    }
+
+    /// Writes the current global state into `out` (length [`StateSpec::size`]); called only
+    /// where [`MultiAgentEnv::state_spec`] is `Some`, after `reset` and after every `step`.
+    fn state(&self, _out: &mut [f32]) {}
 
     /// How the episode ended, once a step has ended it (success where the task has it).
     fn outcome(&self) -> Outcome {

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::api::{AgentSpec, MultiAgentEnv};
+use super::api::{AgentSpec, MultiAgentEnv, StateSpec};
 use super::formation::MAX_ROBOTS;
 use crate::error::ConfigError;
 
@@ -84,6 +84,9 @@ pub struct TaskConfig {
     /// The agents as the learner sees them, leader first; written when the run starts (leave
     /// it out of a config you write: it is checked against the task on resume).
     pub agents: Vec<RecordedAgent>,
+    /// The task's global state (`MultiAgentEnv::state_spec`), where it has one: recorded
+    /// with the agents (`[task.state]`), so QMIX's mixer is rebuilt in its shape on resume.
+    pub state: Option<StateSpec>,
 }
 
 impl Default for TaskConfig {
@@ -96,6 +99,7 @@ impl Default for TaskConfig {
             max_steps: DEFAULT_TASK_MAX_STEPS,
             args: TaskArgs::new(),
             agents: Vec::new(),
+            state: None,
         }
     }
 }
@@ -129,6 +133,7 @@ impl TaskConfig {
                 ("task.max_steps", self.max_steps != DEFAULT_TASK_MAX_STEPS),
                 ("task.args", !self.args.is_empty()),
                 ("task.agents", !self.agents.is_empty()),
+                ("task.state", self.state.is_some()),
             ];
             if let Some((field, _)) = set.iter().find(|(_, s)| *s) {
                 return Err(ConfigError::Inconsistent {
@@ -152,6 +157,32 @@ impl TaskConfig {
                 self.agents.len(),
                 &format!("2..={MAX_ROBOTS} agents"),
             ));
+        }
+        if let Some(s) = &self.state {
+            if !(1..=1_000_000).contains(&s.size) {
+                return Err(ConfigError::out_of_range(
+                    "task.state.size",
+                    s.size,
+                    "an integer in [1, 1000000]",
+                ));
+            }
+            if s.scale.len() != s.size {
+                return Err(ConfigError::Inconsistent {
+                    field: "task.state.scale".into(),
+                    reason: format!(
+                        "holds {} values for a state of {}: one per state value",
+                        s.scale.len(),
+                        s.size
+                    ),
+                });
+            }
+            if let Some(bad) = s.scale.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                return Err(ConfigError::out_of_range(
+                    "task.state.scale",
+                    bad,
+                    "finite numbers > 0",
+                ));
+            }
         }
         Ok(())
     }

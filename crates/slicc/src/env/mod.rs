@@ -19,7 +19,7 @@ pub mod simulator;
 pub mod task;
 
 pub use actions::{ActionSet, Increment};
-pub use api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StepStatus};
+pub use api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StateSpec, StepStatus};
 pub use config::TransportConfig;
 pub use custom::{EnvFactory, LeaderObserves, RecordedAgent, TaskArgs, TaskConfig, TaskReward};
 pub use dynamics::RobotState;

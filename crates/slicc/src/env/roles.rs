@@ -4,7 +4,7 @@
 //! every agent is paid the team reward. Actions and rewards are mapped back and forth, so the
 //! task itself keeps its own agent order.
 
-use super::api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StepStatus};
+use super::api::{AgentSpec, EnvError, MultiAgentEnv, Outcome, StateSpec, StepStatus};
 use super::custom::{LeaderObserves, RecordedAgent, TaskConfig, TaskReward};
 use super::formation::MAX_ROBOTS;
 use crate::checkpoint::{StateError, StateReader, StateWriter};
@@ -203,6 +203,14 @@ impl MultiAgentEnv for RoleView {
             status.truncated = true; // a time limit: learners still bootstrap
         }
         Ok(status)
+    }
+
+    fn state_spec(&self) -> Option<&StateSpec> {
+        self.inner.state_spec()
+    }
+
+    fn state(&self, out: &mut [f32]) {
+        self.inner.state(out)
     }
 
     fn outcome(&self) -> Outcome {

@@ -27,9 +27,22 @@ impl Experience {
         action_counts: &[usize],
         seed: u64,
     ) -> Self {
+        Self::with_state(capacity, batch_size, obs_sizes, action_counts, 0, seed)
+    }
+
+    /// [`Experience::new`] storing each transition's global state of `state_size` values too
+    /// (0: none).
+    pub fn with_state(
+        capacity: usize,
+        batch_size: usize,
+        obs_sizes: &[usize],
+        action_counts: &[usize],
+        state_size: usize,
+        seed: u64,
+    ) -> Self {
         Self {
-            replay: ReplayBuffer::new(capacity, obs_sizes),
-            batch: Batch::new(batch_size, obs_sizes),
+            replay: ReplayBuffer::with_state(capacity, obs_sizes, state_size),
+            batch: Batch::with_state(batch_size, obs_sizes, state_size),
             batch_size,
             action_counts: action_counts.to_vec(),
             explore_rng: rng::stream(seed, Stream::Exploration),

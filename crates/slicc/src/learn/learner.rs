@@ -191,6 +191,13 @@ pub trait Learner: Send {
         stats.map(Some)
     }
 
+    /// Whether the learner trains on the task's global state, so each stored transition must
+    /// carry it ([`Transition::state`]): QMIX built for a task with a state. `false` by
+    /// default.
+    fn uses_state(&self) -> bool {
+        false
+    }
+
     /// Adds a transition to the replay buffer (Algorithm 1, line 7).
     fn remember(&mut self, transition: &Transition) {
         if let Some(experience) = self.parts_mut().experience {

@@ -40,14 +40,27 @@ pub use scripted::Scripted;
 pub use slicc::Slicc;
 pub use vdn::Vdn;
 
-use crate::env::AgentSpec;
+use crate::env::{AgentSpec, StateSpec};
 
-/// A boxed learner of the given kind (its registry line's constructor).
+/// A boxed learner of the given kind (its registry line's constructor), for a task without a
+/// global state.
 pub fn build(
     kind: LearnerKind,
     config: &LearnConfig,
     agents: &[AgentSpec],
     seed: u64,
 ) -> Box<dyn Learner> {
-    (kind.info().build)(config, agents, seed)
+    build_with_state(kind, config, agents, None, seed)
+}
+
+/// [`build`] for a task whose global state is `state` (`MultiAgentEnv::state_spec`): QMIX's
+/// mixer trains on it; the other learners do not read it.
+pub fn build_with_state(
+    kind: LearnerKind,
+    config: &LearnConfig,
+    agents: &[AgentSpec],
+    state: Option<&StateSpec>,
+    seed: u64,
+) -> Box<dyn Learner> {
+    (kind.info().build)(config, agents, state, seed)
 }

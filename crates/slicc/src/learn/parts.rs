@@ -115,6 +115,18 @@ pub fn build_all(
     seed: u64,
     specs: &[NetworkSpec],
 ) -> (Vec<QNetwork>, Experience) {
+    build_all_with_state(config, agents, 0, seed, specs)
+}
+
+/// [`build_all`] with an experience that stores each transition's global state of
+/// `state_size` values too (0: none), for a learner that trains on it (QMIX's mixer).
+pub fn build_all_with_state(
+    config: &LearnConfig,
+    agents: &[AgentSpec],
+    state_size: usize,
+    seed: u64,
+    specs: &[NetworkSpec],
+) -> (Vec<QNetwork>, Experience) {
     let mut init = rng::stream(seed, Stream::NetworkInit);
     let mut networks: Vec<QNetwork> = specs
         .iter()
@@ -137,11 +149,12 @@ pub fn build_all(
     }
     let obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
     let actions: Vec<usize> = agents.iter().map(|a| a.action_count).collect();
-    let experience = Experience::new(
+    let experience = Experience::with_state(
         config.replay_capacity,
         config.batch_size,
         &obs,
         &actions,
+        state_size,
         seed,
     );
     (networks, experience)

@@ -9,10 +9,12 @@
 //! loss(y - Q_tot(s, a)), its gradient through the mixer into every agent's network
 //! ```
 //!
-//! The global state is P's observation: every robot for the transport task, and for a
-//! user's task the concatenation of every agent's observation (`task.leader_observes =
-//! "all"`). Acting needs only each agent's own network (monotonicity makes each agent's
-//! greedy action the joint greedy action), so execution is as decentralised as VDN's.
+//! The global state is the task's own (`MultiAgentEnv::state`, PettingZoo's `state()`) where
+//! it has one, stored with each transition; else P's observation: every robot for the
+//! transport task, and for a user's task the concatenation of every agent's observation
+//! (`task.leader_observes = "all"`). Acting needs only each agent's own network
+//! (monotonicity makes each agent's greedy action the joint greedy action), so execution is
+//! as decentralised as VDN's, and the state is needed only in training.
 
 use super::config::LearnConfig;
 use super::decision::{Decision, Table};
@@ -22,7 +24,7 @@ use super::parts::{self, NetworkSpec, Parts, PartsMut};
 use super::qnet::{QNetwork, td_targets};
 use super::replay::Batch;
 use crate::checkpoint::{StateError, StateReader, StateWriter};
-use crate::env::AgentSpec;
+use crate::env::{AgentSpec, StateSpec};
 use crate::nn::{Adam, AdamConfig, Mixer, MixerShape, clip_grad_norm, loss_and_grad};
 use crate::rng::{self, Stream};
 
@@ -60,22 +62,49 @@ pub struct Qmix {
     targets: Vec<f32>,
     grad_tot: Vec<f32>,
     grads: Vec<f32>,
-    /// The states as the mixer reads them: through P's input scale (`learn.scale_inputs`).
+    /// The states as the mixer reads them: through P's input scale or the task state's
+    /// (`learn.scale_inputs`).
     states: Vec<f32>,
+    /// What the mixer reads as the state.
+    input: MixerInput,
+}
+
+/// What QMIX's mixer reads as the global state `s`.
+#[derive(Debug, Clone)]
+enum MixerInput {
+    /// P's observation, through P's input scale.
+    LeaderView,
+    /// The task's own state, stored with each transition; with `learn.scale_inputs` each
+    /// value times its `1 / scale`.
+    TaskState { inverse_scale: Option<Vec<f32>> },
 }
 
 impl Qmix {
-    /// A new learner for `agents` (P first; any number), all randomness from `seed`.
+    /// A new learner for `agents` (P first; any number), all randomness from `seed`, its
+    /// mixer on P's observation.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
+        Self::with_state(config, agents, None, seed)
+    }
+
+    /// [`Qmix::new`] for a task whose global state is `state`: the mixer reads that state,
+    /// stored with each transition, instead of P's observation.
+    pub fn with_state(
+        config: &LearnConfig,
+        agents: &[AgentSpec],
+        state: Option<&StateSpec>,
+        seed: u64,
+    ) -> Self {
         let specs: Vec<NetworkSpec> = agents
             .iter()
             .enumerate()
             .map(|(k, a)| NetworkSpec::own(a.name, k))
             .collect();
-        let (nets, experience) = parts::build_all(config, agents, seed, &specs);
+        let state_size = state.map_or(0, |s| s.size);
+        let (nets, experience) =
+            parts::build_all_with_state(config, agents, state_size, seed, &specs);
         let shape = MixerShape {
             agents: agents.len(),
-            state: agents[0].observation_size,
+            state: state.map_or(agents[0].observation_size, |s| s.size),
             embed: MIXING_EMBED,
         };
         let b = config.batch_size;
@@ -112,6 +141,41 @@ impl Qmix {
             targets: vec![0.0; b],
             grad_tot: vec![0.0; b],
             states: Vec::with_capacity(b * shape.state),
+            input: match state {
+                None => MixerInput::LeaderView,
+                Some(s) => MixerInput::TaskState {
+                    inverse_scale: config
+                        .scale_inputs
+                        .then(|| s.scale.iter().map(|v| 1.0 / v).collect()),
+                },
+            },
+        }
+    }
+
+    /// The mixer's input for a batch: the task's states (each value over its scale) where
+    /// the learner reads them, else P's observations through P's input scale.
+    fn mixer_states<'a>(
+        nets: &[QNetwork],
+        input: &MixerInput,
+        stored: &'a [f32],
+        p_obs: &'a [f32],
+        out: &'a mut Vec<f32>,
+    ) -> &'a [f32] {
+        match input {
+            MixerInput::LeaderView => nets[0].online().scaled_inputs(p_obs, out),
+            MixerInput::TaskState {
+                inverse_scale: None,
+            } => stored,
+            MixerInput::TaskState {
+                inverse_scale: Some(inverse),
+            } => {
+                // Within the capacity reserved at construction: no allocation.
+                out.clear();
+                for row in stored.chunks_exact(inverse.len()) {
+                    out.extend(row.iter().zip(inverse).map(|(v, r)| v * r));
+                }
+                out
+            }
         }
     }
 
@@ -124,9 +188,13 @@ impl Qmix {
                 self.values[i * n + k] = v;
             }
         }
-        let states = self.nets[0]
-            .online()
-            .scaled_inputs(&batch.next_obs[0], &mut self.states);
+        let states = Self::mixer_states(
+            &self.nets,
+            &self.input,
+            &batch.next_state,
+            &batch.next_obs[0],
+            &mut self.states,
+        );
         let mixer = self.target_mixer.as_mut().unwrap_or(&mut self.mixer);
         mixer.forward(&self.values, states, b, &mut self.next_tot);
         // r^g is every agent's reward when the team reward is learnt.
@@ -194,9 +262,13 @@ impl Learner for Qmix {
                 self.values[i * n + k] = v;
             }
         }
-        let states = self.nets[0]
-            .online()
-            .scaled_inputs(&obs[0], &mut self.states);
+        let states = Self::mixer_states(
+            &self.nets,
+            &self.input,
+            &batch.state,
+            &obs[0],
+            &mut self.states,
+        );
         self.mixer.forward(&self.values, states, b, &mut self.q_tot);
         let loss = loss_and_grad(
             self.config.loss,
@@ -241,6 +313,10 @@ impl Learner for Qmix {
         Ok(LearnStats {
             losses: [Some(loss), None, None, None],
         })
+    }
+
+    fn uses_state(&self) -> bool {
+        matches!(self.input, MixerInput::TaskState { .. })
     }
 
     fn parts(&self) -> Parts<'_> {
@@ -296,5 +372,77 @@ impl Learner for Qmix {
         self.adam.restore(&m, &v, r.value("mixer.adam.t")?);
         self.updates = r.value("mixer.updates")?;
         self.experience.load_state(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::replay::Batch;
+
+    fn agents() -> Vec<AgentSpec> {
+        let spec = |name, observation_size| AgentSpec {
+            name,
+            observation_size,
+            action_count: 3,
+            observation_scale: vec![1.0; observation_size],
+        };
+        vec![spec("P", 2), spec("I", 1)]
+    }
+
+    fn config(scale_inputs: bool) -> LearnConfig {
+        LearnConfig {
+            hidden: 8,
+            batch_size: 4,
+            replay_capacity: 16,
+            scale_inputs,
+            ..LearnConfig::default()
+        }
+    }
+
+    /// A batch of 4 rows whose values are a pattern of the row, and whose states are
+    /// `factor` times another.
+    fn batch(factor: f32) -> Batch {
+        let mut b = Batch::with_state(4, &[2, 1], 3);
+        for (i, v) in b.next_obs[0].iter_mut().enumerate() {
+            *v = 0.1 * i as f32 - 0.3;
+        }
+        for (i, v) in b.next_obs[1].iter_mut().enumerate() {
+            *v = 0.2 - 0.05 * i as f32;
+        }
+        for (i, v) in b.next_state.iter_mut().enumerate() {
+            *v = factor * (0.3 * i as f32 - 1.0);
+        }
+        b.rewards[0] = vec![1.0, -1.0, 0.5, 0.0];
+        b
+    }
+
+    #[test]
+    fn the_mixer_reads_the_tasks_state_through_its_scale() {
+        let state = StateSpec {
+            size: 3,
+            scale: vec![2.0; 3],
+        };
+        let targets = |learner: &mut Qmix, b: &Batch| {
+            learner.compute_targets(b).unwrap();
+            learner.targets()[..4].to_vec()
+        };
+        // With the state, the targets follow it: another state, other targets.
+        let mut with = Qmix::with_state(&config(true), &agents(), Some(&state), 5);
+        assert!(with.uses_state());
+        assert_eq!(with.mixer().shape().state, 3);
+        let doubled = targets(&mut with, &batch(2.0));
+        assert_ne!(targets(&mut with, &batch(1.0)), doubled);
+        // Each value over its scale: states twice as large with a scale of 2 read as the
+        // unscaled states with no scaling, bit for bit.
+        let mut unscaled = Qmix::with_state(&config(false), &agents(), Some(&state), 5);
+        assert_eq!(targets(&mut unscaled, &batch(1.0)), doubled);
+        // Without a task state the mixer reads P's observation and ignores stored states.
+        let mut leader = Qmix::new(&config(false), &agents(), 5);
+        assert!(!leader.uses_state());
+        assert_eq!(leader.mixer().shape().state, 2);
+        let (mut a, b) = (batch(1.0), batch(1.0));
+        a.next_state.iter_mut().for_each(|v| *v += 7.0);
+        assert_eq!(targets(&mut leader, &a), targets(&mut leader, &b));
     }
 }

@@ -8,15 +8,20 @@
 use super::config::LearnConfig;
 use super::learner::{Learner, LearnerKind};
 use super::{BiDqn, Centralized, Independent, NashDqn, Qmix, Slicc, Vdn};
-use crate::env::AgentSpec;
+use crate::env::{AgentSpec, StateSpec};
+
+/// A learner's constructor: its config, the agents (leader first), the task's global state
+/// if it has one, and the seed.
+pub type BuildLearner = fn(&LearnConfig, &[AgentSpec], Option<&StateSpec>, u64) -> Box<dyn Learner>;
 
 /// One learner's line of the registry.
 #[derive(Debug, Clone, Copy)]
 pub struct LearnerInfo {
     /// Its kind; the kind's name is what configs write (`learner = "slicc"`).
     pub kind: LearnerKind,
-    /// A learner for `agents` (leader first), all randomness from the seed.
-    pub build: fn(&LearnConfig, &[AgentSpec], u64) -> Box<dyn Learner>,
+    /// A learner for `agents` (leader first) of a task with this global state (if any), all
+    /// randomness from the seed.
+    pub build: BuildLearner,
     /// Whether it takes a team of more than two robots (`env.followers > 1`); the config
     /// checks refuse a team otherwise.
     pub supports_followers: bool,
@@ -31,7 +36,7 @@ pub struct LearnerInfo {
 pub const LEARNERS: &[LearnerInfo] = &[
     LearnerInfo {
         kind: LearnerKind::Slicc,
-        build: |c, a, s| Box::new(Slicc::new(c, a, s)),
+        build: |c, a, _, s| Box::new(Slicc::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: false,
         summary: "SLiCC: a Stackelberg stage game between P's joint-action table and each \
@@ -39,21 +44,21 @@ pub const LEARNERS: &[LearnerInfo] = &[
     },
     LearnerInfo {
         kind: LearnerKind::Centralized,
-        build: |c, a, s| Box::new(Centralized::new(c, a, s)),
+        build: |c, a, _, s| Box::new(Centralized::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: true,
         summary: "centralized DQN over the joint action on the team reward (the paper's baseline)",
     },
     LearnerInfo {
         kind: LearnerKind::Independent,
-        build: |c, a, s| Box::new(Independent::new(c, a, s)),
+        build: |c, a, _, s| Box::new(Independent::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: false,
         summary: "independent DQN: each robot learns its own Q over its own actions",
     },
     LearnerInfo {
         kind: LearnerKind::NashDqn,
-        build: |c, a, s| Box::new(NashDqn::new(c, a, s)),
+        build: |c, a, _, s| Box::new(NashDqn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: false,
         summary: "GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium \
@@ -61,21 +66,21 @@ pub const LEARNERS: &[LearnerInfo] = &[
     },
     LearnerInfo {
         kind: LearnerKind::BiDqn,
-        build: |c, a, s| Box::new(BiDqn::new(c, a, s)),
+        build: |c, a, _, s| Box::new(BiDqn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: false,
         summary: "Bi-DQN: Bi-level Actor-Critic's leader-follower choice with Q-learning",
     },
     LearnerInfo {
         kind: LearnerKind::Vdn,
-        build: |c, a, s| Box::new(Vdn::new(c, a, s)),
+        build: |c, a, _, s| Box::new(Vdn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: true,
         summary: "VDN: the team value as the sum of the robots' own, on the team reward",
     },
     LearnerInfo {
         kind: LearnerKind::Qmix,
-        build: |c, a, s| Box::new(Qmix::new(c, a, s)),
+        build: |c, a, state, s| Box::new(Qmix::with_state(c, a, state, s)),
         supports_followers: true,
         learns_team_reward: true,
         summary: "QMIX: the agents' values mixed monotonically by hypernetworks on the state, \
@@ -108,7 +113,7 @@ mod tests {
         };
         let agents = crate::env::task::agent_specs(&TransportConfig::default());
         for line in LEARNERS {
-            let learner = (line.build)(&config, &agents, 1);
+            let learner = (line.build)(&config, &agents, None, 1);
             assert_eq!(learner.kind(), line.kind, "{}", line.kind.name());
             assert_eq!(LearnerKind::from_name(line.kind.name()), Some(line.kind));
         }

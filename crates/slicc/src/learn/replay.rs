@@ -17,6 +17,11 @@ pub struct Transition<'a> {
     pub rewards: &'a [f64],
     /// `(o^P_{t+1}, o^I_{t+1})`.
     pub next_obs: &'a [&'a [f32]],
+    /// The task's global state `s_t` (`MultiAgentEnv::state`), for a buffer that stores one
+    /// (QMIX's mixer reads it); empty otherwise.
+    pub state: &'a [f32],
+    /// `s_{t+1}`, as `state`.
+    pub next_state: &'a [f32],
     /// `o_{t+1}` is terminal (the object dropped): its target is the reward alone. A time-limit
     /// truncation is *not* terminal.
     pub terminated: bool,
@@ -35,6 +40,10 @@ pub struct Batch {
     pub obs: Vec<Vec<f32>>,
     /// Per agent, `len x observation_size`.
     pub next_obs: Vec<Vec<f32>>,
+    /// `len x state size`: the global states, where the buffer stores them (else empty).
+    pub state: Vec<f32>,
+    /// `len x state size`: the next global states, as `state`.
+    pub next_state: Vec<f32>,
     /// Per agent, `len` actions.
     pub actions: Vec<Vec<usize>>,
     /// Per agent, `len` rewards.
@@ -53,11 +62,18 @@ pub struct Batch {
 impl Batch {
     /// An empty batch with room for `len` rows of agents with these observation sizes.
     pub fn new(len: usize, obs_sizes: &[usize]) -> Self {
+        Self::with_state(len, obs_sizes, 0)
+    }
+
+    /// [`Batch::new`] with room for a global state of `state_size` values per row.
+    pub fn with_state(len: usize, obs_sizes: &[usize], state_size: usize) -> Self {
         let agents = obs_sizes.len();
         Self {
             len,
             obs: obs_sizes.iter().map(|d| vec![0.0; len * d]).collect(),
             next_obs: obs_sizes.iter().map(|d| vec![0.0; len * d]).collect(),
+            state: vec![0.0; len * state_size],
+            next_state: vec![0.0; len * state_size],
             actions: vec![vec![0; len]; agents],
             rewards: vec![vec![0.0; len]; agents],
             terminated: vec![false; len],
@@ -76,6 +92,10 @@ pub struct ReplayBuffer {
     cursor: usize,
     obs: Vec<Vec<f32>>,
     next_obs: Vec<Vec<f32>>,
+    /// Values of the global state per transition (0: none stored).
+    state_size: usize,
+    state: Vec<f32>,
+    next_state: Vec<f32>,
     actions: Vec<Vec<u16>>,
     rewards: Vec<Vec<f32>>,
     terminated: Vec<bool>,
@@ -96,6 +116,12 @@ impl ReplayBuffer {
 
     /// A buffer for `capacity` transitions of agents with these observation sizes.
     pub fn new(capacity: usize, obs_sizes: &[usize]) -> Self {
+        Self::with_state(capacity, obs_sizes, 0)
+    }
+
+    /// [`ReplayBuffer::new`] storing also each transition's global state and next state, of
+    /// `state_size` values (0: none).
+    pub fn with_state(capacity: usize, obs_sizes: &[usize], state_size: usize) -> Self {
         let agents = obs_sizes.len();
         Self {
             capacity,
@@ -104,6 +130,9 @@ impl ReplayBuffer {
             cursor: 0,
             obs: obs_sizes.iter().map(|d| vec![0.0; capacity * d]).collect(),
             next_obs: obs_sizes.iter().map(|d| vec![0.0; capacity * d]).collect(),
+            state_size,
+            state: vec![0.0; capacity * state_size],
+            next_state: vec![0.0; capacity * state_size],
             actions: vec![vec![0; capacity]; agents],
             rewards: vec![vec![0.0; capacity]; agents],
             terminated: vec![false; capacity],
@@ -142,6 +171,11 @@ impl ReplayBuffer {
             self.actions[k][c] = t.actions[k] as u16;
             self.rewards[k][c] = t.rewards[k] as f32;
         }
+        let s = self.state_size;
+        if s > 0 {
+            self.state[c * s..(c + 1) * s].copy_from_slice(&t.state[..s]);
+            self.next_state[c * s..(c + 1) * s].copy_from_slice(&t.next_state[..s]);
+        }
         self.terminated[c] = t.terminated;
         self.ids[c] = self.pushes;
         self.pushes += 1;
@@ -161,6 +195,11 @@ impl ReplayBuffer {
                 self.actions[k][..n].iter().map(|&a| a as u64),
             );
             w.f32s(&format!("replay.rewards.{k}"), &self.rewards[k][..n]);
+        }
+        let s = self.state_size;
+        if s > 0 {
+            w.f32s("replay.state", &self.state[..n * s]);
+            w.f32s("replay.next_state", &self.next_state[..n * s]);
         }
         w.u8s(
             "replay.terminated",
@@ -209,6 +248,11 @@ impl ReplayBuffer {
             }
             r.f32s_into(&format!("replay.rewards.{k}"), &mut self.rewards[k][..n])?;
         }
+        let s = self.state_size;
+        if s > 0 {
+            r.f32s_into("replay.state", &mut self.state[..n * s])?;
+            r.f32s_into("replay.next_state", &mut self.next_state[..n * s])?;
+        }
         for (t, &v) in self
             .terminated
             .iter_mut()
@@ -241,6 +285,13 @@ impl ReplayBuffer {
                 batch.actions[k][row] = self.actions[k][j] as usize;
                 batch.rewards[k][row] = self.rewards[k][j];
             }
+            let s = self.state_size;
+            if s > 0 {
+                batch.state[row * s..(row + 1) * s]
+                    .copy_from_slice(&self.state[j * s..(j + 1) * s]);
+                batch.next_state[row * s..(row + 1) * s]
+                    .copy_from_slice(&self.next_state[j * s..(j + 1) * s]);
+            }
             batch.terminated[row] = self.terminated[j];
             batch.slots[row] = j;
             batch.ids[row] = self.ids[j];
@@ -263,6 +314,8 @@ mod tests {
             actions: &[v as usize % 3, 1],
             rewards: &[v as f64, -(v as f64)],
             next_obs: &[&np, &ni],
+            state: &[],
+            next_state: &[],
             terminated: (v as usize).is_multiple_of(2),
         });
     }

@@ -36,6 +36,9 @@ pub enum EpisodeError {
 pub struct EpisodeRunner {
     obs: Vec<Vec<f32>>,
     next_obs: Vec<Vec<f32>>,
+    /// The task's global state and the next one (empty for a task without one).
+    state: Vec<f32>,
+    next_state: Vec<f32>,
     actions: Vec<usize>,
     rewards: Vec<f64>,
 }
@@ -85,9 +88,12 @@ impl EpisodeRunner {
     pub fn new<E: MultiAgentEnv + ?Sized>(env: &E) -> Self {
         let a = env.agents();
         let sized = || a.iter().map(|s| vec![0.0; s.observation_size]).collect();
+        let state_size = env.state_spec().map_or(0, |s| s.size);
         Self {
             obs: sized(),
             next_obs: sized(),
+            state: vec![0.0; state_size],
+            next_state: vec![0.0; state_size],
             actions: vec![0; a.len()],
             rewards: vec![0.0; a.len()],
         }
@@ -119,9 +125,21 @@ impl EpisodeRunner {
         mut on_step: impl FnMut(&E, &[usize], &[f64]),
     ) -> Result<EpisodeSummary, EpisodeError> {
         let n = self.actions.len();
+        // The task's state, read only where the learner stores it for training.
+        let with_state = learn && learner.uses_state();
+        if with_state && self.state.is_empty() {
+            return Err(EnvError::Task {
+                message: "the learner trains on the task's global state, but the task has none                           (MultiAgentEnv::state_spec is None)"
+                    .into(),
+            }
+            .into());
+        }
         env.reset(seed);
         for k in 0..n {
             env.observe(k, &mut self.obs[k]);
+        }
+        if with_state {
+            env.state(&mut self.state);
         }
         let mut summary = EpisodeSummary::default();
         let mut loss_sums = [0.0f64; MAX_ROBOTS];
@@ -137,13 +155,33 @@ impl EpisodeRunner {
             // A task's NaN would surface as a diverged network, and the advice to lower the
             // learning rate would be wrong: name the agent, the step and the value.
             check_finite(env, &self.next_obs[..n], &self.rewards, summary.length)?;
+            if with_state {
+                env.state(&mut self.next_state);
+                if let Some(i) = self.next_state.iter().position(|v| !v.is_finite()) {
+                    return Err(EnvError::Task {
+                        message: format!(
+                            "step {}: the global state holds {} at index {i}: a state must be \
+                             finite numbers",
+                            summary.length, self.next_state[i]
+                        ),
+                    }
+                    .into());
+                }
+            }
             on_step(env, &self.actions, &self.rewards);
             if learn {
+                let (state, next_state): (&[f32], &[f32]) = if with_state {
+                    (&self.state, &self.next_state)
+                } else {
+                    (&[], &[])
+                };
                 learner.remember(&Transition {
                     obs: &views(&self.obs)[..n],
                     actions: &self.actions,
                     rewards: &self.rewards,
                     next_obs: &views(&self.next_obs)[..n],
+                    state,
+                    next_state,
                     terminated: status.terminated,
                 });
                 if let Some(stats) = learner.learn()? {
@@ -157,6 +195,7 @@ impl EpisodeRunner {
                 }
             }
             std::mem::swap(&mut self.obs, &mut self.next_obs);
+            std::mem::swap(&mut self.state, &mut self.next_state);
             if status.done() {
                 summary.terminated = status.terminated;
                 break;

@@ -815,7 +815,13 @@ pub fn trained_episodes(dir: &Path, config: &RunConfig) -> Result<usize, RunErro
 pub fn load_trained(dir: &Path) -> Result<(RunConfig, Box<dyn Learner>), RunError> {
     let config = RunConfig::load_run(&dir.join(files::CONFIG))?;
     let agents = config.agents();
-    let mut learner = crate::learn::build(config.learner, &config.learn, &agents, config.seed);
+    let mut learner = crate::learn::build_with_state(
+        config.learner,
+        &config.learn,
+        &agents,
+        config.task.state.as_ref(),
+        config.seed,
+    );
     let weights = dir.join(files::WEIGHTS);
     {
         let mut nets = learner.networks_mut();

@@ -118,6 +118,22 @@ impl EnvSource {
         let found = view.recorded().to_vec();
         if config.task.agents.is_empty() {
             config.task.agents = found;
+            config.task.state = view.state_spec().cloned();
+        } else if let Some(recorded) = &config.task.state
+            && view.state_spec().map(|s| s.size) != Some(recorded.size)
+        {
+            // A run that recorded no state (one from before states were recorded) keeps
+            // none: its mixer was built on P's view.
+            return Err(ConfigError::Inconsistent {
+                field: "task.state".into(),
+                reason: format!(
+                    "the run recorded a global state of {} values, but task {:?} now has {}:                      the task changed since the run started",
+                    recorded.size,
+                    config.task.name,
+                    view.state_spec()
+                        .map_or("none".to_owned(), |s| format!("{} values", s.size))
+                ),
+            });
         } else if config.task.agents != found {
             let (recorded, now) = (describe(&config.task.agents), describe(&found));
             // Where only the observation scales differ, the sizes read the same: say so.
@@ -178,7 +194,8 @@ fn network_bytes(config: &RunConfig, agents: &[crate::env::AgentSpec]) -> f64 {
     let mut tiny = config.learn.clone();
     tiny.hidden = 1;
     tiny.replay_capacity = tiny.replay_capacity.min(tiny.batch_size.max(1));
-    let learner = learn::build(config.learner, &tiny, agents, 0);
+    let learner =
+        learn::build_with_state(config.learner, &tiny, agents, config.task.state.as_ref(), 0);
     let params: f64 = learner
         .networks()
         .iter()
@@ -200,7 +217,10 @@ fn check_memory_within(
     agents: &[crate::env::AgentSpec],
     available: f64,
 ) -> Result<(), ConfigError> {
-    let obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
+    let mut obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
+    // A task's global state, stored with each transition where QMIX trains on it (counted
+    // for every learner: an upper bound).
+    obs.extend(config.task.state.as_ref().map(|s| s.size));
     // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network (at
     // most one network per agent).
     let per_slot = learn::ReplayBuffer::bytes_per_transition(&obs) + agents.len() * 16;
@@ -305,7 +325,14 @@ impl Trainer {
         source.record_agents(&mut config)?;
         let env = source.build(&config, config.seed)?;
         check_memory(&config, env.agents())?;
-        let learner = learn::build(config.learner, &config.learn, env.agents(), config.seed);
+        // The state the run recorded (none for a run recorded before states were).
+        let learner = learn::build_with_state(
+            config.learner,
+            &config.learn,
+            env.agents(),
+            config.task.state.as_ref(),
+            config.seed,
+        );
         let runner = EpisodeRunner::new(env.as_ref());
         let episode_seed_base = rand::Rng::next_u64(&mut rng::stream(config.seed, Stream::EnvInit));
         Ok(Self {
