@@ -11,7 +11,9 @@ use std::sync::Mutex;
 use numpy::{PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use slicc::ConfigError;
-use slicc::env::{AgentSpec, EnvError, EnvFactory, MultiAgentEnv, Outcome, StepStatus, TaskArgs};
+use slicc::env::{
+    AgentSpec, EnvError, EnvFactory, MultiAgentEnv, Outcome, StateSpec, StepStatus, TaskArgs,
+};
 
 /// Agent names live as long as the process: [`AgentSpec::name`] is `&'static str`. Each
 /// distinct name is leaked once, however many environments use it.
@@ -40,6 +42,8 @@ pub struct PythonTask {
     success: Option<bool>,
     /// A failure of `reset` (which cannot return one), reported by the next step.
     failed: Option<String>,
+    /// The environment's global state (`state_space`), where it has one.
+    state: Option<StateSpec>,
 }
 
 impl PythonTask {
@@ -68,6 +72,10 @@ impl PythonTask {
         }
         let n = agents.len();
         let step = adapter.getattr(py, "step").map_err(fail)?;
+        let state: Option<(usize, Vec<f32>)> = adapter
+            .call_method0(py, "state_spec")
+            .and_then(|s| s.extract(py))
+            .map_err(fail)?;
         Ok(Self {
             adapter,
             step,
@@ -77,6 +85,7 @@ impl PythonTask {
             actions: vec![0; n],
             success: None,
             failed: None,
+            state: state.map(|(size, scale)| StateSpec { size, scale }),
         })
     }
 
@@ -184,6 +193,28 @@ impl MultiAgentEnv for PythonTask {
             conditions: None,
         }
     }
+
+    fn state_spec(&self) -> Option<&StateSpec> {
+        self.state.as_ref()
+    }
+
+    fn state(&self, out: &mut [f32]) -> Result<(), EnvError> {
+        Python::attach(|py| -> PyResult<()> {
+            let value = self.adapter.call_method0(py, "state")?;
+            let array: PyReadonlyArray1<'_, f32> = value.bind(py).extract()?;
+            let values = array.as_slice()?;
+            if values.len() != out.len() {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "the adapter returned {} state values, the state holds {}",
+                    values.len(),
+                    out.len()
+                )));
+            }
+            out.copy_from_slice(values);
+            Ok(())
+        })
+        .map_err(|e| task_error(format!("state: {e}")))
+    }
 }
 
 /// Builds a [`PythonTask`] per call from a Python callable `make(seed) -> Adapter`.
@@ -193,9 +224,10 @@ pub struct PythonFactory {
 }
 
 impl EnvFactory for PythonFactory {
-    /// The adapter `make(seed)` returns, given the observation scales the run recorded where
-    /// `slicc.train` estimated them (`task.args.observation_scales`), so every environment of
-    /// a run, resumed, evaluated or swept, has the scales it trained with.
+    /// The adapter `make(seed)` returns, given the observation and state scales the run
+    /// recorded where `slicc.train` estimated them (`task.args.observation_scales`,
+    /// `task.args.state_scale`), so every environment of a run, resumed, evaluated or swept,
+    /// has the scales it trained with.
     fn build(&self, args: &TaskArgs, seed: u64) -> Result<Box<dyn MultiAgentEnv>, ConfigError> {
         Python::attach(|py| {
             let adapter = self
@@ -205,15 +237,21 @@ impl EnvFactory for PythonFactory {
                     field: "env".into(),
                     reason: format!("building the Python environment failed: {e}"),
                 })?;
-            if let Some(scales) = args.get("observation_scales") {
+            for (key, method) in [
+                ("observation_scales", "use_recorded_scales"),
+                ("state_scale", "use_recorded_state_scale"),
+            ] {
+                let Some(scales) = args.get(key) else {
+                    continue;
+                };
                 let field = |reason: String| ConfigError::Inconsistent {
-                    field: "task.args.observation_scales".into(),
+                    field: format!("task.args.{key}"),
                     reason,
                 };
                 let json = serde_json::to_string(scales).map_err(|e| field(e.to_string()))?;
                 py.import("json")
                     .and_then(|m| m.call_method1("loads", (json,)))
-                    .and_then(|v| adapter.call_method1(py, "use_recorded_scales", (v,)))
+                    .and_then(|v| adapter.call_method1(py, method, (v,)))
                     .map_err(|e| field(e.to_string()))?;
             }
             Ok(Box::new(PythonTask::new(py, adapter)?) as Box<dyn MultiAgentEnv>)

@@ -238,3 +238,78 @@ def test_unbounded_observations_are_scaled_by_an_estimate_that_the_run_keeps(tmp
         slicc.train(out=tmp_path / "x", observation_scale="mean", **common)
     with pytest.raises(ValueError, match="observation_scale_steps=0: allowed is a whole number"):
         slicc.train(out=tmp_path / "x", observation_scale_steps=0, **common)
+
+
+class _Stateful(_Unbounded):
+    """_Unbounded with a global state no agent observes: the step count, a constant and a
+    zero, in a Box without bounds."""
+
+    metadata = {"name": "stateful"}
+
+    def __init__(self):
+        super().__init__()
+        import gymnasium
+
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+
+    def state(self):
+        return np.array([10.0 * self._t, -5.0, 0.0], np.float32)
+
+
+class _WithoutState:
+    """Speaker-Listener with its state hidden: only what PettingZoo's ParallelEnv requires."""
+
+    def __init__(self, **kwargs):
+        from mpe2 import simple_speaker_listener_v4
+
+        self._env = simple_speaker_listener_v4.parallel_env(**kwargs)
+        self.possible_agents = self._env.possible_agents
+        self.metadata = self._env.metadata
+
+    @property
+    def agents(self):
+        return self._env.agents
+
+    def observation_space(self, agent):
+        return self._env.observation_space(agent)
+
+    def action_space(self, agent):
+        return self._env.action_space(agent)
+
+    def reset(self, seed=None, options=None):
+        return self._env.reset(seed=seed, options=options)
+
+    def step(self, actions):
+        return self._env.step(actions)
+
+
+def test_qmix_mixes_on_the_environments_own_state(tmp_path):
+    import tomllib
+
+    common = dict(learner="qmix", seed=4, progress=False, learn__scale_inputs=True, **SMALL)
+    run = slicc.train(env=_Stateful(), out=tmp_path / "state", episodes=30, observation_scale_steps=200, **common)
+    task = tomllib.loads((run / "config.toml").read_text())["task"]
+    # The state's scales: each value's root mean square over the probe's steps (t = 0..4 in
+    # turn: 10 sqrt(6)), 0 keeping 1, recorded with the run and given back on resume.
+    assert task["state"]["size"] == 3
+    assert task["state"]["scale"] == pytest.approx([10 * 6**0.5, 5.0, 1.0], rel=1e-6)
+    assert task["args"]["state_scale_from"] == "estimate"
+    slicc.train(out=run, env=_Stateful(), episodes=40, resume=True, progress=False)
+    assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 40
+    assert slicc.evaluate(run, episodes=2, env=_Stateful())["episodes"] == 2
+    # MPE's state is its agents' observations one after the other, what P's view holds with
+    # the speaker leading: QMIX on it trains as on P's view, bit for bit.
+    sl = dict(leader="speaker_0", steps=300, **{**common, "learn__scale_inputs": False})
+    with_state = slicc.train(env=SL, env_kwargs=SL_ARGS, out=tmp_path / "sl", **sl)
+    assert tomllib.loads((with_state / "config.toml").read_text())["task"]["state"]["size"] == 14
+    hidden = slicc.train(env=lambda: _WithoutState(**SL_ARGS), out=tmp_path / "hidden", **sl)
+    assert "state" not in tomllib.loads((hidden / "config.toml").read_text())["task"]
+    assert (with_state / "metrics.csv").read_text() == (hidden / "metrics.csv").read_text()
+    # A state that does not fit its space is named: by the scales' probe, and in training.
+    bad = _Stateful()
+    bad.state = lambda: np.zeros(2, np.float32)
+    message = "state\\(\\) returned 2 values, but state_space holds 3"
+    with pytest.raises(ValueError, match=message):
+        slicc.train(env=bad, out=tmp_path / "bad", episodes=3, **common)
+    with pytest.raises(slicc.SliccError, match=message):
+        slicc.train(env=bad, out=tmp_path / "bad2", episodes=3, **{**common, "learn__scale_inputs": False})

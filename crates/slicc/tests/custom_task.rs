@@ -359,10 +359,11 @@ impl MultiAgentEnv for WithState {
     fn state_spec(&self) -> Option<&StateSpec> {
         Some(&self.spec)
     }
-    fn state(&self, out: &mut [f32]) {
+    fn state(&self, out: &mut [f32]) -> Result<(), EnvError> {
         self.inner.observe(0, &mut out[..2]);
         self.inner.observe(1, &mut out[2..3]);
         out[3..].fill(self.steps as f32);
+        Ok(())
     }
 }
 

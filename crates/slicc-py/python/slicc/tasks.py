@@ -34,6 +34,10 @@ class Adapter:
     Each observed value's typical magnitude (``learn.scale_inputs``) is its ``Box`` bound
     where that is finite, else 1 until :meth:`estimate_unbounded` measures it;
     :meth:`use_recorded_scales` replaces both with a run's.
+
+    An environment with a global state (a ``Box`` ``state_space`` and ``state()``, as MPE's)
+    offers it to the learners that train on it (QMIX's mixer): :meth:`state_spec` and
+    :meth:`state`, its scales found as the observations' are.
     """
 
     def __init__(self, env: Any, success_key: str = "success") -> None:
@@ -99,6 +103,21 @@ class Adapter:
             at += size
         self._live: list = []
         self._everyone = False
+        # The global state, where the environment has one.
+        self.state_size = 0
+        self.state_scale: list[float] = []
+        self.state_scaled_by: Optional[str] = None
+        self._state_unbounded = np.zeros(0, dtype=bool)
+        space = getattr(env, "state_space", None)
+        if isinstance(space, spaces.Box) and callable(getattr(env, "state", None)):
+            low = np.asarray(space.low, dtype=np.float64).ravel()
+            high = np.asarray(space.high, dtype=np.float64).ravel()
+            bound = np.maximum(np.abs(low), np.abs(high))
+            finite = np.isfinite(bound) & (bound > 0)
+            self.state_size = int(np.prod(space.shape))
+            self.state_scale = np.where(finite, bound, 1.0).astype(np.float32).tolist()
+            self.state_scaled_by = "bounds" if finite.all() else ("partly bounds" if finite.any() else "none")
+            self._state_unbounded = ~finite
 
     def use_recorded_scales(self, scales: Any) -> None:
         """Takes the observation scales a run recorded: one list per agent, in
@@ -124,9 +143,37 @@ class Adapter:
         self.scales = [[float(v) for v in scale] for scale in scales]
         self.scaled_by = ["recorded"] * len(self.names)
 
+    def use_recorded_state_scale(self, scale: Any) -> None:
+        """Takes the global state's scale a run recorded (``task.args.state_scale``): one
+        finite positive number per state value."""
+        if not isinstance(scale, (list, tuple)) or len(scale) != self.state_size:
+            raise ValueError(
+                f"state scale: the environment's state holds {self.state_size} values, so the "
+                f"list needs {self.state_size}, got {scale!r:.60}"
+            )
+        bad = [v for v in scale if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0)]
+        if bad:
+            raise ValueError(f"state scale: {bad[0]!r} is not a finite positive number")
+        self.state_scale = [float(v) for v in scale]
+        self.state_scaled_by = "recorded"
+
     def unbounded(self) -> bool:
-        """Whether any observed value's ``Box`` bound is infinite (or zero)."""
-        return any(mask.any() for mask in self._unbounded)
+        """Whether any observed value's (or state value's) ``Box`` bound is infinite (or
+        zero)."""
+        return any(mask.any() for mask in self._unbounded) or bool(self._state_unbounded.any())
+
+    def state_spec(self) -> Optional[tuple[int, list[float]]]:
+        """The global state's size and scales, or None where the environment has none."""
+        return (self.state_size, self.state_scale) if self.state_size else None
+
+    def state(self) -> np.ndarray:
+        """The environment's global state now, flattened to float32."""
+        value = np.asarray(self.env.state(), dtype=np.float32).ravel()
+        if value.size != self.state_size:
+            raise ValueError(
+                f"state() returned {value.size} values, but state_space holds {self.state_size}"
+            )
+        return value
 
     def estimate_unbounded(self, steps: int, seed: int) -> None:
         """Measures the typical magnitude of each value whose ``Box`` gives none: its root
@@ -137,10 +184,14 @@ class Adapter:
             return
         rng = np.random.default_rng(seed)
         squares = np.zeros(self._obs.size, dtype=np.float64)
+        state_squares = np.zeros(self.state_size, dtype=np.float64)
+        measure_state = bool(self._state_unbounded.any())
         seen = 0
         obs = self.reset(int(rng.integers(2**63)))
         for _ in range(steps):
             squares += np.square(obs, dtype=np.float64)
+            if measure_state:
+                state_squares += np.square(self.state(), dtype=np.float64)
             seen += 1
             actions = [int(rng.integers(n)) for n in self.counts]
             obs, _paid, terminated, truncated, _success = self.step(actions)
@@ -156,6 +207,13 @@ class Adapter:
                 self.scales[k] = np.where(mask, estimate, scale).tolist()
                 self.scaled_by[k] = "estimate" if mask.all() else "bounds and estimate"
             at += size
+        if measure_state:
+            part = np.sqrt(state_squares / max(seen, 1))
+            estimate = np.where(part > 1e-6, part, 1.0).astype(np.float32)
+            mask = self._state_unbounded
+            scale = np.asarray(self.state_scale, dtype=np.float32)
+            self.state_scale = np.where(mask, estimate, scale).tolist()
+            self.state_scaled_by = "estimate" if mask.all() else "bounds and estimate"
 
     def specs(self) -> list[tuple[str, int, int, list[float]]]:
         return [

@@ -261,6 +261,11 @@ def train_env(
         # The trainer hands these to every environment of the run (slicc-py's task.rs).
         args["observation_scales"] = probe.scales
         args["observation_scale_steps"] = observation_scale_steps
+    if probe.state_scaled_by is not None:
+        args["state_scale_from"] = probe.state_scaled_by
+        if "estimate" in probe.state_scaled_by:
+            args["state_scale"] = probe.state_scale
+            args["observation_scale_steps"] = observation_scale_steps
     if name is not None:
         args["factory"] = name
         args["kwargs"] = dict(env_kwargs or {})

@@ -123,8 +123,12 @@ pub trait MultiAgentEnv: Send {
     }
 
     /// Writes the current global state into `out` (length [`StateSpec::size`]); called only
-    /// where [`MultiAgentEnv::state_spec`] is `Some`, after `reset` and after every `step`.
-    fn state(&self, _out: &mut [f32]) {}
+    /// where [`MultiAgentEnv::state_spec`] is `Some`, after `reset` and after every `step`,
+    /// and only for a learner that trains on it. A task that cannot say (a Python
+    /// environment whose `state()` raised) returns the error.
+    fn state(&self, _out: &mut [f32]) -> Result<(), EnvError> {
+        Ok(())
+    }
 
     /// How the episode ended, once a step has ended it (success where the task has it).
     fn outcome(&self) -> Outcome {

@@ -209,7 +209,7 @@ impl MultiAgentEnv for RoleView {
         self.inner.state_spec()
     }
 
-    fn state(&self, out: &mut [f32]) {
+    fn state(&self, out: &mut [f32]) -> Result<(), EnvError> {
         self.inner.state(out)
     }
 

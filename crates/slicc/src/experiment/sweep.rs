@@ -212,8 +212,10 @@ pub fn run_one_with(
         let mut want = run.config.clone();
         want.episodes = existing.episodes;
         if want.task.agents.is_empty() {
-            // A task's agents are recorded when its run starts (checked again on resume).
+            // A task's agents (and state) are recorded when its run starts (checked again
+            // on resume).
             want.task.agents = existing.task.agents.clone();
+            want.task.state = existing.task.state.clone();
         }
         if existing != want {
             return Err(RunError::NotEmpty {

@@ -74,6 +74,20 @@ fn check_finite<E: MultiAgentEnv + ?Sized>(
     Ok(())
 }
 
+/// Refuses a global state that is not all finite, after `step` steps (0: the reset's).
+fn check_state(state: &[f32], step: usize) -> Result<(), EnvError> {
+    match state.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(EnvError::Task {
+            message: format!(
+                "step {step}: the global state holds {} at index {i}: a state must be finite \
+                 numbers",
+                state[i]
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// The first `n` observations as the slices a learner reads.
 fn views(obs: &[Vec<f32>]) -> [&[f32]; MAX_ROBOTS] {
     let mut out: [&[f32]; MAX_ROBOTS] = [&[]; MAX_ROBOTS];
@@ -139,7 +153,8 @@ impl EpisodeRunner {
             env.observe(k, &mut self.obs[k]);
         }
         if with_state {
-            env.state(&mut self.state);
+            env.state(&mut self.state)?;
+            check_state(&self.state, 0)?;
         }
         let mut summary = EpisodeSummary::default();
         let mut loss_sums = [0.0f64; MAX_ROBOTS];
@@ -156,17 +171,8 @@ impl EpisodeRunner {
             // learning rate would be wrong: name the agent, the step and the value.
             check_finite(env, &self.next_obs[..n], &self.rewards, summary.length)?;
             if with_state {
-                env.state(&mut self.next_state);
-                if let Some(i) = self.next_state.iter().position(|v| !v.is_finite()) {
-                    return Err(EnvError::Task {
-                        message: format!(
-                            "step {}: the global state holds {} at index {i}: a state must be \
-                             finite numbers",
-                            summary.length, self.next_state[i]
-                        ),
-                    }
-                    .into());
-                }
+                env.state(&mut self.next_state)?;
+                check_state(&self.next_state, summary.length)?;
             }
             on_step(env, &self.actions, &self.rewards);
             if learn {
