@@ -293,29 +293,11 @@ impl Run {
             });
         }
         let lock = DirLock::take(dir)?;
-        let mut restored_from = None;
-        if restore {
-            // Every checkpoint holds the run's whole config: the newest readable one's is
-            // written back, so a deleted config.toml costs nothing.
-            let found = checkpoints(dir).into_iter().find_map(|path| {
-                let bytes = std::fs::read(&path).ok()?;
-                let r = StateReader::from_bytes(&bytes, "").ok()?;
-                Some((path, r.value::<RunConfig>("run.config").ok()?))
-            });
-            let Some((path, config)) = found else {
-                return Err(RunError::Io {
-                    path: cfg_path.display().to_string(),
-                    source: std::io::Error::new(
-                        std::io::ErrorKind::NotFound,
-                        "config.toml is missing and no checkpoint could be read to restore it: \
-                         start the run again (`slicc train --config FILE --out DIR --force`)",
-                    ),
-                });
-            };
-            crate::fsio::write_atomic(&cfg_path, config.to_toml().as_bytes())
-                .map_err(io_error(&cfg_path))?;
-            restored_from = Some(path);
-        }
+        let restored_from = if restore {
+            Some(restore_config(dir, &cfg_path)?)
+        } else {
+            None
+        };
         let mut config = RunConfig::load_run(&cfg_path)?;
         // A machine that cannot hold the run is said so, not mistaken for damaged checkpoints
         // (each checkpoint below is tried with a fresh trainer).
@@ -330,42 +312,7 @@ impl Run {
             config_restored_from: restored_from,
             ..ResumeInfo::default()
         };
-        let mut resumed = None;
-        for path in checkpoints(dir) {
-            let attempt = std::fs::read(&path)
-                .map_err(|e| e.to_string())
-                .and_then(|bytes| {
-                    let r = StateReader::from_bytes(&bytes, &path.display().to_string())
-                        .map_err(|e| e.to_string())?;
-                    let mut t = Trainer::with_source(config.clone(), source.clone())
-                        .map_err(|e| e.to_string())?;
-                    t.load_state(&r).map_err(|e| e.to_string())?;
-                    Ok(t)
-                });
-            match attempt {
-                Ok(t) => {
-                    resumed = Some(t);
-                    info.checkpoint = Some(path);
-                    break;
-                }
-                Err(why) => info.skipped.push((path, why)),
-            }
-        }
-        if info.checkpoint.is_none() && !info.skipped.is_empty() {
-            let reasons: Vec<String> = info
-                .skipped
-                .iter()
-                .map(|(p, why)| {
-                    // Messages from the checkpoint reader already start with its path.
-                    let shown = format!("{}: ", p.display());
-                    format!("  {shown}{}", why.strip_prefix(&shown).unwrap_or(why))
-                })
-                .collect();
-            return Err(RunError::NoUsableCheckpoint {
-                dir: dir.display().to_string(),
-                reasons: reasons.join("\n"),
-            });
-        }
+        let resumed = newest_usable_checkpoint(dir, &config, &source, &mut info)?;
         // No checkpoint at all (killed before the first one): the run starts from episode 0.
         let trainer = match resumed {
             Some(t) => t,
@@ -672,6 +619,75 @@ impl Run {
         }
         Ok(path)
     }
+}
+
+/// Writes back the whole config the newest readable checkpoint of `dir` holds (every
+/// checkpoint has it), so a deleted config.toml costs nothing; returns that checkpoint.
+fn restore_config(dir: &Path, cfg_path: &Path) -> Result<PathBuf, RunError> {
+    let found = checkpoints(dir).into_iter().find_map(|path| {
+        let bytes = std::fs::read(&path).ok()?;
+        let r = StateReader::from_bytes(&bytes, "").ok()?;
+        Some((path, r.value::<RunConfig>("run.config").ok()?))
+    });
+    let Some((path, config)) = found else {
+        return Err(RunError::Io {
+            path: cfg_path.display().to_string(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "config.toml is missing and no checkpoint could be read to restore it: \
+                 start the run again (`slicc train --config FILE --out DIR --force`)",
+            ),
+        });
+    };
+    crate::fsio::write_atomic(cfg_path, config.to_toml().as_bytes()).map_err(io_error(cfg_path))?;
+    Ok(path)
+}
+
+/// A trainer restored from the newest checkpoint of `dir` that loads, trying older ones in
+/// turn (each with a fresh trainer); the ones that do not load are listed in
+/// `info.skipped`, the one used in `info.checkpoint`. `None` where `dir` has no checkpoint;
+/// an error where it has some and none loads.
+fn newest_usable_checkpoint(
+    dir: &Path,
+    config: &RunConfig,
+    source: &EnvSource,
+    info: &mut ResumeInfo,
+) -> Result<Option<Trainer>, RunError> {
+    for path in checkpoints(dir) {
+        let attempt = std::fs::read(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| {
+                let r = StateReader::from_bytes(&bytes, &path.display().to_string())
+                    .map_err(|e| e.to_string())?;
+                let mut t = Trainer::with_source(config.clone(), source.clone())
+                    .map_err(|e| e.to_string())?;
+                t.load_state(&r).map_err(|e| e.to_string())?;
+                Ok(t)
+            });
+        match attempt {
+            Ok(t) => {
+                info.checkpoint = Some(path);
+                return Ok(Some(t));
+            }
+            Err(why) => info.skipped.push((path, why)),
+        }
+    }
+    if info.skipped.is_empty() {
+        return Ok(None);
+    }
+    let reasons: Vec<String> = info
+        .skipped
+        .iter()
+        .map(|(p, why)| {
+            // Messages from the checkpoint reader already start with its path.
+            let shown = format!("{}: ", p.display());
+            format!("  {shown}{}", why.strip_prefix(&shown).unwrap_or(why))
+        })
+        .collect();
+    Err(RunError::NoUsableCheckpoint {
+        dir: dir.display().to_string(),
+        reasons: reasons.join("\n"),
+    })
 }
 
 /// Gives a `timing.csv` written before it named the kernel path the `kernels` column, empty
