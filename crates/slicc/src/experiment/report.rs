@@ -600,133 +600,146 @@ fn reach_text(r: &[Option<usize>]) -> String {
     format!("{} ({}/{})", hit[hit.len() / 2], hit.len(), r.len())
 }
 
-/// The paper's three claims of section V-C, tested on `groups`.
+/// The paper's three claims of section V-C, tested on `groups`: for each SLiCC group, that
+/// it converges, and against centralized Q-learning (where `groups` hold it), that its reward
+/// is higher after about 1500 episodes and that its success ratio is equivalent.
 pub fn verdicts(groups: &[GroupSummary], window: usize) -> Vec<Verdict> {
     let mut out = Vec::new();
-    let slicc: Vec<&GroupSummary> = groups
-        .iter()
-        .filter(|g| g.learner == LearnerKind::Slicc)
-        .collect();
+    let slicc = groups.iter().filter(|g| g.learner == LearnerKind::Slicc);
     let central = groups
         .iter()
         .find(|g| g.learner == LearnerKind::Centralized);
-    // 1. Convergence: the last window's mean reward against the window before it.
-    for g in &slicc {
-        let n = g.episodes;
-        let claim = format!("SLiCC ({}) converges", g.label);
-        if n < 2 * window {
-            out.push(Verdict {
-                claim,
-                holds: None,
-                evidence: format!("runs of {n} episodes are shorter than two windows of {window}"),
-            });
-            continue;
-        }
-        let last = g.reward.mean[n - 1];
-        let before = g.reward.mean[n - 1 - window];
-        let change = last - before;
-        let holds = change.abs() <= 0.05 * last.abs().max(1e-9);
-        out.push(Verdict {
-            claim,
-            holds: Some(holds),
-            evidence: format!(
-                "smoothed mean reward {before:.2} at episode {} and {last:.2} at episode {n}: a change of {change:+.2} ({:+.1}%) over the last {window} episodes{}; episodes then last {:.0} steps on average and {:.1}% of training episodes succeed",
-                n - window,
-                100.0 * change / last.abs().max(1e-9),
-                if holds { ", within the 5% we call converged" } else { ", more than the 5% we call converged" },
-                g.length.mean[n - 1],
-                100.0 * g.success.mean[n - 1],
-            ),
-        });
+    for g in slicc.clone() {
+        converges(g, window, &mut out);
     }
-    // 2. After ~1500 episodes SLiCC's summed reward is above centralized's and stays there.
     if let Some(c) = central {
-        for g in &slicc {
-            let claim = format!(
-                "after about 1500 episodes SLiCC ({}) has a higher average reward than centralized Q-learning and keeps it",
-                g.label
-            );
-            let n = g.episodes.min(c.episodes);
-            if n <= 1500 {
-                out.push(Verdict {
-                    claim,
-                    holds: None,
-                    evidence: format!("runs of {n} episodes do not reach episode 1500"),
-                });
-                continue;
-            }
-            let above: Vec<bool> = (0..n)
-                .map(|i| g.reward.mean[i] > c.reward.mean[i])
-                .collect();
-            let from_1500 = above[1499..].iter().filter(|&&a| a).count() as f64 / (n - 1499) as f64;
-            let stays_from = (0..n).rev().take_while(|&i| above[i]).last().map(|i| i + 1);
-            let holds = above[1499..].iter().all(|&a| a);
-            let note = if g.reward_prototype == RewardPrototype::RpBeta {
-                " (under RP_beta, r^P + r^I omits r_goal^P, so it is not the same sum as r^g)"
-            } else {
-                " (under RP_alpha, r^P + r^I equals r^g term by term)"
-            };
-            out.push(Verdict {
-                claim,
-                holds: Some(holds),
-                evidence: format!(
-                    "SLiCC's smoothed mean reward is above centralized's in {:.0}% of episodes 1500-{n}; {}; final window {} vs {}{note}",
-                    100.0 * from_1500,
-                    match stays_from {
-                        Some(e) => format!("it stays above from episode {e} on"),
-                        None => "it is below at the last episode".into(),
-                    },
-                    g.final_reward,
-                    c.final_reward,
-                ),
-            });
+        for g in slicc.clone() {
+            higher_reward_after_1500(g, c, &mut out);
         }
-        // 3. Success ratio equivalent to centralized's.
-        for g in &slicc {
-            let claim = format!(
-                "SLiCC ({}) reaches a success ratio equivalent to centralized Q-learning's",
-                g.label
-            );
-            if g.seeds.len() < 2 || c.seeds.len() < 2 {
-                out.push(Verdict {
-                    claim,
-                    holds: None,
-                    evidence: format!(
-                        "comparing success ratios needs at least 2 seeds per algorithm (here {} and {}); final-window training success: SLiCC {:.3}, centralized {:.3}",
-                        g.seeds.len(),
-                        c.seeds.len(),
-                        g.final_success.mean,
-                        c.final_success.mean
-                    ),
-                });
-                continue;
-            }
-            let (a, b) = (g.final_success, c.final_success);
-            let overlap = a.lo <= b.hi && b.lo <= a.hi;
-            let both_zero = a.hi < 0.02 && b.hi < 0.02;
-            let direction = if overlap {
-                ""
-            } else if a.mean > b.mean {
-                ": SLiCC's is higher"
-            } else {
-                ": SLiCC's is lower"
-            };
-            out.push(Verdict {
-                claim,
-                holds: Some(overlap),
-                evidence: format!(
-                    "training success ratio over the last {window} episodes: SLiCC {a:.3}, centralized {b:.3}: the 95% intervals {}{direction}{}{}",
-                    if overlap { "overlap" } else { "do not overlap" },
-                    if both_zero { " (both are near zero: equal, but the comparison says nothing)" } else { "" },
-                    match (g.final_eval_success, c.final_eval_success) {
-                        (Some(x), Some(y)) => format!("; greedy evaluation at the end: SLiCC {x:.3}, centralized {y:.3}"),
-                        _ => String::new(),
-                    }
-                ),
-            });
+        for g in slicc {
+            equivalent_success(g, c, window, &mut out);
         }
     }
     out
+}
+
+/// Claim 1, convergence: the last window's mean reward against the window before it.
+fn converges(g: &GroupSummary, window: usize, out: &mut Vec<Verdict>) {
+    let n = g.episodes;
+    let claim = format!("SLiCC ({}) converges", g.label);
+    if n < 2 * window {
+        out.push(Verdict {
+            claim,
+            holds: None,
+            evidence: format!("runs of {n} episodes are shorter than two windows of {window}"),
+        });
+        return;
+    }
+    let last = g.reward.mean[n - 1];
+    let before = g.reward.mean[n - 1 - window];
+    let change = last - before;
+    let holds = change.abs() <= 0.05 * last.abs().max(1e-9);
+    out.push(Verdict {
+        claim,
+        holds: Some(holds),
+        evidence: format!(
+            "smoothed mean reward {before:.2} at episode {} and {last:.2} at episode {n}: a change of {change:+.2} ({:+.1}%) over the last {window} episodes{}; episodes then last {:.0} steps on average and {:.1}% of training episodes succeed",
+            n - window,
+            100.0 * change / last.abs().max(1e-9),
+            if holds { ", within the 5% we call converged" } else { ", more than the 5% we call converged" },
+            g.length.mean[n - 1],
+            100.0 * g.success.mean[n - 1],
+        ),
+    });
+}
+
+/// Claim 2: after about 1500 episodes SLiCC's summed reward is above centralized's (`c`) and
+/// stays there.
+fn higher_reward_after_1500(g: &GroupSummary, c: &GroupSummary, out: &mut Vec<Verdict>) {
+    let claim = format!(
+        "after about 1500 episodes SLiCC ({}) has a higher average reward than centralized Q-learning and keeps it",
+        g.label
+    );
+    let n = g.episodes.min(c.episodes);
+    if n <= 1500 {
+        out.push(Verdict {
+            claim,
+            holds: None,
+            evidence: format!("runs of {n} episodes do not reach episode 1500"),
+        });
+        return;
+    }
+    let above: Vec<bool> = (0..n)
+        .map(|i| g.reward.mean[i] > c.reward.mean[i])
+        .collect();
+    let from_1500 = above[1499..].iter().filter(|&&a| a).count() as f64 / (n - 1499) as f64;
+    let stays_from = (0..n).rev().take_while(|&i| above[i]).last().map(|i| i + 1);
+    let holds = above[1499..].iter().all(|&a| a);
+    let note = if g.reward_prototype == RewardPrototype::RpBeta {
+        " (under RP_beta, r^P + r^I omits r_goal^P, so it is not the same sum as r^g)"
+    } else {
+        " (under RP_alpha, r^P + r^I equals r^g term by term)"
+    };
+    out.push(Verdict {
+        claim,
+        holds: Some(holds),
+        evidence: format!(
+            "SLiCC's smoothed mean reward is above centralized's in {:.0}% of episodes 1500-{n}; {}; final window {} vs {}{note}",
+            100.0 * from_1500,
+            match stays_from {
+                Some(e) => format!("it stays above from episode {e} on"),
+                None => "it is below at the last episode".into(),
+            },
+            g.final_reward,
+            c.final_reward,
+        ),
+    });
+}
+
+/// Claim 3: a success ratio equivalent to centralized's (`c`): the 95% intervals of the
+/// last window's training success overlap.
+fn equivalent_success(g: &GroupSummary, c: &GroupSummary, window: usize, out: &mut Vec<Verdict>) {
+    let claim = format!(
+        "SLiCC ({}) reaches a success ratio equivalent to centralized Q-learning's",
+        g.label
+    );
+    if g.seeds.len() < 2 || c.seeds.len() < 2 {
+        out.push(Verdict {
+            claim,
+            holds: None,
+            evidence: format!(
+                "comparing success ratios needs at least 2 seeds per algorithm (here {} and {}); final-window training success: SLiCC {:.3}, centralized {:.3}",
+                g.seeds.len(),
+                c.seeds.len(),
+                g.final_success.mean,
+                c.final_success.mean
+            ),
+        });
+        return;
+    }
+    let (a, b) = (g.final_success, c.final_success);
+    let overlap = a.lo <= b.hi && b.lo <= a.hi;
+    let both_zero = a.hi < 0.02 && b.hi < 0.02;
+    let direction = if overlap {
+        ""
+    } else if a.mean > b.mean {
+        ": SLiCC's is higher"
+    } else {
+        ": SLiCC's is lower"
+    };
+    out.push(Verdict {
+        claim,
+        holds: Some(overlap),
+        evidence: format!(
+            "training success ratio over the last {window} episodes: SLiCC {a:.3}, centralized {b:.3}: the 95% intervals {}{direction}{}{}",
+            if overlap { "overlap" } else { "do not overlap" },
+            if both_zero { " (both are near zero: equal, but the comparison says nothing)" } else { "" },
+            match (g.final_eval_success, c.final_eval_success) {
+                (Some(x), Some(y)) => format!("; greedy evaluation at the end: SLiCC {x:.3}, centralized {y:.3}"),
+                _ => String::new(),
+            }
+        ),
+    });
 }
 
 /// The scripted reference controller's greedy evaluation on a task (`learn::Scripted`: each
