@@ -323,108 +323,140 @@ pub fn read_trajectory_csv(
         message,
     };
     let table = super::csv_table::CsvTable::read(path).map_err(|e| fail(e.message))?;
-    let header: Vec<&str> = table.header.iter().map(String::as_str).collect();
-    let find = |name: &str| table.column(name);
-    // The pair's columns end in `_i`; a team's in `_i1`, `_i2`, ..
-    let robots = if find("x_i").is_some() {
-        2
-    } else {
-        1 + (1..crate::env::MAX_ROBOTS)
-            .take_while(|j| find(&format!("x_i{j}")).is_some())
-            .count()
-    };
-    let sfx = robot_suffixes(robots);
-    let column = |name: String| {
-        find(&name).ok_or_else(|| {
-            fail(format!(
-                "no column `{name}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?"
-            ))
-        })
-    };
-    let time = column("time".into())?;
-    let states = sfx
+    let columns = TrajectoryColumns::find(&table).map_err(fail)?;
+    let steps = table
+        .rows
         .iter()
-        .map(|s| {
-            ["x", "y", "theta", "v"]
-                .iter()
-                .map(|q| column(format!("{q}_{s}")))
-                .collect::<Result<Vec<_>, _>>()
-        })
+        .map(|row| columns.step(&table, row).map_err(fail))
         .collect::<Result<Vec<_>, _>>()?;
-    let distance = column("distance_error".into())?;
-    let optional = |f: &dyn Fn(&str) -> String| -> Vec<(Option<usize>, String)> {
-        sfx.iter().map(|s| (find(&f(s)), f(s))).collect()
-    };
-    let action_cols = optional(&|s| format!("action_{s}"));
-    let goal_cols = optional(&|s| format!("r_goal_{s}"));
-    let preference_cols = optional(&|s| format!("r_ap_{s}"));
-    let reward_cols = optional(&|s| format!("r_{s}"));
-    let interaction_col = (find("r_int"), "r_int".to_owned());
-    let object_cols: Option<Vec<usize>> = ["object_x", "object_y", "object_theta"]
-        .iter()
-        .map(|n| find(n))
-        .collect();
-    let mut steps = Vec::new();
-    for row in &table.rows {
-        let f: Vec<&str> = row.fields.iter().map(String::as_str).collect();
-        let line = row.line;
-        // An `inf` would make a drawing's bounds infinite, a `NaN` be drawn nowhere.
-        let finite = |column: usize, _name: &str| -> Result<f64, TrajectoryFileError> {
-            table.finite(row, column).map_err(|e| fail(e.message))
+    if steps.is_empty() {
+        return Err(fail("no steps".into()));
+    }
+    Ok(steps)
+}
+
+/// A column that may be absent, with its name for messages.
+type Optional = (Option<usize>, String);
+
+/// Where a trajectory file keeps each value of a step ([`read_trajectory_csv`]).
+struct TrajectoryColumns {
+    robots: usize,
+    time: usize,
+    /// Per robot, the columns of `x, y, theta, v`.
+    states: Vec<Vec<usize>>,
+    distance: usize,
+    actions: Vec<Optional>,
+    goals: Vec<Optional>,
+    preferences: Vec<Optional>,
+    rewards: Vec<Optional>,
+    interaction: Optional,
+    object: Option<Vec<usize>>,
+}
+
+impl TrajectoryColumns {
+    /// The columns of `table`'s header; an error names a required one that is missing.
+    fn find(table: &super::csv_table::CsvTable) -> Result<Self, String> {
+        let find = |name: &str| table.column(name);
+        // The pair's columns end in `_i`; a team's in `_i1`, `_i2`, ..
+        let robots = if find("x_i").is_some() {
+            2
+        } else {
+            1 + (1..crate::env::MAX_ROBOTS)
+                .take_while(|j| find(&format!("x_i{j}")).is_some())
+                .count()
         };
-        let header_name = |c: usize| header[c];
-        let maybe =
-            |(col, name): &(Option<usize>, String)| col.map_or(Ok(0.0), |c| finite(c, name));
-        let action = |(col, name): &(Option<usize>, String)| -> Result<usize, TrajectoryFileError> {
+        let sfx = robot_suffixes(robots);
+        let column = |name: String| {
+            find(&name).ok_or_else(|| {
+                format!(
+                    "no column `{name}`: is this a trajectory from `slicc eval --trajectory` or `slicc transfer`?"
+                )
+            })
+        };
+        let states = sfx
+            .iter()
+            .map(|s| {
+                ["x", "y", "theta", "v"]
+                    .iter()
+                    .map(|q| column(format!("{q}_{s}")))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let optional = |f: &dyn Fn(&str) -> String| -> Vec<Optional> {
+            sfx.iter().map(|s| (find(&f(s)), f(s))).collect()
+        };
+        Ok(Self {
+            robots,
+            time: column("time".into())?,
+            states,
+            distance: column("distance_error".into())?,
+            actions: optional(&|s| format!("action_{s}")),
+            goals: optional(&|s| format!("r_goal_{s}")),
+            preferences: optional(&|s| format!("r_ap_{s}")),
+            rewards: optional(&|s| format!("r_{s}")),
+            interaction: (find("r_int"), "r_int".to_owned()),
+            object: ["object_x", "object_y", "object_theta"]
+                .iter()
+                .map(|n| find(n))
+                .collect(),
+        })
+    }
+
+    /// The step one row holds: every value read must be a finite number (an `inf` would
+    /// make a drawing's bounds infinite, a `NaN` be drawn nowhere), an action an index.
+    fn step(
+        &self,
+        table: &super::csv_table::CsvTable,
+        row: &super::csv_table::CsvRow,
+    ) -> Result<TrajectoryStep, String> {
+        let f = &row.fields;
+        let finite = |column: usize| table.finite(row, column).map_err(|e| e.message);
+        let maybe = |(col, _): &Optional| col.map_or(Ok(0.0), finite);
+        let action = |(col, name): &Optional| -> Result<usize, String> {
             match col {
                 Some(c) => f.get(*c).and_then(|s| s.parse().ok()).ok_or_else(|| {
-                    fail(format!(
-                        "line {line}, column {} (`{name}`): `{}` is not an action index",
+                    format!(
+                        "line {}, column {} (`{name}`): `{}` is not an action index",
+                        row.line,
                         c + 1,
-                        f.get(*c).unwrap_or(&"")
-                    ))
+                        f.get(*c).map_or("", String::as_str)
+                    )
                 }),
                 None => Ok(0),
             }
         };
         let mut terms = RewardTerms {
-            robots,
-            interaction: maybe(&interaction_col)?,
+            robots: self.robots,
+            interaction: maybe(&self.interaction)?,
             ..RewardTerms::default()
         };
-        for k in 0..robots {
-            terms.goal[k] = maybe(&goal_cols[k])?;
-            terms.preference[k] = maybe(&preference_cols[k])?;
+        for k in 0..self.robots {
+            terms.goal[k] = maybe(&self.goals[k])?;
+            terms.preference[k] = maybe(&self.preferences[k])?;
         }
-        let mut robot_states = Vec::with_capacity(robots);
-        for cols in &states {
+        let mut states = Vec::with_capacity(self.robots);
+        for cols in &self.states {
             let mut q = [0.0; 4];
             for (v, &c) in q.iter_mut().zip(cols) {
-                *v = finite(c, header_name(c))?;
+                *v = finite(c)?;
             }
-            robot_states.push(q);
+            states.push(q);
         }
-        steps.push(TrajectoryStep {
-            time: finite(time, "time")?,
-            states: robot_states,
-            actions: action_cols.iter().map(action).collect::<Result<_, _>>()?,
+        Ok(TrajectoryStep {
+            time: finite(self.time)?,
+            states,
+            actions: self.actions.iter().map(action).collect::<Result<_, _>>()?,
             terms,
-            rewards: reward_cols.iter().map(maybe).collect::<Result<_, _>>()?,
-            distance_error: finite(distance, "distance_error")?,
-            object: match &object_cols {
-                Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => Some([
-                    finite(c[0], "object_x")?,
-                    finite(c[1], "object_y")?,
-                    finite(c[2], "object_theta")?,
-                ]),
+            rewards: self.rewards.iter().map(maybe).collect::<Result<_, _>>()?,
+            distance_error: finite(self.distance)?,
+            object: match &self.object {
+                Some(c) if c.iter().all(|&k| f.get(k).is_some_and(|s| !s.is_empty())) => {
+                    Some([finite(c[0])?, finite(c[1])?, finite(c[2])?])
+                }
                 _ => None,
             },
-        });
+        })
     }
-    if steps.is_empty() {
-        return Err(fail("no steps".into()));
-    }
-    Ok(steps)
 }
 
 impl TrajectoryStep {
