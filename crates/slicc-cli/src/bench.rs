@@ -1,11 +1,12 @@
 //! `slicc bench`: prints `slicc::bench`, each part of a training step at the default sizes
 //! beside its floor and the whole loop's speed per learner, and runs the PyTorch peer.
 
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Args;
 use slicc::bench::{self, Component, Rates};
-use slicc::env::{MultiAgentEnv, TransportConfig, TransportEnv};
+use slicc::env::{AgentSpec, MultiAgentEnv, TransportConfig, TransportEnv};
 use slicc::learn::{LearnConfig, LearnerKind};
 
 use crate::CliResult;
@@ -159,23 +160,48 @@ pub fn run(a: BenchArgs) -> CliResult {
         return team_costs(steps);
     }
     if a.kernels {
-        let obs = (agents[0].observation_size, agents[1].observation_size);
-        let actions = (agents[0].action_count, agents[1].action_count);
-        println!(
-            "slicc bench --kernels: batch {}, hidden {}, one thread, hot caches, {}",
-            learn.batch_size,
-            learn.hidden,
-            kernels_line()
-        );
-        let times = bench::time_kernels(learn.batch_size, learn.hidden, obs, actions, 41, 200);
-        for k in times {
-            println!(
-                "{:<44} {:>8.1} us {:>6.2} ns/{}",
-                k.name, k.micros, k.ns_per_vector, k.unit
-            );
-        }
+        print_kernels(&learn, &agents);
         return Ok(ExitCode::SUCCESS);
     }
+    let step = print_components(&learn, &env_config, p_shape, samples)?;
+    print_loops(steps, &step)?;
+    print_parallel(steps, a.rounds as usize)?;
+    print_peak_rss();
+    if let Some(script) = &peer {
+        print_peer(script, steps, a.rounds)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Why a part of the benchmark could not run.
+type BenchFailure = Box<dyn std::error::Error>;
+
+/// `--kernels`: each network kernel alone.
+fn print_kernels(learn: &LearnConfig, agents: &[AgentSpec]) {
+    let obs = (agents[0].observation_size, agents[1].observation_size);
+    let actions = (agents[0].action_count, agents[1].action_count);
+    println!(
+        "slicc bench --kernels: batch {}, hidden {}, one thread, hot caches, {}",
+        learn.batch_size,
+        learn.hidden,
+        kernels_line()
+    );
+    let times = bench::time_kernels(learn.batch_size, learn.hidden, obs, actions, 41, 200);
+    for k in times {
+        println!(
+            "{:<44} {:>8.1} us {:>6.2} ns/{}",
+            k.name, k.micros, k.ns_per_vector, k.unit
+        );
+    }
+}
+
+/// The header, the measured rates and each part of the step beside its floor.
+fn print_components(
+    learn: &LearnConfig,
+    env_config: &TransportConfig,
+    p_shape: slicc::nn::MlpShape,
+    samples: usize,
+) -> Result<bench::StepTimes, BenchFailure> {
     let rates = Rates::measure(samples, p_shape.parameter_count());
     let (m, n, k) = Rates::GEMM_SHAPE;
     println!(
@@ -195,13 +221,18 @@ pub fn run(a: BenchArgs) -> CliResult {
     );
     let step = bench::time_step(
         &slicc_physics::simulators(),
-        &learn,
-        &env_config,
+        learn,
+        env_config,
         &rates,
         samples,
     )?;
     step.components.iter().for_each(row);
+    Ok(step)
+}
 
+/// Every learner's whole training loop, with and without the bootstrap cache, and SLiCC's
+/// loop step against the step's floor.
+fn print_loops(steps: usize, step: &bench::StepTimes) -> Result<(), BenchFailure> {
     println!(
         "\n{:<34} {:>13} {:>13} {:>11}",
         "whole training loop (one thread)", "env steps/s", "no cache", "rows cached"
@@ -237,8 +268,13 @@ pub fn run(a: BenchArgs) -> CliResult {
         "-",
         "-"
     );
+    Ok(())
+}
+
+/// Two runs at once, one per core, against one alone.
+fn print_parallel(steps: usize, rounds: usize) -> Result<(), BenchFailure> {
     // Two seeds at once, one per core: the second core is for a second run.
-    let rounds = bench::parallel_rounds(steps, a.rounds as usize)?;
+    let rounds = bench::parallel_rounds(steps, rounds)?;
     let shown: Vec<String> = rounds.iter().map(|r| format!("{:.2}x", r.ratio)).collect();
     let median = bench::median_by(rounds, |r| r.ratio);
     println!(
@@ -248,6 +284,11 @@ pub fn run(a: BenchArgs) -> CliResult {
         median.ratio,
         shown.join(" ")
     );
+    Ok(())
+}
+
+/// The benchmark process's peak resident memory, where Linux tells it.
+fn print_peak_rss() {
     if let Some(kb) = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
@@ -263,38 +304,40 @@ pub fn run(a: BenchArgs) -> CliResult {
             kb / 1024.0
         );
     }
-    if let Some(script) = &peer {
-        println!("\nPyTorch peer ({}):", script.display());
-        // The peer recomputes every bootstrap row, as a DQN usually does; each round also
-        // times slicc without its cache, the same work as the peer's.
-        println!(
-            "{:<24} {:>8} {:>10} {:>8} {:>8} {:>10}",
-            "round (slicc, then peer)", "slicc", "no cache", "pytorch", "ratio", "no cache"
-        );
-        let mut rounds = Vec::new();
-        for r in 1..=a.rounds {
-            let ours = bench::loop_rate(LearnerKind::Slicc, steps, true)?.steps_per_s;
-            let plain = bench::loop_rate(LearnerKind::Slicc, steps, false)?.steps_per_s;
-            let (theirs, versions) = peer_rate(script, steps)?;
-            if r == 1 {
-                for l in &versions {
-                    println!("  {l}");
-                }
+}
+
+/// `--peer`: SLiCC's loop against the PyTorch peer, one after the other, each round.
+fn print_peer(script: &Path, steps: usize, round_count: u32) -> Result<(), BenchFailure> {
+    println!("\nPyTorch peer ({}):", script.display());
+    // The peer recomputes every bootstrap row, as a DQN usually does; each round also
+    // times slicc without its cache, the same work as the peer's.
+    println!(
+        "{:<24} {:>8} {:>10} {:>8} {:>8} {:>10}",
+        "round (slicc, then peer)", "slicc", "no cache", "pytorch", "ratio", "no cache"
+    );
+    let mut rounds = Vec::new();
+    for r in 1..=round_count {
+        let ours = bench::loop_rate(LearnerKind::Slicc, steps, true)?.steps_per_s;
+        let plain = bench::loop_rate(LearnerKind::Slicc, steps, false)?.steps_per_s;
+        let (theirs, versions) = peer_rate(script, steps)?;
+        if r == 1 {
+            for l in &versions {
+                println!("  {l}");
             }
-            let round = (ours / theirs, plain / theirs, ours, plain, theirs);
-            print_round(&format!("round {r}"), round);
-            rounds.push(round);
         }
-        let plain_ratios: Vec<f64> = rounds.iter().map(|r| r.1).collect();
-        let plain_median = bench::median_by(plain_ratios, |&r| r);
-        let median = bench::median_by(rounds, |r| r.0);
-        print_round("median round", median);
-        println!(
-            "{:<24} {:>7.2}x (without the cache: {:.2}x, the median of its rounds)",
-            "slicc / pytorch", median.0, plain_median
-        );
+        let round = (ours / theirs, plain / theirs, ours, plain, theirs);
+        print_round(&format!("round {r}"), round);
+        rounds.push(round);
     }
-    Ok(ExitCode::SUCCESS)
+    let plain_ratios: Vec<f64> = rounds.iter().map(|r| r.1).collect();
+    let plain_median = bench::median_by(plain_ratios, |&r| r);
+    let median = bench::median_by(rounds, |r| r.0);
+    print_round("median round", median);
+    println!(
+        "{:<24} {:>7.2}x (without the cache: {:.2}x, the median of its rounds)",
+        "slicc / pytorch", median.0, plain_median
+    );
+    Ok(())
 }
 
 /// One row of the peer table: `(ratio, ratio without the cache, slicc, slicc without the

@@ -348,6 +348,9 @@ mod backward_x86 {
     /// Pointers, with every bound checked once before the loops: the slice version spent
     /// about as many scalar instructions on bounds checks as vector ones on the gradient, and
     /// they share the vector ports.
+    ///
+    /// Long (about 90 lines) on purpose: one loop nest whose accumulators must stay in
+    /// registers across it; split into functions, they would be spilled at each call.
     #[target_feature(enable = "avx512f")]
     pub(super) fn blocks<const K: usize, const R: usize>(
         pass: &BackwardPass,
@@ -452,7 +455,8 @@ mod backward_avx2 {
     /// [`BackwardPass::blocks`] for all `K` inputs in one pass, `R` registers (`8 R` units) at
     /// a time over `units` (a multiple of `8 R` long), with `dz`, the `K` sums of `dW1` and the
     /// sums of `db1` in registers: the same operations in the same order, so the same bits.
-    /// Bounds are checked once before the loops, as in `backward_x86::blocks`.
+    /// Bounds are checked once before the loops, as in `backward_x86::blocks`. Long for the
+    /// same reason as that one: the accumulators stay in registers across one loop nest.
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn blocks<const K: usize, const R: usize>(
         pass: &BackwardPass,
