@@ -8,7 +8,7 @@
 //! AVX2 intrinsics. `matmul` wraps the `gemm` crate
 //! for the dense reference backward pass that tests check the kernels against, and for
 //! `slicc bench`'s measured GEMM rate. This crate knows nothing of robots or games; every
-//! `unsafe` block of the project is here, each with the `SAFETY` comment that justifies it.
+//! `unsafe` block outside the tests is here, each with the `SAFETY` comment that justifies it.
 //! The `slicc` crate re-exports it as `slicc::nn`.
 
 pub mod adam;

@@ -285,7 +285,7 @@ pub fn write_report(
 /// Every learner, as the registry lists them: `(name, takes teams, learns the team reward,
 /// summary)`, so Python asks rather than keeps its own list.
 #[pyfunction]
-pub fn learners() -> Vec<(&'static str, bool, bool, &'static str)> {
+pub fn learners() -> Vec<(&'static str, bool, bool, &'static str, bool)> {
     slicc::learn::LEARNERS
         .iter()
         .map(|l| {
@@ -294,6 +294,7 @@ pub fn learners() -> Vec<(&'static str, bool, bool, &'static str)> {
                 l.supports_followers,
                 l.learns_team_reward,
                 l.summary,
+                l.trains_on_state,
             )
         })
         .collect()

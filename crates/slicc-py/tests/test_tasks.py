@@ -313,3 +313,12 @@ def test_qmix_mixes_on_the_environments_own_state(tmp_path):
         slicc.train(env=bad, out=tmp_path / "bad", episodes=3, **common)
     with pytest.raises(slicc.SliccError, match=message):
         slicc.train(env=bad, out=tmp_path / "bad2", episodes=3, **{**common, "learn__scale_inputs": False})
+    # A learner that does not train on the state never reads it, nor records it.
+    broken = _Stateful()
+
+    def refuse():
+        raise NotImplementedError("no state here")
+
+    broken.state = refuse
+    run = slicc.train(env=broken, out=tmp_path / "iql", episodes=3, **{**common, "learner": "independent"})
+    assert "state" not in tomllib.loads((run / "config.toml").read_text())["task"]

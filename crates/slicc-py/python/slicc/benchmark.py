@@ -147,7 +147,7 @@ def takes(learner: str, task: Task) -> bool:
     """Whether ``learner`` takes ``task``'s shape (the pair's learners take one follower)."""
     from slicc import _core
 
-    teams = {name: t for name, t, _team, _ in _core.learners()}
+    teams = {name: t for name, t, _team, *_ in _core.learners()}
     if learner not in teams:
         raise ValueError(f"learner {learner!r}: the learners are {sorted(teams)}")
     return task.agents == 2 or teams[learner]
@@ -158,7 +158,7 @@ def cell_config(task_name: str, learner: str, steps: int, eval_every: int, eval_
     from slicc import _core
 
     task = TASKS[task_name]
-    team = {name for name, _t, learns_team, _ in _core.learners() if learns_team}
+    team = {name for name, _t, learns_team, *_ in _core.learners() if learns_team}
     episodes = math.ceil(EPSILON_STEPS / task.episode_length)
     lines = [
         f"# slicc benchmark: {learner} on {task_name} ({task.env})",

@@ -157,10 +157,11 @@ class Adapter:
         self.state_scale = [float(v) for v in scale]
         self.state_scaled_by = "recorded"
 
-    def unbounded(self) -> bool:
-        """Whether any observed value's (or state value's) ``Box`` bound is infinite (or
-        zero)."""
-        return any(mask.any() for mask in self._unbounded) or bool(self._state_unbounded.any())
+    def unbounded(self, with_state: bool = False) -> bool:
+        """Whether any observed value's (or, ``with_state``, state value's) ``Box`` bound is
+        infinite (or zero)."""
+        state = with_state and bool(self._state_unbounded.any())
+        return any(mask.any() for mask in self._unbounded) or state
 
     def state_spec(self) -> Optional[tuple[int, list[float]]]:
         """The global state's size and scales, or None where the environment has none."""
@@ -175,17 +176,19 @@ class Adapter:
             )
         return value
 
-    def estimate_unbounded(self, steps: int, seed: int) -> None:
+    def estimate_unbounded(self, steps: int, seed: int, with_state: bool = False) -> None:
         """Measures the typical magnitude of each value whose ``Box`` gives none: its root
         mean square over ``steps`` steps of uniformly random actions (episodes reset with
         seeds drawn from ``seed``), then frozen. A value that stays 0 keeps 1. The values
-        with finite bounds keep them. Deterministic given the environment and ``seed``."""
-        if not self.unbounded():
+        with finite bounds keep them. With ``with_state`` the global state's values are
+        measured so too (reading ``state()``, for a learner that trains on it). Deterministic
+        given the environment and ``seed``."""
+        if not self.unbounded(with_state):
             return
         rng = np.random.default_rng(seed)
         squares = np.zeros(self._obs.size, dtype=np.float64)
         state_squares = np.zeros(self.state_size, dtype=np.float64)
-        measure_state = bool(self._state_unbounded.any())
+        measure_state = with_state and bool(self._state_unbounded.any())
         seen = 0
         obs = self.reset(int(rng.integers(2**63)))
         for _ in range(steps):

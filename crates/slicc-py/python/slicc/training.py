@@ -231,7 +231,7 @@ def train_env(
         overrides["learner"] = learner
     kind = str(overrides.get("learner", "slicc"))
     if reward is None:
-        team = {name for name, _teams, learns_team, _ in _core.learners() if learns_team}
+        team = {name for name, _teams, learns_team, *_ in _core.learners() if learns_team}
         reward = "team" if kind in team else "own"
     items = override_list(overrides)
     items += [
@@ -250,18 +250,21 @@ def train_env(
         items.append(f"steps={int(steps)}")
         if episodes is None:
             episodes = 1 << 40  # the step budget ends the run
-    if observation_scale == "auto" and probe.unbounded():
+    # The environment's state is read only for a learner that trains on it (QMIX).
+    with_state = kind in {name for name, *_, on_state in _core.learners() if on_state}
+    if observation_scale == "auto" and probe.unbounded(with_state):
         # Measured only where the networks use it, seeded by the run's seed.
         resolved = _core.resolve_config(None, items)
         if re.search(r"^scale_inputs\s*=\s*true", resolved, re.MULTILINE):
             found = re.search(r"^seed\s*=\s*(\d+)", resolved, re.MULTILINE)
-            probe.estimate_unbounded(observation_scale_steps, int(found.group(1)) if found else 0)
+            seed_found = int(found.group(1)) if found else 0
+            probe.estimate_unbounded(observation_scale_steps, seed_found, with_state)
     args: dict = {"success_key": success_key, "observation_scale": probe.scaled_by}
     if "estimate" in " ".join(probe.scaled_by):
         # The trainer hands these to every environment of the run (slicc-py's task.rs).
         args["observation_scales"] = probe.scales
         args["observation_scale_steps"] = observation_scale_steps
-    if probe.state_scaled_by is not None:
+    if with_state and probe.state_scaled_by is not None:
         args["state_scale_from"] = probe.state_scaled_by
         if "estimate" in probe.state_scaled_by:
             args["state_scale"] = probe.state_scale

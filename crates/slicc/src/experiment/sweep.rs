@@ -211,10 +211,12 @@ pub fn run_one_with(
         let existing = RunConfig::load_run(&cfg_path)?;
         let mut want = run.config.clone();
         want.episodes = existing.episodes;
+        // A task's agents and state are recorded when its run starts (checked again on
+        // resume).
         if want.task.agents.is_empty() {
-            // A task's agents (and state) are recorded when its run starts (checked again
-            // on resume).
             want.task.agents = existing.task.agents.clone();
+        }
+        if want.task.state.is_none() {
             want.task.state = existing.task.state.clone();
         }
         if existing != want {

@@ -75,6 +75,12 @@ impl LearnerKind {
         self.info().learns_team_reward
     }
 
+    /// Whether it trains on a task's global state where the task has one (QMIX's mixer), so
+    /// its replay stores the state with each transition.
+    pub fn trains_on_state(self) -> bool {
+        self.info().trains_on_state
+    }
+
     /// One line on what it learns and how it acts.
     pub fn summary(self) -> &'static str {
         self.info().summary

@@ -28,6 +28,9 @@ pub struct LearnerInfo {
     /// Whether it learns the team's reward `r^g` (`env.reward = "global"`) rather than each
     /// robot's own; the config checks hold the reward to it.
     pub learns_team_reward: bool,
+    /// Whether it trains on a task's global state (`MultiAgentEnv::state_spec`) where the
+    /// task has one; the others never read it.
+    pub trains_on_state: bool,
     /// One line for a reader: what it learns and how it picks the joint action.
     pub summary: &'static str,
 }
@@ -39,6 +42,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(Slicc::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: false,
+        trains_on_state: false,
         summary: "SLiCC: a Stackelberg stage game between P's joint-action table and each \
                   follower's own Q (eqs. 5-7)",
     },
@@ -47,6 +51,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(Centralized::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: true,
+        trains_on_state: false,
         summary: "centralized DQN over the joint action on the team reward (the paper's baseline)",
     },
     LearnerInfo {
@@ -54,6 +59,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(Independent::new(c, a, s)),
         supports_followers: true,
         learns_team_reward: false,
+        trains_on_state: false,
         summary: "independent DQN: each robot learns its own Q over its own actions",
     },
     LearnerInfo {
@@ -61,6 +67,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(NashDqn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: false,
+        trains_on_state: false,
         summary: "GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium \
                   per step",
     },
@@ -69,6 +76,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(BiDqn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: false,
+        trains_on_state: false,
         summary: "Bi-DQN: Bi-level Actor-Critic's leader-follower choice with Q-learning",
     },
     LearnerInfo {
@@ -76,6 +84,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, _, s| Box::new(Vdn::new(c, a, s)),
         supports_followers: false,
         learns_team_reward: true,
+        trains_on_state: false,
         summary: "VDN: the team value as the sum of the robots' own, on the team reward",
     },
     LearnerInfo {
@@ -83,6 +92,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         build: |c, a, state, s| Box::new(Qmix::with_state(c, a, state, s)),
         supports_followers: true,
         learns_team_reward: true,
+        trains_on_state: true,
         summary: "QMIX: the agents' values mixed monotonically by hypernetworks on the state, \
                   on the team reward",
     },

@@ -143,7 +143,8 @@ impl EpisodeRunner {
         let with_state = learn && learner.uses_state();
         if with_state && self.state.is_empty() {
             return Err(EnvError::Task {
-                message: "the learner trains on the task's global state, but the task has none                           (MultiAgentEnv::state_spec is None)"
+                message: "the learner trains on the task's global state, but the task has none \
+                          (MultiAgentEnv::state_spec is None)"
                     .into(),
             }
             .into());

@@ -373,6 +373,8 @@ impl TrajectoryColumns {
                 )
             })
         };
+        // Required columns in the order their absence is reported.
+        let time = column("time".into())?;
         let states = sfx
             .iter()
             .map(|s| {
@@ -382,14 +384,15 @@ impl TrajectoryColumns {
                     .collect::<Result<Vec<_>, _>>()
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let distance = column("distance_error".into())?;
         let optional = |f: &dyn Fn(&str) -> String| -> Vec<Optional> {
             sfx.iter().map(|s| (find(&f(s)), f(s))).collect()
         };
         Ok(Self {
             robots,
-            time: column("time".into())?,
+            time,
             states,
-            distance: column("distance_error".into())?,
+            distance,
             actions: optional(&|s| format!("action_{s}")),
             goals: optional(&|s| format!("r_goal_{s}")),
             preferences: optional(&|s| format!("r_ap_{s}")),

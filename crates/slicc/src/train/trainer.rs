@@ -118,7 +118,10 @@ impl EnvSource {
         let found = view.recorded().to_vec();
         if config.task.agents.is_empty() {
             config.task.agents = found;
-            config.task.state = view.state_spec().cloned();
+            // The state is part of the record only for a learner that trains on it.
+            if config.learner.trains_on_state() {
+                config.task.state = view.state_spec().cloned();
+            }
         } else if let Some(recorded) = &config.task.state
             && view.state_spec().map(|s| s.size) != Some(recorded.size)
         {
@@ -127,7 +130,8 @@ impl EnvSource {
             return Err(ConfigError::Inconsistent {
                 field: "task.state".into(),
                 reason: format!(
-                    "the run recorded a global state of {} values, but task {:?} now has {}:                      the task changed since the run started",
+                    "the run recorded a global state of {} values, but task {:?} now has {}: \
+                     the task changed since the run started",
                     recorded.size,
                     config.task.name,
                     view.state_spec()
@@ -189,13 +193,23 @@ pub(crate) fn check_memory(
 
 /// Bytes the learner's networks take: every network's parameters (found by building the
 /// learner with one hidden unit, which costs nothing, and counting at `learn.hidden`) in six
-/// f32 copies: online, target, policy average, gradient and Adam's two moments.
+/// f32 copies: online, target, policy average, gradient and Adam's two moments; and for a
+/// learner that trains on the task's state, QMIX's mixer on that state, counted from its
+/// shape (building it would allocate it).
 fn network_bytes(config: &RunConfig, agents: &[crate::env::AgentSpec]) -> f64 {
     let mut tiny = config.learn.clone();
     tiny.hidden = 1;
     tiny.replay_capacity = tiny.replay_capacity.min(tiny.batch_size.max(1));
-    let learner =
-        learn::build_with_state(config.learner, &tiny, agents, config.task.state.as_ref(), 0);
+    let learner = learn::build(config.learner, &tiny, agents, 0);
+    let mixer = match &config.task.state {
+        Some(s) if config.learner.trains_on_state() => crate::nn::MixerShape {
+            agents: agents.len(),
+            state: s.size,
+            embed: learn::qmix::MIXING_EMBED,
+        }
+        .parameter_count() as f64,
+        _ => 0.0,
+    };
     let params: f64 = learner
         .networks()
         .iter()
@@ -208,7 +222,7 @@ fn network_bytes(config: &RunConfig, agents: &[crate::env::AgentSpec]) -> f64 {
             .parameter_count() as f64
         })
         .sum();
-    params * 4.0 * 6.0
+    (params + mixer) * 4.0 * 6.0
 }
 
 /// [`check_memory`] against `available` bytes.
@@ -218,9 +232,10 @@ fn check_memory_within(
     available: f64,
 ) -> Result<(), ConfigError> {
     let mut obs: Vec<usize> = agents.iter().map(|a| a.observation_size).collect();
-    // A task's global state, stored with each transition where QMIX trains on it (counted
-    // for every learner: an upper bound).
-    obs.extend(config.task.state.as_ref().map(|s| s.size));
+    // A task's global state, stored with each transition by a learner that trains on it.
+    if config.learner.trains_on_state() {
+        obs.extend(config.task.state.as_ref().map(|s| s.size));
+    }
     // The replay buffer, and one 16-byte bootstrap-cache slot per transition and network (at
     // most one network per agent).
     let per_slot = learn::ReplayBuffer::bytes_per_transition(&obs) + agents.len() * 16;
