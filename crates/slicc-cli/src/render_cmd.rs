@@ -81,6 +81,8 @@ fn footprint(s: &[f64; 4], (length, width, round): (f64, f64, bool)) -> (Vec<Poi
     (body, [(x, y), corner(hl + 0.04, 0.0)])
 }
 
+/// One drawing of the episode up to step `upto`: the axes, the target heading, each robot's
+/// trail, then the object and the robots at the footprint steps and at `upto`, and the legend.
 fn frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     steps: &[TrajectoryStep],
@@ -92,7 +94,6 @@ fn frame<DB: DrawingBackend>(
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let s = &steps[upto];
-    let target = style.target;
     let prefix = style.title.map(|t| format!("{t}   ")).unwrap_or_default();
     let mut chart = ChartBuilder::on(root)
         .caption(
@@ -114,90 +115,16 @@ fn frame<DB: DrawingBackend>(
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;
-    let robots = s.states.len();
-    // P blue, the followers red, orange, purple.
-    let colours = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(255, 127, 14),
-        RGBColor(148, 103, 189),
-    ];
-    let labels: Vec<String> = slicc::env::task::agent_names(robots.saturating_sub(1).max(1))
-        .iter()
-        .enumerate()
-        .map(|(k, name)| {
-            let role = if k == 0 { "prosocial" } else { "introspective" };
-            format!("{name} ({role})")
-        })
-        .collect();
-    // Target heading, from the start (the robots' centroid).
-    let n = robots as f64;
-    let (sx, sy) = (
-        steps[0].states.iter().map(|q| q[0]).sum::<f64>() / n,
-        steps[0].states.iter().map(|q| q[1]).sum::<f64>() / n,
-    );
-    let len = 0.5;
-    chart
-        .draw_series(DashedLineSeries::new(
-            vec![(sx, sy), (sx + len * target.cos(), sy + len * target.sin())],
-            5,
-            4,
-            ShapeStyle::from(RGBColor(44, 160, 44)).stroke_width(2),
-        ))
-        .map_err(e)?
-        .label("target heading")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(44, 160, 44)));
-    for (which, label) in labels.iter().enumerate() {
-        let col = colours[which % colours.len()];
-        let trail: Vec<(f64, f64)> = steps[..=upto]
-            .iter()
-            .map(|s| (s.states[which][0], s.states[which][1]))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(trail, col.mix(0.6)))
-            .map_err(e)?
-            .label(label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col));
-    }
+    draw_target_heading(&mut chart, &steps[0], style.target).map_err(e)?;
+    draw_trails(&mut chart, &steps[..=upto]).map_err(e)?;
     let mut marks: Vec<usize> = match footprints_every {
         Some(k) => (0..=upto).step_by(k.max(1)).collect(),
         None => vec![],
     };
     marks.push(upto);
     for &k in &marks {
-        let st = &steps[k];
         let alpha = if k == upto { 1.0 } else { 0.35 };
-        // The object: at its own pose if simulated as a bar, else from robot to robot (a
-        // team's plate as the outline through its grips).
-        let bar = match st.object {
-            Some([ox, oy, oth]) if robots == 2 => {
-                let (dx, dy) = (style.sigma / 2.0 * oth.cos(), style.sigma / 2.0 * oth.sin());
-                vec![(ox - dx, oy - dy), (ox + dx, oy + dy)]
-            }
-            _ => outline(&st.states),
-        };
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                bar,
-                ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
-            )))
-            .map_err(e)?;
-        for (k, s4) in st.states.iter().enumerate() {
-            let col = colours[k % colours.len()];
-            let (body, nose) = footprint(s4, style.footprint);
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    body,
-                    col.mix(alpha * 0.8).filled(),
-                )))
-                .map_err(e)?;
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    nose.to_vec(),
-                    ShapeStyle::from(BLACK.mix(alpha)).stroke_width(2),
-                )))
-                .map_err(e)?;
-        }
+        draw_team(&mut chart, &steps[k], alpha, style).map_err(e)?;
     }
     chart
         .configure_series_labels()
@@ -208,6 +135,111 @@ fn frame<DB: DrawingBackend>(
         .draw()
         .map_err(e)?;
     root.present().map_err(e)
+}
+
+/// A frame's axes: metres on both.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// What drawing on a chart of `DB` can fail with.
+type DrawError<DB> = DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>;
+
+/// P blue, the followers red, orange, purple.
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+];
+
+/// The target heading `target`, dashed, from the robots' centroid at the `start`.
+fn draw_target_heading<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    start: &TrajectoryStep,
+    target: f64,
+) -> Result<(), DrawError<DB>> {
+    let n = start.states.len() as f64;
+    let (sx, sy) = (
+        start.states.iter().map(|q| q[0]).sum::<f64>() / n,
+        start.states.iter().map(|q| q[1]).sum::<f64>() / n,
+    );
+    let len = 0.5;
+    chart
+        .draw_series(DashedLineSeries::new(
+            vec![(sx, sy), (sx + len * target.cos(), sy + len * target.sin())],
+            5,
+            4,
+            ShapeStyle::from(RGBColor(44, 160, 44)).stroke_width(2),
+        ))?
+        .label("target heading")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RGBColor(44, 160, 44)));
+    Ok(())
+}
+
+/// Each robot's path over `steps`, labelled with its role for the legend.
+fn draw_trails<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    steps: &[TrajectoryStep],
+) -> Result<(), DrawError<DB>> {
+    let robots = steps[0].states.len();
+    let labels: Vec<String> = slicc::env::task::agent_names(robots.saturating_sub(1).max(1))
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let role = if k == 0 { "prosocial" } else { "introspective" };
+            format!("{name} ({role})")
+        })
+        .collect();
+    for (which, label) in labels.iter().enumerate() {
+        let col = COLOURS[which % COLOURS.len()];
+        let trail: Vec<(f64, f64)> = steps
+            .iter()
+            .map(|s| (s.states[which][0], s.states[which][1]))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(trail, col.mix(0.6)))?
+            .label(label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col));
+    }
+    Ok(())
+}
+
+/// The object and every robot's footprint at one step, at opacity `alpha`.
+fn draw_team<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &TrajectoryStep,
+    alpha: f64,
+    style: &Style,
+) -> Result<(), DrawError<DB>> {
+    // The object: at its own pose if simulated as a bar, else from robot to robot (a team's
+    // plate as the outline through its grips).
+    let bar = match st.object {
+        Some([ox, oy, oth]) if st.states.len() == 2 => {
+            let (dx, dy) = (style.sigma / 2.0 * oth.cos(), style.sigma / 2.0 * oth.sin());
+            vec![(ox - dx, oy - dy), (ox + dx, oy + dy)]
+        }
+        _ => outline(&st.states),
+    };
+    chart.draw_series(std::iter::once(PathElement::new(
+        bar,
+        ShapeStyle::from(RGBColor(120, 80, 40).mix(alpha)).stroke_width(3),
+    )))?;
+    for (k, s4) in st.states.iter().enumerate() {
+        let col = COLOURS[k % COLOURS.len()];
+        let (body, nose) = footprint(s4, style.footprint);
+        chart.draw_series(std::iter::once(Polygon::new(
+            body,
+            col.mix(alpha * 0.8).filled(),
+        )))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            nose.to_vec(),
+            ShapeStyle::from(BLACK.mix(alpha)).stroke_width(2),
+        )))?;
+    }
+    Ok(())
 }
 
 /// The object drawn between the robots: the bar from P to I, or for a team the closed
