@@ -47,6 +47,46 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// Trains `run` to its last episode.
+fn train_to_end(mut run: Run) {
+    while !run.is_done() {
+        run.train_episode().unwrap();
+    }
+}
+
+/// Reads one file of a run directory.
+fn read(dir: &std::path::Path, file: &str) -> Vec<u8> {
+    std::fs::read(dir.join(file)).unwrap()
+}
+
+/// `config` trained in one go, and again in two halves with a resume from the first half's
+/// checkpoint between them; both give the same metrics and weights, byte for byte. Returns
+/// the two run directories.
+fn straight_and_resumed(
+    name: &str,
+    config: RunConfig,
+    source: impl Fn() -> EnvSource,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let straight = temp_dir(&format!("{name}-straight"));
+    let halves = temp_dir(&format!("{name}-halves"));
+    let episodes = config.episodes;
+    train_to_end(Run::create_with(&straight, config.clone(), false, source()).unwrap());
+    let half = RunConfig {
+        episodes: episodes / 2,
+        ..config
+    };
+    train_to_end(Run::create_with(&halves, half, false, source()).unwrap());
+    let (run, info) = Run::resume_with(&halves, Some(episodes), source()).unwrap();
+    assert!(info.checkpoint.is_some());
+    train_to_end(run);
+    assert_eq!(read(&straight, "metrics.csv"), read(&halves, "metrics.csv"));
+    assert_eq!(
+        read(&straight, "weights.safetensors"),
+        read(&halves, "weights.safetensors")
+    );
+    (straight, halves)
+}
+
 #[test]
 fn slicc_learns_the_corridor_through_the_trainer() {
     let mut t = Trainer::with_source(config(LearnerKind::Slicc, 300), corridor()).unwrap();
@@ -104,32 +144,8 @@ fn qmix_learns_the_corridor_on_the_team_reward() {
 
 #[test]
 fn a_run_of_a_users_task_resumes_exactly_and_records_its_agents() {
-    let (straight, halves) = (temp_dir("straight"), temp_dir("halves"));
-    let mut run =
-        Run::create_with(&straight, config(LearnerKind::Slicc, 60), false, corridor()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let mut half = config(LearnerKind::Slicc, 60);
-    half.episodes = 30;
-    let mut run = Run::create_with(&halves, half, false, corridor()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let (mut run, info) = Run::resume_with(&halves, Some(60), corridor()).unwrap();
-    assert!(info.checkpoint.is_some());
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    assert_eq!(read(&straight, "metrics.csv"), read(&halves, "metrics.csv"));
-    assert_eq!(
-        read(&straight, "weights.safetensors"),
-        read(&halves, "weights.safetensors")
-    );
+    let (straight, halves) =
+        straight_and_resumed("plain", config(LearnerKind::Slicc, 60), corridor);
     // Success is the task's; the transport task's three conditions are left empty.
     let metrics = String::from_utf8(read(&straight, "metrics.csv")).unwrap();
     let row: Vec<&str> = metrics.lines().nth(1).unwrap().split(',').collect();
@@ -369,32 +385,9 @@ impl MultiAgentEnv for WithState {
 
 #[test]
 fn qmix_trains_on_the_tasks_own_state_and_resumes_exactly() {
-    let (straight, halves) = (temp_dir("state-straight"), temp_dir("state-halves"));
-    let source = || WithState::source(4);
-    let mut run =
-        Run::create_with(&straight, config(LearnerKind::Qmix, 40), false, source()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let mut half = config(LearnerKind::Qmix, 40);
-    half.episodes = 20;
-    let mut run = Run::create_with(&halves, half, false, source()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let (mut run, _) = Run::resume_with(&halves, Some(40), source()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
-    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    assert_eq!(read(&straight, "metrics.csv"), read(&halves, "metrics.csv"));
-    assert_eq!(
-        read(&straight, "weights.safetensors"),
-        read(&halves, "weights.safetensors")
-    );
+    let (straight, halves) = straight_and_resumed("state", config(LearnerKind::Qmix, 40), || {
+        WithState::source(4)
+    });
     // The run records the state, and its checkpoints hold the stored states.
     let recorded = RunConfig::load_run(&straight.join("config.toml")).unwrap();
     assert_eq!(recorded.task.state.as_ref().map(|s| s.size), Some(4));
@@ -404,12 +397,9 @@ fn qmix_trains_on_the_tasks_own_state_and_resumes_exactly() {
     assert!(state.has("replay.state") && state.has("replay.next_state"));
     // The same run without the state trains otherwise: the mixer reads P's view there.
     let other = temp_dir("state-none");
-    let mut run =
-        Run::create_with(&other, config(LearnerKind::Qmix, 40), false, corridor()).unwrap();
-    while !run.is_done() {
-        run.train_episode().unwrap();
-    }
-    drop(run);
+    train_to_end(
+        Run::create_with(&other, config(LearnerKind::Qmix, 40), false, corridor()).unwrap(),
+    );
     assert_ne!(read(&straight, "metrics.csv"), read(&other, "metrics.csv"));
     // A task whose state changed since the run started is refused on resume.
     let e = Run::resume_with(&straight, Some(60), WithState::source(3))
