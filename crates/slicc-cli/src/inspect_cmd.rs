@@ -81,6 +81,10 @@ fn custom_task(
         .enumerate()
         .map(|(k, r)| {
             let size = if k == 0 { own_p } else { r.observation_size };
+            if k == 0 && config.task.leader_observes == slicc::env::LeaderObserves::State {
+                // task.leader_observes = "state": P's view is the task's global state.
+                return format!("{} ({}): the task's state, {size}", r.name, r.role);
+            }
             format!("{} ({}): {size}", r.name, r.role)
         })
         .collect();

@@ -147,7 +147,12 @@ impl Policy {
     /// `task.leader_observes = "all"`; the transport task's P always does).
     #[getter]
     fn leader_sees_all(&self) -> bool {
-        self.config.task.leader_observes == slicc::env::LeaderObserves::All
+        use slicc::env::LeaderObserves;
+        // `Auto` stays unresolved only in a transport run's config, whose P sees both robots.
+        matches!(
+            self.config.task.leader_observes,
+            LeaderObserves::All | LeaderObserves::Auto
+        )
     }
 
     /// The actions' names, by index (a user's task: the indices).

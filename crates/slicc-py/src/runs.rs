@@ -283,9 +283,10 @@ pub fn write_report(
 }
 
 /// Every learner, as the registry lists them: `(name, takes teams, learns the team reward,
-/// summary)`, so Python asks rather than keeps its own list.
+/// summary, trains on the task's state, P observes the state by default)`, so Python asks
+/// rather than keeps its own list.
 #[pyfunction]
-pub fn learners() -> Vec<(&'static str, bool, bool, &'static str, bool)> {
+pub fn learners() -> Vec<(&'static str, bool, bool, &'static str, bool, bool)> {
     slicc::learn::LEARNERS
         .iter()
         .map(|l| {
@@ -295,6 +296,7 @@ pub fn learners() -> Vec<(&'static str, bool, bool, &'static str, bool)> {
                 l.learns_team_reward,
                 l.summary,
                 l.trains_on_state,
+                l.observes_state,
             )
         })
         .collect()

@@ -283,6 +283,51 @@ class _WithoutState:
         return self._env.step(actions)
 
 
+def test_the_centralized_learner_acts_on_the_environments_own_state(tmp_path):
+    import tomllib
+
+    common = dict(learner="centralized", seed=4, progress=False, **SMALL)
+    run = slicc.train(
+        env=_Stateful(), out=tmp_path / "state", episodes=30, observation_scale_steps=200,
+        learn__scale_inputs=True, **common,
+    )
+    task = tomllib.loads((run / "config.toml").read_text())["task"]
+    # By default ("auto") its P observes the state: 3 values, scaled as QMIX's state is.
+    assert task["leader_observes"] == "state"
+    assert task["agents"][0]["observation_size"] == 3
+    assert task["agents"][0]["observation_scale"] == pytest.approx([10 * 6**0.5, 5.0, 1.0], rel=1e-6)
+    assert task["args"]["state_scale_from"] == "estimate"
+    slicc.train(out=run, env=_Stateful(), episodes=40, resume=True, progress=False)
+    assert len((run / "metrics.csv").read_text().splitlines()) == 1 + 40
+    assert slicc.evaluate(run, episodes=2, env=_Stateful())["episodes"] == 2
+    # Its policy takes the state as P's observation.
+    policy = slicc.load_run(run)
+    assert policy.act(np.array([10.0, -5.0, 0.0], np.float32), np.array([1.0, -1.0], np.float32)).shape == (2,)
+    # "all" keeps it on the observations: P's view of 4 + 2 values.
+    run = slicc.train(env=_Stateful(), out=tmp_path / "all", episodes=3, leader_observes="all", **common)
+    task = tomllib.loads((run / "config.toml").read_text())["task"]
+    assert (task["leader_observes"], task["agents"][0]["observation_size"]) == ("all", 6)
+    # On MPE, whose state is P's view with the speaker leading, it trains the same bit for bit.
+    sl = dict(leader="speaker_0", steps=300, **common)
+    on_state = slicc.train(env=SL, env_kwargs=SL_ARGS, out=tmp_path / "sl", **sl)
+    on_obs = slicc.train(env=SL, env_kwargs=SL_ARGS, out=tmp_path / "sl-all", leader_observes="all", **sl)
+    assert tomllib.loads((on_state / "config.toml").read_text())["task"]["leader_observes"] == "state"
+    assert (on_state / "metrics.csv").read_text() == (on_obs / "metrics.csv").read_text()
+    # A state() that raises is named, with what the environment said.
+    broken = _Stateful()
+    calls = []
+
+    def refuse():
+        calls.append(1)
+        if len(calls) > 3:
+            raise NotImplementedError("no state here")
+        return np.zeros(3, np.float32)
+
+    broken.state = refuse
+    with pytest.raises(slicc.SliccError, match="no state here"):
+        slicc.train(env=broken, out=tmp_path / "broken", episodes=3, **common)
+
+
 def test_qmix_mixes_on_the_environments_own_state(tmp_path):
     import tomllib
 

@@ -6,7 +6,9 @@
 #[path = "../examples/custom_task/task.rs"]
 mod task;
 
-use slicc::env::{AgentSpec, EnvError, MultiAgentEnv, StateSpec, StepStatus, TaskArgs, TaskReward};
+use slicc::env::{
+    AgentSpec, EnvError, LeaderObserves, MultiAgentEnv, StateSpec, StepStatus, TaskArgs, TaskReward,
+};
 use slicc::learn::LearnerKind;
 use slicc::train::{EnvSource, Run, RunConfig, Trainer, evaluate_task};
 
@@ -407,6 +409,51 @@ fn qmix_trains_on_the_tasks_own_state_and_resumes_exactly() {
         .unwrap()
         .to_string();
     assert!(e.contains("task.state") && e.contains("changed"), "{e}");
+    for d in [straight, halves, other] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn the_centralized_learner_acts_on_the_tasks_own_state() {
+    // By default (leader_observes = "auto") its P observes the task's state where the task
+    // has one: where the state holds what P's view holds, at the same scale, training is
+    // the same bit for bit, and the run records the choice.
+    let centralized = || config(LearnerKind::Centralized, 200);
+    let mut s = Trainer::with_source(centralized(), WithState::source(3)).unwrap();
+    let mut t = Trainer::with_source(centralized(), corridor()).unwrap();
+    assert_eq!(s.config().task.leader_observes, LeaderObserves::State);
+    assert_eq!(t.config().task.leader_observes, LeaderObserves::All);
+    while !t.is_done() {
+        let (a, b) = (s.train_episode().unwrap(), t.train_episode().unwrap());
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    }
+    assert_eq!(
+        format!("{:?}", s.evaluate(20).unwrap()),
+        format!("{:?}", t.evaluate(20).unwrap())
+    );
+    // On a state that holds more (the step count), its network takes 4 values; the run
+    // resumes exactly, and its evaluation reads the state too.
+    let (straight, halves) = straight_and_resumed(
+        "central-state",
+        config(LearnerKind::Centralized, 40),
+        || WithState::source(4),
+    );
+    let recorded = RunConfig::load_run(&straight.join("config.toml")).unwrap();
+    assert_eq!(recorded.task.leader_observes, LeaderObserves::State);
+    assert_eq!(recorded.task.agents[0].observation_size, 4);
+    assert!(recorded.task.state.is_none()); // stored nowhere but in P's view
+    let (trained, mut learner) = slicc::train::run::load_trained(&straight).unwrap();
+    let source = WithState::source(4);
+    let eval = evaluate_task(&trained, &source, learner.as_mut(), 5, 40).unwrap();
+    assert_eq!(eval.episodes, 5);
+    // "all" keeps P's view of the observations on the same task.
+    let mut all = config(LearnerKind::Centralized, 40);
+    all.task.leader_observes = LeaderObserves::All;
+    let other = temp_dir("central-all");
+    train_to_end(Run::create_with(&other, all, false, WithState::source(4)).unwrap());
+    let recorded = RunConfig::load_run(&other.join("config.toml")).unwrap();
+    assert_eq!(recorded.task.agents[0].observation_size, 3);
     for d in [straight, halves, other] {
         let _ = std::fs::remove_dir_all(d);
     }

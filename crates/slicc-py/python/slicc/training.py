@@ -188,8 +188,9 @@ def train_env(
     in the run's config.toml (``task.args.factory``, ``task.args.kwargs``), so
     ``train(out=..., resume=True)`` and :func:`evaluate` rebuild it; an instance or a lambda
     must be given again. ``leader`` names the agent that leads (P; the first by default),
-    ``leader_observes`` is ``"all"`` (P sees its own observation then each follower's) or
-    ``"own"``; ``reward="team"`` pays every agent the sum (for ``centralized`` and ``vdn``,
+    ``leader_observes`` is ``"all"`` (P sees its own observation then each follower's),
+    ``"own"``, ``"state"`` (the environment's ``state()``) or ``"auto"`` (the default: the
+    state for the centralized learner where the environment has one, else all); ``reward="team"`` pays every agent the sum (for ``centralized`` and ``vdn``,
     which it defaults to). ``steps`` stops at the end of the episode that reaches that many
     environment steps. Each episode is reset with a seed from (seed, episode), so a resume
     is exact. The GIL is held only while the environment steps.
@@ -250,8 +251,15 @@ def train_env(
         items.append(f"steps={int(steps)}")
         if episodes is None:
             episodes = 1 << 40  # the step budget ends the run
-    # The environment's state is read only for a learner that trains on it (QMIX).
-    with_state = kind in {name for name, *_, on_state in _core.learners() if on_state}
+    # The environment's state is read only for a learner that trains on it (QMIX) or whose
+    # P observes it (the centralized learner, by default, where the task has a state).
+    lines = {line[0]: line for line in _core.learners()}
+    trains_on_state, observes_state = lines[kind][4:6] if kind in lines else (False, False)
+    observes = leader_observes if leader_observes is not None else "auto"
+    with_state = trains_on_state or (
+        probe.state_spec() is not None
+        and (observes == "state" or (observes == "auto" and observes_state))
+    )
     if observation_scale == "auto" and probe.unbounded(with_state):
         # Measured only where the networks use it, seeded by the run's seed.
         resolved = _core.resolve_config(None, items)

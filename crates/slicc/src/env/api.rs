@@ -130,6 +130,14 @@ pub trait MultiAgentEnv: Send {
         Ok(())
     }
 
+    /// An error met by the last `observe` calls, returned once: a task whose observation can
+    /// fail (P observing the task's `state()`, `task.leader_observes = "state"`) writes NaN
+    /// and keeps the error here, and the trainer asks for it when it finds the NaN. `None` by
+    /// default.
+    fn observe_error(&self) -> Option<EnvError> {
+        None
+    }
+
     /// How the episode ended, once a step has ended it (success where the task has it).
     fn outcome(&self) -> Outcome {
         Outcome::default()

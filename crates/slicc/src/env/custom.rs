@@ -21,12 +21,30 @@ pub const TRANSPORT: &str = "transport";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LeaderObserves {
-    /// Its own observation followed by each follower's, in the followers' order: as in the
-    /// paper, where P sees both robots (the default).
+    /// The default, chosen when the run starts ([`LeaderObserves::resolve`]): `State` for a
+    /// learner that acts on the global state (the centralized learner) where the task has
+    /// one, else `All`. The run's `config.toml` records the choice.
     #[default]
+    Auto,
+    /// Its own observation followed by each follower's, in the followers' order: as in the
+    /// paper, where P sees both robots.
     All,
     /// Its own observation only.
     Own,
+    /// The task's global state (`MultiAgentEnv::state`), for a task that has one.
+    State,
+}
+
+impl LeaderObserves {
+    /// `Auto` made definite for `learner` on a task with (`has_state`) or without a global
+    /// state; the other choices are kept as given.
+    pub fn resolve(self, learner: crate::learn::LearnerKind, has_state: bool) -> Self {
+        match self {
+            Self::Auto if has_state && learner.observes_state() => Self::State,
+            Self::Auto => Self::All,
+            chosen => chosen,
+        }
+    }
 }
 
 /// Which reward each agent of a user's task learns from.
@@ -94,7 +112,7 @@ impl Default for TaskConfig {
         Self {
             name: TRANSPORT.to_owned(),
             leader: String::new(),
-            leader_observes: LeaderObserves::All,
+            leader_observes: LeaderObserves::Auto,
             reward: TaskReward::Own,
             max_steps: DEFAULT_TASK_MAX_STEPS,
             args: TaskArgs::new(),
@@ -127,7 +145,10 @@ impl TaskConfig {
                 ("task.leader", !self.leader.is_empty()),
                 (
                     "task.leader_observes",
-                    self.leader_observes != LeaderObserves::All,
+                    !matches!(
+                        self.leader_observes,
+                        LeaderObserves::Auto | LeaderObserves::All
+                    ),
                 ),
                 ("task.reward", self.reward != TaskReward::Own),
                 ("task.max_steps", self.max_steps != DEFAULT_TASK_MAX_STEPS),

@@ -1,6 +1,6 @@
 //! A user's task seen by the learners: the leader P first, then the followers in the task's
 //! order; P observes its own observation followed by each follower's (as the paper's P sees
-//! both robots), or only its own; every follower only its own. With `task.reward = "team"`
+//! both robots), only its own, or the task's global state; every follower only its own. With `task.reward = "team"`
 //! every agent is paid the team reward. Actions and rewards are mapped back and forth, so the
 //! task itself keeps its own agent order.
 
@@ -15,7 +15,11 @@ pub struct RoleView {
     inner: Box<dyn MultiAgentEnv>,
     /// `order[k]`: the task's index of the learners' agent `k` (`order[0]`: the leader).
     order: Vec<usize>,
-    leader_sees_all: bool,
+    /// What P observes (`Auto` read as `All`: the trainer resolves it before).
+    leader_observes: LeaderObserves,
+    /// The task's `state()` error met while observing P's view of it, returned by the next
+    /// `step` (`observe` cannot fail; P's view is then NaN, which the runner refuses).
+    state_error: std::sync::Mutex<Option<EnvError>>,
     team_reward: bool,
     specs: Vec<AgentSpec>,
     recorded: Vec<RecordedAgent>,
@@ -88,20 +92,48 @@ impl RoleView {
         let order: Vec<usize> = std::iter::once(leader)
             .chain((0..agents.len()).filter(|&k| k != leader))
             .collect();
-        let leader_sees_all = task.leader_observes == LeaderObserves::All;
+        let leader_observes = match task.leader_observes {
+            LeaderObserves::Auto => LeaderObserves::All,
+            chosen => chosen,
+        };
+        let state_scale = match (leader_observes, inner.state_spec()) {
+            (LeaderObserves::State, Some(state)) if state.scale.len() == state.size => {
+                Some(state.scale.clone())
+            }
+            (LeaderObserves::State, Some(state)) => {
+                return Err(ConfigError::Inconsistent {
+                    field: format!("task {:?}, its global state", task.name),
+                    reason: format!("has {} scales for {} values", state.scale.len(), state.size),
+                });
+            }
+            (LeaderObserves::State, None) => {
+                return Err(ConfigError::Inconsistent {
+                    field: "task.leader_observes".into(),
+                    reason: format!(
+                        "is \"state\", but task {:?} has no global state \
+                         (MultiAgentEnv::state_spec is None; from Python, a state_space and \
+                         state()): use \"all\"",
+                        task.name
+                    ),
+                });
+            }
+            _ => None,
+        };
         let roles = super::task::agent_names(agents.len() - 1);
         let mut specs = Vec::with_capacity(agents.len());
         let mut recorded = Vec::with_capacity(agents.len());
         for (k, &j) in order.iter().enumerate() {
             let own = &agents[j];
-            let (size, scale) = if k == 0 && leader_sees_all {
-                let scale: Vec<f32> = order
-                    .iter()
-                    .flat_map(|&m| agents[m].observation_scale.iter().copied())
-                    .collect();
-                (scale.len(), scale)
-            } else {
-                (own.observation_size, own.observation_scale.clone())
+            let (size, scale) = match (k, leader_observes, &state_scale) {
+                (0, LeaderObserves::State, Some(scale)) => (scale.len(), scale.clone()),
+                (0, LeaderObserves::All, _) => {
+                    let scale: Vec<f32> = order
+                        .iter()
+                        .flat_map(|&m| agents[m].observation_scale.iter().copied())
+                        .collect();
+                    (scale.len(), scale)
+                }
+                _ => (own.observation_size, own.observation_scale.clone()),
             };
             specs.push(AgentSpec {
                 name: roles[k],
@@ -121,7 +153,8 @@ impl RoleView {
         Ok(Self {
             inner,
             order,
-            leader_sees_all,
+            leader_observes,
+            state_error: std::sync::Mutex::new(None),
             team_reward: task.reward == TaskReward::Team,
             specs,
             recorded,
@@ -145,11 +178,17 @@ impl MultiAgentEnv for RoleView {
 
     fn reset(&mut self, seed: Option<u64>) {
         self.steps = 0;
+        self.observe_error();
         self.inner.reset(seed);
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        if agent == 0 && self.leader_sees_all {
+        if agent == 0 && self.leader_observes == LeaderObserves::State {
+            if let Err(e) = self.inner.state(out) {
+                out.fill(f32::NAN);
+                *self.state_error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+            }
+        } else if agent == 0 && self.leader_observes == LeaderObserves::All {
             let agents = self.inner.agents();
             let mut at = 0;
             for &j in &self.order {
@@ -163,6 +202,9 @@ impl MultiAgentEnv for RoleView {
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+        if let Some(e) = self.observe_error() {
+            return Err(e);
+        }
         let n = self.order.len();
         if actions.len() != n {
             return Err(EnvError::WrongArity {
@@ -211,6 +253,15 @@ impl MultiAgentEnv for RoleView {
 
     fn state(&self, out: &mut [f32]) -> Result<(), EnvError> {
         self.inner.state(out)
+    }
+
+    fn observe_error(&self) -> Option<EnvError> {
+        let mine = self
+            .state_error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take();
+        mine.or_else(|| self.inner.observe_error())
     }
 
     fn outcome(&self) -> Outcome {
@@ -364,6 +415,100 @@ mod tests {
         let team = 2.0 + 5.0 + 10.0;
         assert_eq!(r, [team; 3]);
         assert_eq!(v.team_return(&[team, team, team]), team);
+    }
+
+    /// [`Three`] with a global state `[7, 8, 9]` (scales `[1, 2, 3]`), whose `state()` fails
+    /// once `fail` is set.
+    struct WithState {
+        three: Box<dyn MultiAgentEnv>,
+        spec: StateSpec,
+        fail: bool,
+    }
+
+    impl MultiAgentEnv for WithState {
+        fn agents(&self) -> &[AgentSpec] {
+            self.three.agents()
+        }
+        fn reset(&mut self, seed: Option<u64>) {
+            self.three.reset(seed);
+        }
+        fn observe(&self, agent: usize, out: &mut [f32]) {
+            self.three.observe(agent, out);
+        }
+        fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {
+            self.fail = true;
+            self.three.step(actions, rewards)
+        }
+        fn state_spec(&self) -> Option<&StateSpec> {
+            Some(&self.spec)
+        }
+        fn state(&self, out: &mut [f32]) -> Result<(), EnvError> {
+            if self.fail {
+                return Err(EnvError::Task {
+                    message: "state() raised".into(),
+                });
+            }
+            out.copy_from_slice(&[7.0, 8.0, 9.0]);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_leader_observing_the_task_state_and_its_failure() {
+        let inner = Box::new(WithState {
+            three: Three::boxed(),
+            spec: StateSpec {
+                size: 3,
+                scale: vec![1.0, 2.0, 3.0],
+            },
+            fail: false,
+        });
+        let mut v =
+            RoleView::new(inner, &task("b", LeaderObserves::State, TaskReward::Own)).unwrap();
+        assert_eq!(v.agents()[0].observation_size, 3);
+        assert_eq!(v.agents()[0].observation_scale, [1.0, 2.0, 3.0]);
+        assert_eq!(v.recorded()[0].observation_size, 3);
+        assert_eq!(v.agents()[1].observation_size, 2); // a follower: its own
+        let mut p = [0.0; 3];
+        v.observe(0, &mut p);
+        assert_eq!(p, [7.0, 8.0, 9.0]);
+        assert!(v.observe_error().is_none());
+        let mut r = [0.0; 3];
+        v.step(&[0, 0, 0], &mut r).unwrap();
+        // The state fails now: P's view is NaN and the error is kept, returned once.
+        v.observe(0, &mut p);
+        assert!(p.iter().all(|x| x.is_nan()));
+        let e = v.step(&[0, 0, 0], &mut r).unwrap_err();
+        assert_eq!(e.to_string(), "the task failed: state() raised");
+        assert!(v.observe_error().is_none());
+    }
+
+    #[test]
+    fn a_leader_cannot_observe_a_state_the_task_lacks_and_auto_resolves() {
+        let e = RoleView::new(
+            Three::boxed(),
+            &task("", LeaderObserves::State, TaskReward::Own),
+        )
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(
+            e.contains("task.leader_observes") && e.contains("no global state"),
+            "{e}"
+        );
+        use crate::learn::LearnerKind;
+        let auto = LeaderObserves::Auto;
+        assert_eq!(
+            auto.resolve(LearnerKind::Centralized, true),
+            LeaderObserves::State
+        );
+        assert_eq!(
+            auto.resolve(LearnerKind::Centralized, false),
+            LeaderObserves::All
+        );
+        assert_eq!(auto.resolve(LearnerKind::Qmix, true), LeaderObserves::All);
+        let own = LeaderObserves::Own;
+        assert_eq!(own.resolve(LearnerKind::Centralized, true), own);
     }
 
     #[test]

@@ -219,6 +219,16 @@ pub fn run_one_with(
         if want.task.state.is_none() {
             want.task.state = existing.task.state.clone();
         }
+        // So is what "auto" chose for P to observe (runs from before "auto" say "all").
+        use crate::env::LeaderObserves;
+        if want.task.leader_observes == LeaderObserves::Auto
+            && matches!(
+                existing.task.leader_observes,
+                LeaderObserves::All | LeaderObserves::State
+            )
+        {
+            want.task.leader_observes = existing.task.leader_observes;
+        }
         if existing != want {
             return Err(RunError::NotEmpty {
                 dir: run.out.display().to_string(),

@@ -81,6 +81,12 @@ impl LearnerKind {
         self.info().trains_on_state
     }
 
+    /// Whether P's view is, by default, the task's global state where the task has one (the
+    /// centralized learner: `task.leader_observes = "auto"`).
+    pub fn observes_state(self) -> bool {
+        self.info().observes_state
+    }
+
     /// One line on what it learns and how it acts.
     pub fn summary(self) -> &'static str {
         self.info().summary

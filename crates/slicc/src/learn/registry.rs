@@ -31,6 +31,10 @@ pub struct LearnerInfo {
     /// Whether it trains on a task's global state (`MultiAgentEnv::state_spec`) where the
     /// task has one; the others never read it.
     pub trains_on_state: bool,
+    /// Whether, by default (`task.leader_observes = "auto"`), P's view is the task's global
+    /// state where the task has one: the centralized learner, one controller of the whole
+    /// team, acts on it, in training and in evaluation alike.
+    pub observes_state: bool,
     /// One line for a reader: what it learns and how it picks the joint action.
     pub summary: &'static str,
 }
@@ -43,6 +47,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: true,
         learns_team_reward: false,
         trains_on_state: false,
+        observes_state: false,
         summary: "SLiCC: a Stackelberg stage game between P's joint-action table and each \
                   follower's own Q (eqs. 5-7)",
     },
@@ -52,6 +57,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: true,
         learns_team_reward: true,
         trains_on_state: false,
+        observes_state: true,
         summary: "centralized DQN over the joint action on the team reward (the paper's baseline)",
     },
     LearnerInfo {
@@ -60,6 +66,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: true,
         learns_team_reward: false,
         trains_on_state: false,
+        observes_state: false,
         summary: "independent DQN: each robot learns its own Q over its own actions",
     },
     LearnerInfo {
@@ -68,6 +75,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: false,
         learns_team_reward: false,
         trains_on_state: false,
+        observes_state: false,
         summary: "GT-RL / Nash-DQN: both robots learn joint-action payoffs; a Nash equilibrium \
                   per step",
     },
@@ -77,6 +85,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: false,
         learns_team_reward: false,
         trains_on_state: false,
+        observes_state: false,
         summary: "Bi-DQN: Bi-level Actor-Critic's leader-follower choice with Q-learning",
     },
     LearnerInfo {
@@ -85,6 +94,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: false,
         learns_team_reward: true,
         trains_on_state: false,
+        observes_state: false,
         summary: "VDN: the team value as the sum of the robots' own, on the team reward",
     },
     LearnerInfo {
@@ -93,6 +103,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
         supports_followers: true,
         learns_team_reward: true,
         trains_on_state: true,
+        observes_state: false,
         summary: "QMIX: the agents' values mixed monotonically by hypernetworks on the state, \
                   on the team reward",
     },

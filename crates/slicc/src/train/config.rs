@@ -472,12 +472,14 @@ impl RunConfig {
             });
         }
         if self.learner == crate::learn::LearnerKind::Centralized
-            && self.task.leader_observes != crate::env::LeaderObserves::All
+            && self.task.leader_observes == crate::env::LeaderObserves::Own
         {
             return Err(ConfigError::Inconsistent {
                 field: "task.leader_observes".into(),
                 reason: "is \"own\", but the centralized learner acts on P's view as the \
-                         global state: it needs every agent's observation (\"all\")"
+                         global state: it needs the task's state (\"state\"), or every \
+                         agent's observation (\"all\"); \"auto\" (the default) takes the \
+                         state where the task has one"
                     .into(),
             });
         }

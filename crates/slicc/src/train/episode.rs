@@ -63,6 +63,10 @@ fn check_finite<E: MultiAgentEnv + ?Sized>(
     }
     for (k, o) in obs.iter().enumerate() {
         if let Some(i) = o.iter().position(|v| !v.is_finite()) {
+            // A view that could not observe (P's view of a state() that failed) says why.
+            if let Some(e) = env.observe_error() {
+                return Err(e);
+            }
             return Err(EnvError::Task {
                 message: format!(
                     "step {step}: agent {} ({}) observes {} at index {i}: an observation must be finite numbers",
@@ -153,6 +157,7 @@ impl EpisodeRunner {
         for k in 0..n {
             env.observe(k, &mut self.obs[k]);
         }
+        check_finite(env, &self.obs[..n], &[], 0)?;
         if with_state {
             env.state(&mut self.state)?;
             check_state(&self.state, 0)?;

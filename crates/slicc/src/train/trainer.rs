@@ -109,12 +109,20 @@ impl EnvSource {
 
     /// `config` with its task's agents recorded (`task.agents`), from a freshly built
     /// environment, or checked against that record where the config has one: a run's files
-    /// then describe its networks without the program that built its task.
+    /// then describe its networks without the program that built its task. An
+    /// `task.leader_observes = "auto"` is resolved here ([`env::LeaderObserves::resolve`]).
     pub fn record_agents(&self, config: &mut RunConfig) -> Result<(), ConfigError> {
         if config.task.is_transport() {
             return Ok(());
         }
-        let view = RoleView::new(self.task(&config.task, 0)?, &config.task)?;
+        let task = self.task(&config.task, 0)?;
+        // `leader_observes = "auto"` made definite, and recorded: the centralized learner's P
+        // observes the task's state where it has one.
+        config.task.leader_observes = config
+            .task
+            .leader_observes
+            .resolve(config.learner, task.state_spec().is_some());
+        let view = RoleView::new(task, &config.task)?;
         let found = view.recorded().to_vec();
         if config.task.agents.is_empty() {
             config.task.agents = found;
