@@ -124,12 +124,18 @@ pub fn run(a: EvalArgs) -> CliResult {
             "  (1) formation left ±{} m   {}",
             config.env.episode.success_distance, report.failed_formation
         );
-        println!("  (2) not at target at end    {}", report.failed_target);
-        println!(
-            "  (3) shorter than {} steps  {}",
-            config.env.episode.success_min_steps, report.failed_length
-        );
-        println!("  object dropped (terminated) {}", report.dropped);
+        if config.env.doorway.enabled {
+            println!("  (2) not through to the goal {}", report.failed_target);
+            println!("  object dropped              {}", report.dropped);
+            println!("  touched the wall            {}", report.touched_wall);
+        } else {
+            println!("  (2) not at target at end    {}", report.failed_target);
+            println!(
+                "  (3) shorter than {} steps  {}",
+                config.env.episode.success_min_steps, report.failed_length
+            );
+            println!("  object dropped (terminated) {}", report.dropped);
+        }
         if let Some(p) = &a.trajectory {
             println!("trajectory of episode 1: {}", p.display());
         }

@@ -26,27 +26,43 @@ pub struct InspectArgs {
     json: bool,
 }
 
-/// The robots' states from `--obs`, each heading wrapped to `(-π, π]` as the task observes it.
-fn parse_obs(text: &str, agents: &[&str]) -> Result<Vec<f32>, String> {
+/// The robots' states from `--obs`, each heading wrapped to `(-π, π]` as the task observes it,
+/// then, through a doorway (`doorway`), the gap's jambs in P's frame.
+fn parse_obs(text: &str, agents: &[&str], doorway: bool) -> Result<Vec<f32>, String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let want = 4 * agents.len();
+    let robots = 4 * agents.len();
+    let jambs = if doorway {
+        slicc::env::doorway::OBSERVED
+    } else {
+        0
+    };
+    let want = robots + jambs;
     if parts.len() != want {
+        let gap = if doorway {
+            ", then the gap's jambs in P's frame (x_left,y_left,x_right,y_right)"
+        } else {
+            ""
+        };
         return Err(format!(
-            "--obs needs {want} comma-separated numbers (x,y,theta,v of {}), got {}",
+            "--obs needs {want} comma-separated numbers (x,y,theta,v of {}{gap}), got {}",
             agents.join(" then of "),
             parts.len()
         ));
     }
     let mut out = vec![0.0f32; want];
     for (k, p) in parts.iter().enumerate() {
-        let name = format!("{}_{}", ["x", "y", "theta", "v"][k % 4], agents[k / 4]);
+        let name = if k < robots {
+            format!("{}_{}", ["x", "y", "theta", "v"][k % 4], agents[k / 4])
+        } else {
+            ["x_left", "y_left", "x_right", "y_right"][k - robots].to_owned()
+        };
         let v: f32 = p
             .parse()
             .map_err(|_| format!("--obs: {name} = `{p}` is not a number"))?;
         if !v.is_finite() {
             return Err(format!("--obs: {name} = {p} must be finite"));
         }
-        out[k] = if k % 4 == 2 {
+        out[k] = if k < robots && k % 4 == 2 {
             slicc::env::dynamics::wrap_angle(v as f64) as f32
         } else {
             v
@@ -124,12 +140,13 @@ pub fn run(a: InspectArgs) -> CliResult {
         return custom_task(&a, &config, learner.as_mut());
     }
     let agents = slicc::env::task::agent_names(config.env.followers);
-    let wrapped = parse_obs(&a.obs, agents)?;
+    let wrapped = parse_obs(&a.obs, agents, config.env.doorway.enabled)?;
     let actions = config.env.actions;
     let name = |k: usize| actions.name(k);
-    // o^P is every robot's state; each follower observes its own.
+    // o^P is every robot's state (and the gap, through a doorway); each follower observes
+    // its own.
     let mut obs: Vec<&[f32]> = vec![&wrapped];
-    obs.extend(wrapped[4..].chunks(4));
+    obs.extend(wrapped[4..4 * agents.len()].chunks(4));
     let decision = learner.explain(&obs)?;
     if a.json {
         let v = decision.to_json(agents, &actions);

@@ -56,6 +56,14 @@ impl PhysicsEnv {
     /// kinematic task's, so both start their episodes from the same poses).
     pub fn new(config: TransportConfig, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
+        if config.doorway.enabled {
+            return Err(ConfigError::Inconsistent {
+                field: "env.doorway.enabled".into(),
+                reason: "is true, but the physics simulator has no walls yet: train the \
+                         doorway on the kinematic model (env.simulator = \"kinematic\")"
+                    .into(),
+            });
+        }
         let n = config.robots();
         let world = RobotWorld::new(&config.physics, &vec![RobotState::default(); n], None);
         Ok(Self {
@@ -82,7 +90,7 @@ impl PhysicsEnv {
         self.commanded.fill(0.0);
         self.done = false;
         self.read_state();
-        self.scorer.start(&self.robots);
+        self.scorer.start(&self.robots, None);
     }
 
     fn read_state(&mut self) {
@@ -123,7 +131,7 @@ impl MultiAgentEnv for PhysicsEnv {
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        task::observe(&self.observed, agent, out);
+        task::observe(&self.observed, None, agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {

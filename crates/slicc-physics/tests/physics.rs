@@ -433,3 +433,14 @@ fn the_physics_simulator_is_handed_in_not_registered() {
     kinematic.reset(None);
     assert!(kinematic.object_pose().is_none());
 }
+
+#[test]
+fn the_doorway_is_refused_until_the_simulator_has_walls() {
+    let mut config = physics_config(false);
+    config.doorway.enabled = true;
+    let e = PhysicsEnv::new(config, 0).unwrap_err().to_string();
+    assert!(
+        e.contains("env.doorway.enabled") && e.contains("kinematic"),
+        "{e}"
+    );
+}

@@ -49,13 +49,21 @@ impl Role {
 
 /// Whether the policy nodes can drive the run of `task`: a pair (`env.followers = 1`), in
 /// the default formation or at its own `env.formation` (the start and the drop test follow
-/// it). A team is refused, naming the field.
+/// it). A team and a doorway run are refused, naming the field.
 pub fn check_pair(task: &TransportConfig) -> Result<(), String> {
     if task.followers != 1 {
         return Err(format!(
             "env.followers = {}: the ROS nodes drive the pair P and I (env.followers = 1); the one-way execution of the policy is written for one follower",
             task.followers
         ));
+    }
+    if task.doorway.enabled {
+        return Err(
+            "env.doorway.enabled = true: the ROS nodes and `slicc-ros sim` have no wall \
+                    yet (no safety stop at a wall either); run the doorway in `slicc` on the \
+                    kinematic simulator"
+                .into(),
+        );
     }
     Ok(())
 }

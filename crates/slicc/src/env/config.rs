@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::actions::ActionSet;
+use super::doorway::DoorwayConfig;
 use super::formation::{Formation, MAX_FOLLOWERS};
 use super::malfunction::MalfunctionConfig;
 use super::physics_config::{PhysicsConfig, Simulator};
@@ -50,6 +51,9 @@ pub struct TransportConfig {
     pub physics: PhysicsConfig,
     /// A robot's malfunction from an episode on (none by default).
     pub malfunction: MalfunctionConfig,
+    /// A wall with a gap across the way and a goal region beyond it (off by default: the
+    /// paper's open ground; `env/doorway.rs`).
+    pub doorway: DoorwayConfig,
 }
 
 /// Noise standard deviations (0 disables a term).
@@ -135,6 +139,7 @@ impl Default for TransportConfig {
             reward: RewardPrototype::RpAlpha,
             physics: PhysicsConfig::default(),
             malfunction: MalfunctionConfig::default(),
+            doorway: DoorwayConfig::default(),
         }
     }
 }
@@ -299,6 +304,7 @@ impl TransportConfig {
                 .validate(self.dt)
                 .map_err(|e| e.within("physics"))?;
         }
+        self.doorway.validate(self.sigma, self.followers)?;
         if e.success_distance > e.break_distance {
             return Err(ConfigError::Inconsistent {
                 field: "episode.success_distance".into(),

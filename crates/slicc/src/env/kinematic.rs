@@ -66,7 +66,7 @@ impl TransportEnv {
     }
 
     /// Places the robots (for tests, inspection and replaying recorded states) and starts a
-    /// fresh episode from there.
+    /// fresh episode from there, through the doorway the last reset drew.
     ///
     /// # Panics
     /// If `robots` does not hold one state per robot of the team.
@@ -76,9 +76,20 @@ impl TransportEnv {
         self.start_episode();
     }
 
+    /// Starts an episode from the robots' states, through the last door drawn (the first
+    /// one drawn now, if none has been).
     fn start_episode(&mut self) {
         self.done = false;
-        self.scorer.start(&self.robots);
+        let door = match self.scorer.door() {
+            Some(d) => Some(*d),
+            None => super::task::sample_door(&self.config, &mut self.rngs.init),
+        };
+        self.scorer.start(&self.robots, door);
+    }
+
+    /// This episode's doorway (`None` in the open task).
+    pub fn door(&self) -> Option<&super::doorway::Door> {
+        self.scorer.door()
     }
 
     fn sample_noise(&mut self) -> Noise {
@@ -102,11 +113,14 @@ impl MultiAgentEnv for TransportEnv {
             &mut self.rngs.init,
             &mut self.robots,
         );
-        self.start_episode();
+        // This episode's doorway, drawn after the start poses (the open task draws nothing).
+        let door = super::task::sample_door(&self.config, &mut self.rngs.init);
+        self.scorer.start(&self.robots, door);
+        self.done = false;
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        super::task::observe(&self.robots, agent, out);
+        super::task::observe(&self.robots, self.scorer.door(), agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {

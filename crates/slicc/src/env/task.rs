@@ -10,6 +10,7 @@ use super::actions::Increment;
 use super::api::{AgentSpec, EnvError, StepStatus};
 use super::config::NoiseConfig;
 use super::config::TransportConfig;
+use super::doorway::{self, Door};
 use super::dynamics::Noise;
 use super::dynamics::{RobotState, wrap_angle};
 use super::formation::{Formation, MAX_FOLLOWERS, MAX_ROBOTS};
@@ -33,8 +34,14 @@ pub struct EpisodeOutcome {
     pub reached_target: bool,
     /// (3) the episode lasted at least `success_min_steps`.
     pub long_enough: bool,
-    /// The object was dropped (a terminal state), as opposed to the time limit.
+    /// The object was dropped, or (through a doorway) a robot or the object touched the
+    /// wall or the object arrived: a terminal state, as opposed to the time limit.
     pub terminated: bool,
+    /// The object dropped: the formation broke (`break_distance`), a terminal failure.
+    pub dropped: bool,
+    /// Through a doorway: a robot or the object touched the wall (always `false` in the open
+    /// task).
+    pub touched_wall: bool,
     /// Steps taken.
     pub length: usize,
 }
@@ -76,12 +83,15 @@ pub struct StepInfo {
 }
 
 /// Per-episode state of the scoring: the last linear increments (for `r_ap`), whether the
-/// formation has held so far (success condition 1), and the last step's diagnostics.
+/// formation has held so far (success condition 1), the episode's doorway and each robot's
+/// last potential there, and the last step's diagnostics.
 #[derive(Debug, Clone)]
 pub struct TaskScorer {
     formation: Formation,
     previous_linear: [f64; MAX_ROBOTS],
     formation_kept: bool,
+    door: Option<Door>,
+    previous_potential: [f64; MAX_ROBOTS],
     info: StepInfo,
 }
 
@@ -92,8 +102,15 @@ impl TaskScorer {
             formation: Formation::of(config),
             previous_linear: [0.0; MAX_ROBOTS],
             formation_kept: true,
+            door: None,
+            previous_potential: [0.0; MAX_ROBOTS],
             info: StepInfo::default(),
         }
+    }
+
+    /// This episode's doorway (`None` in the open task).
+    pub fn door(&self) -> Option<&Door> {
+        self.door.as_ref()
     }
 
     /// The team's formation.
@@ -101,10 +118,17 @@ impl TaskScorer {
         &self.formation
     }
 
-    /// Starts an episode from the robots' initial states.
-    pub fn start(&mut self, robots: &[RobotState]) {
+    /// Starts an episode from the robots' initial states, through `door` where the task has
+    /// one.
+    pub fn start(&mut self, robots: &[RobotState], door: Option<Door>) {
         self.previous_linear = [0.0; MAX_ROBOTS];
         self.formation_kept = true;
+        self.door = door;
+        if let Some(d) = &self.door {
+            for (phi, s) in self.previous_potential.iter_mut().zip(robots) {
+                *phi = d.potential(s);
+            }
+        }
         self.info = StepInfo {
             distance_error: self.formation.distance_error(robots),
             ..StepInfo::default()
@@ -127,8 +151,24 @@ impl TaskScorer {
             interaction: self.formation.interaction(robots),
             ..RewardTerms::default()
         };
+        // Through a doorway: the wall, the arrival, and r_goal as progress (doorway.rs).
+        let (touched, arrived) = match &self.door {
+            Some(d) => (d.contact(robots, self.formation.pairs()), d.arrived(robots)),
+            None => (false, false),
+        };
         for k in 0..n {
-            terms.goal[k] = reward::goal(&robots[k], &c.target);
+            terms.goal[k] = match &self.door {
+                Some(d) => {
+                    let w = &c.doorway;
+                    let phi = d.potential(&robots[k]);
+                    let progress = phi - self.previous_potential[k];
+                    self.previous_potential[k] = phi;
+                    // r_goal^k = w_progress ΔΦ + b_goal [arrived] - b_wall [contact]
+                    w.progress_weight * progress + w.goal_bonus * f64::from(u8::from(arrived))
+                        - w.wall_penalty * f64::from(u8::from(touched))
+                }
+                None => reward::goal(&robots[k], &c.target),
+            };
             let linear = increments[k].linear;
             terms.preference[k] =
                 reward::preference(linear, self.previous_linear[k], &c.preference);
@@ -141,15 +181,26 @@ impl TaskScorer {
         let distance_error = self.formation.distance_error(robots);
         let ep = c.episode;
         self.formation_kept &= distance_error <= ep.success_distance;
+        let dropped = distance_error > ep.break_distance;
+        let terminated = dropped || touched || arrived;
         let status = StepStatus {
-            terminated: distance_error > ep.break_distance,
-            truncated: distance_error <= ep.break_distance && t >= ep.max_steps,
+            terminated,
+            truncated: !terminated && t >= ep.max_steps,
         };
+        let door = self.door.is_some();
         let outcome = status.done().then(|| EpisodeOutcome {
             kept_formation: self.formation_kept,
-            reached_target: robots.iter().all(|s| reached_target(c, s)),
-            long_enough: t >= ep.success_min_steps,
+            // Through a doorway, (2) is the object's arrival without a touch, and any length
+            // will do.
+            reached_target: if door {
+                arrived && !touched
+            } else {
+                robots.iter().all(|s| reached_target(c, s))
+            },
+            long_enough: door || t >= ep.success_min_steps,
             terminated: status.terminated,
+            dropped,
+            touched_wall: touched,
             length: t,
         });
         self.info = StepInfo {
@@ -199,6 +250,21 @@ pub fn sample_start(
     }
 }
 
+/// This episode's doorway where the task has one: the gap moved along the wall by a uniform
+/// draw within `±gap_jitter` from `rng` (drawn after the start poses, so the open task's
+/// starts are the doorway task's too).
+pub fn sample_door(config: &TransportConfig, rng: &mut Rng64) -> Option<Door> {
+    let d = &config.doorway;
+    d.enabled.then(|| {
+        let shift = if d.gap_jitter > 0.0 {
+            rng::uniform(rng, -d.gap_jitter, d.gap_jitter)
+        } else {
+            0.0
+        };
+        Door::new(d, shift)
+    })
+}
+
 /// The agents' names: `P` and `I` for the paper's pair, `P`, `I1`, `I2`, .. with more.
 pub fn agent_names(followers: usize) -> &'static [&'static str] {
     if followers == 1 {
@@ -208,8 +274,9 @@ pub fn agent_names(followers: usize) -> &'static [&'static str] {
     }
 }
 
-/// The team's agents: P observes every robot (4 values each, 8 for the pair), each follower
-/// itself (4).
+/// The team's agents: P observes every robot (4 values each, 8 for the pair) and, through a
+/// doorway, the gap's two jambs in its own frame (4 more, in metres); each follower itself
+/// (4).
 pub fn agent_specs(config: &TransportConfig) -> Vec<AgentSpec> {
     let n = config.actions.count();
     let robots = config.robots();
@@ -220,11 +287,15 @@ pub fn agent_specs(config: &TransportConfig) -> Vec<AgentSpec> {
         .enumerate()
         .map(|(k, &name)| {
             let seen = if k == PROSOCIAL { robots } else { 1 };
+            let mut scale = robot.repeat(seen);
+            if k == PROSOCIAL && config.doorway.enabled {
+                scale.extend([1.0; doorway::OBSERVED]);
+            }
             AgentSpec {
                 name,
-                observation_size: 4 * seen,
+                observation_size: scale.len(),
                 action_count: n,
-                observation_scale: robot.repeat(seen),
+                observation_scale: scale,
             }
         })
         .collect()
@@ -261,16 +332,21 @@ pub fn decode_joint_action(
 }
 
 /// Writes agent `agent`'s observation of the robots `[P, I_1, ..]` into `out`:
-/// `o^P = (s^P, s^I_1, ..)`, `o^I_j = s^I_j`.
-pub fn observe(robots: &[RobotState], agent: usize, out: &mut [f32]) {
+/// `o^P = (s^P, s^I_1, .., jambs)` (the jambs in P's frame, through a doorway),
+/// `o^I_j = s^I_j`.
+pub fn observe(robots: &[RobotState], door: Option<&Door>, agent: usize, out: &mut [f32]) {
     let own = |k: usize, out: &mut [f32]| {
         for (o, v) in out.iter_mut().zip(robots[k].to_array()) {
             *o = v as f32;
         }
     };
     if agent == PROSOCIAL {
-        for (k, chunk) in out.chunks_exact_mut(4).take(robots.len()).enumerate() {
+        let seen = 4 * robots.len();
+        for (k, chunk) in out[..seen].chunks_exact_mut(4).enumerate() {
             own(k, chunk);
+        }
+        if let Some(d) = door {
+            d.observe(&robots[PROSOCIAL], &mut out[seen..seen + doorway::OBSERVED]);
         }
     } else {
         own(agent, &mut out[..4]);

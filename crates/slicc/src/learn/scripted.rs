@@ -1,6 +1,11 @@
 //! A reference policy that does not learn: each robot turns to `θ*`, then holds `v*`, from its
 //! own state alone, with no formation feedback. It is the line a learner must beat: a learned
 //! controller that sees both robots should keep the formation better than one that ignores it.
+//!
+//! Through a doorway (`env.doorway`) it plans the passage from P's view (both robots and the
+//! gap), as a learner with P's information could: line up on the line through the gap's
+//! centre, pass with I trailing P at `σ` like a towed cart, then head for the goal once I has
+//! cleared the wall; P slows while I is out of its place behind it.
 //! It is a [`Learner`] whose `learn` never updates anything, so every evaluation path (the
 //! greedy evaluation, trajectories, transfer) runs it as it runs a trained policy.
 
@@ -48,6 +53,73 @@ impl Scripted {
     }
 }
 
+/// Through a doorway: how far ahead on the line through the gap P aims (m).
+const LOOKAHEAD: f64 = 0.4;
+/// Through a doorway: P's cruising speed (m/s), below the TurtleBot3's 0.22 to keep turns tight.
+const CRUISE: f64 = 0.15;
+
+impl Scripted {
+    /// The action that brings `(θ, v)` closest to `(heading, speed)`: the two errors weighed
+    /// by what the largest action changes in one step, ties to the lower index.
+    fn steer(&self, theta: f64, v: f64, heading: f64, speed: f64) -> usize {
+        let c = &self.config;
+        let a = c.actions;
+        let heading_error = wrap_angle(heading - theta);
+        let speed_error = speed - v;
+        let turn = (a.dw * a.angular_levels as f64 * c.dt).max(1e-9);
+        let push = (a.dv * a.linear_levels as f64).max(1e-9);
+        let cost = |k: usize| {
+            let inc = a.decode(k).expect("k is below count()");
+            let h = (heading_error - inc.angular * c.dt) / turn;
+            let s = (speed_error - inc.linear) / push;
+            h * h + s * s
+        };
+        (0..a.count())
+            .min_by(|&x, &y| cost(x).total_cmp(&cost(y)))
+            .unwrap_or(0)
+    }
+
+    /// The pair's joint action through the doorway, from P's view `(s^P, s^I, jambs in P's
+    /// frame)`.
+    fn through_doorway(&self, o_p: &[f32], actions: &mut [usize]) {
+        let c = &self.config;
+        let f = |k: usize| o_p[k] as f64;
+        let (px, py, pt, pv) = (f(0), f(1), f(2), f(3));
+        let (ix, iy, it, iv) = (f(4), f(5), f(6), f(7));
+        // The jambs back in the world frame, then the gap's centre, along (u) and normal (n).
+        let (sn, cs) = pt.sin_cos();
+        let world = |x: f64, y: f64| [px + x * cs - y * sn, py + x * sn + y * cs];
+        let left = world(f(8), f(9));
+        let right = world(f(10), f(11));
+        let centre = [(left[0] + right[0]) / 2.0, (left[1] + right[1]) / 2.0];
+        let width = (left[0] - right[0]).hypot(left[1] - right[1]).max(1e-9);
+        let u = [(left[0] - right[0]) / width, (left[1] - right[1]) / width];
+        let n = [u[1], -u[0]];
+        let side = |x: f64, y: f64| (x - centre[0]) * n[0] + (y - centre[1]) * n[1];
+        let (s_p, s_i) = (side(px, py), side(ix, iy));
+        let clear = c.doorway.robot_radius + c.doorway.wall_thickness;
+        // P: along the line through the gap until I is clear of the wall, then to the goal.
+        let target = if s_i < clear {
+            let ahead = s_p + LOOKAHEAD;
+            [centre[0] + n[0] * ahead, centre[1] + n[1] * ahead]
+        } else {
+            c.doorway.goal
+        };
+        let heading_p = (target[1] - py).atan2(target[0] - px);
+        // I: towards P, at the speed that keeps the object's length (a towed cart).
+        let (dx, dy) = (px - ix, py - iy);
+        let d = dx.hypot(dy);
+        let bearing = dy.atan2(dx);
+        let error = d - c.sigma;
+        // P slows while I is out of its place behind it (turned away, or too far or near).
+        let behind = wrap_angle(pt - bearing).abs() < 0.6 && error.abs() < 0.05;
+        let speed_p = if behind { CRUISE } else { 0.3 * CRUISE };
+        let speed_i = (pv * wrap_angle(pt - bearing).cos() + 2.0 * error).clamp(0.0, c.v_max);
+        actions[0] = self.steer(pt, pv, heading_p, speed_p);
+        actions[1] = self.steer(it, iv, bearing, speed_i);
+    }
+}
+
 impl Learner for Scripted {
     /// Each robot decides for itself, from its own state, as independent learners do (it has
     /// no networks; front ends call it "scripted").
@@ -62,6 +134,10 @@ impl Learner for Scripted {
         _epsilon: f64,
         actions: &mut [usize],
     ) -> Result<(), LearnError> {
+        if self.config.doorway.enabled {
+            self.through_doorway(obs[0], actions);
+            return Ok(());
+        }
         // P's observation starts with its own state; each follower's is its own state.
         for (a, o) in actions.iter_mut().zip(obs) {
             *a = self.robot_action(&o[..4]);
@@ -77,7 +153,12 @@ impl Learner for Scripted {
             joint,
             tables: vec![],
             facts: vec![],
-            reason: "each robot turns to θ*, then holds v*".into(),
+            reason: if self.config.doorway.enabled {
+                "P lines up on the gap and passes it with I trailing, then heads for the goal"
+                    .into()
+            } else {
+                "each robot turns to θ*, then holds v*".into()
+            },
         })
     }
 

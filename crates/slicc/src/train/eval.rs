@@ -38,9 +38,11 @@ pub struct EvalReport {
     pub failed_target: usize,
     /// Episodes failing condition (3): shorter than the minimum length.
     pub failed_length: usize,
-    /// Episodes that dropped the object (terminated; for a user's task, every episode that
-    /// ended in a terminal state).
+    /// Episodes that dropped the object (for a user's task, every episode that ended in a
+    /// terminal state).
     pub dropped: usize,
+    /// Through a doorway: episodes in which a robot or the object touched the wall.
+    pub touched_wall: usize,
 }
 
 /// One step of a recorded episode.
@@ -150,6 +152,7 @@ fn evaluate_policy(
         failed_target: 0,
         failed_length: 0,
         dropped: 0,
+        touched_wall: 0,
     };
     let mut lengths = 0usize;
     let mut per_agent = vec![Vec::with_capacity(episodes); robots];
@@ -177,7 +180,8 @@ fn evaluate_policy(
         report.failed_formation += !o.kept_formation as usize;
         report.failed_target += !o.reached_target as usize;
         report.failed_length += !o.long_enough as usize;
-        report.dropped += o.terminated as usize;
+        report.dropped += o.dropped as usize;
+        report.touched_wall += o.touched_wall as usize;
         lengths += s.length;
         rewards.push(prototype.reported(&s.rewards[..robots]));
         for (k, r) in per_agent.iter_mut().enumerate() {
@@ -255,6 +259,7 @@ pub fn evaluate_task(
         failed_target: 0,
         failed_length: 0,
         dropped,
+        touched_wall: 0,
     })
 }
 
