@@ -131,7 +131,11 @@ impl MultiAgentEnv for PhysicsEnv {
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        task::observe(&self.observed, None, agent, out);
+        let senses = task::Senses {
+            door: None,
+            grip: self.config.grip_sense.then(|| self.scorer.formation()),
+        };
+        task::observe(&self.observed, senses, agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {

@@ -5,6 +5,7 @@ requirement errors."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 
 import numpy as np
@@ -367,3 +368,17 @@ def test_qmix_mixes_on_the_environments_own_state(tmp_path):
     broken.state = refuse
     run = slicc.train(env=broken, out=tmp_path / "iql", episodes=3, **{**common, "learner": "independent"})
     assert "state" not in tomllib.loads((run / "config.toml").read_text())["task"]
+
+
+def test_the_tutorials_own_environment_trains_as_written(tmp_path, monkeypatch, capsys):
+    # docs/python.md, "Writing one from scratch": the block runs as written and learns.
+    docs = Path(__file__).resolve().parents[3] / "docs" / "python.md"
+    text = docs.read_text()
+    start = text.index("### Writing one from scratch")
+    block = text[text.index("```python\n", start) + len("```python\n"):]
+    block = block[: block.index("```\n")]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, str(docs), "exec"), {"__name__": "tutorial"})
+    success, reward = capsys.readouterr().out.split()[-2:]
+    assert float(success) >= 0.95, (success, reward)
+    assert (tmp_path / "runs" / "meet" / "config.toml").exists()

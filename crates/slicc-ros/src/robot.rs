@@ -57,6 +57,13 @@ pub fn check_pair(task: &TransportConfig) -> Result<(), String> {
             task.followers
         ));
     }
+    if task.grip_sense {
+        return Err(
+            "env.grip_sense = true: the ROS nodes have no grip sensor yet (I's \
+                    network would need the object's pull at its grip)"
+                .into(),
+        );
+    }
     if task.doorway.enabled {
         return Err(
             "env.doorway.enabled = true: the ROS nodes and `slicc-ros sim` have no wall \

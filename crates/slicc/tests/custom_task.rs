@@ -458,3 +458,26 @@ fn the_centralized_learner_acts_on_the_tasks_own_state() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn every_learner_trains_the_corridor_resumes_and_evaluates() {
+    // Each registered learner, a few episodes through the trainer's run folder: the smoke
+    // test of the whole path (train, checkpoint, resume, greedy evaluation) on a user's task.
+    for line in slicc::learn::LEARNERS {
+        let name = line.kind.name();
+        let dir = temp_dir(&format!("every-{name}"));
+        let mut c = config(line.kind, 6);
+        c.output.checkpoint_every = 3;
+        train_to_end(Run::create_with(&dir, c, false, corridor()).unwrap());
+        let (run, info) = Run::resume_with(&dir, Some(8), corridor()).unwrap();
+        assert!(info.checkpoint.is_some(), "{name}");
+        train_to_end(run);
+        let rows = String::from_utf8(read(&dir, "metrics.csv")).unwrap();
+        assert_eq!(rows.lines().count(), 1 + 8, "{name}");
+        let (trained, mut learner) = slicc::train::run::load_trained(&dir).unwrap();
+        assert_eq!(trained.learner, line.kind);
+        let eval = evaluate_task(&trained, &corridor(), learner.as_mut(), 3, 8).unwrap();
+        assert!(eval.has_success && eval.episodes == 3, "{name}: {eval:?}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

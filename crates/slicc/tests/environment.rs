@@ -258,3 +258,33 @@ fn invalid_actions_are_errors() {
     assert!(e.to_string().contains("0..9"), "{e}");
     assert!(env.step(&[0], &mut r).is_err());
 }
+
+#[test]
+fn with_grip_sense_a_follower_feels_the_objects_link_to_p_and_its_stretch() {
+    let config = TransportConfig {
+        grip_sense: true,
+        ..quiet_config()
+    };
+    let mut env = TransportEnv::new(config, 0).unwrap();
+    assert_eq!(env.agents()[1].observation_size, 7);
+    assert_eq!(env.agents()[1].observation_scale[4..], [1.0, 1.0, 0.1]);
+    assert_eq!(env.agents()[0].observation_size, 8); // P's view is unchanged
+    // I heading 0 with P 0.6 m to its left: the link points along I's +y, stretched 0.1 m.
+    env.set_robots(&[robot(0.0, 0.3, 0.0, 0.0), robot(0.0, -0.3, 0.0, 0.0)]);
+    let mut o = [0.0f32; 7];
+    env.observe(1, &mut o);
+    let want = [0.0, -0.3, 0.0, 0.0, 0.0, 1.0, 0.1];
+    for (a, b) in o.iter().zip(want) {
+        assert!((a - b).abs() < 1e-6, "{o:?}");
+    }
+    // Turned to face P (θ = π/2), the link is straight ahead.
+    env.set_robots(&[
+        robot(0.0, 0.3, 0.0, 0.0),
+        robot(0.0, -0.2, FRAC_PI_4 * 2.0, 0.0),
+    ]);
+    env.observe(1, &mut o);
+    assert!(
+        (o[4] - 1.0).abs() < 1e-6 && o[5].abs() < 1e-6 && o[6].abs() < 1e-6,
+        "{o:?}"
+    );
+}

@@ -54,6 +54,11 @@ pub struct TransportConfig {
     /// A wall with a gap across the way and a goal region beyond it (off by default: the
     /// paper's open ground; `env/doorway.rs`).
     pub doorway: DoorwayConfig,
+    /// Whether each follower also feels the object at its own grip: the direction of the
+    /// object's link to P in the follower's frame and how far it is stretched (3 values more;
+    /// [`super::task::observe`]). Proprioception, not a message: I stays introspective and the
+    /// communication one-way. Off by default (the paper's I observes only its own state).
+    pub grip_sense: bool,
 }
 
 /// Noise standard deviations (0 disables a term).
@@ -140,6 +145,7 @@ impl Default for TransportConfig {
             physics: PhysicsConfig::default(),
             malfunction: MalfunctionConfig::default(),
             doorway: DoorwayConfig::default(),
+            grip_sense: false,
         }
     }
 }

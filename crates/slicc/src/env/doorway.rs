@@ -10,6 +10,7 @@
 //! side   = (p - W) · n                                  (< 0: before the wall)
 //! Φ(p)   = -(||p - c|| + ||c - g||)  before the wall,   -||p - g||  beyond it
 //! r_goal^k = w_progress (Φ(p^k_t) - Φ(p^k_{t-1})) + b_goal [arrived] - b_wall [contact]
+//!            - b_drop [dropped]
 //! arrived = every robot beyond the wall and ||mean_k p^k - g|| <= goal_radius
 //! contact = a robot's disc (robot_radius) or the object's edges within wall_thickness / 2
 //!           of a wall segment
@@ -57,6 +58,11 @@ pub struct DoorwayConfig {
     pub goal_bonus: f64,
     /// `b_wall`: each robot's penalty on the step any robot or the object touches the wall.
     pub wall_penalty: f64,
+    /// `b_drop`: each robot's penalty on the step the object drops. Progress pays each robot
+    /// for its own way covered, so without it a follower (whose reward has no formation term)
+    /// gains by rushing ahead and dropping the object: the greedy policies of the first runs
+    /// did, within 50 steps. 0 gives the open task's rule (a drop costs only what follows).
+    pub drop_penalty: f64,
 }
 
 impl Default for DoorwayConfig {
@@ -75,6 +81,7 @@ impl Default for DoorwayConfig {
             progress_weight: 10.0,
             goal_bonus: 10.0,
             wall_penalty: 10.0,
+            drop_penalty: 10.0,
         }
     }
 }
@@ -110,6 +117,7 @@ impl DoorwayConfig {
         check::within("progress_weight", self.progress_weight, 0.0, 1e6).map_err(within)?;
         check::within("goal_bonus", self.goal_bonus, 0.0, 1e6).map_err(within)?;
         check::within("wall_penalty", self.wall_penalty, 0.0, 1e6).map_err(within)?;
+        check::within("drop_penalty", self.drop_penalty, 0.0, 1e6).map_err(within)?;
         let one = 2.0 * self.robot_radius;
         check::within("gap_width", self.gap_width, one, 100.0).map_err(|e| {
             ConfigError::Inconsistent {

@@ -120,7 +120,11 @@ impl MultiAgentEnv for TransportEnv {
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {
-        super::task::observe(&self.robots, self.scorer.door(), agent, out);
+        let senses = super::task::Senses {
+            door: self.scorer.door(),
+            grip: self.config.grip_sense.then(|| self.scorer.formation()),
+        };
+        super::task::observe(&self.robots, senses, agent, out);
     }
 
     fn step(&mut self, actions: &[usize], rewards: &mut [f64]) -> Result<StepStatus, EnvError> {

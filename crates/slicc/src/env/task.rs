@@ -151,6 +151,8 @@ impl TaskScorer {
             interaction: self.formation.interaction(robots),
             ..RewardTerms::default()
         };
+        let distance_error = self.formation.distance_error(robots);
+        let dropped = distance_error > c.episode.break_distance;
         // Through a doorway: the wall, the arrival, and r_goal as progress (doorway.rs).
         let (touched, arrived) = match &self.door {
             Some(d) => (d.contact(robots, self.formation.pairs()), d.arrived(robots)),
@@ -164,8 +166,12 @@ impl TaskScorer {
                     let progress = phi - self.previous_potential[k];
                     self.previous_potential[k] = phi;
                     // r_goal^k = w_progress ΔΦ + b_goal [arrived] - b_wall [contact]
-                    w.progress_weight * progress + w.goal_bonus * f64::from(u8::from(arrived))
-                        - w.wall_penalty * f64::from(u8::from(touched))
+                    //            - b_drop [dropped]
+                    let [arrived, touched, dropped] =
+                        [arrived, touched, dropped].map(|b| f64::from(u8::from(b)));
+                    w.progress_weight * progress + w.goal_bonus * arrived
+                        - w.wall_penalty * touched
+                        - w.drop_penalty * dropped
                 }
                 None => reward::goal(&robots[k], &c.target),
             };
@@ -178,10 +184,8 @@ impl TaskScorer {
         rewards[..n].copy_from_slice(&agent_rewards[..n]);
 
         let t = self.info.t + 1;
-        let distance_error = self.formation.distance_error(robots);
         let ep = c.episode;
         self.formation_kept &= distance_error <= ep.success_distance;
-        let dropped = distance_error > ep.break_distance;
         let terminated = dropped || touched || arrived;
         let status = StepStatus {
             terminated,
@@ -276,7 +280,7 @@ pub fn agent_names(followers: usize) -> &'static [&'static str] {
 
 /// The team's agents: P observes every robot (4 values each, 8 for the pair) and, through a
 /// doorway, the gap's two jambs in its own frame (4 more, in metres); each follower itself
-/// (4).
+/// (4) and, with `grip_sense`, the object at its grip (3 more, [`GRIP_SENSED`]).
 pub fn agent_specs(config: &TransportConfig) -> Vec<AgentSpec> {
     let n = config.actions.count();
     let robots = config.robots();
@@ -290,6 +294,10 @@ pub fn agent_specs(config: &TransportConfig) -> Vec<AgentSpec> {
             let mut scale = robot.repeat(seen);
             if k == PROSOCIAL && config.doorway.enabled {
                 scale.extend([1.0; doorway::OBSERVED]);
+            }
+            if k != PROSOCIAL && config.grip_sense {
+                // The link's direction (a unit vector) and its stretch (m, a tenth of one).
+                scale.extend([1.0, 1.0, 0.1]);
             }
             AgentSpec {
                 name,
@@ -331,10 +339,26 @@ pub fn decode_joint_action(
     Ok(increments)
 }
 
+/// Values a follower feels at its grip with `grip_sense`.
+pub const GRIP_SENSED: usize = 3;
+
+/// What an agent observes beyond the robots' states: the episode's doorway (P) and, with
+/// `grip_sense`, the formation whose link to P each follower feels.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Senses<'a> {
+    /// The doorway, whose jambs P sees.
+    pub door: Option<&'a Door>,
+    /// The formation, with `grip_sense` (`None`: the followers feel nothing).
+    pub grip: Option<&'a Formation>,
+}
+
 /// Writes agent `agent`'s observation of the robots `[P, I_1, ..]` into `out`:
 /// `o^P = (s^P, s^I_1, .., jambs)` (the jambs in P's frame, through a doorway),
-/// `o^I_j = s^I_j`.
-pub fn observe(robots: &[RobotState], door: Option<&Door>, agent: usize, out: &mut [f32]) {
+/// `o^I_j = (s^I_j, grip_j)`, where with `grip_sense`
+/// `grip_j = (cos φ_j, sin φ_j, ‖p^P - p^j‖ - σ_0j)`, `φ_j` the direction from the follower
+/// to P in the follower's own frame: the object's link at its grip, and its stretch.
+pub fn observe(robots: &[RobotState], senses: Senses<'_>, agent: usize, out: &mut [f32]) {
+    let door = senses.door;
     let own = |k: usize, out: &mut [f32]| {
         for (o, v) in out.iter_mut().zip(robots[k].to_array()) {
             *o = v as f32;
@@ -350,6 +374,19 @@ pub fn observe(robots: &[RobotState], door: Option<&Door>, agent: usize, out: &m
         }
     } else {
         own(agent, &mut out[..4]);
+        if let Some(formation) = senses.grip {
+            let (p, me) = (&robots[PROSOCIAL], &robots[agent]);
+            let (dx, dy) = (p.x - me.x, p.y - me.y);
+            let phi = dy.atan2(dx) - me.theta;
+            let sigma = formation
+                .pairs()
+                .iter()
+                .find(|&&(a, b, _)| a == PROSOCIAL && b == agent)
+                .map_or(0.0, |&(_, _, s)| s);
+            out[4] = phi.cos() as f32;
+            out[5] = phi.sin() as f32;
+            out[6] = (dx.hypot(dy) - sigma) as f32;
+        }
     }
 }
 
