@@ -63,6 +63,12 @@ pub struct DoorwayConfig {
     /// gains by rushing ahead and dropping the object: the greedy policies of the first runs
     /// did, within 50 steps. 0 gives the open task's rule (a drop costs only what follows).
     pub drop_penalty: f64,
+    /// A curriculum: over the first this many training episodes the gap narrows linearly
+    /// from `curriculum_gap_width` to `gap_width` (0, the default: no curriculum). Greedy
+    /// evaluation always uses `gap_width`.
+    pub curriculum_episodes: usize,
+    /// The gap's width at the first training episode of the curriculum (m).
+    pub curriculum_gap_width: f64,
 }
 
 impl Default for DoorwayConfig {
@@ -82,6 +88,8 @@ impl Default for DoorwayConfig {
             goal_bonus: 10.0,
             wall_penalty: 10.0,
             drop_penalty: 10.0,
+            curriculum_episodes: 0,
+            curriculum_gap_width: 1.2,
         }
     }
 }
@@ -90,6 +98,17 @@ impl Default for DoorwayConfig {
 const WALL_REACH: f64 = 50.0;
 
 impl DoorwayConfig {
+    /// The gap's width at training episode `episode` (`None`: evaluation, `gap_width`).
+    pub fn width_at(&self, episode: Option<usize>) -> f64 {
+        match episode {
+            Some(e) if e < self.curriculum_episodes => {
+                let f = e as f64 / self.curriculum_episodes as f64;
+                self.curriculum_gap_width + (self.gap_width - self.curriculum_gap_width) * f
+            }
+            _ => self.gap_width,
+        }
+    }
+
     /// Checks every field (only when `enabled`); the error names the field and its range.
     pub fn validate(&self, sigma: f64, followers: usize) -> Result<(), ConfigError> {
         if !self.enabled {
@@ -118,6 +137,22 @@ impl DoorwayConfig {
         check::within("goal_bonus", self.goal_bonus, 0.0, 1e6).map_err(within)?;
         check::within("wall_penalty", self.wall_penalty, 0.0, 1e6).map_err(within)?;
         check::within("drop_penalty", self.drop_penalty, 0.0, 1e6).map_err(within)?;
+        check::count(
+            "curriculum_episodes",
+            self.curriculum_episodes,
+            0,
+            100_000_000,
+        )
+        .map_err(within)?;
+        if self.curriculum_episodes > 0 {
+            check::within(
+                "curriculum_gap_width",
+                self.curriculum_gap_width,
+                0.0,
+                100.0,
+            )
+            .map_err(within)?;
+        }
         let one = 2.0 * self.robot_radius;
         check::within("gap_width", self.gap_width, one, 100.0).map_err(|e| {
             ConfigError::Inconsistent {
@@ -227,6 +262,11 @@ fn segment_segment(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
 impl Door {
     /// The doorway of `config` with the gap moved by `shift` along the wall.
     pub fn new(config: &DoorwayConfig, shift: f64) -> Self {
+        Self::with_width(config, shift, config.gap_width)
+    }
+
+    /// [`Door::new`] with a gap of `width` (a curriculum's).
+    pub fn with_width(config: &DoorwayConfig, shift: f64, width: f64) -> Self {
         let (s, c) = config.wall_angle.sin_cos();
         let normal = [c, s];
         let along = [-s, c];
@@ -237,7 +277,7 @@ impl Door {
             normal,
             along,
             centre: [origin[0] + along[0] * offset, origin[1] + along[1] * offset],
-            half_width: config.gap_width / 2.0,
+            half_width: width / 2.0,
             half_thickness: config.wall_thickness / 2.0,
             goal: config.goal,
             goal_radius: config.goal_radius,
@@ -445,6 +485,21 @@ mod tests {
         for (a, b) in o.iter().zip(want) {
             assert!((a - b).abs() < 1e-6, "{o:?}");
         }
+    }
+
+    #[test]
+    fn the_curriculum_narrows_the_gap_and_evaluation_sees_the_configured_one() {
+        let c = DoorwayConfig {
+            curriculum_episodes: 100,
+            curriculum_gap_width: 1.25,
+            ..on()
+        };
+        assert_eq!(c.width_at(Some(0)), 1.25);
+        assert!((c.width_at(Some(50)) - 0.85).abs() < 1e-12);
+        assert_eq!(c.width_at(Some(100)), 0.45);
+        assert_eq!(c.width_at(None), 0.45);
+        let [l, r] = Door::with_width(&c, 0.0, 1.25).jambs();
+        assert!((l[1] - r[1] - 1.25).abs() < 1e-12);
     }
 
     #[test]

@@ -22,6 +22,9 @@ pub struct TransportEnv {
     done: bool,
     rngs: EnvRngs,
     malfunction: Malfunction,
+    /// The training episode the trainer said begins (for the doorway's curriculum; `None`
+    /// outside training).
+    episode: Option<usize>,
 }
 
 impl TransportEnv {
@@ -37,6 +40,7 @@ impl TransportEnv {
             config,
             done: true,
             rngs: EnvRngs::new(seed),
+            episode: None,
         })
     }
 
@@ -82,7 +86,7 @@ impl TransportEnv {
         self.done = false;
         let door = match self.scorer.door() {
             Some(d) => Some(*d),
-            None => super::task::sample_door(&self.config, &mut self.rngs.init),
+            None => super::task::sample_door(&self.config, &mut self.rngs.init, self.episode),
         };
         self.scorer.start(&self.robots, door);
     }
@@ -114,7 +118,7 @@ impl MultiAgentEnv for TransportEnv {
             &mut self.robots,
         );
         // This episode's doorway, drawn after the start poses (the open task draws nothing).
-        let door = super::task::sample_door(&self.config, &mut self.rngs.init);
+        let door = super::task::sample_door(&self.config, &mut self.rngs.init, self.episode);
         self.scorer.start(&self.robots, door);
         self.done = false;
     }
@@ -156,6 +160,7 @@ impl MultiAgentEnv for TransportEnv {
     }
 
     fn begin_episode(&mut self, episode: usize) {
+        self.episode = Some(episode);
         let broken = self.config.malfunction.active_after(episode);
         self.malfunction.set_active(broken);
     }

@@ -256,8 +256,13 @@ pub fn sample_start(
 
 /// This episode's doorway where the task has one: the gap moved along the wall by a uniform
 /// draw within `±gap_jitter` from `rng` (drawn after the start poses, so the open task's
-/// starts are the doorway task's too).
-pub fn sample_door(config: &TransportConfig, rng: &mut Rng64) -> Option<Door> {
+/// starts are the doorway task's too), as wide as the curriculum has it at training episode
+/// `episode` (`None`: the configured width).
+pub fn sample_door(
+    config: &TransportConfig,
+    rng: &mut Rng64,
+    episode: Option<usize>,
+) -> Option<Door> {
     let d = &config.doorway;
     d.enabled.then(|| {
         let shift = if d.gap_jitter > 0.0 {
@@ -265,7 +270,7 @@ pub fn sample_door(config: &TransportConfig, rng: &mut Rng64) -> Option<Door> {
         } else {
             0.0
         };
-        Door::new(d, shift)
+        Door::with_width(d, shift, d.width_at(episode))
     })
 }
 
