@@ -382,3 +382,59 @@ def test_the_tutorials_own_environment_trains_as_written(tmp_path, monkeypatch, 
     success, reward = capsys.readouterr().out.split()[-2:]
     assert float(success) >= 0.95, (success, reward)
     assert (tmp_path / "runs" / "meet" / "config.toml").exists()
+
+
+class _Leaver:
+    """Two agents; b leaves after two steps without a flag; a's infos report `reached` (a
+    success key of its own) on the last step. A Dict observation space if `dict_obs`."""
+
+    metadata = {"name": "leaver"}
+
+    def __init__(self, dict_obs=False):
+        import gymnasium
+
+        self.possible_agents = ["a", "b"]
+        box = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._space = gymnasium.spaces.Dict({"x": box}) if dict_obs else box
+
+    def observation_space(self, agent):
+        return self._space
+
+    def action_space(self, agent):
+        import gymnasium
+
+        return gymnasium.spaces.Discrete(2)
+
+    def reset(self, seed=None, options=None):
+        self.agents = list(self.possible_agents)
+        self.t = 0
+        return {a: np.zeros(2, np.float32) for a in self.agents}, {a: {} for a in self.agents}
+
+    def step(self, actions):
+        self.t += 1
+        live = list(self.agents)
+        if self.t == 2:
+            self.agents = ["a"]  # b leaves, no termination or truncation flag
+        flags = {a: False for a in live}
+        infos = {a: ({"reached": actions.get("a") == 1} if self.t == 2 else {}) for a in live}
+        obs = {a: np.full(2, 0.5, np.float32) for a in self.agents}
+        return obs, {a: 1.0 for a in live}, flags, flags, infos
+
+
+def test_an_agent_that_leaves_ends_the_episode_and_a_success_key_of_its_own_is_read(tmp_path):
+    adapter = Adapter(_Leaver(), success_key="reached")
+    adapter.reset(0)
+    assert adapter.step([0, 0])[2:] == (False, False, None)
+    # b left without a flag: the episode ends there, as terminated, with a's success read.
+    obs, paid, terminated, truncated, success = adapter.step([1, 1])
+    assert (terminated, truncated, success) == (True, False, True)
+    assert paid == [1.0, 1.0]
+    assert obs[2:].tolist() == [0.5, 0.5]  # the absent agent keeps its last observation
+    run = slicc.train(env=_Leaver, success_key="reached", learner="independent", episodes=20, seed=1,
+                      out=tmp_path / "leaver", progress=False, **SMALL)
+    result = slicc.evaluate(run, episodes=5, env=_Leaver)
+    assert result["has_success"] and result["episodes"] == 5
+    assert all(n == 2 for n in [int(r.split(",")[1]) for r in (run / "metrics.csv").read_text().splitlines()[1:]])
+    # A space other than Box is named with the wrapper that flattens it.
+    with pytest.raises(TypeError, match="flatten"):
+        Adapter(_Leaver(dict_obs=True))

@@ -145,6 +145,14 @@ def _is_env_run(out: PathLike) -> bool:
     return task.get("name", "transport") != "transport"
 
 
+def _recorded_success_key(out: PathLike) -> str:
+    """The info key a run reads success from (``task.args.success_key``; ``success`` where
+    it recorded none), read without ``tomllib`` so that Python 3.9 and 3.10 read it too."""
+    text = (Path(out) / "config.toml").read_text()
+    found = re.search(r'^success_key\s*=\s*("(?:[^"\\]|\\.)*")\s*$', text, re.MULTILINE)
+    return json.loads(found.group(1)) if found else "success"
+
+
 def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
     """The importable environment name, its keyword arguments and success key a run recorded."""
     import tomllib
@@ -218,8 +226,10 @@ def train_env(
     if resume:
         if out is None:
             raise ValueError("resume=True needs the run directory: train(out=DIR, resume=True)")
+        # The run's own success key, whether or not the environment is given again.
+        success_key = _recorded_success_key(out)
         if env is None:
-            name, kwargs, success_key = _recorded_env(out)
+            name, kwargs, _ = _recorded_env(out)
             env, env_kwargs = name, kwargs
         factory, _ = tasks.resolve(env, env_kwargs)
         make = tasks.make_adapter_factory(factory, success_key)
@@ -320,9 +330,9 @@ def evaluate(
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 10_000_000:
         raise ValueError(f"episodes={episodes!r}: allowed is a whole number from 1 to 10000000")
-    success_key = "success"
+    success_key = _recorded_success_key(run)
     if env is None:
-        env, env_kwargs, success_key = _recorded_env(run)
+        env, env_kwargs, _ = _recorded_env(run)
     factory, _ = tasks.resolve(env, env_kwargs)
     make = tasks.make_adapter_factory(factory, success_key)
     report = json.loads(_core.evaluate_env(os.fspath(run), make, int(episodes)))
