@@ -319,15 +319,14 @@ fn a_team_with_two_followers_trains_evaluates_inspects_and_renders() {
         "--out",
         &d,
         "--set",
-        "learner=vdn",
-        "--set",
-        "env.reward=global",
+        "learner=nash-dqn",
         "--set",
         "env.followers=2",
         "--force",
     ]);
     assert!(
-        err.contains("env.followers") && err.contains("slicc, centralized, independent or qmix"),
+        err.contains("env.followers")
+            && err.contains("slicc, centralized, independent, vdn or qmix"),
         "{err}"
     );
     std::fs::remove_dir_all(dir).unwrap();

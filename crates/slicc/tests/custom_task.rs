@@ -215,7 +215,7 @@ fn a_users_task_needs_its_factory_and_a_learner_that_takes_its_shape() {
     c.task.leader = String::new();
     let e = Trainer::with_source(c, three).err().unwrap().to_string();
     assert!(
-        e.contains("learner") && e.contains("slicc, centralized, independent or qmix"),
+        e.contains("learner") && e.contains("slicc, centralized, independent, vdn or qmix"),
         "{e}"
     );
 }

@@ -271,6 +271,7 @@ fn team_training_is_deterministic_and_the_tables_grow_as_9_to_the_k_plus_1() {
         (LearnerKind::Slicc, vec![729, 9, 9]),
         (LearnerKind::Centralized, vec![729]),
         (LearnerKind::Independent, vec![9, 9, 9]),
+        (LearnerKind::Vdn, vec![9, 9, 9]),
     ];
     for (kind, outputs) in expected {
         for config in [small(), sparse.clone()] {
@@ -283,4 +284,40 @@ fn team_training_is_deterministic_and_the_tables_grow_as_9_to_the_k_plus_1() {
             );
         }
     }
+}
+
+#[test]
+fn vdn_with_two_followers_sums_three_values_in_its_target() {
+    let agents = slicc::env::task::agent_specs(&team(2));
+    let config = small();
+    let mut l = slicc::learn::Vdn::new(&config, &agents, 3);
+    let batch = made_up_batch(&agents, 6);
+    l.compute_targets(&batch).unwrap();
+    // ℓ = r^g + γ Σ_k max_u Q^k(o^k', u), the target networks being the online ones here.
+    let gamma = config.gamma as f32;
+    let nets = l.q_networks().to_vec();
+    assert_eq!(nets.len(), 3);
+    for row in 0..batch.len {
+        let mut total = 0.0f32;
+        for (k, net) in nets.iter().enumerate() {
+            let d = agents[k].observation_size;
+            let q = net
+                .clone()
+                .q_values(&batch.next_obs[k][row * d..(row + 1) * d])
+                .to_vec();
+            total += q.iter().copied().fold(f32::MIN, f32::max);
+        }
+        let done = batch.terminated[row];
+        let want = batch.rewards[0][row] + if done { 0.0 } else { gamma * total };
+        let got = l.targets()[row];
+        assert!((got - want).abs() < 1e-5, "row {row}: {got} vs {want}");
+    }
+    // One update moves every network and reports a loss for each.
+    let stats = l.update(&batch).unwrap();
+    assert!(
+        stats.losses[..3]
+            .iter()
+            .all(|x| x.is_some_and(f32::is_finite))
+    );
+    assert!(stats.losses[3].is_none());
 }

@@ -224,7 +224,7 @@ mod tests {
         assert_eq!(first.learn.optimizer, crate::learn::Optimizer::SparseAdam);
         assert_eq!(s.runs.last().unwrap().config.env.followers, 1);
         // A learner written for the pair is refused with followers, naming the field.
-        let e = sweep(Path::new("out"), &["vdn"], &[2], 1, 7, &[]).unwrap_err();
+        let e = sweep(Path::new("out"), &["nash-dqn"], &[2], 1, 7, &[]).unwrap_err();
         assert!(e.to_string().contains("env.followers"), "{e}");
     }
 

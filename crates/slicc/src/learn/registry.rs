@@ -91,7 +91,7 @@ pub const LEARNERS: &[LearnerInfo] = &[
     LearnerInfo {
         kind: LearnerKind::Vdn,
         build: |c, a, _, s| Box::new(Vdn::new(c, a, s)),
-        supports_followers: false,
+        supports_followers: true,
         learns_team_reward: true,
         trains_on_state: false,
         observes_state: false,

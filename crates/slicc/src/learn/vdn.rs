@@ -3,13 +3,13 @@
 //! (`env.reward = "global"`):
 //!
 //! ```text
-//! Q_tot(o, a) = Q^P(o^P, a^P) + Q^I(o^I, a^I)
+//! Q_tot(o, a) = Q^P(o^P, a^P) + Q^I(o^I, a^I)                 (+ Σ_j Q^I_j with k followers)
 //! ℓ = r^g + γ (max_u Q^P(o^P', u) + max_u Q^I(o^I', u))     (the max of a sum of separate terms)
 //! loss(ℓ - Q_tot(o, a))
 //! ```
 //!
-//! The loss's gradient for each network is that of `loss((ℓ - Q^other) - Q^k)` with the other
-//! network's value held at its current one, so each network takes its own step
+//! The loss's gradient for each network is that of `loss((ℓ - Q^others) - Q^k)` with the other
+//! networks' values held at their current ones, so each network takes its own step
 //! (`QNetwork::fit`) on that target; with `learn.grad_clip` each network's gradient is clipped
 //! on its own, not the pair's together. Each robot acts greedily on its own `Q^k`, so
 //! execution needs no message at all.
@@ -34,32 +34,38 @@ impl LearnerKind {
 #[derive(Debug, Clone)]
 pub struct Vdn {
     config: LearnConfig,
-    /// `[Q^P, Q^I]`, each over its robot's own actions.
-    nets: [QNetwork; 2],
+    /// `[Q^P, Q^I]` (`[Q^P, Q^I_1, .., Q^I_k]`), each over its robot's own actions.
+    nets: Vec<QNetwork>,
     experience: Experience,
-    next_max: [Vec<f32>; 2],
+    next_max: Vec<f32>,
     next_total: Vec<f32>,
     targets: Vec<f32>,
-    /// `Q^P(o^P, a^P)` of the online network before the update.
-    taken_p: Vec<f32>,
-    /// `ℓ - Q^other(o, a^other)`, each network's own target.
+    /// Each network's online `Q^k(o^k, a^k)` before the update.
+    taken: Vec<Vec<f32>>,
+    /// `ℓ - Σ_{m ≠ k} Q^m(o^m, a^m)`, network k's own target.
     own_targets: Vec<f32>,
 }
 
 impl Vdn {
-    /// A new learner for agents `[P, I]`, all randomness from `seed`.
+    /// A new learner for agents `[P, I]` (`[P, I_1, .., I_k]`), all randomness from `seed`.
     pub fn new(config: &LearnConfig, agents: &[AgentSpec], seed: u64) -> Self {
-        let specs = [NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)];
-        let (nets, experience) = parts::build(config, agents, seed, specs);
+        let specs: Vec<NetworkSpec> = if agents.len() == 2 {
+            vec![NetworkSpec::own("P", 0), NetworkSpec::own("I", 1)]
+        } else {
+            (0..agents.len())
+                .map(|k| NetworkSpec::own(agents[k].name, k))
+                .collect()
+        };
+        let (nets, experience) = parts::build_all(config, agents, seed, &specs);
         let b = config.batch_size;
         Self {
             config: config.clone(),
+            taken: vec![vec![0.0; b]; nets.len()],
             nets,
             experience,
-            next_max: [vec![0.0; b], vec![0.0; b]],
+            next_max: vec![0.0; b],
             next_total: vec![0.0; b],
             targets: vec![0.0; b],
-            taken_p: vec![0.0; b],
             own_targets: vec![0.0; b],
         }
     }
@@ -67,14 +73,14 @@ impl Vdn {
     /// The team target `ℓ` of every row of `batch`; read it with [`Vdn::targets`].
     pub fn compute_targets(&mut self, batch: &Batch) -> Result<(), LearnError> {
         for (k, net) in self.nets.iter_mut().enumerate() {
-            net.next_max(batch, k, &mut self.next_max[k], None)?; // max_u Q^k(o^k', u)
-        }
-        for (t, (p, i)) in self
-            .next_total
-            .iter_mut()
-            .zip(self.next_max[0].iter().zip(&self.next_max[1]))
-        {
-            *t = p + i;
+            net.next_max(batch, k, &mut self.next_max, None)?; // max_u Q^k(o^k', u)
+            if k == 0 {
+                self.next_total.copy_from_slice(&self.next_max);
+            } else {
+                for (t, m) in self.next_total.iter_mut().zip(&self.next_max) {
+                    *t += m;
+                }
+            }
         }
         // r^g is every agent's reward under env.reward = "global".
         let (r, done, gamma) = (
@@ -108,18 +114,39 @@ impl Learner for Vdn {
     }
 
     fn explain(&mut self, obs: &[&[f32]]) -> Result<Decision, LearnError> {
-        let mut decisions = parts::own_decisions(&mut self.nets, obs)?.into_iter();
-        let (Some((a_p, q_p)), Some((a_i, q_i))) = (decisions.next(), decisions.next()) else {
-            unreachable!("VDN has two networks")
+        let (joint, q): (Vec<usize>, Vec<Vec<f32>>) = parts::own_decisions(&mut self.nets, obs)?
+            .into_iter()
+            .unzip();
+        let total: f32 = q.iter().zip(&joint).map(|(q, &a)| q[a]).sum();
+        let reason = if joint.len() == 2 {
+            format!("Q_tot = Q^P + Q^I = {total:.4}")
+        } else {
+            format!("Q_tot = Σ_k Q^k = {total:.4}")
         };
-        let reason = format!("Q_tot = Q^P + Q^I = {:.4}", q_p[a_p] + q_i[a_i]);
+        let tables = if joint.len() == 2 {
+            let mut q = q.into_iter();
+            let (q_p, q_i) = (q.next().unwrap_or_default(), q.next().unwrap_or_default());
+            vec![
+                Table::actions(
+                    "q_p",
+                    "Q^P(o^P, a^P)  (* = greedy on its term)",
+                    q_p,
+                    joint[0],
+                ),
+                Table::actions(
+                    "q_i",
+                    "Q^I(o^I, a^I)  (* = greedy on its term)",
+                    q_i,
+                    joint[1],
+                ),
+            ]
+        } else {
+            Table::own_values(q, &joint)
+        };
         Ok(Decision {
             learner: LearnerKind::Vdn.name(),
-            joint: vec![a_p, a_i],
-            tables: vec![
-                Table::actions("q_p", "Q^P(o^P, a^P)  (* = greedy on its term)", q_p, a_p),
-                Table::actions("q_i", "Q^I(o^I, a^I)  (* = greedy on its term)", q_i, a_i),
-            ],
+            joint,
+            tables,
             facts: vec![],
             reason,
         })
@@ -128,22 +155,30 @@ impl Learner for Vdn {
     fn update(&mut self, batch: &Batch) -> Result<LearnStats, LearnError> {
         self.compute_targets(batch)?;
         let (bsz, obs, a) = (batch.len, &batch.obs, &batch.actions);
-        let [p, i] = &mut self.nets;
-        // Each network's target is ℓ minus the other's current Q at its action. P's comes
-        // first; I's is what I's own fit evaluates before its step.
-        p.online_values_at(&obs[0], bsz, &a[0], &mut self.taken_p);
-        let minus = |other: &[f32], out: &mut [f32]| {
-            for (t, (l, q)) in out.iter_mut().zip(self.targets.iter().zip(other)) {
-                *t = l - q;
+        let n = self.nets.len();
+        // Each network's target is ℓ minus the others' current Q at their actions, all taken
+        // before any step. The last network fits first; its own values are what its fit
+        // evaluates before its step. (For the pair: I on ℓ - Q^P, then P on ℓ - Q^I.)
+        for k in 0..n - 1 {
+            self.nets[k].online_values_at(&obs[k], bsz, &a[k], &mut self.taken[k]);
+        }
+        let mut stats = LearnStats::default();
+        for k in (0..n).rev() {
+            self.own_targets.copy_from_slice(&self.targets);
+            for (m, values) in self.taken.iter().enumerate() {
+                if m != k {
+                    for (t, q) in self.own_targets.iter_mut().zip(values) {
+                        *t -= q;
+                    }
+                }
             }
-        };
-        minus(&self.taken_p, &mut self.own_targets);
-        let loss_i = i.fit(&obs[1], bsz, &a[1], &self.own_targets)?;
-        minus(i.fitted_values(), &mut self.own_targets);
-        let loss_p = p.fit(&obs[0], bsz, &a[0], &self.own_targets)?;
-        Ok(LearnStats {
-            losses: [Some(loss_p), Some(loss_i), None, None],
-        })
+            let loss = self.nets[k].fit(&obs[k], bsz, &a[k], &self.own_targets)?;
+            if k == n - 1 {
+                self.taken[k].copy_from_slice(self.nets[k].fitted_values());
+            }
+            stats.losses[k] = Some(loss);
+        }
+        Ok(stats)
     }
 
     fn parts(&self) -> Parts<'_> {

@@ -543,7 +543,7 @@ impl RunConfig {
 }
 
 /// The learners that take a team of more than one follower, as a message lists them
-/// (`slicc, centralized, independent or qmix`): read from the registry, so a new team learner
+/// (`slicc, centralized, independent, vdn or qmix`): read from the registry, so a new team learner
 /// is named without editing the message.
 fn team_learners() -> String {
     let names: Vec<&str> = crate::learn::LearnerKind::ALL
