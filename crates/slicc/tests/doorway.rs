@@ -144,7 +144,7 @@ fn the_scripted_reference_plans_the_passage() {
         touches += o.touched_wall as usize;
     }
     // It lines up and passes one behind the other: it never touches the narrow wall, and
-    // most episodes arrive with the formation kept (0.715 over 200 evaluation episodes).
+    // most episodes arrive with the formation kept (0.676 over 500 evaluation episodes).
     assert_eq!(touches, 0);
     assert!(successes >= 25, "{successes} of 50");
 }
