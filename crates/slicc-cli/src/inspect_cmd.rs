@@ -80,7 +80,11 @@ fn custom_task(
 ) -> CliResult {
     let recorded = &config.task.agents;
     let follower_sizes: usize = recorded[1..].iter().map(|r| r.observation_size).sum();
-    let sees_all = config.task.leader_observes == slicc::env::LeaderObserves::All;
+    // `Auto` stays unresolved only where no run resolved it; it reads as "all" there.
+    let sees_all = matches!(
+        config.task.leader_observes,
+        slicc::env::LeaderObserves::All | slicc::env::LeaderObserves::Auto
+    );
     let own_p = if sees_all {
         recorded[0].observation_size - follower_sizes
     } else {
@@ -144,9 +148,32 @@ pub fn run(a: InspectArgs) -> CliResult {
     let actions = config.env.actions;
     let name = |k: usize| actions.name(k);
     // o^P is every robot's state (and the gap, through a doorway); each follower observes
-    // its own.
+    // its own, and with env.grip_sense its link to P, computed from the states as the task
+    // computes it.
+    let robots: Vec<slicc::env::RobotState> = wrapped[..4 * agents.len()]
+        .chunks(4)
+        .map(|s| slicc::env::RobotState {
+            x: s[0] as f64,
+            y: s[1] as f64,
+            theta: s[2] as f64,
+            v: s[3] as f64,
+        })
+        .collect();
+    let formation = slicc::env::Formation::of(&config.env);
+    let senses = slicc::env::task::Senses {
+        door: None,
+        grip: config.env.grip_sense.then_some(&formation),
+    };
+    let specs = slicc::env::task::agent_specs(&config.env);
+    let followers: Vec<Vec<f32>> = (1..agents.len())
+        .map(|k| {
+            let mut o = vec![0.0; specs[k].observation_size];
+            slicc::env::task::observe(&robots, senses, k, &mut o);
+            o
+        })
+        .collect();
     let mut obs: Vec<&[f32]> = vec![&wrapped];
-    obs.extend(wrapped[4..4 * agents.len()].chunks(4));
+    obs.extend(followers.iter().map(Vec::as_slice));
     let decision = learner.explain(&obs)?;
     if a.json {
         let v = decision.to_json(agents, &actions);

@@ -70,7 +70,8 @@ fn info_dict<'py>(py: Python<'py>, info: &StepInfo, robots: usize) -> PyResult<B
     Ok(d)
 }
 
-/// The paper's three success conditions and how the episode ended.
+/// The paper's three success conditions and how the episode ended (dropped, or through a
+/// doorway a wall touched).
 fn outcome_dict<'py>(py: Python<'py>, o: &EpisodeOutcome) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("success", o.success())?;
@@ -78,6 +79,8 @@ fn outcome_dict<'py>(py: Python<'py>, o: &EpisodeOutcome) -> PyResult<Bound<'py,
     d.set_item("reached_target", o.reached_target)?;
     d.set_item("long_enough", o.long_enough)?;
     d.set_item("terminated", o.terminated)?;
+    d.set_item("dropped", o.dropped)?;
+    d.set_item("touched_wall", o.touched_wall)?;
     d.set_item("length", o.length)?;
     Ok(d)
 }

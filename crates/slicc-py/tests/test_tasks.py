@@ -438,3 +438,21 @@ def test_an_agent_that_leaves_ends_the_episode_and_a_success_key_of_its_own_is_r
     # A space other than Box is named with the wrapper that flattens it.
     with pytest.raises(TypeError, match="flatten"):
         Adapter(_Leaver(dict_obs=True))
+
+
+def test_the_recorded_success_key_is_read_with_and_without_tomllib(tmp_path, monkeypatch):
+    import sys
+
+    from slicc.training import _recorded_success_key
+
+    (tmp_path / "config.toml").write_text(
+        '[task]\nname = "x"\n\n[task.args]\nsuccess_key = "reached \\\\ there"\nfactory = "m:f"\n\n'
+        '[task.args.kwargs]\nsuccess_key = "nope"\n'
+    )
+    assert _recorded_success_key(tmp_path) == "reached \\ there"
+    monkeypatch.setitem(sys.modules, "tomllib", None)  # as on Python 3.9 and 3.10
+    assert _recorded_success_key(tmp_path) == "reached \\ there"
+    (tmp_path / "config.toml").write_text("[task.args]\nsuccess_key = 'a \\ literal'\n")
+    assert _recorded_success_key(tmp_path) == "a \\ literal"
+    (tmp_path / "config.toml").write_text("[task]\nname = 'x'\n")
+    assert _recorded_success_key(tmp_path) == "success"

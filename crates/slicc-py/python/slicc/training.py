@@ -147,10 +147,29 @@ def _is_env_run(out: PathLike) -> bool:
 
 def _recorded_success_key(out: PathLike) -> str:
     """The info key a run reads success from (``task.args.success_key``; ``success`` where
-    it recorded none), read without ``tomllib`` so that Python 3.9 and 3.10 read it too."""
+    it recorded none). ``tomllib`` reads it where Python has it (3.11 on); before, the line
+    under ``[task.args]`` as the trainer writes it."""
     text = (Path(out) / "config.toml").read_text()
-    found = re.search(r'^success_key\s*=\s*("(?:[^"\\]|\\.)*")\s*$', text, re.MULTILINE)
-    return json.loads(found.group(1)) if found else "success"
+    try:
+        import tomllib
+    except ImportError:  # Python 3.9 and 3.10
+        tomllib = None
+    if tomllib is not None:
+        key = tomllib.loads(text).get("task", {}).get("args", {}).get("success_key", "success")
+        return key if isinstance(key, str) else "success"
+    section = re.search(r"^\[task\.args\]\s*$(.*?)(?=^\[|\Z)", text, re.MULTILINE | re.DOTALL)
+    found = section and re.search(
+        r"""^success_key\s*=\s*("(?:[^"\\]|\\.)*"|'[^']*')""", section.group(1), re.MULTILINE
+    )
+    if not found:
+        return "success"
+    value = found.group(1)
+    if value.startswith("'"):
+        return value[1:-1]  # a literal string: no escapes
+    try:
+        return json.loads(value)
+    except ValueError:  # a TOML escape JSON lacks (\e, \U...): the text between the quotes
+        return value[1:-1]
 
 
 def _recorded_env(out: PathLike) -> tuple[str, dict, str]:

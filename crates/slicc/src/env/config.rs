@@ -310,7 +310,8 @@ impl TransportConfig {
                 .validate(self.dt)
                 .map_err(|e| e.within("physics"))?;
         }
-        self.doorway.validate(self.sigma, self.followers)?;
+        self.doorway
+            .validate(self.sigma, self.followers, self.start.position_jitter)?;
         if e.success_distance > e.break_distance {
             return Err(ConfigError::Inconsistent {
                 field: "episode.success_distance".into(),

@@ -110,7 +110,12 @@ impl DoorwayConfig {
     }
 
     /// Checks every field (only when `enabled`); the error names the field and its range.
-    pub fn validate(&self, sigma: f64, followers: usize) -> Result<(), ConfigError> {
+    pub fn validate(
+        &self,
+        sigma: f64,
+        followers: usize,
+        position_jitter: f64,
+    ) -> Result<(), ConfigError> {
         if !self.enabled {
             return Ok(());
         }
@@ -144,14 +149,16 @@ impl DoorwayConfig {
             100_000_000,
         )
         .map_err(within)?;
-        if self.curriculum_episodes > 0 {
-            check::within(
-                "curriculum_gap_width",
-                self.curriculum_gap_width,
-                0.0,
-                100.0,
-            )
-            .map_err(within)?;
+        let one = 2.0 * self.robot_radius;
+        if self.curriculum_episodes > 0 && !(one..=100.0).contains(&self.curriculum_gap_width) {
+            return Err(ConfigError::Inconsistent {
+                field: "doorway.curriculum_gap_width".into(),
+                reason: format!(
+                    "is {}: allowed is at least one robot's width (2 robot_radius = {one} m) \
+                     up to 100 m",
+                    self.curriculum_gap_width
+                ),
+            });
         }
         let one = 2.0 * self.robot_radius;
         check::within("gap_width", self.gap_width, one, 100.0).map_err(|e| {
@@ -179,8 +186,12 @@ impl DoorwayConfig {
                 ),
             });
         }
-        // The start (P at (0, σ/2), I at (0, -σ/2)) must be clear of the wall.
-        let reach = sigma / 2.0 + self.robot_radius + self.wall_thickness / 2.0;
+        // The start (P at (0, σ/2), I at (0, -σ/2), each coordinate jittered) must be clear
+        // of the wall.
+        let reach = sigma / 2.0
+            + position_jitter * 2f64.sqrt()
+            + self.robot_radius
+            + self.wall_thickness / 2.0;
         if door.side(0.0, 0.0) > -reach {
             return Err(ConfigError::Inconsistent {
                 field: "doorway.wall_distance".into(),
@@ -418,7 +429,7 @@ mod tests {
     #[test]
     fn the_default_door_is_valid_and_its_geometry_is_where_the_docs_put_it() {
         let c = on();
-        c.validate(0.5, 1).unwrap();
+        c.validate(0.5, 1, 0.05).unwrap();
         let d = Door::new(&c, 0.1);
         assert_eq!(d.centre(), [1.2, 0.1]);
         let [l, r] = d.jambs();
@@ -506,18 +517,18 @@ mod tests {
     fn bad_geometry_is_named() {
         let mut c = on();
         c.goal = [1.0, 0.0];
-        let e = c.validate(0.5, 1).unwrap_err().to_string();
+        let e = c.validate(0.5, 1, 0.05).unwrap_err().to_string();
         assert!(
             e.contains("doorway.goal") && e.contains("beyond the wall"),
             "{e}"
         );
         let mut c = on();
         c.gap_width = 0.1;
-        let e = c.validate(0.5, 1).unwrap_err().to_string();
+        let e = c.validate(0.5, 1, 0.05).unwrap_err().to_string();
         assert!(e.contains("doorway.gap_width") && e.contains("0.21"), "{e}");
         let mut c = on();
         c.wall_distance = 0.2;
-        let e = c.validate(0.5, 1).unwrap_err().to_string();
+        let e = c.validate(0.5, 1, 0.05).unwrap_err().to_string();
         assert!(e.contains("doorway.wall_distance"), "{e}");
     }
 }

@@ -80,13 +80,18 @@ impl TransportEnv {
         self.start_episode();
     }
 
-    /// Starts an episode from the robots' states, through the last door drawn (the first
-    /// one drawn now, if none has been).
+    /// Starts an episode from the robots' states, through the last door drawn (the
+    /// configured one, its gap unmoved, before any reset).
     fn start_episode(&mut self) {
         self.done = false;
+        // Before any reset, the configured door with its gap unmoved: nothing is drawn, so
+        // the episodes after it start as they would have.
         let door = match self.scorer.door() {
             Some(d) => Some(*d),
-            None => super::task::sample_door(&self.config, &mut self.rngs.init, self.episode),
+            None => self.config.doorway.enabled.then(|| {
+                let d = &self.config.doorway;
+                super::doorway::Door::with_width(d, 0.0, d.width_at(self.episode))
+            }),
         };
         self.scorer.start(&self.robots, door);
     }

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! Q_tot(o, a) = Q^P(o^P, a^P) + Q^I(o^I, a^I)                 (+ Σ_j Q^I_j with k followers)
-//! ℓ = r^g + γ (max_u Q^P(o^P', u) + max_u Q^I(o^I', u))     (the max of a sum of separate terms)
+//! ℓ = r^g + γ (max_u Q^P(o^P', u) + max_u Q^I(o^I', u))     (+ Σ_j max_u Q^I_j(o^I_j', u))
 //! loss(ℓ - Q_tot(o, a))
 //! ```
 //!
