@@ -182,7 +182,8 @@ class ReferenceTransportEnv:
             outcome = {"kept_formation": self._formation_kept,
                        "reached_target": all(reached_target(s) for s in robots),
                        "long_enough": t >= SUCCESS_MIN_STEPS,
-                       "terminated": terminated, "length": t}
+                       "terminated": terminated, "dropped": terminated,
+                       "touched_wall": False, "length": t}  # open ground: no wall
             outcome["success"] = (outcome["kept_formation"] and outcome["reached_target"]
                                   and outcome["long_enough"])
             info["outcome"] = outcome
