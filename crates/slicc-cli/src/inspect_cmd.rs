@@ -80,11 +80,7 @@ fn custom_task(
 ) -> CliResult {
     let recorded = &config.task.agents;
     let follower_sizes: usize = recorded[1..].iter().map(|r| r.observation_size).sum();
-    // `Auto` stays unresolved only where no run resolved it; it reads as "all" there.
-    let sees_all = matches!(
-        config.task.leader_observes,
-        slicc::env::LeaderObserves::All | slicc::env::LeaderObserves::Auto
-    );
+    let sees_all = config.task.leader_observes.definite() == slicc::env::LeaderObserves::All;
     let own_p = if sees_all {
         recorded[0].observation_size - follower_sizes
     } else {

@@ -147,12 +147,7 @@ impl Policy {
     /// `task.leader_observes = "all"`; the transport task's P always does).
     #[getter]
     fn leader_sees_all(&self) -> bool {
-        use slicc::env::LeaderObserves;
-        // `Auto` stays unresolved only in a transport run's config, whose P sees both robots.
-        matches!(
-            self.config.task.leader_observes,
-            LeaderObserves::All | LeaderObserves::Auto
-        )
+        self.config.task.leader_observes.definite() == slicc::env::LeaderObserves::All
     }
 
     /// The actions' names, by index (a user's task: the indices).

@@ -172,8 +172,9 @@ def _recorded_success_key(out: PathLike) -> str:
         return value[1:-1]
 
 
-def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
-    """The importable environment name, its keyword arguments and success key a run recorded."""
+def _recorded_env(out: PathLike) -> tuple[str, dict]:
+    """The importable environment name and its keyword arguments a run recorded (its success
+    key: :func:`_recorded_success_key`)."""
     import tomllib
 
     task = tomllib.loads((Path(out) / "config.toml").read_text()).get("task", {})
@@ -185,7 +186,7 @@ def _recorded_env(out: PathLike) -> tuple[str, dict, str]:
             f"the run in {out} trained on {name!r}, which cannot be imported again: "
             "pass the environment as env=..."
         )
-    return name, kwargs, args.get("success_key", "success")
+    return name, kwargs
 
 
 def train_env(
@@ -248,7 +249,7 @@ def train_env(
         # The run's own success key, whether or not the environment is given again.
         success_key = _recorded_success_key(out)
         if env is None:
-            name, kwargs, _ = _recorded_env(out)
+            name, kwargs = _recorded_env(out)
             env, env_kwargs = name, kwargs
         factory, _ = tasks.resolve(env, env_kwargs)
         make = tasks.make_adapter_factory(factory, success_key)
@@ -351,7 +352,7 @@ def evaluate(
         raise ValueError(f"episodes={episodes!r}: allowed is a whole number from 1 to 10000000")
     success_key = _recorded_success_key(run)
     if env is None:
-        env, env_kwargs, _ = _recorded_env(run)
+        env, env_kwargs = _recorded_env(run)
     factory, _ = tasks.resolve(env, env_kwargs)
     make = tasks.make_adapter_factory(factory, success_key)
     report = json.loads(_core.evaluate_env(os.fspath(run), make, int(episodes)))

@@ -45,6 +45,15 @@ impl LeaderObserves {
             chosen => chosen,
         }
     }
+
+    /// What P observes where no run resolved the choice: `Auto` read as `All` (a transport
+    /// run's config, whose P sees both robots, or a config not yet recorded).
+    pub fn definite(self) -> Self {
+        match self {
+            Self::Auto => Self::All,
+            chosen => chosen,
+        }
+    }
 }
 
 /// Which reward each agent of a user's task learns from.

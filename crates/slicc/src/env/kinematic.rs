@@ -77,22 +77,19 @@ impl TransportEnv {
     pub fn set_robots(&mut self, robots: &[RobotState]) {
         assert_eq!(robots.len(), self.robots.len(), "one state per robot");
         self.robots.copy_from_slice(robots);
-        self.start_episode();
+        // The last reset's door; before any reset, the configured one with its gap unmoved:
+        // nothing is drawn, so the episodes after it start as they would have.
+        let door = self.scorer.door().copied().or_else(|| {
+            let d = &self.config.doorway;
+            d.enabled
+                .then(|| super::doorway::Door::with_width(d, 0.0, d.width_at(self.episode)))
+        });
+        self.start_episode(door);
     }
 
-    /// Starts an episode from the robots' states, through the last door drawn (the
-    /// configured one, its gap unmoved, before any reset).
-    fn start_episode(&mut self) {
+    /// Starts an episode from the robots' states, through `door`.
+    fn start_episode(&mut self, door: Option<super::doorway::Door>) {
         self.done = false;
-        // Before any reset, the configured door with its gap unmoved: nothing is drawn, so
-        // the episodes after it start as they would have.
-        let door = match self.scorer.door() {
-            Some(d) => Some(*d),
-            None => self.config.doorway.enabled.then(|| {
-                let d = &self.config.doorway;
-                super::doorway::Door::with_width(d, 0.0, d.width_at(self.episode))
-            }),
-        };
         self.scorer.start(&self.robots, door);
     }
 
@@ -124,8 +121,7 @@ impl MultiAgentEnv for TransportEnv {
         );
         // This episode's doorway, drawn after the start poses (the open task draws nothing).
         let door = super::task::sample_door(&self.config, &mut self.rngs.init, self.episode);
-        self.scorer.start(&self.robots, door);
-        self.done = false;
+        self.start_episode(door);
     }
 
     fn observe(&self, agent: usize, out: &mut [f32]) {

@@ -92,10 +92,7 @@ impl RoleView {
         let order: Vec<usize> = std::iter::once(leader)
             .chain((0..agents.len()).filter(|&k| k != leader))
             .collect();
-        let leader_observes = match task.leader_observes {
-            LeaderObserves::Auto => LeaderObserves::All,
-            chosen => chosen,
-        };
+        let leader_observes = task.leader_observes.definite();
         let state_scale = match (leader_observes, inner.state_spec()) {
             (LeaderObserves::State, Some(state)) if state.scale.len() == state.size => {
                 Some(state.scale.clone())
